@@ -1,0 +1,35 @@
+# eriface: camera-driven MPEG-4 facial expression avatar for kiosk devices.
+cmake_minimum_required(VERSION 3.25)
+project(eriface VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(ERIFACE_WERROR "Treat compiler warnings as errors" OFF)
+option(ERIFACE_BUILD_TESTS "Build the tests and benchmarks" ON)
+option(ERIFACE_CORE_ONLY "Build only core/ (no OS libraries), e.g. for a bare cross build" OFF)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(ERIFACE_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(CMAKE_CROSSCOMPILING)
+  add_compile_options(-Wno-psabi)
+endif()
+
+find_package(PkgConfig REQUIRED)
+include(cmake/Backends.cmake)
+
+add_subdirectory(core)
+if(NOT ERIFACE_CORE_ONLY)
+  add_subdirectory(platform)
+  add_subdirectory(firmware-app)
+endif()
+if(ERIFACE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+eriface_print_summary()

@@ -1,0 +1,35 @@
+# Finds the optional backends through pkg-config and prints what was found.
+set(ERIFACE_SUMMARY "")
+
+macro(eriface_optional name module)
+  pkg_check_modules(${name} IMPORTED_TARGET ${module})
+  if(${name}_FOUND)
+    list(APPEND ERIFACE_SUMMARY "  ${module}: ${${name}_VERSION}")
+  else()
+    list(APPEND ERIFACE_SUMMARY "  ${module}: not found (backend disabled)")
+  endif()
+endmacro()
+
+if(NOT ERIFACE_CORE_ONLY)
+  # Required for the program: OpenCV (video files, images) and EGL + GLES2 (rendering).
+  pkg_check_modules(OPENCV REQUIRED IMPORTED_TARGET opencv4)
+  pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+  pkg_check_modules(GLES2 REQUIRED IMPORTED_TARGET glesv2)
+  list(APPEND ERIFACE_SUMMARY "  opencv4: ${OPENCV_VERSION}" "  egl: ${EGL_VERSION}" "  glesv2: ${GLES2_VERSION}")
+  # Optional device backends.
+  eriface_optional(LIBCAMERA libcamera)
+  eriface_optional(GPIOD libgpiod)
+  eriface_optional(SYSTEMD libsystemd)
+  eriface_optional(GBM gbm)
+  eriface_optional(DRM libdrm)
+  eriface_optional(TURBOJPEG libturbojpeg)
+  find_package(nlohmann_json 3 REQUIRED)
+  list(APPEND ERIFACE_SUMMARY "  nlohmann_json: ${nlohmann_json_VERSION}")
+endif()
+
+function(eriface_print_summary)
+  message(STATUS "eriface ${PROJECT_VERSION} configuration (${CMAKE_BUILD_TYPE}, ${CMAKE_SYSTEM_PROCESSOR}):")
+  foreach(line IN LISTS ERIFACE_SUMMARY)
+    message(STATUS "${line}")
+  endforeach()
+endfunction()

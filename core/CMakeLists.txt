@@ -1,0 +1,11 @@
+# core: portable C++20 that computes; no OS calls, no third-party libraries.
+add_library(eriface_core STATIC
+  fap/fap_table.cpp
+  fap/fap_frame.cpp
+  fap/fap_file.cpp
+  fap/expressions.cpp
+  face/mesh.cpp
+  face/face_def_table.cpp
+  face/avatar.cpp
+)
+target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

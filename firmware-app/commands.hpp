@@ -1,0 +1,33 @@
+// The eriface subcommands.
+#pragma once
+
+#include <string>
+
+namespace eriface {
+
+struct RenderOptions {
+  std::string fapPath;
+  std::string out;  // .avi, or a folder for PNGs
+  int width = 640, height = 480;
+  int maxFrames = 0;
+};
+int runRender(const RenderOptions& o);
+
+struct SynthOptions {
+  std::string outDir;
+  int frames = 240;
+  uint32_t seed = 1;
+};
+int runSynth(const SynthOptions& o);
+
+struct RunOptions {
+  std::string source = "synth:seed=1";
+  std::string display = "headless";
+  std::string record;
+  std::string fapOut;
+  std::string statsJson;
+  int frames = 0;
+};
+int runRun(const RunOptions& o);
+
+}  // namespace eriface

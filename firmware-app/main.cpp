@@ -1,0 +1,65 @@
+// eriface: the program. Command line, subcommand dispatch and exit codes
+// (0 ok, 1 runtime failure, 2 usage or bad input).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+
+#include "cli_error.hpp"
+#include "commands.hpp"
+#include "fap/fap_file.hpp"
+#include "render/egl_headless.hpp"
+
+int main(int argc, char** argv) {
+  using namespace eriface;
+  CLI::App app{"eriface: a camera-driven MPEG-4 facial expression avatar for kiosks"};
+  app.require_subcommand(1);
+
+  RenderOptions ro;
+  auto* render = app.add_subcommand("render", "Render the avatar performing a .fap file");
+  render->add_option("--fap", ro.fapPath, "MPEG-4 FAP text file")->required();
+  render->add_option("--out", ro.out, "output .avi (MJPG) or a folder for PNG frames")->required();
+  render->add_option("--width", ro.width, "frame width")->check(CLI::Range(16, 4096));
+  render->add_option("--height", ro.height, "frame height")->check(CLI::Range(16, 4096));
+  render->add_option("--frames", ro.maxFrames, "render at most N frames")->check(CLI::NonNegativeNumber);
+
+  SynthOptions so;
+  auto* synth = app.add_subcommand("synth", "Render a synthetic person with known FAPs");
+  synth->add_option("--out", so.outDir, "output folder (video.avi, labels.fap, meta.json)")->required();
+  synth->add_option("--frames", so.frames, "number of frames (24 per second)")->check(CLI::Range(1, 100000));
+  synth->add_option("--seed", so.seed, "identity, environment and motion seed");
+
+  RunOptions rn;
+  auto* run = app.add_subcommand("run", "Run the pipeline: source -> avatar -> display");
+  run->add_option("--source", rn.source, "synth:seed=N (file:, v4l2:, libcamera: come later)");
+  run->add_option("--display", rn.display, "headless or none");
+  run->add_option("--record", rn.record, "record the avatar to this .avi");
+  run->add_option("--fap-out", rn.fapOut, "write the FAPs driving the avatar to this .fap");
+  run->add_option("--stats-json", rn.statsJson, "write statistics to this JSON file at exit");
+  run->add_option("--frames", rn.frames, "stop after N frames (0 = until the source ends)")
+      ->check(CLI::NonNegativeNumber);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  try {
+    if (*render) return runRender(ro);
+    if (*synth) return runSynth(so);
+    if (*run) return runRun(rn);
+  } catch (const FapFormatError& e) {
+    std::fprintf(stderr, "eriface: %s\n", e.what());
+    return 2;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "eriface: %s\n", e.what());
+    return 2;
+  } catch (const RenderError& e) {
+    std::fprintf(stderr, "eriface: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "eriface: %s\n", e.what());
+    return 1;
+  }
+  return 2;
+}

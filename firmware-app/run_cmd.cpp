@@ -1,0 +1,2 @@
+#include "commands.hpp"
+namespace eriface { int runRun(const RunOptions&) { return 1; } }

@@ -1,0 +1,2 @@
+#include "commands.hpp"
+namespace eriface { int runSynth(const SynthOptions&) { return 1; } }

@@ -1,0 +1,2 @@
+# platform: everything that touches the device or an OS library.
+add_subdirectory(render)
