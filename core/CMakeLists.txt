@@ -7,5 +7,6 @@ add_library(eriface_core STATIC
   face/mesh.cpp
   face/face_def_table.cpp
   face/avatar.cpp
+  synth/synth_script.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

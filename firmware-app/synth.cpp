@@ -1,2 +1,71 @@
+// `eriface synth`: a synthetic person rendered through the avatar renderer, with the FAPs
+// that drive it written as the truth. Identity, environment and motion follow the seed.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "cli_error.hpp"
 #include "commands.hpp"
-namespace eriface { int runSynth(const SynthOptions&) { return 1; } }
+#include "fap/fap_file.hpp"
+#include "render/avatar_view.hpp"
+#include "synth/synth_camera.hpp"
+#include "util/rng.hpp"
+
+namespace eriface {
+
+int runSynth(const SynthOptions& o) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(o.outDir, ec);
+  if (ec) throw UsageError(o.outDir + ": cannot create the output folder (" + ec.message() + ")");
+
+  SynthCamera cam(o.seed, o.frames);
+  const std::string videoPath = (fs::path(o.outDir) / "video.avi").string();
+  cv::VideoWriter writer(videoPath, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), SynthCamera::kFps,
+                         cv::Size(SynthCamera::kWidth, SynthCamera::kHeight));
+  if (!writer.isOpened()) throw std::runtime_error(videoPath + ": cannot open for writing an MJPG video");
+
+  FapSequence labels;
+  labels.name = "eriface_synth_seed_" + std::to_string(o.seed);
+  labels.fps = SynthCamera::kFps;
+  nlohmann::json frames = nlohmann::json::array();
+  cv::Mat bgr;
+  for (int i = 0; i < o.frames; ++i) {
+    const SynthCamera::Frame& f = cam.render(i, bgr);
+    writer.write(bgr);
+    labels.frames.push_back(f.fap);
+    frames.push_back({{"index", i},
+                      {"label", f.label},
+                      {"face_box", {f.faceBox[0], f.faceBox[1], f.faceBox[2], f.faceBox[3]}},
+                      {"eye_left", {f.eyeLeft[0], f.eyeLeft[1]}},
+                      {"eye_right", {f.eyeRight[0], f.eyeRight[1]}}});
+    if ((i + 1) % 24 == 0 || i + 1 == o.frames) {
+      std::fprintf(stderr, "\rsynth: %d/%d frames", i + 1, o.frames);
+      std::fflush(stderr);
+    }
+  }
+  std::fprintf(stderr, "\n");
+  writer.release();
+  writeFapFile((fs::path(o.outDir) / "labels.fap").string(), labels);
+
+  nlohmann::json meta = cam.describe();
+  meta["frames"] = frames;
+  meta["frame_count"] = o.frames;
+  meta["conventions"] = {
+      {"eye_left", "the face's own left eye (image right), midpoint of its corners FDP 3.7 and 3.11, pixels"},
+      {"eye_right", "the face's own right eye (image left), midpoint of FDP 3.8 and 3.12, pixels"},
+      {"face_box", "[x, y, width, height] in pixels: a square centred between the eyes, side 1.6 x eye distance, "
+                   "top 0.57 x eye distance above the eye line (the framing of OpenCV's LBP frontal face cascade)"}};
+  std::ofstream mj(fs::path(o.outDir) / "meta.json");
+  mj << meta.dump(1) << '\n';
+  if (!mj) throw std::runtime_error(o.outDir + "/meta.json: write failed");
+  std::printf("synth: wrote %d frames (%dx%d, %g fps) of seed %u to %s\n", o.frames, SynthCamera::kWidth,
+              SynthCamera::kHeight, SynthCamera::kFps, o.seed, o.outDir.c_str());
+  return 0;
+}
+
+}  // namespace eriface

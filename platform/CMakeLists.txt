@@ -1,2 +1,3 @@
 # platform: everything that touches the device or an OS library.
 add_subdirectory(render)
+add_subdirectory(synth)

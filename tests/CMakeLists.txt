@@ -1,1 +1,52 @@
-# tests
+# Tests: core unit tests, golden images through headless EGL, the synthetic camera, the
+# command line, and benchmarks.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(eriface_test_support STATIC support/alloc_counter.cpp)
+target_include_directories(eriface_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+
+add_executable(core_tests
+  unit/test_fap_table.cpp
+  unit/test_fap_file.cpp
+  unit/test_expressions.cpp
+  unit/test_face_def.cpp
+  unit/test_avatar.cpp)
+target_link_libraries(core_tests PRIVATE eriface_core eriface_test_support GTest::gtest_main)
+gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
+
+if(NOT ERIFACE_CORE_ONLY)
+  add_executable(render_tests render/test_golden.cpp)
+  target_link_libraries(render_tests PRIVATE eriface_render eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
+  target_compile_definitions(render_tests PRIVATE ERIFACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+  gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS render)
+
+  add_executable(synth_tests synth/test_synth.cpp)
+  target_link_libraries(synth_tests PRIVATE eriface_synth eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
+  target_compile_definitions(synth_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface>"
+    ERIFACE_CASCADE="/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml")
+  gtest_discover_tests(synth_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS synth TIMEOUT 1500)
+
+  # Command line: exit codes and messages on bad input.
+  set(CLI ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
+  set(DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+  macro(cli_test name code pattern)
+    add_test(NAME cli.${name} COMMAND ${CLI} ${code} "${pattern}" $<TARGET_FILE:eriface> ${ARGN})
+  endmacro()
+  cli_test(no_subcommand 2 "subcommand" )
+  cli_test(unknown_flag 2 "not expected|extras" render --bogus)
+  cli_test(fap_missing_file 2 "cannot open" render --fap ${DATA}/does-not-exist.fap --out /tmp/eriface-cli.avi)
+  cli_test(fap_missing_header 2 "header" render --fap ${DATA}/bad_header.fap --out /tmp/eriface-cli.avi)
+  cli_test(fap_token_count 2 "bad_tokens.fap:4: value line of frame 0: expected 3 tokens" render --fap ${DATA}/bad_tokens.fap --out /tmp/eriface-cli.avi)
+  cli_test(fap_non_numeric 2 "'abc' is not a number" render --fap ${DATA}/bad_value.fap --out /tmp/eriface-cli.avi)
+  cli_test(fap_out_of_range 2 "FAP 69, which is outside 1-68" render --fap ${DATA}/bad_fap69.fap --out /tmp/eriface-cli.avi)
+  add_test(NAME cli.egl_unavailable COMMAND ${CLI} 1 "EGL" $<TARGET_FILE:eriface> render --fap ${DATA}/good.fap --out /tmp/eriface-cli.avi)
+  set_tests_properties(cli.egl_unavailable PROPERTIES ENVIRONMENT "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent/egl.json;__EGL_VENDOR_LIBRARY_DIRS=/nonexistent")
+  add_test(NAME cli.render_ok COMMAND ${CLI} 0 "rendered 3 frames" $<TARGET_FILE:eriface> render --fap ${DATA}/good.fap --out ${CMAKE_CURRENT_BINARY_DIR}/cli-render.avi)
+
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_executable(bench_render bench/bench_render.cpp)
+    target_link_libraries(bench_render PRIVATE eriface_render benchmark::benchmark)
+  endif()
+endif()

@@ -300,7 +300,7 @@ struct Builder {
             }
             // Open the eyes: lift the upper lid, lower the lower lid, fading away from the slit.
             if (whichEye >= 0) {
-              float d = y0 - slitY;
+              float d = r == eyeRow ? 0.0f : y0 - slitY;
               if (es == Side::Upper && d >= 0) {
                 float f = std::max(0.0f, 1.0f - d / 1.8f);
                 y += lidOpening(x0, whichEye, true) * f * f;
@@ -368,13 +368,15 @@ struct Builder {
       float noise = p.skinNoise * (0.6f * hashNoise(p.textureSeed, static_cast<uint32_t>(v)) +
                                    0.4f * hashNoise(p.textureSeed + 7, static_cast<uint32_t>(v / 3)));
       Rgb c = scale(p.skin, 1.0f + noise);
-      float spec = 0.22f;
+      // Darker skin reads with stronger highlights (forehead, nose, cheekbones).
+      const float skinLum = 0.299f * p.skin.r + 0.587f * p.skin.g + 0.114f * p.skin.b;
+      float spec = 0.22f + 0.25f * std::clamp(1.0f - skinLum / 0.6f, 0.0f, 1.0f);
       float fw = frontWeight(dz);
       // Rosy cheeks, darker eye surroundings, shadowed nostrils.
       float blush = p.cheekBlush * gauss(std::fabs(q.x) - 3.6f, 1.3f, q.y - (eyeY - 2.6f), 1.1f) * fw;
       c = mix(c, Rgb{0.80f, 0.40f, 0.38f}, blush);
       float socket = gauss(std::fabs(q.x) - ex, 1.5f, q.y - eyeY, 1.0f) * fw;
-      c = scale(c, 1.0f - 0.10f * socket);
+      c = scale(c, 1.0f - 0.25f * socket);
       float nostril = gauss(std::fabs(q.x) - 0.55f * p.noseWidth, 0.28f, q.y - (noseBottomY + 0.12f), 0.16f) * fw;
       c = scale(c, 1.0f - 0.75f * nostril);
       // Lips.
@@ -509,7 +511,7 @@ struct Builder {
           return toRgba(c, 0.9f);
         }
         float back = smoothstep(0.8f, 2.0f, a);
-        return toRgba(mix(Rgb{0.93f, 0.91f, 0.88f}, Rgb{0.85f, 0.62f, 0.58f}, back * 0.5f), 0.8f);
+        return toRgba(mix(Rgb{0.76f, 0.73f, 0.69f}, Rgb{0.72f, 0.52f, 0.50f}, back * 0.5f), 0.8f);
       };
       uint32_t first = addSphere(rings, 36, ring, place, colour, false);
       av.eyes[k].firstVertex = first;
@@ -535,7 +537,7 @@ struct Builder {
           float toothPos = (x + halfW) / 0.42f;
           float gap = std::fabs(toothPos - std::round(toothPos));
           float edge = (i == 0 || i == vr) ? 0.85f : 1.0f;
-          Rgb c = scale(Rgb{0.92f, 0.90f, 0.84f}, (gap < 0.08f ? 0.78f : 1.0f) * edge);
+          Rgb c = scale(Rgb{0.82f, 0.79f, 0.70f}, (gap < 0.08f ? 0.75f : 1.0f) * edge);
           mesh.addVertex({x, y, arcZ(x) + zShift}, {}, toRgba(c, 0.5f));
         }
       }
@@ -596,8 +598,8 @@ struct Builder {
       };
       const Rgb ear = mix(p.skin, Rgb{0.80f, 0.45f, 0.42f}, 0.12f);
       auto col = [ear](float a, float) { return toRgba(scale(ear, 0.92f + 0.08f * std::cos(a)), 0.15f); };
-      // Outward-facing for both sides: the mirrored side flips the winding.
-      addSphere(14, 24, {}, place, col, s == 1);
+      // The (z, y, x) parameterisation flips the winding once, the mirror (right ear) again.
+      addSphere(14, 24, {}, place, col, s == 0);
     }
     av.ears.vertexCount = static_cast<uint32_t>(mesh.vertexCount()) - av.ears.firstVertex;
 
@@ -606,7 +608,7 @@ struct Builder {
     const int seg = 40, ring = 8;
     for (int i = 0; i <= ring; ++i) {
       float y = chinY + 2.5f - (18.0f * i) / ring;
-      float r = 5.0f + 0.9f * smoothstep(chinY - 5.0f, chinY - 14.0f, y);
+      float r = 5.6f + 1.4f * smoothstep(chinY - 4.0f, chinY - 14.0f, y);
       for (int j = 0; j <= seg; ++j) {
         float b = 2 * kPi * j / seg;
         Vec3 q{r * std::sin(b) * 1.05f, y, -1.8f + r * std::cos(b) * 0.95f};
@@ -621,6 +623,17 @@ struct Builder {
         mesh.addTriangle(v00, v11, v01);
       }
     av.neck.vertexCount = static_cast<uint32_t>(mesh.vertexCount()) - av.neck.firstVertex;
+
+    // Shoulders and chest: a wide flattened ellipsoid in a shirt colour.
+    const Vec3 sc{0, chinY - 12.5f, -2.5f};
+    const Vec3 sr{18.0f, 7.5f, 9.0f};
+    auto splace = [sc, sr](float a, float b) {
+      return sc + Vec3{sr.x * std::sin(a) * std::sin(b), sr.y * std::cos(a), sr.z * std::sin(a) * std::cos(b)};
+    };
+    const Rgb shirt = p.shirt;
+    auto scol = [shirt](float a, float) { return toRgba(scale(shirt, 0.9f + 0.1f * std::cos(a)), 0.08f); };
+    av.shoulders.firstVertex = addSphere(20, 40, {}, splace, scol, false);
+    av.shoulders.vertexCount = static_cast<uint32_t>(mesh.vertexCount()) - av.shoulders.firstVertex;
   }
 
   // ---- feature points ------------------------------------------------------------------
@@ -641,6 +654,22 @@ struct Builder {
       }
     }
     return best;
+  }
+  // The upper or lower copy of the slit vertex on `row` nearest to x.
+  int slitVertex(int row, float x, bool upper) const {
+    auto pos = mesh.positions();
+    int best = -1;
+    float bd = 1e30f;
+    for (int c = 0; c < cols; ++c) {
+      int v = gid(row, c);
+      if (baseZ0[static_cast<size_t>(v) - av.head.firstVertex] < 0.3f) continue;
+      float d = std::fabs(pos[static_cast<size_t>(v)].x - x);
+      if (d < bd) {
+        bd = d;
+        best = c;
+      }
+    }
+    return upper ? gid(row, best) : lid(row, best);
   }
   int nearestIn(MeshPart part, Vec3 target) const {
     auto pos = mesh.positions();
@@ -672,14 +701,14 @@ struct Builder {
     const float mc = mouthCornerX, mw4 = 0.5f * mouthCornerX;
     // Group 2: chin, jaw and the inner lip contour.
     setFdp(2, 1, nearestHead(0, chinY));
-    setFdp(2, 2, nearestHead(0, mouthY, Side::Upper));
-    setFdp(2, 3, nearestHead(0, mouthY, Side::Lower));
+    setFdp(2, 2, slitVertex(mouthRow, 0, true));
+    setFdp(2, 3, slitVertex(mouthRow, 0, false));
     setFdp(2, 4, nearestHead(mc, mouthY));
     setFdp(2, 5, nearestHead(-mc, mouthY));
-    setFdp(2, 6, nearestHead(mw4, mouthY, Side::Upper));
-    setFdp(2, 7, nearestHead(-mw4, mouthY, Side::Upper));
-    setFdp(2, 8, nearestHead(mw4, mouthY, Side::Lower));
-    setFdp(2, 9, nearestHead(-mw4, mouthY, Side::Lower));
+    setFdp(2, 6, slitVertex(mouthRow, mw4, true));
+    setFdp(2, 7, slitVertex(mouthRow, -mw4, true));
+    setFdp(2, 8, slitVertex(mouthRow, mw4, false));
+    setFdp(2, 9, slitVertex(mouthRow, -mw4, false));
     setFdp(2, 10, nearestHead(0, chinY + 1.2f));
     setFdp(2, 11, nearestHead(1.8f, chinY + 0.5f));
     setFdp(2, 12, nearestHead(-1.8f, chinY + 0.5f));
@@ -689,8 +718,8 @@ struct Builder {
     for (int e = 0; e < 2; ++e) {
       const float cx = e == 0 ? ex : -ex;
       const float xin = eyeInX[static_cast<size_t>(e)], xout = eyeOutX[static_cast<size_t>(e)];
-      setFdp(3, 1 + e, nearestHead(cx, slitY + hu0, Side::Shared, Side::Upper));
-      setFdp(3, 3 + e, nearestHead(cx, slitY - hl0, Side::Shared, Side::Lower));
+      setFdp(3, 1 + e, slitVertex(eyeRow, cx, true));
+      setFdp(3, 3 + e, slitVertex(eyeRow, cx, false));
       setFdp(3, 5 + e, nearestIn(av.eyes[e], av.eyeCentre[e] + Vec3{0, 0, eyeR}));
       setFdp(3, 7 + e, nearestHead(xout, slitY));
       setFdp(3, 9 + e, nearestHead(xin + 0.75f * (xout - xin), slitY - 0.6f * hl0, Side::Shared, Side::Lower));
@@ -857,6 +886,8 @@ struct Builder {
     m.borders = {-600.0f, -300.0f, 0.0f, 256.0f, 512.0f, 768.0f, 1024.0f, 1280.0f};
     const size_t nI = m.borders.size() - 1;
     const float irisd = av.fapu.irisd;
+    // The opening measured at the feature points: the lid edges meet at 1024 in every column.
+    const float irisd0 = 1024.0f * irisd;
     auto pos = mesh.positions();
     const float dirY = upper ? -1.0f : 1.0f;
     for (int v = static_cast<int>(av.head.firstVertex); v < headEnd; ++v) {
@@ -873,7 +904,7 @@ struct Builder {
       if (d < -0.01f) continue;
       float reach = upper ? 0.9f : 0.6f;
       float f = std::max(0.0f, 1.0f - d / reach);
-      float w = (open / p.irisDiameter) * f * f;
+      float w = (open / irisd0) * f * f;
       if (w < 0.004f) continue;
       m.vertices.push_back(static_cast<Index>(v));
       // Positions at each border, sliding on the surface; displacement per FAPU count.

@@ -42,6 +42,7 @@ struct AvatarParams {
   Rgb hair{0.20f, 0.12f, 0.07f};
   Rgb brow{0.16f, 0.10f, 0.06f};
   Rgb iris{0.26f, 0.40f, 0.55f};
+  Rgb shirt{0.18f, 0.30f, 0.45f};
   float skinNoise = 0.035f;     // per-vertex albedo variation (skin texture)
   float cheekBlush = 0.06f;
   uint32_t textureSeed = 1;
@@ -58,7 +59,7 @@ struct Avatar {
   Fapu fapu;
   std::array<int, kNumFdps> fdpVertex{};  // vertex index per FDP (dense index), -1 if none
   std::array<Vec3, kNumFdps> fdpNeutral{};
-  MeshPart head, eyes[2], teeth, mouth, tongue, ears, neck;
+  MeshPart head, eyes[2], teeth, mouth, tongue, ears, neck, shoulders;
   Vec3 eyeCentre[2];  // eyeball centres; [0] = left (+x), [1] = right
   float eyeballRadius = 0;
 

@@ -1,0 +1,36 @@
+// Per-frame cost of deformation + draw + read-back through headless EGL (llvmpipe here).
+#include <benchmark/benchmark.h>
+
+#include "fap/expressions.hpp"
+#include "render/avatar_view.hpp"
+
+using namespace eriface;
+
+static void BM_DeformDrawReadback(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0)), h = static_cast<int>(state.range(1));
+  const int ss = static_cast<int>(state.range(2));
+  AvatarView view(AvatarParams{}, w, h, ss);
+  FapFrame joy = expressionFaps(Expression::Joy, 63), sur = expressionFaps(Expression::Surprise, 63);
+  int i = 0;
+  for (auto _ : state) {
+    view.render((i++ & 1) ? joy : sur);
+    benchmark::DoNotOptimize(view.rgba().data());
+  }
+  state.SetLabel(std::to_string(w) + "x" + std::to_string(h) + " supersample " + std::to_string(ss));
+}
+BENCHMARK(BM_DeformDrawReadback)->Args({320, 240, 1})->Args({320, 240, 2})->Args({640, 480, 1})->Args({640, 480, 2})
+    ->Unit(benchmark::kMillisecond);
+
+static void BM_DeformOnly(benchmark::State& state) {
+  Avatar a = buildAvatar();
+  Deformer d(a.tables, a.mesh);
+  FapFrame joy = expressionFaps(Expression::Joy, 63), sur = expressionFaps(Expression::Surprise, 63);
+  int i = 0;
+  for (auto _ : state) {
+    d.apply((i++ & 1) ? joy : sur, a.fapu);
+    benchmark::DoNotOptimize(a.mesh.positions().data());
+  }
+}
+BENCHMARK(BM_DeformOnly)->Unit(benchmark::kMillisecond);
+
+BENCHMARK_MAIN();
