@@ -121,11 +121,11 @@ struct Builder {
     // Nose wings.
     z += 0.75f * p.noseHeight * gauss(std::fabs(x) - 1.3f * p.noseWidth, 0.45f, y - (noseBottomY + 0.35f), 0.45f);
     // Muzzle, lips, chin.
-    z += 0.9f * gauss(x, 3.0f, y - (mouthY + 0.2f), 2.2f);
+    z += 0.6f * gauss(x, 3.0f, y - (mouthY + 0.2f), 2.2f);
     const float lipW = 0.5f * p.mouthWidth * 1.08f;
     float lp = std::max(0.0f, 1.0f - (x / lipW) * (x / lipW));
-    z += 0.42f * p.lipFullness * std::sqrt(lp) * gauss(0, 1, y - (mouthY + 0.42f), 0.32f);
-    z += 0.48f * p.lipFullness * std::sqrt(lp) * gauss(0, 1, y - (mouthY - 0.5f), 0.36f);
+    z += 0.30f * p.lipFullness * std::sqrt(lp) * gauss(0, 1, y - (mouthY + 0.42f), 0.32f);
+    z += 0.36f * p.lipFullness * std::sqrt(lp) * gauss(0, 1, y - (mouthY - 0.5f), 0.36f);
     z -= 0.22f * lipProfile(x * 0.9f) * gauss(0, 1, y - mouthY, 0.07f);  // the lip line
     z -= 0.25f * gauss(x, 1.6f, y - (mouthY - 1.35f), 0.35f);               // mentolabial sulcus
     z += 0.65f * gauss(x, 1.9f, y - (chinY + 0.9f), 0.9f);                  // chin
@@ -318,7 +318,7 @@ struct Builder {
           }
           Vec3 pos{x, y, z};
           // Hair: a layer over the skull above the hairline and at the back.
-          float hm = hairMask(x0, y0, dz, 2.2f);
+          float hm = hairMask(th, y0, 2.2f);
           if (hm > 0) {
             Vec3 nrm = normalize(Vec3{dx / p.headHalfWidth, dy / p.headHalfHeight, dz / p.headHalfDepth});
             pos += nrm * (p.hairVolume * hm);
@@ -345,15 +345,13 @@ struct Builder {
     av.head.vertexCount = static_cast<uint32_t>(headEnd) - av.head.firstVertex;
   }
 
-  float hairMask(float x, float y, float dz, float soft = 0.6f) const {
-    // Front hairline at `hairline` above the eyes, lower over the temples, down to the nape.
-    float front = smoothstep(0.1f, 0.6f, dz);
-    float line = eyeY + p.hairline - 1.2f * (x / p.headHalfWidth) * (x / p.headHalfWidth);
-    float lineBack = eyeY - 6.0f;
-    float hl = line * front + lineBack * (1 - front);
-    // Keep the ears' region free at the sides.
-    float m = smoothstep(hl - 0.15f, hl + soft, y);
-    return m;
+  // Hair covers the skull above a hairline that runs from the forehead over the temples
+  // (above the ears) down to the nape; `theta` is the azimuth around the head (0 = front).
+  float hairMask(float theta, float y, float soft = 0.6f) const {
+    const float a = std::fabs(theta);
+    const float front = eyeY + p.hairline, side = eyeY + 0.6f, back = eyeY - 5.5f;
+    float line = front + (side - front) * smoothstep(0.45f, 1.3f, a) + (back - side) * smoothstep(1.9f, 2.9f, a);
+    return smoothstep(line - 0.15f, line + soft, y);
   }
 
   // ---- colours -------------------------------------------------------------------------
@@ -438,7 +436,7 @@ struct Builder {
         }
       }
       // Hair.
-      float hm = hairMask(q.x, q.y, dz);
+      float hm = hairMask((mesh.uvs()[static_cast<size_t>(v)].u - 0.5f) * 2 * kPi, q.y);
       if (hm > 0) {
         float strand = 0.85f + 0.3f * hashNoise(p.textureSeed + 11, static_cast<uint32_t>(v));
         c = mix(c, scale(p.hair, strand), std::clamp(hm * 1.2f, 0.0f, 1.0f));
@@ -558,8 +556,8 @@ struct Builder {
     lowerTeethCount = static_cast<uint32_t>(mesh.vertexCount()) - lowerFirst;
 
     // Mouth cavity: an inward-facing dark ellipsoid behind the lips.
-    const Vec3 cc{0, mouthY - 0.9f, teethFrontZ - 1.9f};
-    const Vec3 rad{0.5f * p.mouthWidth * 0.95f, 2.6f, 1.75f};
+    const Vec3 cc{0, mouthY - 0.6f, teethFrontZ - 1.7f};
+    const Vec3 rad{0.5f * p.mouthWidth * 0.9f, 2.1f, 1.5f};
     auto place = [cc, rad](float a, float b) {
       return cc + Vec3{rad.x * std::sin(a) * std::cos(b), rad.y * std::sin(a) * std::sin(b), rad.z * std::cos(a)};
     };
@@ -608,10 +606,10 @@ struct Builder {
     const int seg = 40, ring = 8;
     for (int i = 0; i <= ring; ++i) {
       float y = chinY + 2.5f - (18.0f * i) / ring;
-      float r = 5.6f + 1.4f * smoothstep(chinY - 4.0f, chinY - 14.0f, y);
+      float r = 5.0f + 1.6f * smoothstep(chinY - 4.0f, chinY - 14.0f, y);
       for (int j = 0; j <= seg; ++j) {
         float b = 2 * kPi * j / seg;
-        Vec3 q{r * std::sin(b) * 1.05f, y, -1.8f + r * std::cos(b) * 0.95f};
+        Vec3 q{r * std::sin(b) * 1.05f, y, -1.4f + r * std::cos(b) * 0.9f};
         mesh.addVertex(q, {}, toRgba(scale(p.skin, 0.80f), 0.12f));
       }
     }

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Set-up command (b): installs the Debian packages, builds and runs every test in the
+# "default" and "asan" (AddressSanitizer + UndefinedBehaviorSanitizer) presets.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+./scripts/install-deps.sh
+for preset in default asan; do
+  echo "== preset $preset =="
+  cmake --preset "$preset"
+  cmake --build --preset "$preset"
+  ctest --preset "$preset"
+done
