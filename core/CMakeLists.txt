@@ -8,5 +8,8 @@ add_library(eriface_core STATIC
   face/face_def_table.cpp
   face/avatar.cpp
   synth/synth_script.cpp
+  eri/canonical.cpp
+  eri/eri.cpp
+  eri/model.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -15,17 +15,25 @@ add_executable(core_tests
 target_link_libraries(core_tests PRIVATE eriface_core eriface_test_support GTest::gtest_main)
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
+# Mesa's driver is unloaded by eglTerminate(); LeakSanitizer then reports ~100 bytes the
+# driver kept, from an "<unknown module>" that no suppression can name. Leak checking stays
+# on for everything that does not load the GL driver.
+set(EGL_TEST_ENV "")
+if(CMAKE_CXX_FLAGS MATCHES "sanitize=address")
+  set(EGL_TEST_ENV "ASAN_OPTIONS=detect_leaks=0")
+endif()
+
 if(NOT ERIFACE_CORE_ONLY)
   add_executable(render_tests render/test_golden.cpp)
   target_link_libraries(render_tests PRIVATE eriface_render eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
   target_compile_definitions(render_tests PRIVATE ERIFACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
-  gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS render)
+  gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS render ENVIRONMENT "${EGL_TEST_ENV}")
 
   add_executable(synth_tests synth/test_synth.cpp)
   target_link_libraries(synth_tests PRIVATE eriface_synth eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
   target_compile_definitions(synth_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface>"
     ERIFACE_CASCADE="/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml")
-  gtest_discover_tests(synth_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS synth TIMEOUT 1500)
+  gtest_discover_tests(synth_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS synth TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
   # Command line: exit codes and messages on bad input.
   set(CLI ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
@@ -41,8 +49,9 @@ if(NOT ERIFACE_CORE_ONLY)
   cli_test(fap_non_numeric 2 "'abc' is not a number" render --fap ${DATA}/bad_value.fap --out /tmp/eriface-cli.avi)
   cli_test(fap_out_of_range 2 "FAP 69, which is outside 1-68" render --fap ${DATA}/bad_fap69.fap --out /tmp/eriface-cli.avi)
   add_test(NAME cli.egl_unavailable COMMAND ${CLI} 1 "EGL" $<TARGET_FILE:eriface> render --fap ${DATA}/good.fap --out /tmp/eriface-cli.avi)
-  set_tests_properties(cli.egl_unavailable PROPERTIES ENVIRONMENT "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent/egl.json;__EGL_VENDOR_LIBRARY_DIRS=/nonexistent")
+  set_tests_properties(cli.egl_unavailable PROPERTIES ENVIRONMENT "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent/egl.json;__EGL_VENDOR_LIBRARY_DIRS=/nonexistent;${EGL_TEST_ENV}")
   add_test(NAME cli.render_ok COMMAND ${CLI} 0 "rendered 3 frames" $<TARGET_FILE:eriface> render --fap ${DATA}/good.fap --out ${CMAKE_CURRENT_BINARY_DIR}/cli-render.avi)
+  set_tests_properties(cli.render_ok PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
   find_package(benchmark QUIET)
   if(benchmark_FOUND)

@@ -1,0 +1,50 @@
+// The canonical face frame: a fixed-size grey image with an elliptical mask, and the
+// similarity warp from a camera frame by the eye centres (fixed point, no allocation).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace eriface {
+
+// 64 x 80 pixels with the eyes 24 px apart. At 320x240 a face is 70-130 px wide, so the
+// warp shrinks by 1.5-3x: enough resolution for brows, lids and lip corners (2-3 px per
+// FAPU-scale feature), while the ERI stays ~3,300 masked pixels and the projection a few
+// hundred thousand multiply-adds per frame.
+struct CanonicalGeometry {
+  int width = 64, height = 80;
+  float eyeLeftX = 44, eyeRightX = 20, eyeY = 30;  // the face's left eye is on the image's right
+  float maskCx = 32, maskCy = 44, maskRx = 29, maskRy = 38;
+  int eyeDistance() const { return static_cast<int>(eyeLeftX - eyeRightX); }
+};
+
+// Eye centres in a camera frame, pixels.
+struct EyePair {
+  float leftX = 0, leftY = 0, rightX = 0, rightY = 0;
+};
+
+// A borrowed 8-bit grey image.
+struct GreyView {
+  const uint8_t* data = nullptr;
+  int width = 0, height = 0, stride = 0;
+};
+
+// Indices (row-major) of the canonical pixels inside the elliptical mask.
+std::vector<uint16_t> makeMask(const CanonicalGeometry& g);
+
+// The affine map canonical (u, v) -> camera (x, y) of the similarity that puts the
+// canonical eye centres on `eyes`: x = a*u - b*v + tx, y = b*u + a*v + ty.
+struct Similarity {
+  float a = 1, b = 0, tx = 0, ty = 0;
+};
+Similarity similarityFor(const CanonicalGeometry& g, const EyePair& eyes);
+
+// Fixed-point bilinear warp: coordinates in Q16, weights in Q8; outside the frame the
+// edge pixels repeat. `out` holds width*height bytes.
+void warpToCanonical(const GreyView& src, const Similarity& s, const CanonicalGeometry& g, std::span<uint8_t> out);
+// The float twin (the reference the fixed-point kernel is tested against).
+void warpToCanonicalFloat(const GreyView& src, const Similarity& s, const CanonicalGeometry& g,
+                          std::span<float> out);
+
+}  // namespace eriface

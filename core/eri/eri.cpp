@@ -1,0 +1,106 @@
+// Neutral averaging and the fixed-point ERI.
+#include "eri/eri.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace eriface {
+
+NeutralAccumulator::NeutralAccumulator(const CanonicalGeometry& g)
+    : g_(g), sum_(static_cast<size_t>(g.width * g.height), 0) {}
+
+void NeutralAccumulator::reset() {
+  std::fill(sum_.begin(), sum_.end(), 0u);
+  count_ = 0;
+}
+
+void NeutralAccumulator::add(std::span<const uint8_t> aligned) {
+  for (size_t i = 0; i < sum_.size(); ++i) sum_[i] += aligned[i];
+  ++count_;
+}
+
+void boxAverageQ4(std::span<const uint8_t> in, int w, int h, std::span<uint16_t> out) {
+  for (int y = 0; y < h; ++y) {
+    const uint8_t* r0 = in.data() + static_cast<size_t>(std::max(y - 1, 0)) * w;
+    const uint8_t* r1 = in.data() + static_cast<size_t>(y) * w;
+    const uint8_t* r2 = in.data() + static_cast<size_t>(std::min(y + 1, h - 1)) * w;
+    uint16_t* o = out.data() + static_cast<size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      const int xl = std::max(x - 1, 0), xr = std::min(x + 1, w - 1);
+      const uint32_t s = r0[xl] + r0[x] + r0[xr] + r1[xl] + r1[x] + r1[xr] + r2[xl] + r2[x] + r2[xr];
+      // s * 16 / 9 with 7282 / 4096 = 1.77783 (error 0.003 %), rounded.
+      o[x] = static_cast<uint16_t>((s * 7282u + 2048u) >> 12);
+    }
+  }
+}
+
+void finalizeNeutral(NeutralRecord& r, std::span<const uint16_t> mask) {
+  const size_t n = r.meanQ8.size();
+  r.recipQ20.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const uint32_t d = std::max<uint32_t>(r.meanQ8[i], kNeutralFloorQ8);
+    r.recipQ20[i] = static_cast<uint32_t>(((1ull << 28) + d / 2) / d);  // 2^20 / (d / 256)
+  }
+  double level = 0;
+  for (uint16_t i : mask) level += r.meanQ8[i] / 256.0;
+  r.meanLevel = mask.empty() ? 0.0f : static_cast<float>(level / static_cast<double>(mask.size()));
+}
+
+NeutralRecord NeutralAccumulator::finish(int minFrames, std::span<const uint16_t> mask) const {
+  if (count_ < minFrames)
+    throw CalibrationError("calibration: " + std::to_string(count_) + " neutral frames collected, at least " +
+                           std::to_string(minFrames) + " are needed");
+  const int w = g_.width, h = g_.height;
+  // Mean in Q8.8, then the 3x3 box average in Q8.8.
+  std::vector<uint32_t> meanQ8(sum_.size());
+  for (size_t i = 0; i < sum_.size(); ++i)
+    meanQ8[i] = static_cast<uint32_t>((static_cast<uint64_t>(sum_[i]) * 256 + static_cast<uint64_t>(count_) / 2) /
+                                      static_cast<uint64_t>(count_));
+  NeutralRecord r;
+  r.geometry = g_;
+  r.frames = count_;
+  r.meanQ8.resize(sum_.size());
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      uint32_t s = 0;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          s += meanQ8[static_cast<size_t>(std::clamp(y + dy, 0, h - 1) * w + std::clamp(x + dx, 0, w - 1))];
+      r.meanQ8[static_cast<size_t>(y * w + x)] = static_cast<uint16_t>((s + 4) / 9);
+    }
+  finalizeNeutral(r, mask);
+  return r;
+}
+
+void computeEri(std::span<const uint8_t> aligned, const NeutralRecord& n, std::span<const uint16_t> mask,
+                std::span<uint16_t> smoothQ4, std::span<int16_t> eriQ12) {
+  const int w = n.geometry.width, h = n.geometry.height;
+  boxAverageQ4(aligned, w, h, smoothQ4);
+  for (size_t k = 0; k < mask.size(); ++k) {
+    const uint16_t i = mask[k];
+    // Q8.4 * (2^20 / neutral) >> 12 = ratio in Q12; < 2^12 * 2^17 fits in 32 bits.
+    const uint32_t r = (static_cast<uint32_t>(smoothQ4[i]) * n.recipQ20[i] + 2048u) >> 12;
+    eriQ12[k] = static_cast<int16_t>(std::min<uint32_t>(r, kEriMax));
+  }
+}
+
+void computeEriFloat(std::span<const float> aligned, std::span<const float> neutralMean, const CanonicalGeometry& g,
+                     std::span<const uint16_t> mask, std::span<float> eri) {
+  const int w = g.width, h = g.height;
+  auto box = [&](std::span<const float> img, int x, int y) {
+    float s = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx)
+        s += img[static_cast<size_t>(std::clamp(y + dy, 0, h - 1) * w + std::clamp(x + dx, 0, w - 1))];
+    return s / 9.0f;
+  };
+  for (size_t k = 0; k < mask.size(); ++k) {
+    const int i = mask[k], x = i % w, y = i / w;
+    const float num = box(aligned, x, y);
+    const float den = std::max(box(neutralMean, x, y), static_cast<float>(kNeutralFloorQ8) / 256.0f);
+    eri[k] = std::min(num / den, static_cast<float>(kEriMax) / kEriOne);
+  }
+}
+
+}  // namespace eriface

@@ -1,0 +1,352 @@
+// .erim reading/writing (little-endian, CRC-32 at the end) and fixed-point inference.
+#include "eri/model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <istream>
+#include <iterator>
+#include <ostream>
+
+#include "util/crc32.hpp"
+
+namespace eriface {
+
+Requant Requant::of(double m) {
+  Requant r;
+  if (m == 0) return r;
+  int e = 0;
+  const double f = std::frexp(m, &e);  // m = f * 2^e, |f| in [0.5, 1)
+  int64_t q = std::llround(f * (1ll << 31));
+  if (q == (1ll << 31)) {
+    q /= 2;
+    ++e;
+  }
+  r.mult = static_cast<int32_t>(q);
+  r.shift = 31 - e;
+  return r;
+}
+
+const std::array<uint16_t, kExpTableSize>& expTable() {
+  static const std::array<uint16_t, kExpTableSize> t = [] {
+    std::array<uint16_t, kExpTableSize> a{};
+    for (int k = 0; k < kExpTableSize; ++k) a[static_cast<size_t>(k)] = static_cast<uint16_t>(std::lround(std::exp(-k / 64.0) * 32768.0));
+    return a;
+  }();
+  return t;
+}
+
+std::vector<int> EriModel::faps() const {
+  std::vector<int> out;
+  for (const auto& g : groups)
+    for (const auto& f : g.faps) out.push_back(f.fap);
+  return out;
+}
+
+size_t EriModel::totalSupportVectors() const {
+  size_t n = 0;
+  for (const auto& g : groups) n += static_cast<size_t>(g.count);
+  return n;
+}
+
+// ---- file format --------------------------------------------------------------------------
+namespace {
+
+constexpr char kMagic[4] = {'E', 'R', 'I', 'M'};
+
+struct Out {
+  std::string buf;
+  template <class T>
+  void put(T v) {
+    char b[sizeof(T)];
+    std::memcpy(b, &v, sizeof(T));  // the targets (x86_64, arm64, armhf) are little-endian
+    buf.append(b, sizeof(T));
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    put<uint32_t>(static_cast<uint32_t>(v.size()));
+    buf.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+  }
+  void str(const std::string& s) {
+    put<uint32_t>(static_cast<uint32_t>(s.size()));
+    buf.append(s);
+  }
+};
+
+struct In {
+  const std::string& buf;
+  size_t pos;
+  const std::string& source;
+  [[noreturn]] void fail(const std::string& what) const {
+    throw ModelError(source + ": " + what + " (at byte " + std::to_string(pos) +
+                     "); the model file is corrupt or truncated: retrain it or copy it again");
+  }
+  template <class T>
+  T get() {
+    if (pos + sizeof(T) > buf.size()) fail("unexpected end of file");
+    T v;
+    std::memcpy(&v, buf.data() + pos, sizeof(T));
+    pos += sizeof(T);
+    return v;
+  }
+  template <class T>
+  std::vector<T> vec(size_t expect, const char* what) {
+    const uint32_t n = get<uint32_t>();
+    if (expect != SIZE_MAX && n != expect)
+      fail(std::string(what) + ": " + std::to_string(n) + " entries, expected " + std::to_string(expect));
+    if (pos + static_cast<size_t>(n) * sizeof(T) > buf.size()) fail(std::string(what) + ": unexpected end of file");
+    std::vector<T> v(n);
+    std::memcpy(v.data(), buf.data() + pos, n * sizeof(T));
+    pos += n * sizeof(T);
+    return v;
+  }
+  std::string str() {
+    const uint32_t n = get<uint32_t>();
+    if (pos + n > buf.size()) fail("unexpected end of file in a string");
+    std::string s = buf.substr(pos, n);
+    pos += n;
+    return s;
+  }
+};
+
+}  // namespace
+
+void writeModel(std::ostream& os, const EriModel& m) {
+  Out o;
+  o.buf.append(kMagic, 4);
+  o.put<uint32_t>(EriModel::kVersion);
+  const auto& g = m.geometry;
+  o.put<int32_t>(g.width);
+  o.put<int32_t>(g.height);
+  for (float f : {g.eyeLeftX, g.eyeRightX, g.eyeY, g.maskCx, g.maskCy, g.maskRx, g.maskRy}) o.put<float>(f);
+  o.vec(m.mask);
+  const auto& b = m.basis;
+  o.put<int32_t>(b.dims);
+  o.put<int32_t>(b.count);
+  o.put<float>(b.theta);
+  o.put<float>(b.varianceKept);
+  o.vec(b.psiQ12);
+  o.vec(b.basisQ15);
+  o.vec(b.basisScale);
+  o.vec(b.sigma);
+  for (const auto& r : b.toFeature) {
+    o.put<int32_t>(r.mult);
+    o.put<int32_t>(r.shift);
+  }
+  o.vec(b.eigenvalues);
+  o.str(m.svrType);
+  o.put<uint32_t>(static_cast<uint32_t>(m.groups.size()));
+  for (const auto& gr : m.groups) {
+    o.put<float>(gr.gamma);
+    o.put<int32_t>(gr.gammaQ.mult);
+    o.put<int32_t>(gr.gammaQ.shift);
+    o.put<int32_t>(gr.count);
+    o.vec(gr.svQ12);
+    o.put<uint32_t>(static_cast<uint32_t>(gr.faps.size()));
+    for (const auto& f : gr.faps) {
+      o.put<int32_t>(f.fap);
+      o.put<int32_t>(f.supportVectors);
+      o.vec(f.coefQ);
+      o.put<float>(f.coefScale);
+      o.put<float>(f.bias);
+      o.put<double>(f.C);
+      o.put<double>(f.epsilon);
+      o.put<double>(f.nu);
+      o.put<float>(f.cvRmse);
+    }
+  }
+  o.str(m.summary);
+  o.put<uint32_t>(crc32(o.buf));
+  os.write(o.buf.data(), static_cast<std::streamsize>(o.buf.size()));
+}
+
+void writeModelFile(const std::string& path, const EriModel& m) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw ModelError(path + ": cannot open for writing");
+    writeModel(out, m);
+    out.flush();
+    if (!out) throw ModelError(path + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw ModelError(path + ": cannot replace the file");
+}
+
+EriModel readModel(std::istream& is, const std::string& source) {
+  const std::string buf{std::istreambuf_iterator<char>(is), {}};
+  if (buf.size() < 12) throw ModelError(source + ": " + std::to_string(buf.size()) + " bytes: not an eriface model (.erim)");
+  if (std::memcmp(buf.data(), kMagic, 4) != 0)
+    throw ModelError(source + ": wrong magic (expected \"ERIM\"): not an eriface model (.erim)");
+  uint32_t version = 0;
+  std::memcpy(&version, buf.data() + 4, 4);
+  if (version != EriModel::kVersion)
+    throw ModelError(source + ": model format version " + std::to_string(version) + ", this eriface reads version " +
+                     std::to_string(EriModel::kVersion) + ": retrain the model with this eriface");
+  uint32_t stored = 0;
+  std::memcpy(&stored, buf.data() + buf.size() - 4, 4);
+  const uint32_t actual = crc32(std::string_view(buf.data(), buf.size() - 4));
+  if (stored != actual)
+    throw ModelError(source + ": CRC mismatch (stored " + std::to_string(stored) + ", computed " +
+                     std::to_string(actual) + "): the file is corrupt or truncated");
+  const std::string body = buf.substr(0, buf.size() - 4);
+  In in{body, 8, source};
+  EriModel m;
+  auto& g = m.geometry;
+  g.width = in.get<int32_t>();
+  g.height = in.get<int32_t>();
+  if (g.width < 8 || g.height < 8 || g.width > 512 || g.height > 512) in.fail("canonical size out of range");
+  for (float* f : {&g.eyeLeftX, &g.eyeRightX, &g.eyeY, &g.maskCx, &g.maskCy, &g.maskRx, &g.maskRy}) *f = in.get<float>();
+  m.mask = in.vec<uint16_t>(SIZE_MAX, "mask");
+  for (uint16_t i : m.mask)
+    if (i >= g.width * g.height) in.fail("mask index outside the canonical image");
+  auto& b = m.basis;
+  b.dims = in.get<int32_t>();
+  b.count = in.get<int32_t>();
+  if (b.dims != static_cast<int>(m.mask.size())) in.fail("basis dimension differs from the mask size");
+  if (b.count < 1 || b.count > 1024) in.fail("eigen-ERI count out of range");
+  b.theta = in.get<float>();
+  b.varianceKept = in.get<float>();
+  const size_t P = static_cast<size_t>(b.dims), J = static_cast<size_t>(b.count);
+  b.psiQ12 = in.vec<int16_t>(P, "psi");
+  b.basisQ15 = in.vec<int16_t>(P * J, "basis");
+  b.basisScale = in.vec<float>(J, "basis scales");
+  b.sigma = in.vec<float>(J, "feature scales");
+  b.toFeature.resize(J);
+  for (auto& r : b.toFeature) {
+    r.mult = in.get<int32_t>();
+    r.shift = in.get<int32_t>();
+  }
+  b.eigenvalues = in.vec<float>(SIZE_MAX, "eigenvalues");
+  m.svrType = in.str();
+  const uint32_t ng = in.get<uint32_t>();
+  if (ng > 68) in.fail("too many SVR groups");
+  for (uint32_t k = 0; k < ng; ++k) {
+    SvrGroup gr;
+    gr.gamma = in.get<float>();
+    gr.gammaQ.mult = in.get<int32_t>();
+    gr.gammaQ.shift = in.get<int32_t>();
+    gr.count = in.get<int32_t>();
+    if (gr.count < 0 || gr.count > 1000000) in.fail("support vector count out of range");
+    gr.svQ12 = in.vec<int16_t>(static_cast<size_t>(gr.count) * J, "support vectors");
+    const uint32_t nf = in.get<uint32_t>();
+    if (nf > 68) in.fail("too many FAPs in a group");
+    for (uint32_t i = 0; i < nf; ++i) {
+      SvrFap f;
+      f.fap = in.get<int32_t>();
+      if (f.fap < 1 || f.fap > 68) in.fail("FAP number " + std::to_string(f.fap) + " outside 1-68");
+      f.supportVectors = in.get<int32_t>();
+      f.coefQ = in.vec<int32_t>(static_cast<size_t>(gr.count), "coefficients");
+      f.coefScale = in.get<float>();
+      f.bias = in.get<float>();
+      f.C = in.get<double>();
+      f.epsilon = in.get<double>();
+      f.nu = in.get<double>();
+      f.cvRmse = in.get<float>();
+      gr.faps.push_back(std::move(f));
+    }
+    m.groups.push_back(std::move(gr));
+  }
+  m.summary = in.str();
+  if (in.pos != body.size()) in.fail("trailing bytes after the model");
+  return m;
+}
+
+EriModel readModelFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ModelError(path + ": cannot open the model file");
+  return readModel(in, path);
+}
+
+// ---- inference ----------------------------------------------------------------------------
+EriEngine::EriEngine(const EriModel& m) : m_(m), features_(static_cast<size_t>(m.basis.count)) {
+  int maxCount = 0;
+  for (const auto& g : m.groups) maxCount = std::max(maxCount, g.count);
+  kernel_.resize(static_cast<size_t>(maxCount));
+}
+
+void EriEngine::project(std::span<const int16_t> eri, std::span<int16_t> z) const {
+  const auto& b = m_.basis;
+  const size_t P = static_cast<size_t>(b.dims);
+  for (int j = 0; j < b.count; ++j) {
+    const int16_t* row = b.basisQ15.data() + static_cast<size_t>(j) * P;
+    int64_t acc = 0;
+    for (size_t i = 0; i < P; ++i) acc += static_cast<int32_t>(eri[i] - b.psiQ12[i]) * static_cast<int32_t>(row[i]);
+    // Rounded arithmetic shift: acc may be negative (>> of a negative value is arithmetic
+    // in C++20).
+    const int64_t shifted = (acc + (int64_t{1} << 15)) >> 16;
+    const int64_t v = b.toFeature[static_cast<size_t>(j)].apply(shifted);
+    z[static_cast<size_t>(j)] = static_cast<int16_t>(std::clamp<int64_t>(v, -32767, 32767));
+  }
+}
+
+void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
+  const auto& exp = expTable();
+  const size_t J = static_cast<size_t>(m_.basis.count);
+  size_t out = 0;
+  for (const SvrGroup& g : m_.groups) {
+    // Kernel values shared by every FAP of the group.
+    for (int s = 0; s < g.count; ++s) {
+      const int16_t* sv = g.svQ12.data() + static_cast<size_t>(s) * J;
+      int64_t d2 = 0;  // Q24
+      for (size_t j = 0; j < J; ++j) {
+        const int32_t d = static_cast<int32_t>(z[j]) - sv[j];
+        d2 += static_cast<int64_t>(d) * d;
+      }
+      const int64_t t = g.gammaQ.apply(d2 >> 8);  // gamma * d^2 in Q16
+      int32_t k = 0;
+      if (t < (int64_t{16} << 16)) {
+        const auto idx = static_cast<size_t>(t >> 10);
+        const int32_t frac = static_cast<int32_t>(t & 1023);
+        const int32_t a = exp[idx], c = exp[idx + 1];
+        k = a + (((c - a) * frac) >> 10);  // c - a <= 0: arithmetic shift floors toward -inf
+      }
+      kernel_[static_cast<size_t>(s)] = k;
+    }
+    for (const SvrFap& f : g.faps) {
+      int64_t acc = 0;
+      for (int s = 0; s < g.count; ++s) acc += static_cast<int64_t>(f.coefQ[static_cast<size_t>(s)]) * kernel_[static_cast<size_t>(s)];
+      faps[out++] = static_cast<float>(static_cast<double>(acc) * f.coefScale / 32768.0) + f.bias;
+    }
+  }
+}
+
+void EriEngine::estimate(std::span<const int16_t> eriQ12, std::span<float> faps) {
+  project(eriQ12, features_);
+  predict(features_, faps);
+}
+
+void projectFloat(const EriModel& m, std::span<const float> eri, std::span<float> z) {
+  const auto& b = m.basis;
+  const size_t P = static_cast<size_t>(b.dims);
+  for (int j = 0; j < b.count; ++j) {
+    double acc = 0;
+    for (size_t i = 0; i < P; ++i)
+      acc += (eri[i] - b.psiQ12[i] / 4096.0) * (b.basisQ15[static_cast<size_t>(j) * P + i] * static_cast<double>(b.basisScale[static_cast<size_t>(j)]));
+    z[static_cast<size_t>(j)] = static_cast<float>(acc / b.sigma[static_cast<size_t>(j)]);
+  }
+}
+
+void predictFloat(const EriModel& m, std::span<const float> z, std::span<float> faps) {
+  const size_t J = static_cast<size_t>(m.basis.count);
+  size_t out = 0;
+  std::vector<double> k;
+  for (const SvrGroup& g : m.groups) {
+    k.assign(static_cast<size_t>(g.count), 0.0);
+    for (int s = 0; s < g.count; ++s) {
+      double d2 = 0;
+      for (size_t j = 0; j < J; ++j) {
+        const double d = z[j] - g.svQ12[static_cast<size_t>(s) * J + j] / 4096.0;
+        d2 += d * d;
+      }
+      k[static_cast<size_t>(s)] = std::exp(-g.gamma * d2);
+    }
+    for (const SvrFap& f : g.faps) {
+      double acc = 0;
+      for (int s = 0; s < g.count; ++s) acc += f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale) * k[static_cast<size_t>(s)];
+      faps[out++] = static_cast<float>(acc + f.bias);
+    }
+  }
+}
+
+}  // namespace eriface

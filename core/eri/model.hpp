@@ -1,0 +1,113 @@
+// The .erim model: canonical geometry and mask, the eigen-ERI basis (psi and J vectors,
+// int16 with scales), and one RBF SVR per FAP in fixed point, grouped so that FAPs with
+// the same gamma share their kernel evaluations. Versioned and CRC-checked.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <iosfwd>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "eri/canonical.hpp"
+
+namespace eriface {
+
+class ModelError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// A real multiplier m as mult * 2^-shift, mult in [2^30, 2^31) (one rounding mode:
+// round half away from zero, everywhere).
+struct Requant {
+  int32_t mult = 0;
+  int32_t shift = 0;
+  static Requant of(double m);
+  int64_t apply(int64_t x) const {
+    if (shift <= 0) return x * mult;
+    const int64_t p = x * mult;
+    const int64_t half = int64_t{1} << (shift - 1);
+    return p >= 0 ? (p + half) >> shift : -((-p + half) >> shift);
+  }
+};
+
+struct EigenBasis {
+  int dims = 0;                   // P: masked pixels
+  int count = 0;                  // J
+  std::vector<int16_t> psiQ12;    // mean ERI (eq. 4), Q3.12
+  std::vector<int16_t> basisQ15;  // J x P, row j scaled by basisScale[j]
+  std::vector<float> basisScale;  // real = q * scale
+  std::vector<float> sigma;       // feature j is divided by sigma[j] (sqrt eigenvalue)
+  std::vector<Requant> toFeature; // (acc >> 16) -> feature Q12
+  std::vector<float> eigenvalues; // all kept for the report: first J used
+  float theta = 0.96f, varianceKept = 0;
+};
+
+constexpr int kExpTableSize = 1025;  // exp(-t) for t in [0, 16], step 1/64
+struct SvrFap {
+  int fap = 0;
+  int supportVectors = 0;          // non-zero coefficients
+  std::vector<int32_t> coefQ;      // per group support vector; real = q * coefScale
+  float coefScale = 0;
+  float bias = 0;
+  double C = 0, epsilon = 0, nu = 0;  // training hyper-parameters (report)
+  float cvRmse = 0;                // cross-validated RMSE (FAPU)
+};
+struct SvrGroup {
+  float gamma = 0;
+  Requant gammaQ;                  // (d2_q24 >> 8) -> t in Q16
+  int count = 0;                   // support vectors in the group (union over its FAPs)
+  std::vector<int16_t> svQ12;      // count x J
+  std::vector<SvrFap> faps;
+};
+
+struct EriModel {
+  static constexpr uint32_t kVersion = 1;
+  CanonicalGeometry geometry;
+  std::vector<uint16_t> mask;
+  EigenBasis basis;
+  std::vector<SvrGroup> groups;
+  std::string svrType = "epsilon";  // or "nu"
+  std::string summary;              // JSON: training data summary
+
+  std::vector<int> faps() const;
+  size_t totalSupportVectors() const;
+};
+
+// Reading validates magic, version, sizes and CRC; errors name `source`.
+EriModel readModel(std::istream& in, const std::string& source);
+EriModel readModelFile(const std::string& path);
+void writeModel(std::ostream& out, const EriModel& m);
+void writeModelFile(const std::string& path, const EriModel& m);
+
+// The exponential table of the RBF kernel: T[k] = round(exp(-k/64) * 32768). Linear
+// interpolation between entries: absolute error <= 3.1e-5 (h^2/8) plus 1.5e-5 rounding.
+const std::array<uint16_t, kExpTableSize>& expTable();
+
+// Fixed-point inference state: every buffer sized at construction from the model;
+// estimate() allocates nothing.
+class EriEngine {
+ public:
+  explicit EriEngine(const EriModel& m);
+  // Eigen-ERI features (Q12) of an ERI vector (Q12), eq. 5-7.
+  void project(std::span<const int16_t> eriQ12, std::span<int16_t> featuresQ12) const;
+  // One value per model FAP (FAPU), eq. 12.
+  void predict(std::span<const int16_t> featuresQ12, std::span<float> faps);
+  const EriModel& model() const { return m_; }
+  std::span<const int16_t> lastFeatures() const { return features_; }
+  void estimate(std::span<const int16_t> eriQ12, std::span<float> faps);
+
+ private:
+  const EriModel& m_;
+  std::vector<int16_t> features_;
+  std::vector<int32_t> kernel_;  // per support vector of the largest group, Q15
+};
+
+// Float references of the projection and the SVR, computed from the same model.
+void projectFloat(const EriModel& m, std::span<const float> eri, std::span<float> features);
+void predictFloat(const EriModel& m, std::span<const float> features, std::span<float> faps);
+
+}  // namespace eriface
