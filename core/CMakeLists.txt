@@ -13,3 +13,6 @@ add_library(eriface_core STATIC
   eri/model.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+if(NOT ERIFACE_CORE_ONLY)
+  add_subdirectory(train)
+endif()

@@ -1,7 +1,9 @@
 // The eriface subcommands.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
 namespace eriface {
 
@@ -29,5 +31,22 @@ struct RunOptions {
   int frames = 0;
 };
 int runRun(const RunOptions& o);
+
+struct TrainOptions {
+  std::vector<std::string> dataDirs;
+  std::string out;
+  std::string reportDir;
+  std::string svr = "epsilon";
+  float theta = 0.96f;
+};
+int runTrain(const TrainOptions& o);
+
+struct EvalOptions {
+  std::string model;
+  std::vector<std::string> dataDirs;
+  bool json = false;
+};
+int runEval(const EvalOptions& o);
+int runModelInfo(const std::string& path);
 
 }  // namespace eriface

@@ -6,6 +6,7 @@
 
 #include "cli_error.hpp"
 #include "commands.hpp"
+#include "eri/model.hpp"
 #include "fap/fap_file.hpp"
 #include "render/egl_headless.hpp"
 
@@ -38,6 +39,26 @@ int main(int argc, char** argv) {
   run->add_option("--frames", rn.frames, "stop after N frames (0 = until the source ends)")
       ->check(CLI::NonNegativeNumber);
 
+  TrainOptions to;
+  auto* train = app.add_subcommand("train", "Train an ERI -> FAP model from labelled sequences");
+  train->add_option("--data", to.dataDirs, "a sequence folder (video.avi, labels.fap, meta.json); repeatable")->required();
+  train->add_option("--out", to.out, "the model file to write (.erim)")->required();
+  train->add_option("--report", to.reportDir, "write an HTML report with plots to this folder");
+  train->add_option("--svr", to.svr, "epsilon or nu (the paper's two SVR types)");
+  train->add_option("--theta", to.theta, "variance the eigen-ERIs keep (eq. 7)")->check(CLI::Range(0.5, 0.9999));
+
+  EvalOptions eo;
+  auto* eval = app.add_subcommand("eval", "Per-FAP RMSE, MAE and Pearson r of a model on labelled sequences");
+  eval->add_option("--model", eo.model, "model file (.erim)")->required();
+  eval->add_option("--data", eo.dataDirs, "a sequence folder; repeatable")->required();
+  eval->add_flag("--json", eo.json, "print JSON");
+
+  std::string modelPath;
+  auto* model = app.add_subcommand("model", "Inspect a model");
+  auto* info = model->add_subcommand("info", "Print what a model holds");
+  info->add_option("model", modelPath, "model file (.erim)")->required();
+  model->require_subcommand(1);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -48,7 +69,13 @@ int main(int argc, char** argv) {
     if (*render) return runRender(ro);
     if (*synth) return runSynth(so);
     if (*run) return runRun(rn);
+    if (*train) return runTrain(to);
+    if (*eval) return runEval(eo);
+    if (*info) return runModelInfo(modelPath);
   } catch (const FapFormatError& e) {
+    std::fprintf(stderr, "eriface: %s\n", e.what());
+    return 2;
+  } catch (const ModelError& e) {
     std::fprintf(stderr, "eriface: %s\n", e.what());
     return 2;
   } catch (const UsageError& e) {

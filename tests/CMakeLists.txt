@@ -11,7 +11,8 @@ add_executable(core_tests
   unit/test_fap_file.cpp
   unit/test_expressions.cpp
   unit/test_face_def.cpp
-  unit/test_avatar.cpp)
+  unit/test_avatar.cpp
+  unit/test_eri_engine.cpp)
 target_link_libraries(core_tests PRIVATE eriface_core eriface_test_support GTest::gtest_main)
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 

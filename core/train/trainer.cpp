@@ -1,0 +1,295 @@
+// PCA (Eigen) and SVR (libsvm) training, and quantisation of the result.
+#include "train/trainer.hpp"
+
+#include <libsvm/svm.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
+#include <stdexcept>
+
+namespace eriface {
+namespace {
+
+void quietPrint(const char*) {}
+
+// A libsvm problem over rows of a feature matrix.
+struct SvmData {
+  std::vector<std::vector<svm_node>> nodes;
+  std::vector<double> y;
+  std::vector<svm_node*> x;
+  svm_problem prob() {
+    x.resize(nodes.size());
+    for (size_t i = 0; i < nodes.size(); ++i) x[i] = nodes[i].data();
+    svm_problem p;
+    p.l = static_cast<int>(nodes.size());
+    p.y = y.data();
+    p.x = x.data();
+    return p;
+  }
+};
+
+std::vector<svm_node> toNodes(const float* z, int J) {
+  std::vector<svm_node> n(static_cast<size_t>(J) + 1);
+  for (int j = 0; j < J; ++j) n[static_cast<size_t>(j)] = {j + 1, z[j]};
+  n[static_cast<size_t>(J)] = {-1, 0};
+  return n;
+}
+
+svm_parameter baseParam(const std::string& type, double C, double gamma, double eps, double nu) {
+  svm_parameter p{};
+  p.svm_type = type == "nu" ? NU_SVR : EPSILON_SVR;
+  p.kernel_type = RBF;
+  p.gamma = gamma;
+  p.C = C;
+  p.p = eps;
+  p.nu = nu;
+  p.cache_size = 200;
+  p.eps = 1e-3;
+  p.shrinking = 1;
+  return p;
+}
+
+// Indices spread evenly over [0, n): deterministic subsampling.
+std::vector<int> spread(int n, int k) {
+  std::vector<int> out;
+  if (k >= n) {
+    out.resize(static_cast<size_t>(n));
+    std::iota(out.begin(), out.end(), 0);
+    return out;
+  }
+  for (int i = 0; i < k; ++i) out.push_back(static_cast<int>((static_cast<long>(i) * n) / k));
+  return out;
+}
+
+}  // namespace
+
+EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
+                    const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report) {
+  svm_set_print_string_function(quietPrint);
+  const int M = static_cast<int>(samples.size());
+  const int P = static_cast<int>(mask.size());
+  if (M < 50) throw std::invalid_argument("train: " + std::to_string(M) + " samples is too few (need at least 50)");
+  auto say = [&](const std::string& s) {
+    if (cfg.progress) cfg.progress(s);
+  };
+
+  // ---- PCA, eq. 4-7 ----------------------------------------------------------------------
+  const std::vector<int> pcaIdx = spread(M, cfg.pcaSamples);
+  const int Mp = static_cast<int>(pcaIdx.size());
+  Eigen::VectorXd psi = Eigen::VectorXd::Zero(P);
+  for (const auto& s : samples)
+    for (int i = 0; i < P; ++i) psi[i] += s.eri[static_cast<size_t>(i)];
+  psi /= M;
+  Eigen::MatrixXd A(P, Mp);
+  for (int k = 0; k < Mp; ++k)
+    for (int i = 0; i < P; ++i) A(i, k) = samples[static_cast<size_t>(pcaIdx[static_cast<size_t>(k)])].eri[static_cast<size_t>(i)] - psi[i];
+  say("PCA: " + std::to_string(Mp) + " ERIs of " + std::to_string(P) + " pixels (M x M trick)");
+  // Eigenvectors of A^T A (M x M) map to those of A A^T through A.
+  Eigen::MatrixXd L = A.transpose() * A / Mp;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(L);
+  const Eigen::VectorXd ev = es.eigenvalues().reverse();
+  const Eigen::MatrixXd V = es.eigenvectors().rowwise().reverse();
+  const double total = std::max(ev.sum(), 1e-12);
+  report.eigenvalues.assign(ev.data(), ev.data() + ev.size());
+  int J = 0;
+  double cum = 0;
+  while (J < static_cast<int>(ev.size()) && J < cfg.maxJ) {
+    cum += std::max(0.0, ev[J]);
+    ++J;
+    if (cum / total > cfg.theta) break;
+  }
+  report.J = J;
+  report.varianceKept = cum / total;
+  say("PCA: J = " + std::to_string(J) + " eigen-ERIs keep " + std::to_string(100 * cum / total) + " % of the variance");
+  Eigen::MatrixXd U(P, J);
+  for (int j = 0; j < J; ++j) {
+    Eigen::VectorXd u = A * V.col(j);
+    U.col(j) = u / std::max(u.norm(), 1e-12);
+  }
+
+  EriModel m;
+  m.geometry = g;
+  m.mask = mask;
+  auto& b = m.basis;
+  b.dims = P;
+  b.count = J;
+  b.theta = cfg.theta;
+  b.varianceKept = static_cast<float>(cum / total);
+  b.eigenvalues.assign(report.eigenvalues.begin(), report.eigenvalues.end());
+  b.psiQ12.resize(static_cast<size_t>(P));
+  for (int i = 0; i < P; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi[i], 0.0, 7.99) * 4096));
+  b.basisQ15.resize(static_cast<size_t>(P) * J);
+  b.basisScale.resize(static_cast<size_t>(J));
+  b.sigma.resize(static_cast<size_t>(J));
+  b.toFeature.resize(static_cast<size_t>(J));
+  for (int j = 0; j < J; ++j) {
+    const double mx = std::max(U.col(j).cwiseAbs().maxCoeff(), 1e-12);
+    const double scale = mx / 32767.0;
+    b.basisScale[static_cast<size_t>(j)] = static_cast<float>(scale);
+    for (int i = 0; i < P; ++i)
+      b.basisQ15[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(U(i, j) / scale));
+    b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(ev[j], 1e-12)));
+    // acc = sum(d_q12 * B_q15) = 4096 / scale * y; feature_q12 = 4096 y / sigma
+    //     = acc * scale / sigma; with acc pre-shifted by 16: * 65536 * scale / sigma.
+    b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale / b.sigma[static_cast<size_t>(j)]);
+  }
+  for (int j = 0; j < std::min(J, 8); ++j) report.eigenEris.emplace_back(U.col(j).data(), U.col(j).data() + P);
+
+  // ---- features of every sample, as the fixed-point device will see them -----------------
+  // Features are computed from the quantised basis so that the SVR is trained on what the
+  // device computes.
+  std::vector<float> Z(static_cast<size_t>(M) * J);
+  std::vector<float> eriTmp(static_cast<size_t>(P));
+  for (int k = 0; k < M; ++k) {
+    projectFloat(m, samples[static_cast<size_t>(k)].eri, std::span<float>(&Z[static_cast<size_t>(k) * J], static_cast<size_t>(J)));
+    for (int j = 0; j < J; ++j) Z[static_cast<size_t>(k) * J + j] = std::clamp(Z[static_cast<size_t>(k) * J + j], -7.99f, 7.99f);
+  }
+
+  // ---- one SVR per FAP, eq. 9-12 -----------------------------------------------------------
+  const std::vector<int> svrIdx = spread(M, cfg.svrSamples);
+  const std::vector<int> gridIdx = spread(M, cfg.gridSamples);
+  const std::vector<double> gammas = {0.25 / J, 0.5 / J, 1.0 / J};
+  struct Trained {
+    svm_model* model;
+    SvmData data;
+    FapReport rep;
+  };
+  std::vector<Trained> trained(cfg.faps.size());
+  for (size_t f = 0; f < cfg.faps.size(); ++f) {
+    const int fap = cfg.faps[f];
+    double mean = 0, var = 0;
+    for (const auto& s : samples) mean += s.target[f];
+    mean /= M;
+    for (const auto& s : samples) var += (s.target[f] - mean) * (s.target[f] - mean);
+    const double sd = std::max(std::sqrt(var / M), 1.0);
+    // Grid: C relative to the target's spread, gamma relative to J, epsilon (or nu).
+    const std::vector<double> Cs = {sd * 1.0, sd * 4.0, sd * 16.0};
+    const std::vector<double> eps = cfg.svr == "nu" ? std::vector<double>{0.0} : std::vector<double>{0.05 * sd, 0.2 * sd};
+    const std::vector<double> nus = cfg.svr == "nu" ? std::vector<double>{0.3, 0.6} : std::vector<double>{0.5};
+    double best = 1e300;
+    FapReport rep;
+    rep.fap = fap;
+    for (double C : Cs)
+      for (double gm : gammas)
+        for (double e : eps)
+          for (double nu : nus) {
+            // k-fold over the grid subsample; folds by sequence so identities stay apart.
+            double se = 0;
+            int n = 0;
+            std::vector<float> tr, pr;
+            for (int fold = 0; fold < cfg.folds; ++fold) {
+              SvmData train;
+              std::vector<int> test;
+              for (int k : gridIdx) {
+                if (samples[static_cast<size_t>(k)].sequence % cfg.folds == fold) {
+                  test.push_back(k);
+                  continue;
+                }
+                train.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J], J));
+                train.y.push_back(samples[static_cast<size_t>(k)].target[f]);
+              }
+              if (train.nodes.empty() || test.empty()) continue;
+              svm_problem prob = train.prob();
+              svm_parameter par = baseParam(cfg.svr, C, gm, e, nu);
+              svm_model* sm = svm_train(&prob, &par);
+              for (int k : test) {
+                auto nodes = toNodes(&Z[static_cast<size_t>(k) * J], J);
+                const double p = svm_predict(sm, nodes.data());
+                const double d = p - samples[static_cast<size_t>(k)].target[f];
+                se += d * d;
+                ++n;
+                tr.push_back(samples[static_cast<size_t>(k)].target[f]);
+                pr.push_back(static_cast<float>(p));
+              }
+              svm_free_and_destroy_model(&sm);
+            }
+            const double rmse = n ? std::sqrt(se / n) : 1e300;
+            if (rmse < best) {
+              best = rmse;
+              rep.C = C;
+              rep.gamma = gm;
+              rep.epsilon = e;
+              rep.nu = nu;
+              rep.cvRmse = rmse;
+              rep.cvTrue = tr;
+              rep.cvPred = pr;
+            }
+          }
+    // Final model on the larger subsample.
+    Trained& t = trained[f];
+    for (int k : svrIdx) {
+      t.data.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J], J));
+      t.data.y.push_back(samples[static_cast<size_t>(k)].target[f]);
+    }
+    svm_problem prob = t.data.prob();
+    svm_parameter par = baseParam(cfg.svr, rep.C, rep.gamma, rep.epsilon, rep.nu);
+    t.model = svm_train(&prob, &par);
+    t.rep = rep;
+    say("SVR FAP " + std::to_string(fap) + ": C " + std::to_string(rep.C) + ", gamma " + std::to_string(rep.gamma) +
+        ", CV RMSE " + std::to_string(rep.cvRmse) + " FAPU, " + std::to_string(svm_get_nr_sv(t.model)) +
+        " support vectors");
+    report.faps.push_back(rep);
+  }
+
+  // ---- quantise: group FAPs by gamma, union of support vectors per group ------------------
+  std::map<double, std::vector<size_t>> byGamma;
+  for (size_t f = 0; f < trained.size(); ++f) byGamma[trained[f].rep.gamma].push_back(f);
+  for (auto& [gamma, members] : byGamma) {
+    SvrGroup gr;
+    gr.gamma = static_cast<float>(gamma);
+    // d2 in Q24 pre-shifted by 8 -> Q16: t_q16 = (d2 >> 8) * gamma.
+    gr.gammaQ = Requant::of(gamma);
+    // Union of support vectors, identified by their training index.
+    std::map<int, int> slot;
+    for (size_t f : members) {
+      const svm_model* sm = trained[f].model;
+      std::vector<int> idx(static_cast<size_t>(svm_get_nr_sv(sm)));
+      svm_get_sv_indices(const_cast<svm_model*>(sm), idx.data());
+      for (int i : idx) slot.emplace(i - 1, 0);
+    }
+    int n = 0;
+    for (auto& [i, s] : slot) s = n++;
+    gr.count = n;
+    gr.svQ12.resize(static_cast<size_t>(n) * J);
+    for (auto& [i, s] : slot) {
+      const int k = svrIdx[static_cast<size_t>(i)];
+      for (int j = 0; j < J; ++j)
+        gr.svQ12[static_cast<size_t>(s) * J + j] = static_cast<int16_t>(std::lround(Z[static_cast<size_t>(k) * J + j] * 4096));
+    }
+    for (size_t f : members) {
+      const svm_model* sm = trained[f].model;
+      const int nsv = svm_get_nr_sv(sm);
+      std::vector<int> idx(static_cast<size_t>(nsv));
+      svm_get_sv_indices(const_cast<svm_model*>(sm), idx.data());
+      SvrFap sf;
+      sf.fap = trained[f].rep.fap;
+      sf.supportVectors = nsv;
+      std::vector<double> coef(static_cast<size_t>(n), 0.0);
+      double mx = 1e-12;
+      for (int s = 0; s < nsv; ++s) {
+        const double c = sm->sv_coef[0][s];
+        coef[static_cast<size_t>(slot[idx[static_cast<size_t>(s)] - 1])] = c;
+        mx = std::max(mx, std::fabs(c));
+      }
+      sf.coefScale = static_cast<float>(mx / (1 << 23));
+      sf.coefQ.resize(static_cast<size_t>(n));
+      for (int s = 0; s < n; ++s) sf.coefQ[static_cast<size_t>(s)] = static_cast<int32_t>(std::lround(coef[static_cast<size_t>(s)] / sf.coefScale));
+      sf.bias = static_cast<float>(-sm->rho[0]);
+      sf.C = trained[f].rep.C;
+      sf.epsilon = trained[f].rep.epsilon;
+      sf.nu = trained[f].rep.nu;
+      sf.cvRmse = static_cast<float>(trained[f].rep.cvRmse);
+      gr.faps.push_back(std::move(sf));
+    }
+    m.groups.push_back(std::move(gr));
+  }
+  for (auto& t : trained) svm_free_and_destroy_model(&t.model);
+  m.svrType = cfg.svr;
+  return m;
+}
+
+}  // namespace eriface

@@ -1,0 +1,50 @@
+// Offline training (float): PCA of the ERIs with the M x M trick (Eigen), J by the variance
+// threshold, and one libsvm epsilon- or nu-SVR per FAP with a cross-validated grid search,
+// then quantisation into an EriModel. Never linked into the device's per-frame path.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "eri/model.hpp"
+
+namespace eriface {
+
+struct TrainSample {
+  std::vector<float> eri;     // masked ERI (ratio, 1 = neutral)
+  std::vector<float> target;  // one value per trained FAP (FAPU)
+  int sequence = 0;           // which sequence it came from (folds keep sequences apart)
+};
+
+struct TrainConfig {
+  std::vector<int> faps;
+  float theta = 0.96f;        // variance kept by the eigen-ERIs (eq. 7)
+  int maxJ = 40;
+  std::string svr = "epsilon";  // or "nu"
+  int folds = 3;
+  int pcaSamples = 2000;      // the basis is computed from at most this many ERIs
+  int svrSamples = 2400;      // each SVR is trained on at most this many samples
+  int gridSamples = 900;      // the grid search uses at most this many
+  std::function<void(const std::string&)> progress;
+};
+
+struct FapReport {
+  int fap = 0;
+  double C = 0, gamma = 0, epsilon = 0, nu = 0;
+  double cvRmse = 0;
+  std::vector<float> cvTrue, cvPred;  // cross-validated predictions (for the plot)
+};
+
+struct TrainReport {
+  std::vector<double> eigenvalues;       // all, descending
+  int J = 0;
+  double varianceKept = 0;
+  std::vector<std::vector<float>> eigenEris;  // the first few basis vectors (masked)
+  std::vector<FapReport> faps;
+};
+
+EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
+                    const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report);
+
+}  // namespace eriface

@@ -1,0 +1,30 @@
+// Labelled sequences (the `eriface synth` layout: video.avi, labels.fap, meta.json) turned
+// into aligned canonical faces and ERIs against each sequence's neutral opening.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "eri/eri.hpp"
+#include "fap/fap_frame.hpp"
+
+namespace eriface {
+
+struct LoadedSequence {
+  std::string dir;
+  std::vector<std::vector<int16_t>> eriQ12;  // per frame, masked
+  FapSequence labels;
+  NeutralRecord neutral;
+  double neutralResidual = 0;  // mean |ERI - 1| inside the mask over the neutral frames
+};
+
+// Aligns with the eye centres in meta.json (the oracle until face detection exists) and
+// takes the first `neutralFrames` frames as the neutral face. Throws UsageError naming the
+// file when something is missing or the frame counts disagree.
+LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
+                            int neutralFrames = 24);
+
+// The FAPs the engine estimates by default.
+const std::vector<int>& defaultEngineFaps();
+
+}  // namespace eriface

@@ -1,0 +1,94 @@
+// `eriface eval`: per-FAP RMSE (FAPU), MAE and Pearson r of a model on labelled sequences.
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "cli_error.hpp"
+#include "commands.hpp"
+#include "dataset.hpp"
+#include "eri/model.hpp"
+#include "fap/fap_table.hpp"
+
+namespace eriface {
+
+int runEval(const EvalOptions& o) {
+  if (o.dataDirs.empty()) throw UsageError("eval: at least one --data DIR is needed");
+  EriModel m = readModelFile(o.model);
+  EriEngine engine(m);
+  const std::vector<int> faps = m.faps();
+  struct Acc {
+    double se = 0, ae = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    long n = 0;
+  };
+  std::vector<Acc> acc(faps.size());
+  std::vector<float> est(faps.size());
+  long frames = 0;
+  for (const auto& dir : o.dataDirs) {
+    LoadedSequence s = loadSequence(dir, m.geometry, m.mask);
+    for (size_t i = 0; i < s.eriQ12.size(); ++i) {
+      engine.estimate(s.eriQ12[i], est);
+      for (size_t f = 0; f < faps.size(); ++f) {
+        const double y = s.labels.frames[i].get(faps[f]), p = est[f];
+        Acc& a = acc[f];
+        a.se += (p - y) * (p - y);
+        a.ae += std::fabs(p - y);
+        a.sx += y;
+        a.sy += p;
+        a.sxx += y * y;
+        a.syy += p * p;
+        a.sxy += y * p;
+        ++a.n;
+      }
+      ++frames;
+    }
+  }
+  nlohmann::json out;
+  out["frames"] = frames;
+  nlohmann::json fj = nlohmann::json::object();
+  double rSum = 0;
+  for (size_t f = 0; f < faps.size(); ++f) {
+    const Acc& a = acc[f];
+    const double n = static_cast<double>(a.n);
+    const double cov = a.sxy / n - a.sx / n * a.sy / n;
+    const double vx = a.sxx / n - (a.sx / n) * (a.sx / n), vy = a.syy / n - (a.sy / n) * (a.sy / n);
+    const double r = (vx > 0 && vy > 0) ? cov / std::sqrt(vx * vy) : 0.0;
+    rSum += r;
+    fj[std::to_string(faps[f])] = {{"rmse", std::sqrt(a.se / n)}, {"mae", a.ae / n}, {"r", r}};
+  }
+  out["faps"] = fj;
+  out["mean_r"] = faps.empty() ? 0.0 : rSum / static_cast<double>(faps.size());
+  if (o.json) {
+    std::printf("%s\n", out.dump(1).c_str());
+  } else {
+    std::printf("%-24s %8s %8s %6s\n", "FAP", "RMSE", "MAE", "r");
+    for (int fap : faps) {
+      const auto& e = fj[std::to_string(fap)];
+      std::printf("%2d %-21s %8.1f %8.1f %6.3f\n", fap, std::string(fapInfo(fap).name).c_str(), e["rmse"].get<double>(),
+                  e["mae"].get<double>(), e["r"].get<double>());
+    }
+    std::printf("frames %ld, mean r %.3f\n", frames, out["mean_r"].get<double>());
+  }
+  return 0;
+}
+
+int runModelInfo(const std::string& path) {
+  EriModel m = readModelFile(path);
+  std::printf("model %s (format version %u)\n", path.c_str(), EriModel::kVersion);
+  std::printf("canonical face %dx%d, eyes at (%.0f, %.0f) and (%.0f, %.0f), %zu masked pixels\n", m.geometry.width,
+              m.geometry.height, m.geometry.eyeRightX, m.geometry.eyeY, m.geometry.eyeLeftX, m.geometry.eyeY,
+              m.mask.size());
+  std::printf("eigen-ERIs: J = %d, variance kept %.1f %% (threshold %.1f %%)\n", m.basis.count,
+              100 * m.basis.varianceKept, 100 * m.basis.theta);
+  std::printf("SVR (%s, RBF): %zu groups, %zu support vectors in all\n", m.svrType.c_str(), m.groups.size(),
+              m.totalSupportVectors());
+  for (const auto& g : m.groups) {
+    std::printf("  gamma %.5f, %d shared support vectors:\n", g.gamma, g.count);
+    for (const auto& f : g.faps)
+      std::printf("    FAP %2d %-22s %5d support vectors, CV RMSE %.1f FAPU\n", f.fap,
+                  std::string(fapInfo(f.fap).name).c_str(), f.supportVectors, f.cvRmse);
+  }
+  std::printf("training data: %s\n", m.summary.c_str());
+  return 0;
+}
+
+}  // namespace eriface

@@ -1,0 +1,159 @@
+// `eriface train`: labelled sequences -> .erim model (float training, quantised output),
+// with an optional HTML report of the PCA and the SVRs.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "cli_error.hpp"
+#include "commands.hpp"
+#include "dataset.hpp"
+#include "fap/fap_table.hpp"
+#include "train/trainer.hpp"
+
+namespace eriface {
+namespace {
+
+void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir);
+  // Eigenvalue curve: cumulative variance against the number of eigen-ERIs.
+  {
+    cv::Mat img(300, 500, CV_8UC3, cv::Scalar(255, 255, 255));
+    double total = 0;
+    for (double v : r.eigenvalues) total += std::max(v, 0.0);
+    const int n = std::min<int>(static_cast<int>(r.eigenvalues.size()), 80);
+    double cum = 0;
+    cv::Point prev(40, 260);
+    for (int i = 0; i < n; ++i) {
+      cum += std::max(r.eigenvalues[static_cast<size_t>(i)], 0.0);
+      cv::Point p(40 + i * 440 / n, 260 - static_cast<int>(220 * cum / total));
+      cv::line(img, prev, p, cv::Scalar(180, 60, 20), 2, cv::LINE_AA);
+      prev = p;
+    }
+    const int yTheta = 260 - static_cast<int>(220 * m.basis.theta);
+    cv::line(img, {40, yTheta}, {480, yTheta}, cv::Scalar(0, 0, 200), 1);
+    const int xJ = 40 + r.J * 440 / n;
+    cv::line(img, {xJ, 40}, {xJ, 260}, cv::Scalar(0, 140, 0), 1);
+    cv::putText(img, "cumulative variance vs J (J=" + std::to_string(r.J) + ")", {40, 25}, cv::FONT_HERSHEY_SIMPLEX,
+                0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::rectangle(img, {40, 40}, {480, 260}, cv::Scalar(0, 0, 0));
+    cv::imwrite((fs::path(dir) / "eigenvalues.png").string(), img);
+  }
+  // The first eigen-ERIs as images (grey = 0, light = +, dark = -).
+  {
+    const auto& g = m.geometry;
+    const int k = static_cast<int>(r.eigenEris.size());
+    cv::Mat img(g.height * 3, g.width * 3 * std::max(k, 1), CV_8UC1, cv::Scalar(128));
+    for (int e = 0; e < k; ++e) {
+      cv::Mat one(g.height, g.width, CV_8UC1, cv::Scalar(128));
+      float mx = 1e-6f;
+      for (float v : r.eigenEris[static_cast<size_t>(e)]) mx = std::max(mx, std::fabs(v));
+      for (size_t i = 0; i < m.mask.size(); ++i)
+        one.data[m.mask[i]] = static_cast<uint8_t>(std::clamp(128.0f + 127.0f * r.eigenEris[static_cast<size_t>(e)][i] / mx, 0.0f, 255.0f));
+      cv::resize(one, img(cv::Rect(e * g.width * 3, 0, g.width * 3, g.height * 3)), {g.width * 3, g.height * 3}, 0, 0,
+                 cv::INTER_NEAREST);
+    }
+    cv::imwrite((fs::path(dir) / "eigen-eris.png").string(), img);
+  }
+  // Predicted vs true (cross-validated) per FAP, and the CV error bars.
+  std::string rows;
+  for (const auto& f : r.faps) {
+    cv::Mat img(220, 220, CV_8UC3, cv::Scalar(255, 255, 255));
+    float lo = 0, hi = 1;
+    for (float v : f.cvTrue) {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    auto px = [&](float v) { return 10 + static_cast<int>(200 * (v - lo) / (hi - lo)); };
+    cv::line(img, {10, 210}, {210, 10}, cv::Scalar(160, 160, 160));
+    for (size_t i = 0; i < f.cvTrue.size(); ++i)
+      cv::circle(img, {px(f.cvTrue[i]), 220 - px(f.cvPred[i])}, 1, cv::Scalar(180, 60, 20), cv::FILLED);
+    cv::putText(img, "FAP " + std::to_string(f.fap), {12, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
+    const std::string name = "fap" + std::to_string(f.fap) + ".png";
+    cv::imwrite((fs::path(dir) / name).string(), img);
+    char row[512];
+    std::snprintf(row, sizeof row,
+                  "<tr><td>%d %s</td><td>%.1f</td><td>%.4g</td><td>%.4g</td><td>%.3g</td><td>%.3g</td><td><img "
+                  "src=\"%s\"></td></tr>\n",
+                  f.fap, std::string(fapInfo(f.fap).name).c_str(), f.cvRmse, f.C, f.gamma, f.epsilon, f.nu,
+                  name.c_str());
+    rows += row;
+  }
+  {
+    const int n = static_cast<int>(r.faps.size());
+    cv::Mat img(260, std::max(200, 30 * n + 40), CV_8UC3, cv::Scalar(255, 255, 255));
+    double mx = 1;
+    for (const auto& f : r.faps) mx = std::max(mx, f.cvRmse);
+    for (int i = 0; i < n; ++i) {
+      const int h = static_cast<int>(200 * r.faps[static_cast<size_t>(i)].cvRmse / mx);
+      cv::rectangle(img, {30 + 30 * i, 230 - h}, {50 + 30 * i, 230}, cv::Scalar(180, 60, 20), cv::FILLED);
+      cv::putText(img, std::to_string(r.faps[static_cast<size_t>(i)].fap), {30 + 30 * i, 250}, cv::FONT_HERSHEY_SIMPLEX,
+                  0.35, cv::Scalar(0, 0, 0));
+    }
+    cv::putText(img, "cross-validated RMSE per FAP (FAPU), max " + std::to_string(static_cast<int>(mx)), {30, 20},
+                cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
+    cv::imwrite((fs::path(dir) / "cv-error.png").string(), img);
+  }
+  std::ofstream html(fs::path(dir) / "index.html");
+  html << "<!doctype html><html><head><meta charset=\"utf-8\"><title>eriface training report</title>"
+          "<style>body{font-family:sans-serif}td{padding:2px 8px}</style></head><body>\n"
+       << "<h1>eriface training report</h1>\n<p>J = " << r.J << " eigen-ERIs keep " << 100 * r.varianceKept
+       << " % of the variance (threshold " << 100 * m.basis.theta << " %); " << m.totalSupportVectors()
+       << " support vectors; SVR type " << m.svrType << ".</p>\n"
+       << "<h2>Eigenvalues</h2><img src=\"eigenvalues.png\">\n<h2>First eigen-ERIs</h2><img src=\"eigen-eris.png\">\n"
+       << "<h2>Cross-validation error</h2><img src=\"cv-error.png\">\n"
+       << "<h2>Per FAP (predicted vs true, cross-validated)</h2><table><tr><th>FAP</th><th>CV RMSE</th><th>C</th>"
+          "<th>gamma</th><th>epsilon</th><th>nu</th><th></th></tr>\n"
+       << rows << "</table>\n<h2>Training data</h2><pre>" << m.summary << "</pre></body></html>\n";
+}
+
+}  // namespace
+
+int runTrain(const TrainOptions& o) {
+  if (o.dataDirs.empty()) throw UsageError("train: at least one --data DIR is needed");
+  if (o.svr != "epsilon" && o.svr != "nu") throw UsageError("train: --svr must be epsilon or nu");
+  CanonicalGeometry g;
+  const std::vector<uint16_t> mask = makeMask(g);
+  std::vector<TrainSample> samples;
+  const std::vector<int>& faps = defaultEngineFaps();
+  nlohmann::json sequences = nlohmann::json::array();
+  for (size_t d = 0; d < o.dataDirs.size(); ++d) {
+    LoadedSequence s = loadSequence(o.dataDirs[d], g, mask);
+    std::fprintf(stderr, "train: [%zu/%zu] %s: %zu frames, neutral residual %.4f\n", d + 1, o.dataDirs.size(),
+                 o.dataDirs[d].c_str(), s.eriQ12.size(), s.neutralResidual);
+    for (size_t i = 0; i < s.eriQ12.size(); ++i) {
+      TrainSample t;
+      t.sequence = static_cast<int>(d);
+      t.eri.resize(mask.size());
+      for (size_t k = 0; k < mask.size(); ++k) t.eri[k] = s.eriQ12[i][k] / 4096.0f;
+      for (int f : faps) t.target.push_back(s.labels.frames[i].get(f));
+      samples.push_back(std::move(t));
+    }
+    sequences.push_back({{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()},
+                         {"frames", s.eriQ12.size()}});
+  }
+  TrainConfig cfg;
+  cfg.faps = faps;
+  cfg.theta = o.theta;
+  cfg.svr = o.svr;
+  cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
+  TrainReport report;
+  EriModel m = trainModel(g, mask, samples, cfg, report);
+  m.summary = nlohmann::json({{"sequences", sequences}, {"samples", samples.size()}, {"svr", o.svr},
+                              {"theta", o.theta}, {"alignment", "meta.json eye centres (oracle)"}})
+                  .dump();
+  auto parent = std::filesystem::path(o.out).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent);
+  writeModelFile(o.out, m);
+  if (!o.reportDir.empty()) writeReport(o.reportDir, m, report);
+  std::printf("train: wrote %s (J = %d, %.1f %% variance, %zu FAPs, %zu support vectors)\n", o.out.c_str(),
+              m.basis.count, 100 * m.basis.varianceKept, m.faps().size(), m.totalSupportVectors());
+  return 0;
+}
+
+}  // namespace eriface

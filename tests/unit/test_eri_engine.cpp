@@ -1,0 +1,225 @@
+// The fixed-point ERI kernels against their float twins, the model format, and the
+// no-allocation rule.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "alloc_counter.hpp"
+#include "eri/eri.hpp"
+#include "eri/model.hpp"
+#include "util/rng.hpp"
+
+using namespace eriface;
+
+namespace {
+
+// A textured grey test image (a smooth face-like pattern plus noise).
+std::vector<uint8_t> testImage(int w, int h, uint32_t seed) {
+  Rng r(seed);
+  std::vector<uint8_t> img(static_cast<size_t>(w * h));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double v = 120 + 60 * std::sin(x * 0.11) * std::cos(y * 0.07) + 30 * std::sin((x + y) * 0.31) + 8 * r.normal();
+      img[static_cast<size_t>(y * w + x)] = static_cast<uint8_t>(std::clamp(v, 0.0, 255.0));
+    }
+  return img;
+}
+
+// A model with random (untrained) contents of realistic sizes and ranges.
+EriModel randomModel(uint32_t seed, int J = 24, int nsv = 300, int nfap = 5) {
+  Rng r(seed);
+  EriModel m;
+  m.mask = makeMask(m.geometry);
+  auto& b = m.basis;
+  b.dims = static_cast<int>(m.mask.size());
+  b.count = J;
+  b.psiQ12.resize(static_cast<size_t>(b.dims));
+  for (auto& v : b.psiQ12) v = static_cast<int16_t>(std::lround((1.0 + 0.05 * r.normal()) * 4096));
+  b.basisQ15.resize(static_cast<size_t>(b.dims) * J);
+  for (auto& v : b.basisQ15) v = static_cast<int16_t>(std::clamp(r.normal() * 9000.0, -32767.0, 32767.0));
+  for (int j = 0; j < J; ++j) {
+    // Unit-norm rows: scale = 1 / (norm of the quantised row).
+    double n2 = 0;
+    for (int i = 0; i < b.dims; ++i) n2 += std::pow(b.basisQ15[static_cast<size_t>(j) * b.dims + i], 2);
+    b.basisScale.push_back(static_cast<float>(1.0 / std::sqrt(n2)));
+    b.sigma.push_back(static_cast<float>(0.3 + 2.0 / (j + 1)));
+    b.toFeature.push_back(Requant::of(65536.0 * b.basisScale.back() / b.sigma.back()));
+  }
+  for (int gi = 0; gi < 2; ++gi) {
+    SvrGroup g;
+    g.gamma = static_cast<float>((gi + 1) * 0.5 / J);
+    g.gammaQ = Requant::of(g.gamma);
+    g.count = nsv;
+    g.svQ12.resize(static_cast<size_t>(nsv) * J);
+    for (auto& v : g.svQ12) v = static_cast<int16_t>(std::lround(std::clamp(r.normal(), -7.9, 7.9) * 4096));
+    for (int f = 0; f < nfap; ++f) {
+      SvrFap sf;
+      sf.fap = 3 + gi * nfap + f;
+      std::vector<double> c(static_cast<size_t>(nsv));
+      double mx = 0;
+      for (auto& v : c) {
+        v = r.uniform() < 0.3 ? 0 : 200 * r.normal();
+        mx = std::max(mx, std::fabs(v));
+      }
+      sf.coefScale = static_cast<float>(mx / (1 << 23));
+      for (double v : c) sf.coefQ.push_back(static_cast<int32_t>(std::lround(v / sf.coefScale)));
+      sf.supportVectors = nsv;
+      sf.bias = static_cast<float>(50 * r.normal());
+      g.faps.push_back(sf);
+    }
+    m.groups.push_back(g);
+  }
+  m.summary = "{\"test\": true}";
+  return m;
+}
+
+}  // namespace
+
+TEST(Warp, FixedMatchesFloatWithinOneGreyLevel) {
+  const int W = 320, H = 240;
+  auto img = testImage(W, H, 3);
+  GreyView v{img.data(), W, H, W};
+  CanonicalGeometry g;
+  std::vector<uint8_t> fixed(static_cast<size_t>(g.width * g.height));
+  std::vector<float> ref(fixed.size());
+  for (EyePair e : {EyePair{190, 100, 130, 104}, EyePair{175, 120, 150, 110}, EyePair{300, 20, 250, 60}}) {
+    const Similarity s = similarityFor(g, e);
+    warpToCanonical(v, s, g, fixed);
+    warpToCanonicalFloat(v, s, g, ref);
+    double worst = 0;
+    for (size_t i = 0; i < fixed.size(); ++i) worst = std::max(worst, static_cast<double>(std::fabs(fixed[i] - ref[i])));
+    // Bound: Q8 weights and Q16 coordinates give <= 1 grey level (measured ~0.6).
+    EXPECT_LE(worst, 1.0);
+  }
+  // The eyes land on the canonical eye positions.
+  const Similarity s = similarityFor(g, {190, 100, 130, 104});
+  EXPECT_NEAR(s.a * g.eyeLeftX - s.b * g.eyeY + s.tx, 190, 1e-3);
+  EXPECT_NEAR(s.b * g.eyeLeftX + s.a * g.eyeY + s.ty, 100, 1e-3);
+}
+
+TEST(Eri, FixedMatchesFloatAndNeutralIsOne) {
+  CanonicalGeometry g;
+  auto mask = makeMask(g);
+  auto neutral = testImage(g.width, g.height, 5);
+  NeutralAccumulator acc(g);
+  for (int i = 0; i < 24; ++i) acc.add(neutral);
+  NeutralRecord rec = acc.finish(24, mask);
+  std::vector<uint16_t> smooth(neutral.size());
+  std::vector<int16_t> eri(mask.size());
+  computeEri(neutral, rec, mask, smooth, eri);
+  for (int16_t v : eri) {
+    ASSERT_NEAR(v, kEriOne, 40);  // a still neutral face: ERI ~ 1 (within 1 %)
+  }
+  // An "expression": a different image; compare against the float twin.
+  auto expr = testImage(g.width, g.height, 9);
+  computeEri(expr, rec, mask, smooth, eri);
+  std::vector<float> fExpr(expr.begin(), expr.end()), fNeutral(neutral.begin(), neutral.end()), ref(mask.size());
+  computeEriFloat(fExpr, fNeutral, g, mask, ref);
+  double worst = 0;
+  for (size_t k = 0; k < mask.size(); ++k) worst = std::max(worst, std::fabs(eri[k] / 4096.0 - ref[k]));
+  // Bound: rounding of the Q8.4 box average and of the Q20 reciprocal: <= 0.5 % of 1.0.
+  EXPECT_LE(worst, 0.005) << worst;
+  EXPECT_THROW(acc.finish(30, mask), CalibrationError);
+}
+
+TEST(EriModel, ProjectionAndSvrMatchFloat) {
+  EriModel m = randomModel(11);
+  EriEngine engine(m);
+  Rng r(12);
+  const size_t P = static_cast<size_t>(m.basis.dims), J = static_cast<size_t>(m.basis.count);
+  std::vector<int16_t> eri(P), z(J);
+  std::vector<float> eriF(P), zF(J), fix(m.faps().size()), ref(m.faps().size());
+  double worstZ = 0, worstF = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    for (size_t i = 0; i < P; ++i) {
+      eri[i] = static_cast<int16_t>(std::clamp(std::lround((1.0 + 0.15 * r.normal()) * 4096), 0L, 16384L));
+      eriF[i] = eri[i] / 4096.0f;
+    }
+    engine.project(eri, z);
+    projectFloat(m, eriF, zF);
+    for (size_t j = 0; j < J; ++j) {
+      if (std::fabs(zF[j]) < 7.9f) worstZ = std::max(worstZ, std::fabs(z[j] / 4096.0 - zF[j]));
+    }
+    // SVR from the same (quantised) features, against the float kernel with exp().
+    for (size_t j = 0; j < J; ++j) zF[j] = z[j] / 4096.0f;
+    engine.predict(z, fix);
+    predictFloat(m, zF, ref);
+    for (size_t f = 0; f < fix.size(); ++f) worstF = std::max(worstF, static_cast<double>(std::fabs(fix[f] - ref[f])));
+  }
+  // Projection: <= 1 LSB of Q12 from rounding, plus the Q15 basis rounding: 0.002.
+  EXPECT_LE(worstZ, 0.002) << worstZ;
+  // SVR: exp table error 4.6e-5 per kernel value times sum |coef| (~300 * 160) plus
+  // coefficient rounding: <= 2 FAPU here.
+  EXPECT_LE(worstF, 2.0) << worstF;
+}
+
+TEST(EriModel, InferenceAllocatesNothing) {
+  EriModel m = randomModel(13);
+  EriEngine engine(m);
+  std::vector<int16_t> eri(static_cast<size_t>(m.basis.dims), 4096);
+  std::vector<float> out(m.faps().size());
+  engine.estimate(eri, out);
+  CanonicalGeometry g;
+  auto mask = makeMask(g);
+  auto img = testImage(320, 240, 1);
+  GreyView v{img.data(), 320, 240, 320};
+  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
+  NeutralAccumulator acc(g);
+  acc.add(canon);
+  NeutralRecord rec = acc.finish(1, mask);
+  std::vector<uint16_t> smooth(canon.size());
+  std::vector<int16_t> e(mask.size());
+  test::AllocationScope scope;
+  for (int i = 0; i < 5; ++i) {
+    warpToCanonical(v, similarityFor(g, {190, 100, 130, 104}), g, canon);
+    computeEri(canon, rec, mask, smooth, e);
+    engine.estimate(eri, out);
+  }
+  EXPECT_EQ(scope.count(), 0u);
+}
+
+TEST(EriModel, RoundTripAndCorruptFiles) {
+  EriModel m = randomModel(14, 8, 40, 2);
+  std::stringstream ss;
+  writeModel(ss, m);
+  const std::string bytes = ss.str();
+  std::istringstream in(bytes);
+  EriModel back = readModel(in, "m.erim");
+  EXPECT_EQ(back.basis.basisQ15, m.basis.basisQ15);
+  EXPECT_EQ(back.groups[1].faps[0].coefQ, m.groups[1].faps[0].coefQ);
+  EXPECT_EQ(back.faps(), m.faps());
+  auto errorOf = [](std::string b) {
+    std::istringstream i(b);
+    try {
+      readModel(i, "bad.erim");
+    } catch (const ModelError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::string badMagic = bytes;
+  badMagic[0] = 'X';
+  EXPECT_NE(errorOf(badMagic).find("bad.erim: wrong magic"), std::string::npos);
+  std::string badVersion = bytes;
+  badVersion[4] = 9;
+  EXPECT_NE(errorOf(badVersion).find("version 9"), std::string::npos);
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x20;
+  EXPECT_NE(errorOf(flipped).find("CRC mismatch"), std::string::npos);
+  EXPECT_NE(errorOf(bytes.substr(0, bytes.size() / 3)).find("bad.erim"), std::string::npos);
+  EXPECT_NE(errorOf(bytes.substr(0, 6)).find("not an eriface model"), std::string::npos);
+}
+
+TEST(ExpTable, ErrorWithinTheStatedBound) {
+  const auto& t = expTable();
+  double worst = 0;
+  for (int k = 0; k < 16 * 64 * 16; ++k) {
+    const int64_t tq = static_cast<int64_t>(k) << 6;  // t in Q16, step 1/1024
+    const size_t idx = static_cast<size_t>(tq >> 10);
+    const int32_t frac = static_cast<int32_t>(tq & 1023);
+    const int32_t v = t[idx] + (((t[idx + 1] - t[idx]) * frac) >> 10);
+    worst = std::max(worst, std::fabs(v / 32768.0 - std::exp(-tq / 65536.0)));
+  }
+  EXPECT_LE(worst, 6e-5);  // stated: <= 3.1e-5 interpolation + 1.5e-5 rounding + 1 LSB
+}
