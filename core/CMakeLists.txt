@@ -16,3 +16,5 @@ target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 if(NOT ERIFACE_CORE_ONLY)
   add_subdirectory(train)
 endif()
+# The fixed-point kernels are written to auto-vectorise; -O3 turns the vectoriser fully on.
+set_source_files_properties(eri/model.cpp eri/eri.cpp eri/canonical.cpp PROPERTIES COMPILE_OPTIONS "-O3")

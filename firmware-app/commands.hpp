@@ -28,6 +28,7 @@ struct RunOptions {
   std::string record;
   std::string fapOut;
   std::string statsJson;
+  std::string model = "models/default.erim";
   int frames = 0;
 };
 int runRun(const RunOptions& o);
@@ -38,6 +39,8 @@ struct TrainOptions {
   std::string reportDir;
   std::string svr = "epsilon";
   float theta = 0.96f;
+  int maxJ = 80;
+  int svrSamples = 2400;
 };
 int runTrain(const TrainOptions& o);
 
@@ -48,5 +51,12 @@ struct EvalOptions {
 };
 int runEval(const EvalOptions& o);
 int runModelInfo(const std::string& path);
+
+struct BenchOptions {
+  std::string model = "models/default.erim";
+  int reps = 7;
+  bool json = false;
+};
+int runBench(const BenchOptions& o);
 
 }  // namespace eriface

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   run->add_option("--record", rn.record, "record the avatar to this .avi");
   run->add_option("--fap-out", rn.fapOut, "write the FAPs driving the avatar to this .fap");
   run->add_option("--stats-json", rn.statsJson, "write statistics to this JSON file at exit");
+  run->add_option("--model", rn.model, "ERI -> FAP model (.erim)");
   run->add_option("--frames", rn.frames, "stop after N frames (0 = until the source ends)")
       ->check(CLI::NonNegativeNumber);
 
@@ -46,6 +47,9 @@ int main(int argc, char** argv) {
   train->add_option("--report", to.reportDir, "write an HTML report with plots to this folder");
   train->add_option("--svr", to.svr, "epsilon or nu (the paper's two SVR types)");
   train->add_option("--theta", to.theta, "variance the eigen-ERIs keep (eq. 7)")->check(CLI::Range(0.5, 0.9999));
+  train->add_option("--max-j", to.maxJ, "at most this many eigen-ERIs")->check(CLI::Range(1, 400));
+  train->add_option("--svr-samples", to.svrSamples, "each SVR trains on at most this many frames (spread evenly)")
+      ->check(CLI::Range(100, 100000));
 
   EvalOptions eo;
   auto* eval = app.add_subcommand("eval", "Per-FAP RMSE, MAE and Pearson r of a model on labelled sequences");
@@ -58,6 +62,12 @@ int main(int argc, char** argv) {
   auto* info = model->add_subcommand("info", "Print what a model holds");
   info->add_option("model", modelPath, "model file (.erim)")->required();
   model->require_subcommand(1);
+
+  BenchOptions bo;
+  auto* bench = app.add_subcommand("bench", "Per-frame cost of the ERI engine, fixed point against float references");
+  bench->add_option("--model", bo.model, "model file (.erim)");
+  bench->add_option("--reps", bo.reps, "repetitions (the median is reported)")->check(CLI::Range(1, 1000));
+  bench->add_flag("--json", bo.json, "print JSON");
 
   try {
     app.parse(argc, argv);
@@ -72,6 +82,7 @@ int main(int argc, char** argv) {
     if (*train) return runTrain(to);
     if (*eval) return runEval(eo);
     if (*info) return runModelInfo(modelPath);
+    if (*bench) return runBench(bo);
   } catch (const FapFormatError& e) {
     std::fprintf(stderr, "eriface: %s\n", e.what());
     return 2;

@@ -1,7 +1,9 @@
-// `eriface run`: source -> (ERI engine) -> avatar -> display. This first version drives the
-// avatar from the synthetic camera's known FAPs; the ERI engine and the threaded pipeline
-// replace that path in later steps.
+// `eriface run`: source -> ERI engine -> avatar -> display. This version is a single loop
+// (the threaded pipeline comes with its own issue); faces are aligned with the synthetic
+// camera's eye centres until face detection exists, and the neutral face is the first
+// second of the source.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +14,8 @@
 
 #include "cli_error.hpp"
 #include "commands.hpp"
+#include "eri/eri.hpp"
+#include "eri/model.hpp"
 #include "fap/fap_file.hpp"
 #include "render/avatar_view.hpp"
 #include "synth/synth_camera.hpp"
@@ -59,10 +63,15 @@ int runRun(const RunOptions& o) {
     throw UsageError("--record needs --display headless (nothing is rendered with --display none)");
   const int frames = o.frames > 0 ? o.frames : 240;
 
+  const EriModel model = readModelFile(o.model);
+  EriEngine engine(model);
+  const CanonicalGeometry& g = model.geometry;
+  const std::vector<int> faps = model.faps();
   std::fprintf(stderr,
-               "eriface run: note: the ERI engine is not built yet; the avatar follows the synthetic camera's "
-               "known FAPs (source %s)\n",
-               o.source.c_str());
+               "eriface run: model %s (%zu FAPs); faces aligned by the synthetic camera's eye centres (no face "
+               "detector yet); head pose (FAPs 48-50) from the synthetic truth (no pose estimate yet); the first "
+               "second is the neutral face\n",
+               o.model.c_str(), faps.size());
   SynthCamera camera(src.seed, frames);
   std::unique_ptr<AvatarView> avatar;
   if (o.display == "headless") avatar = std::make_unique<AvatarView>(AvatarParams{}, 640, 480, 2);
@@ -76,21 +85,60 @@ int runRun(const RunOptions& o) {
   out.name = "eriface_run";
   out.fps = SynthCamera::kFps;
   out.frames.reserve(static_cast<size_t>(frames));
-  cv::Mat cameraFrame, bgr(480, 640, CV_8UC3);
+  const int calibrationFrames = static_cast<int>(SynthCamera::kFps);
+  NeutralAccumulator neutral(g);
+  NeutralRecord record;
+  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
+  std::vector<uint16_t> smooth(canon.size());
+  std::vector<int16_t> eri(model.mask.size());
+  std::vector<float> estimate(faps.size());
+  // Closed-loop accuracy against the synthetic truth.
+  std::vector<double> sx(faps.size()), sy(faps.size()), sxx(faps.size()), syy(faps.size()), sxy(faps.size());
+  long scored = 0;
+  cv::Mat cameraFrame, grey, bgr(480, 640, CV_8UC3);
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < frames; ++i) {
     const SynthCamera::Frame& f = camera.render(i, cameraFrame);
-    FapFrame estimate = f.fap;  // the ERI engine's estimate goes here
+    cv::cvtColor(cameraFrame, grey, cv::COLOR_BGR2GRAY);
+    const GreyView view{grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
+    const EyePair eyes{f.eyeLeft[0], f.eyeLeft[1], f.eyeRight[0], f.eyeRight[1]};
+    warpToCanonical(view, similarityFor(g, eyes), g, canon);
+    FapFrame shown;
+    for (int n : {48, 49, 50}) shown.set(n, f.fap.get(n));
+    if (i < calibrationFrames) {
+      neutral.add(canon);
+      if (i + 1 == calibrationFrames) record = neutral.finish(calibrationFrames, model.mask);
+    } else {
+      computeEri(canon, record, model.mask, smooth, eri);
+      engine.estimate(eri, estimate);
+      for (size_t k = 0; k < faps.size(); ++k) {
+        shown.set(faps[k], std::round(estimate[k]));
+        const double y = f.fap.get(faps[k]), p = estimate[k];
+        sx[k] += y; sy[k] += p; sxx[k] += y * y; syy[k] += p * p; sxy[k] += y * p;
+      }
+      ++scored;
+    }
     if (avatar) {
-      avatar->render(estimate);
+      avatar->render(shown);
       if (writer.isOpened()) {
         cv::Mat rgba(480, 640, CV_8UC4, const_cast<uint8_t*>(avatar->rgba().data()));
         cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
         writer.write(bgr);
       }
     }
-    out.frames.push_back(estimate);
+    out.frames.push_back(shown);
   }
+  double rSum = 0;
+  int rCount = 0;
+  for (size_t k = 0; k < faps.size() && scored > 1; ++k) {
+    const double n = static_cast<double>(scored);
+    const double vx = sxx[k] / n - (sx[k] / n) * (sx[k] / n), vy = syy[k] / n - (sy[k] / n) * (sy[k] / n);
+    if (vx > 0 && vy > 0) {
+      rSum += (sxy[k] / n - sx[k] / n * sy[k] / n) / std::sqrt(vx * vy);
+      ++rCount;
+    }
+  }
+  const double meanR = rCount ? rSum / rCount : 0.0;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double fps = frames / secs;
   if (!o.fapOut.empty()) {
@@ -99,12 +147,15 @@ int runRun(const RunOptions& o) {
   }
   if (!o.statsJson.empty()) {
     ensureParent(o.statsJson);
-    nlohmann::json j = {{"frames", frames}, {"seconds", secs}, {"fps", fps}, {"source", o.source},
-                        {"display", o.display}, {"fap_source", "synthetic truth (no ERI engine yet)"}};
+    nlohmann::json j = {{"frames", frames},          {"seconds", secs},       {"fps", fps},
+                        {"source", o.source},        {"display", o.display},  {"model", o.model},
+                        {"mean_r_vs_truth", meanR},  {"faps_scored", rCount}, {"calibration_frames", calibrationFrames}};
     std::ofstream(o.statsJson) << j.dump(1) << '\n';
   }
-  std::printf("eriface run: %d frames in %.1f s: %.1f frames per second (synthetic camera + avatar, %s)\n", frames,
-              secs, fps, o.display.c_str());
+  std::printf("eriface run: %d frames in %.1f s: %.1f frames per second (synthetic camera + ERI engine + avatar, %s)\n",
+              frames, secs, fps, o.display.c_str());
+  std::printf("eriface run: estimated FAPs against the synthetic truth: mean Pearson r %.3f over %d FAPs\n", meanR,
+              rCount);
   if (!o.record.empty()) std::printf("eriface run: avatar video %s\n", o.record.c_str());
   if (!o.fapOut.empty()) std::printf("eriface run: FAPs %s\n", o.fapOut.c_str());
   return 0;

@@ -140,6 +140,8 @@ int runTrain(const TrainOptions& o) {
   TrainConfig cfg;
   cfg.faps = faps;
   cfg.theta = o.theta;
+  cfg.maxJ = o.maxJ;
+  cfg.svrSamples = o.svrSamples;
   cfg.svr = o.svr;
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;

@@ -36,6 +36,11 @@ if(NOT ERIFACE_CORE_ONLY)
     ERIFACE_CASCADE="/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml")
   gtest_discover_tests(synth_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS synth TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
+  add_executable(engine_tests eri/test_engine_e2e.cpp)
+  target_link_libraries(engine_tests PRIVATE eriface_synth GTest::gtest_main)
+  target_compile_definitions(engine_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
+  gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine ENVIRONMENT "${EGL_TEST_ENV}")
+
   # Command line: exit codes and messages on bad input.
   set(CLI ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
   set(DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
@@ -53,6 +58,22 @@ if(NOT ERIFACE_CORE_ONLY)
   set_tests_properties(cli.egl_unavailable PROPERTIES ENVIRONMENT "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent/egl.json;__EGL_VENDOR_LIBRARY_DIRS=/nonexistent;${EGL_TEST_ENV}")
   add_test(NAME cli.render_ok COMMAND ${CLI} 0 "rendered 3 frames" $<TARGET_FILE:eriface> render --fap ${DATA}/good.fap --out ${CMAKE_CURRENT_BINARY_DIR}/cli-render.avi)
   set_tests_properties(cli.render_ok PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+
+  # Models and datasets.
+  set(BIN $<TARGET_FILE:eriface>)
+  set(MODEL ${PROJECT_SOURCE_DIR}/models/default.erim)
+  set(TMP ${CMAKE_CURRENT_BINARY_DIR}/cli-tmp)
+  cli_test(model_info 0 "SVR .epsilon, RBF.: [0-9]+ groups" model info ${MODEL})
+  cli_test(model_bad_magic 2 "bad_magic.erim: wrong magic" model info ${DATA}/bad_magic.erim)
+  cli_test(model_missing 2 "cannot open the model file" model info ${DATA}/nope.erim)
+  add_test(NAME cli.model_truncated COMMAND ${CLI} 2 "truncated.erim: CRC mismatch" bash -c
+           "mkdir -p ${TMP} && head -c 20000 ${MODEL} > ${TMP}/truncated.erim && ${BIN} model info ${TMP}/truncated.erim")
+  add_test(NAME cli.model_corrupt COMMAND ${CLI} 2 "corrupt.erim: CRC mismatch" bash -c
+           "mkdir -p ${TMP} && cp ${MODEL} ${TMP}/corrupt.erim && printf 'XXXX' | dd of=${TMP}/corrupt.erim bs=1 seek=5000 conv=notrunc 2>/dev/null && ${BIN} model info ${TMP}/corrupt.erim")
+  cli_test(dataset_missing_labels 2 "labels.fap: missing" eval --model ${MODEL} --data ${DATA}/dataset-missing-labels)
+  add_test(NAME cli.dataset_frame_count COMMAND ${CLI} 2 "labels.fap: 29 frames, but .*video.avi has 30" bash -c
+           "rm -rf ${TMP}/ds ${TMP}/ds29 && ${BIN} synth --out ${TMP}/ds --frames 30 --seed 3 >/dev/null && ${BIN} synth --out ${TMP}/ds29 --frames 29 --seed 3 >/dev/null && cp ${TMP}/ds29/labels.fap ${TMP}/ds/ && ${BIN} eval --model ${MODEL} --data ${TMP}/ds")
+  set_tests_properties(cli.dataset_frame_count PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
   find_package(benchmark QUIET)
   if(benchmark_FOUND)

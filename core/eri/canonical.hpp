@@ -15,7 +15,7 @@ namespace eriface {
 struct CanonicalGeometry {
   int width = 64, height = 80;
   float eyeLeftX = 44, eyeRightX = 20, eyeY = 30;  // the face's left eye is on the image's right
-  float maskCx = 32, maskCy = 44, maskRx = 29, maskRy = 38;
+  float maskCx = 32, maskCy = 43, maskRx = 26, maskRy = 37;
   int eyeDistance() const { return static_cast<int>(eyeLeftX - eyeRightX); }
 };
 

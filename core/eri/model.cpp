@@ -9,6 +9,7 @@
 #include <iterator>
 #include <ostream>
 
+#include "eri/dot.hpp"
 #include "util/crc32.hpp"
 
 namespace eriface {
@@ -127,7 +128,7 @@ void writeModel(std::ostream& os, const EriModel& m) {
   o.put<float>(b.theta);
   o.put<float>(b.varianceKept);
   o.vec(b.psiQ12);
-  o.vec(b.basisQ15);
+  o.vec(b.basisQ14);
   o.vec(b.basisScale);
   o.vec(b.sigma);
   for (const auto& r : b.toFeature) {
@@ -142,7 +143,7 @@ void writeModel(std::ostream& os, const EriModel& m) {
     o.put<int32_t>(gr.gammaQ.mult);
     o.put<int32_t>(gr.gammaQ.shift);
     o.put<int32_t>(gr.count);
-    o.vec(gr.svQ12);
+    o.vec(gr.svQ10);
     o.put<uint32_t>(static_cast<uint32_t>(gr.faps.size()));
     for (const auto& f : gr.faps) {
       o.put<int32_t>(f.fap);
@@ -209,7 +210,7 @@ EriModel readModel(std::istream& is, const std::string& source) {
   b.varianceKept = in.get<float>();
   const size_t P = static_cast<size_t>(b.dims), J = static_cast<size_t>(b.count);
   b.psiQ12 = in.vec<int16_t>(P, "psi");
-  b.basisQ15 = in.vec<int16_t>(P * J, "basis");
+  b.basisQ14 = in.vec<int16_t>(P * J, "basis");
   b.basisScale = in.vec<float>(J, "basis scales");
   b.sigma = in.vec<float>(J, "feature scales");
   b.toFeature.resize(J);
@@ -228,7 +229,7 @@ EriModel readModel(std::istream& is, const std::string& source) {
     gr.gammaQ.shift = in.get<int32_t>();
     gr.count = in.get<int32_t>();
     if (gr.count < 0 || gr.count > 1000000) in.fail("support vector count out of range");
-    gr.svQ12 = in.vec<int16_t>(static_cast<size_t>(gr.count) * J, "support vectors");
+    gr.svQ10 = in.vec<int16_t>(static_cast<size_t>(gr.count) * J, "support vectors");
     const uint32_t nf = in.get<uint32_t>();
     if (nf > 68) in.fail("too many FAPs in a group");
     for (uint32_t i = 0; i < nf; ++i) {
@@ -259,21 +260,28 @@ EriModel readModelFile(const std::string& path) {
 }
 
 // ---- inference ----------------------------------------------------------------------------
-EriEngine::EriEngine(const EriModel& m) : m_(m), features_(static_cast<size_t>(m.basis.count)) {
+EriEngine::EriEngine(const EriModel& m)
+    : m_(m),
+      features_(static_cast<size_t>(m.basis.count)),
+      featuresQ10_(static_cast<size_t>(m.basis.count)),
+      diff_(static_cast<size_t>(m.basis.count)),
+      centred_(static_cast<size_t>(m.basis.dims)) {
   int maxCount = 0;
   for (const auto& g : m.groups) maxCount = std::max(maxCount, g.count);
   kernel_.resize(static_cast<size_t>(maxCount));
 }
 
-void EriEngine::project(std::span<const int16_t> eri, std::span<int16_t> z) const {
+void EriEngine::project(std::span<const int16_t> eri, std::span<int16_t> z) {
   const auto& b = m_.basis;
   const size_t P = static_cast<size_t>(b.dims);
+  // Centre once: |eri - psi| <= 2^14 (both in [0, 4] as Q12) fits int16.
+  int16_t* d = centred_.data();
+  for (size_t i = 0; i < P; ++i) d[i] = static_cast<int16_t>(eri[i] - b.psiQ12[i]);
   for (int j = 0; j < b.count; ++j) {
-    const int16_t* row = b.basisQ15.data() + static_cast<size_t>(j) * P;
-    int64_t acc = 0;
-    for (size_t i = 0; i < P; ++i) acc += static_cast<int32_t>(eri[i] - b.psiQ12[i]) * static_cast<int32_t>(row[i]);
-    // Rounded arithmetic shift: acc may be negative (>> of a negative value is arithmetic
-    // in C++20).
+    const int16_t* row = b.basisQ14.data() + static_cast<size_t>(j) * P;
+    // |d| <= 2^14 and |basis| < 2^14: the preconditions of dot().
+    const int64_t acc = dot(d, row, P);
+    // Rounded arithmetic shift (>> of a negative value is arithmetic in C++20).
     const int64_t shifted = (acc + (int64_t{1} << 15)) >> 16;
     const int64_t v = b.toFeature[static_cast<size_t>(j)].apply(shifted);
     z[static_cast<size_t>(j)] = static_cast<int16_t>(std::clamp<int64_t>(v, -32767, 32767));
@@ -283,23 +291,26 @@ void EriEngine::project(std::span<const int16_t> eri, std::span<int16_t> z) cons
 void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
   const auto& exp = expTable();
   const size_t J = static_cast<size_t>(m_.basis.count);
+  // Features to Q10 (|q| <= 2^13): differences fit int16 and their squares (< 2^28) sum in
+  // blocks of 8 within int32.
+  int16_t* zq = featuresQ10_.data();
+  for (size_t j = 0; j < J; ++j) zq[j] = static_cast<int16_t>((z[j] + 2) >> 2);
   size_t out = 0;
   for (const SvrGroup& g : m_.groups) {
     // Kernel values shared by every FAP of the group.
     for (int s = 0; s < g.count; ++s) {
-      const int16_t* sv = g.svQ12.data() + static_cast<size_t>(s) * J;
-      int64_t d2 = 0;  // Q24
-      for (size_t j = 0; j < J; ++j) {
-        const int32_t d = static_cast<int32_t>(z[j]) - sv[j];
-        d2 += static_cast<int64_t>(d) * d;
-      }
-      const int64_t t = g.gammaQ.apply(d2 >> 8);  // gamma * d^2 in Q16
+      const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * J;
+      // |z - sv| <= 2^14 in Q10 (both clamp at +-8): the preconditions of dot().
+      int16_t* diff = diff_.data();
+      for (size_t j = 0; j < J; ++j) diff[j] = static_cast<int16_t>(zq[j] - sv[j]);
+      const int64_t d2 = dot(diff, diff, J);  // Q20
+      const int64_t t = g.gammaQ.apply(d2) >> 4;  // gamma * d^2 in Q16
       int32_t k = 0;
       if (t < (int64_t{16} << 16)) {
         const auto idx = static_cast<size_t>(t >> 10);
         const int32_t frac = static_cast<int32_t>(t & 1023);
         const int32_t a = exp[idx], c = exp[idx + 1];
-        k = a + (((c - a) * frac) >> 10);  // c - a <= 0: arithmetic shift floors toward -inf
+        k = a + (((c - a) * frac) >> 10);  // c - a <= 0: the arithmetic shift floors
       }
       kernel_[static_cast<size_t>(s)] = k;
     }
@@ -322,7 +333,7 @@ void projectFloat(const EriModel& m, std::span<const float> eri, std::span<float
   for (int j = 0; j < b.count; ++j) {
     double acc = 0;
     for (size_t i = 0; i < P; ++i)
-      acc += (eri[i] - b.psiQ12[i] / 4096.0) * (b.basisQ15[static_cast<size_t>(j) * P + i] * static_cast<double>(b.basisScale[static_cast<size_t>(j)]));
+      acc += (eri[i] - b.psiQ12[i] / 4096.0) * (b.basisQ14[static_cast<size_t>(j) * P + i] * static_cast<double>(b.basisScale[static_cast<size_t>(j)]));
     z[static_cast<size_t>(j)] = static_cast<float>(acc / b.sigma[static_cast<size_t>(j)]);
   }
 }
@@ -336,7 +347,7 @@ void predictFloat(const EriModel& m, std::span<const float> z, std::span<float> 
     for (int s = 0; s < g.count; ++s) {
       double d2 = 0;
       for (size_t j = 0; j < J; ++j) {
-        const double d = z[j] - g.svQ12[static_cast<size_t>(s) * J + j] / 4096.0;
+        const double d = z[j] - g.svQ10[static_cast<size_t>(s) * J + j] / 1024.0;
         d2 += d * d;
       }
       k[static_cast<size_t>(s)] = std::exp(-g.gamma * d2);

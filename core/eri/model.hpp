@@ -37,8 +37,8 @@ struct Requant {
 struct EigenBasis {
   int dims = 0;                   // P: masked pixels
   int count = 0;                  // J
-  std::vector<int16_t> psiQ12;    // mean ERI (eq. 4), Q3.12
-  std::vector<int16_t> basisQ15;  // J x P, row j scaled by basisScale[j]
+  std::vector<int16_t> psiQ12;    // mean ERI (eq. 4), Q3.12, in [0, 4]
+  std::vector<int16_t> basisQ14;  // J x P, |q| < 2^14, row j scaled by basisScale[j]
   std::vector<float> basisScale;  // real = q * scale
   std::vector<float> sigma;       // feature j is divided by sigma[j] (sqrt eigenvalue)
   std::vector<Requant> toFeature; // (acc >> 16) -> feature Q12
@@ -58,14 +58,14 @@ struct SvrFap {
 };
 struct SvrGroup {
   float gamma = 0;
-  Requant gammaQ;                  // (d2_q24 >> 8) -> t in Q16
+  Requant gammaQ;                  // d2 (Q20) -> gamma * d2 (Q20); >> 4 gives Q16
   int count = 0;                   // support vectors in the group (union over its FAPs)
-  std::vector<int16_t> svQ12;      // count x J
+  std::vector<int16_t> svQ10;      // count x J, Q10 (features clamp at +-8)
   std::vector<SvrFap> faps;
 };
 
 struct EriModel {
-  static constexpr uint32_t kVersion = 1;
+  static constexpr uint32_t kVersion = 3;
   CanonicalGeometry geometry;
   std::vector<uint16_t> mask;
   EigenBasis basis;
@@ -93,7 +93,7 @@ class EriEngine {
  public:
   explicit EriEngine(const EriModel& m);
   // Eigen-ERI features (Q12) of an ERI vector (Q12), eq. 5-7.
-  void project(std::span<const int16_t> eriQ12, std::span<int16_t> featuresQ12) const;
+  void project(std::span<const int16_t> eriQ12, std::span<int16_t> featuresQ12);
   // One value per model FAP (FAPU), eq. 12.
   void predict(std::span<const int16_t> featuresQ12, std::span<float> faps);
   const EriModel& model() const { return m_; }
@@ -104,6 +104,8 @@ class EriEngine {
   const EriModel& m_;
   std::vector<int16_t> features_;
   std::vector<int32_t> kernel_;  // per support vector of the largest group, Q15
+  std::vector<int16_t> featuresQ10_, diff_;
+  std::vector<int16_t> centred_;  // eri - psi
 };
 
 // Float references of the projection and the SVR, computed from the same model.

@@ -121,19 +121,21 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   b.varianceKept = static_cast<float>(cum / total);
   b.eigenvalues.assign(report.eigenvalues.begin(), report.eigenvalues.end());
   b.psiQ12.resize(static_cast<size_t>(P));
-  for (int i = 0; i < P; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi[i], 0.0, 7.99) * 4096));
-  b.basisQ15.resize(static_cast<size_t>(P) * J);
+  for (int i = 0; i < P; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi[i], 0.0, 4.0) * 4096));
+  b.basisQ14.resize(static_cast<size_t>(P) * J);
   b.basisScale.resize(static_cast<size_t>(J));
   b.sigma.resize(static_cast<size_t>(J));
   b.toFeature.resize(static_cast<size_t>(J));
   for (int j = 0; j < J; ++j) {
     const double mx = std::max(U.col(j).cwiseAbs().maxCoeff(), 1e-12);
-    const double scale = mx / 32767.0;
+    const double scale = mx / 16383.0;
     b.basisScale[static_cast<size_t>(j)] = static_cast<float>(scale);
     for (int i = 0; i < P; ++i)
-      b.basisQ15[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(U(i, j) / scale));
+      b.basisQ14[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(U(i, j) / scale));
+    // Whitened: each feature has unit variance over the training ERIs (measured better on
+    // held-out identities than a common scale, mean r 0.79 against 0.78).
     b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(ev[j], 1e-12)));
-    // acc = sum(d_q12 * B_q15) = 4096 / scale * y; feature_q12 = 4096 y / sigma
+    // acc = sum(d_q12 * B_q14) = 4096 / scale * y; feature_q12 = 4096 y / sigma
     //     = acc * scale / sigma; with acc pre-shifted by 16: * 65536 * scale / sigma.
     b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale / b.sigma[static_cast<size_t>(j)]);
   }
@@ -152,7 +154,17 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   // ---- one SVR per FAP, eq. 9-12 -----------------------------------------------------------
   const std::vector<int> svrIdx = spread(M, cfg.svrSamples);
   const std::vector<int> gridIdx = spread(M, cfg.gridSamples);
-  const std::vector<double> gammas = {0.25 / J, 0.5 / J, 1.0 / J};
+  // Gamma relative to the mean squared distance between two samples (2 x total variance).
+  double totalVar = 0;
+  for (int j = 0; j < J; ++j) {
+    double mu = 0, v = 0;
+    for (int k = 0; k < M; ++k) mu += Z[static_cast<size_t>(k) * J + j];
+    mu /= M;
+    for (int k = 0; k < M; ++k) v += std::pow(Z[static_cast<size_t>(k) * J + j] - mu, 2);
+    totalVar += v / M;
+  }
+  const double meanD2 = std::max(2 * totalVar, 1e-6);
+  const std::vector<double> gammas = {0.5 / meanD2, 1.0 / meanD2, 2.0 / meanD2};
   struct Trained {
     svm_model* model;
     SvmData data;
@@ -241,7 +253,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   for (auto& [gamma, members] : byGamma) {
     SvrGroup gr;
     gr.gamma = static_cast<float>(gamma);
-    // d2 in Q24 pre-shifted by 8 -> Q16: t_q16 = (d2 >> 8) * gamma.
+    // t_q16 = (d2_q20 * gamma) >> 4.
     gr.gammaQ = Requant::of(gamma);
     // Union of support vectors, identified by their training index.
     std::map<int, int> slot;
@@ -254,11 +266,11 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     int n = 0;
     for (auto& [i, s] : slot) s = n++;
     gr.count = n;
-    gr.svQ12.resize(static_cast<size_t>(n) * J);
+    gr.svQ10.resize(static_cast<size_t>(n) * J);
     for (auto& [i, s] : slot) {
       const int k = svrIdx[static_cast<size_t>(i)];
       for (int j = 0; j < J; ++j)
-        gr.svQ12[static_cast<size_t>(s) * J + j] = static_cast<int16_t>(std::lround(Z[static_cast<size_t>(k) * J + j] * 4096));
+        gr.svQ10[static_cast<size_t>(s) * J + j] = static_cast<int16_t>(std::lround(Z[static_cast<size_t>(k) * J + j] * 1024));
     }
     for (size_t f : members) {
       const svm_model* sm = trained[f].model;

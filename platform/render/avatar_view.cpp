@@ -12,6 +12,8 @@ AvatarView::AvatarView(const AvatarParams& params, int width, int height, int su
       renderer_(avatar_.mesh),
       rgba_(static_cast<size_t>(width) * height * 4) {}
 
+AvatarView::~AvatarView() { egl_.bind(); }
+
 void AvatarView::render(const FapFrame& frame, Vec3 translation) {
   deformer_.apply(frame, avatar_.fapu);
   model_ = AvatarRenderer::headModel(avatar_, headRotation(frame, avatar_.fapu), translation);

@@ -15,6 +15,9 @@ namespace eriface {
 class AvatarView {
  public:
   AvatarView(const AvatarParams& params, int width, int height, int supersample = 2);
+  ~AvatarView();  // makes its context current so the renderer frees its own GL objects
+  AvatarView(const AvatarView&) = delete;
+  AvatarView& operator=(const AvatarView&) = delete;
 
   // Deforms the avatar by `frame`, renders and reads back into rgba() (top row first;
   // alpha 0 where the background shows). `translation` moves the head in model units.

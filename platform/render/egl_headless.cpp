@@ -75,6 +75,7 @@ HeadlessEgl::HeadlessEgl(int width, int height, int supersample)
 }
 
 HeadlessEgl::~HeadlessEgl() {
+  if (display_ && context_) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_);
   if (fbo_) glDeleteFramebuffers(1, &fbo_);
   if (colorRb_) glDeleteRenderbuffers(1, &colorRb_);
   if (depthRb_) glDeleteRenderbuffers(1, &depthRb_);
@@ -87,6 +88,9 @@ HeadlessEgl::~HeadlessEgl() {
 }
 
 void HeadlessEgl::bind() {
+  // Several renderers may live in one thread (the synthetic camera and the avatar): each
+  // owns a context, so make ours current before touching GL state.
+  if (eglGetCurrentContext() != context_) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_);
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
   glViewport(0, 0, fbWidth(), fbHeight());
 }
@@ -94,7 +98,7 @@ void HeadlessEgl::bind() {
 void HeadlessEgl::readRgba(std::span<uint8_t> rgba) {
   if (rgba.size() < static_cast<size_t>(width_) * height_ * 4)
     throw RenderError("headless renderer: read-back buffer too small");
-  glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
+  bind();
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadPixels(0, 0, fbWidth(), fbHeight(), GL_RGBA, GL_UNSIGNED_BYTE, big_.data());
   const int W = fbWidth(), H = fbHeight(), s = ss_;

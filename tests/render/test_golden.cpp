@@ -127,3 +127,14 @@ TEST(Golden, RenderingAFrameAllocatesNothing) {
   for (int i = 0; i < 3; ++i) view().render(f);
   EXPECT_EQ(scope.count(), 0u);
 }
+
+TEST(Golden, TwoRenderersInOneThreadKeepTheirOwnContexts) {
+  // The synthetic camera and the avatar each own an EGL context in the same thread.
+  cv::Mat alone = renderBgr(FapFrame{});
+  AvatarParams other;
+  other.skin = {0.4f, 0.3f, 0.2f};
+  AvatarView second(other, 160, 120, 1);
+  second.render(expressionFaps(Expression::Surprise, 63));
+  cv::Mat again = renderBgr(FapFrame{});
+  EXPECT_EQ(cv::norm(alone, again, cv::NORM_INF), 0.0);
+}

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "alloc_counter.hpp"
+#include "eri/dot.hpp"
 #include "eri/eri.hpp"
 #include "eri/model.hpp"
 #include "util/rng.hpp"
@@ -36,12 +37,12 @@ EriModel randomModel(uint32_t seed, int J = 24, int nsv = 300, int nfap = 5) {
   b.count = J;
   b.psiQ12.resize(static_cast<size_t>(b.dims));
   for (auto& v : b.psiQ12) v = static_cast<int16_t>(std::lround((1.0 + 0.05 * r.normal()) * 4096));
-  b.basisQ15.resize(static_cast<size_t>(b.dims) * J);
-  for (auto& v : b.basisQ15) v = static_cast<int16_t>(std::clamp(r.normal() * 9000.0, -32767.0, 32767.0));
+  b.basisQ14.resize(static_cast<size_t>(b.dims) * J);
+  for (auto& v : b.basisQ14) v = static_cast<int16_t>(std::clamp(r.normal() * 4500.0, -16383.0, 16383.0));
   for (int j = 0; j < J; ++j) {
     // Unit-norm rows: scale = 1 / (norm of the quantised row).
     double n2 = 0;
-    for (int i = 0; i < b.dims; ++i) n2 += std::pow(b.basisQ15[static_cast<size_t>(j) * b.dims + i], 2);
+    for (int i = 0; i < b.dims; ++i) n2 += std::pow(b.basisQ14[static_cast<size_t>(j) * b.dims + i], 2);
     b.basisScale.push_back(static_cast<float>(1.0 / std::sqrt(n2)));
     b.sigma.push_back(static_cast<float>(0.3 + 2.0 / (j + 1)));
     b.toFeature.push_back(Requant::of(65536.0 * b.basisScale.back() / b.sigma.back()));
@@ -51,8 +52,8 @@ EriModel randomModel(uint32_t seed, int J = 24, int nsv = 300, int nfap = 5) {
     g.gamma = static_cast<float>((gi + 1) * 0.5 / J);
     g.gammaQ = Requant::of(g.gamma);
     g.count = nsv;
-    g.svQ12.resize(static_cast<size_t>(nsv) * J);
-    for (auto& v : g.svQ12) v = static_cast<int16_t>(std::lround(std::clamp(r.normal(), -7.9, 7.9) * 4096));
+    g.svQ10.resize(static_cast<size_t>(nsv) * J);
+    for (auto& v : g.svQ10) v = static_cast<int16_t>(std::lround(std::clamp(r.normal(), -7.9, 7.9) * 1024));
     for (int f = 0; f < nfap; ++f) {
       SvrFap sf;
       sf.fap = 3 + gi * nfap + f;
@@ -186,7 +187,7 @@ TEST(EriModel, RoundTripAndCorruptFiles) {
   const std::string bytes = ss.str();
   std::istringstream in(bytes);
   EriModel back = readModel(in, "m.erim");
-  EXPECT_EQ(back.basis.basisQ15, m.basis.basisQ15);
+  EXPECT_EQ(back.basis.basisQ14, m.basis.basisQ14);
   EXPECT_EQ(back.groups[1].faps[0].coefQ, m.groups[1].faps[0].coefQ);
   EXPECT_EQ(back.faps(), m.faps());
   auto errorOf = [](std::string b) {
@@ -222,4 +223,20 @@ TEST(ExpTable, ErrorWithinTheStatedBound) {
     worst = std::max(worst, std::fabs(v / 32768.0 - std::exp(-tq / 65536.0)));
   }
   EXPECT_LE(worst, 6e-5);  // stated: <= 3.1e-5 interpolation + 1.5e-5 rounding + 1 LSB
+}
+
+TEST(Dot, SimdEqualsScalarAtTheLimits) {
+  Rng r(21);
+  for (size_t n : {1u, 7u, 8u, 31u, 32u, 33u, 80u, 3024u}) {
+    std::vector<int16_t> a(n), b(n);
+    for (size_t i = 0; i < n; ++i) {
+      a[i] = static_cast<int16_t>(r.uniformInt(-16383, 16383));
+      b[i] = static_cast<int16_t>(r.uniformInt(-16383, 16383));
+    }
+    EXPECT_EQ(dot(a.data(), b.data(), n), dotScalar(a.data(), b.data(), n)) << n;
+    // Worst case: every product at its largest, same sign.
+    std::fill(a.begin(), a.end(), int16_t{16383});
+    std::fill(b.begin(), b.end(), int16_t{-16383});
+    EXPECT_EQ(dot(a.data(), b.data(), n), -static_cast<int64_t>(n) * 16383 * 16383) << n;
+  }
 }

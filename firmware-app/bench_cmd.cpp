@@ -1,0 +1,205 @@
+// `eriface bench`: per-frame cost of the ERI engine's stages, fixed point against the float
+// references measured in the same run (Eigen for the projection, libsvm's svm_predict for
+// the SVR), on synthetic 320x240 frames.
+#include <libsvm/svm.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "cli_error.hpp"
+#include "commands.hpp"
+#include "eri/eri.hpp"
+#include "eri/model.hpp"
+#include "synth/synth_camera.hpp"
+
+namespace eriface {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Median over `reps` repetitions of the mean per-call cost of fn over all frames, in us.
+template <class F>
+double perFrameUs(int frames, int reps, F&& fn) {
+  std::vector<double> t;
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = Clock::now();
+    for (int i = 0; i < frames; ++i) fn(i);
+    t.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count() / frames);
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+// libsvm models rebuilt from the .erim (dequantised), one per FAP, sharing the nodes.
+struct LibsvmBank {
+  std::vector<std::vector<svm_node>> nodes;
+  std::vector<svm_node*> sv;
+  std::vector<std::vector<double>> coef;
+  std::vector<double*> coefPtr;
+  std::vector<double> rho;
+  std::vector<svm_model> models;
+  std::vector<int> counts;
+  explicit LibsvmBank(const EriModel& m) {
+    const int J = m.basis.count;
+    size_t nf = 0;
+    for (const auto& g : m.groups) nf += g.faps.size();
+    models.reserve(nf);
+    coef.reserve(nf);
+    coefPtr.reserve(nf);
+    rho.reserve(nf);
+    counts.reserve(nf);
+    for (const auto& g : m.groups) {
+      const size_t base = sv.size();
+      for (int s = 0; s < g.count; ++s) {
+        std::vector<svm_node> n(static_cast<size_t>(J) + 1);
+        for (int j = 0; j < J; ++j) n[static_cast<size_t>(j)] = {j + 1, g.svQ10[static_cast<size_t>(s) * J + j] / 1024.0};
+        n[static_cast<size_t>(J)] = {-1, 0};
+        nodes.push_back(std::move(n));
+      }
+      for (int s = 0; s < g.count; ++s) sv.push_back(nullptr);
+      for (const auto& f : g.faps) {
+        coef.emplace_back(static_cast<size_t>(g.count));
+        for (int s = 0; s < g.count; ++s) coef.back()[static_cast<size_t>(s)] = f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale);
+        coefPtr.push_back(coef.back().data());
+        rho.push_back(-f.bias);
+        counts.push_back(g.count);
+        svm_model sm{};
+        sm.param.svm_type = EPSILON_SVR;
+        sm.param.kernel_type = RBF;
+        sm.param.gamma = g.gamma;
+        sm.nr_class = 2;
+        sm.l = g.count;
+        sm.SV = reinterpret_cast<svm_node**>(base);  // fixed up below
+        sm.sv_coef = nullptr;
+        sm.rho = nullptr;
+        models.push_back(sm);
+      }
+    }
+    for (size_t i = 0; i < nodes.size(); ++i) sv[i] = nodes[i].data();
+    for (size_t k = 0; k < models.size(); ++k) {
+      models[k].SV = sv.data() + reinterpret_cast<size_t>(models[k].SV);
+      models[k].sv_coef = &coefPtr[k];
+      models[k].rho = &rho[k];
+    }
+  }
+};
+
+}  // namespace
+
+int runBench(const BenchOptions& o) {
+  const EriModel m = readModelFile(o.model);
+  const CanonicalGeometry& g = m.geometry;
+  const int frames = 48;
+  // Frames and their oracle eyes from the synthetic camera.
+  SynthCamera cam(1, frames);
+  std::vector<cv::Mat> grey(frames);
+  std::vector<EyePair> eyes(frames);
+  cv::Mat bgr;
+  for (int i = 0; i < frames; ++i) {
+    const auto& f = cam.render(i, bgr);
+    cv::cvtColor(bgr, grey[static_cast<size_t>(i)], cv::COLOR_BGR2GRAY);
+    eyes[static_cast<size_t>(i)] = {f.eyeLeft[0], f.eyeLeft[1], f.eyeRight[0], f.eyeRight[1]};
+  }
+  // Neutral from the opening frames, both paths.
+  NeutralAccumulator acc(g);
+  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
+  std::vector<float> canonF(canon.size()), neutralF(canon.size(), 0.0f);
+  auto view = [&](int i) {
+    const cv::Mat& im = grey[static_cast<size_t>(i)];
+    return GreyView{im.data, im.cols, im.rows, static_cast<int>(im.step)};
+  };
+  for (int i = 0; i < 24; ++i) {
+    warpToCanonical(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), g, canon);
+    acc.add(canon);
+    warpToCanonicalFloat(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), g, canonF);
+    for (size_t k = 0; k < canonF.size(); ++k) neutralF[k] += canonF[k] / 24.0f;
+  }
+  const NeutralRecord rec = acc.finish(24, m.mask);
+  const size_t P = m.mask.size(), J = static_cast<size_t>(m.basis.count), F = m.faps().size();
+  std::vector<uint16_t> smooth(canon.size());
+  std::vector<std::vector<int16_t>> eri(frames, std::vector<int16_t>(P));
+  std::vector<std::vector<float>> eriF(frames, std::vector<float>(P));
+  std::vector<std::vector<int16_t>> z(frames, std::vector<int16_t>(J));
+  std::vector<float> faps(F);
+  EriEngine engine(m);
+  const int reps = o.reps;
+
+  const double warpEriFixed = perFrameUs(frames, reps, [&](int i) {
+    warpToCanonical(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), g, canon);
+    computeEri(canon, rec, m.mask, smooth, eri[static_cast<size_t>(i)]);
+  });
+  const double warpEriFloat = perFrameUs(frames, reps, [&](int i) {
+    warpToCanonicalFloat(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), g, canonF);
+    computeEriFloat(canonF, neutralF, g, m.mask, eriF[static_cast<size_t>(i)]);
+  });
+  const double projFixed = perFrameUs(frames, reps, [&](int i) { engine.project(eri[static_cast<size_t>(i)], z[static_cast<size_t>(i)]); });
+  // Eigen: dense float J x P basis times the centred ERI.
+  Eigen::MatrixXf B(J, P);
+  Eigen::VectorXf psi(P), invSigma(J);
+  for (size_t j = 0; j < J; ++j) {
+    for (size_t k = 0; k < P; ++k) B(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(k)) = m.basis.basisQ14[j * P + k] * m.basis.basisScale[j];
+    invSigma[static_cast<Eigen::Index>(j)] = 1.0f / m.basis.sigma[j];
+  }
+  for (size_t k = 0; k < P; ++k) psi[static_cast<Eigen::Index>(k)] = m.basis.psiQ12[k] / 4096.0f;
+  Eigen::VectorXf zf(J);
+  const double projEigen = perFrameUs(frames, reps, [&](int i) {
+    Eigen::Map<const Eigen::VectorXf> e(eriF[static_cast<size_t>(i)].data(), static_cast<Eigen::Index>(P));
+    zf.noalias() = B * (e - psi);
+    zf.array() *= invSigma.array();
+  });
+  const double svrFixed = perFrameUs(frames, reps, [&](int i) { engine.predict(z[static_cast<size_t>(i)], faps); });
+  LibsvmBank bank(m);
+  std::vector<std::vector<svm_node>> zn(frames, std::vector<svm_node>(J + 1));
+  for (int i = 0; i < frames; ++i) {
+    for (size_t j = 0; j < J; ++j) zn[static_cast<size_t>(i)][j] = {static_cast<int>(j) + 1, z[static_cast<size_t>(i)][j] / 4096.0};
+    zn[static_cast<size_t>(i)][J] = {-1, 0};
+  }
+  double sink = 0;
+  const double svrLibsvm = perFrameUs(frames, reps, [&](int i) {
+    for (auto& sm : bank.models) sink += svm_predict(&sm, zn[static_cast<size_t>(i)].data());
+  });
+  // Agreement of the two SVR paths on these frames (sanity of the comparison).
+  double worst = 0;
+  for (int i = 0; i < frames; ++i) {
+    engine.predict(z[static_cast<size_t>(i)], faps);
+    for (size_t k = 0; k < bank.models.size(); ++k)
+      worst = std::max(worst, std::fabs(svm_predict(&bank.models[k], zn[static_cast<size_t>(i)].data()) - faps[k]));
+  }
+  const double fixedTotal = warpEriFixed + projFixed + svrFixed, floatTotal = warpEriFloat + projEigen + svrLibsvm;
+  nlohmann::json j = {
+      {"frame", "320x240 grey, canonical " + std::to_string(g.width) + "x" + std::to_string(g.height)},
+      {"frames", frames},
+      {"repetitions", reps},
+      {"masked_pixels", P},
+      {"eigen_eris", J},
+      {"faps", F},
+      {"support_vectors", m.totalSupportVectors()},
+      {"warp_eri_fixed_us", warpEriFixed},
+      {"warp_eri_float_us", warpEriFloat},
+      {"projection_fixed_us", projFixed},
+      {"projection_eigen_us", projEigen},
+      {"svr_fixed_us", svrFixed},
+      {"svr_libsvm_us", svrLibsvm},
+      {"engine_fixed_us", fixedTotal},
+      {"engine_float_us", floatTotal},
+      {"float_over_fixed", floatTotal / fixedTotal},
+      {"svr_max_abs_diff_fapu", worst}};
+  if (o.json) {
+    std::printf("%s\n", j.dump(1).c_str());
+  } else {
+    std::printf("per frame (us)        fixed      float   float/fixed\n");
+    std::printf("warp + ERI        %9.1f  %9.1f   %6.2f\n", warpEriFixed, warpEriFloat, warpEriFloat / warpEriFixed);
+    std::printf("projection        %9.1f  %9.1f   %6.2f  (Eigen)\n", projFixed, projEigen, projEigen / projFixed);
+    std::printf("SVR               %9.1f  %9.1f   %6.2f  (libsvm svm_predict)\n", svrFixed, svrLibsvm, svrLibsvm / svrFixed);
+    std::printf("engine            %9.1f  %9.1f   %6.2f\n", fixedTotal, floatTotal, floatTotal / fixedTotal);
+    std::printf("%zu masked pixels, J = %zu, %zu FAPs, %zu support vectors; SVR paths agree within %.3f FAPU\n", P, J,
+                F, m.totalSupportVectors(), worst);
+  }
+  return sink == 12345.678 ? 1 : 0;
+}
+
+}  // namespace eriface

@@ -1,0 +1,64 @@
+// The whole fixed-point ERI engine (warp, ERI, projection, SVR) against its float twin on
+// synthetic frames with the default model: the largest FAP difference must stay within 2 %
+// of that FAP's range over the evaluation frames.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+#include "eri/eri.hpp"
+#include "eri/model.hpp"
+#include "synth/synth_camera.hpp"
+
+using namespace eriface;
+
+TEST(EngineEndToEnd, FixedPointFollowsTheFloatReference) {
+  const EriModel m = readModelFile(ERIFACE_DEFAULT_MODEL);
+  const CanonicalGeometry& g = m.geometry;
+  const auto faps = m.faps();
+  EriEngine engine(m);
+  const int frames = 192;
+  SynthCamera cam(203, frames);  // an evaluation identity, never used for training
+  NeutralAccumulator acc(g);
+  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
+  std::vector<float> canonF(canon.size()), neutralF(canon.size(), 0.0f);
+  std::vector<uint16_t> smooth(canon.size());
+  const size_t P = m.mask.size(), J = static_cast<size_t>(m.basis.count);
+  std::vector<int16_t> eri(P);
+  std::vector<float> eriF(P), zF(J), fixedOut(faps.size()), floatOut(faps.size());
+  std::vector<double> worst(faps.size(), 0), lo(faps.size(), 1e9), hi(faps.size(), -1e9);
+  NeutralRecord rec;
+  cv::Mat bgr, grey;
+  for (int i = 0; i < frames; ++i) {
+    const auto& truth = cam.render(i, bgr);
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    GreyView v{grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
+    const Similarity s = similarityFor(g, {truth.eyeLeft[0], truth.eyeLeft[1], truth.eyeRight[0], truth.eyeRight[1]});
+    warpToCanonical(v, s, g, canon);
+    warpToCanonicalFloat(v, s, g, canonF);
+    if (i < 24) {
+      acc.add(canon);
+      for (size_t k = 0; k < canonF.size(); ++k) neutralF[k] += canonF[k] / 24.0f;
+      if (i == 23) rec = acc.finish(24, m.mask);
+      continue;
+    }
+    computeEri(canon, rec, m.mask, smooth, eri);
+    engine.estimate(eri, fixedOut);
+    computeEriFloat(canonF, neutralF, g, m.mask, eriF);
+    projectFloat(m, eriF, zF);
+    for (auto& z : zF) z = std::clamp(z, -7.99f, 7.99f);
+    predictFloat(m, zF, floatOut);
+    for (size_t f = 0; f < faps.size(); ++f) {
+      worst[f] = std::max(worst[f], static_cast<double>(std::fabs(fixedOut[f] - floatOut[f])));
+      lo[f] = std::min(lo[f], static_cast<double>(truth.fap.get(faps[f])));
+      hi[f] = std::max(hi[f], static_cast<double>(truth.fap.get(faps[f])));
+    }
+  }
+  for (size_t f = 0; f < faps.size(); ++f) {
+    const double range = std::max(hi[f] - lo[f], 100.0);
+    std::printf("FAP %2d: largest fixed-float difference %.2f FAPU = %.2f %% of its range %.0f\n", faps[f], worst[f],
+                100 * worst[f] / range, range);
+    EXPECT_LE(worst[f], 0.02 * range) << "FAP " << faps[f];
+  }
+}
