@@ -54,12 +54,14 @@ struct LibsvmBank {
     counts.reserve(nf);
     for (const auto& g : m.groups) {
       const size_t base = sv.size();
+      const int F = g.featureCount;
       for (int s = 0; s < g.count; ++s) {
-        std::vector<svm_node> n(static_cast<size_t>(J) + 1);
-        for (int j = 0; j < J; ++j) n[static_cast<size_t>(j)] = {j + 1, g.svQ10[static_cast<size_t>(s) * J + j] / 1024.0};
-        n[static_cast<size_t>(J)] = {-1, 0};
+        std::vector<svm_node> n(static_cast<size_t>(F) + 1);
+        for (int j = 0; j < F; ++j) n[static_cast<size_t>(j)] = {j + 1, g.svQ10[static_cast<size_t>(s) * F + j] / 1024.0};
+        n[static_cast<size_t>(F)] = {-1, 0};
         nodes.push_back(std::move(n));
       }
+      (void)J;
       for (int s = 0; s < g.count; ++s) sv.push_back(nullptr);
       for (const auto& f : g.faps) {
         coef.emplace_back(static_cast<size_t>(g.count));
@@ -153,21 +155,31 @@ int runBench(const BenchOptions& o) {
   });
   const double svrFixed = perFrameUs(frames, reps, [&](int i) { engine.predict(z[static_cast<size_t>(i)], faps); });
   LibsvmBank bank(m);
-  std::vector<std::vector<svm_node>> zn(frames, std::vector<svm_node>(J + 1));
-  for (int i = 0; i < frames; ++i) {
-    for (size_t j = 0; j < J; ++j) zn[static_cast<size_t>(i)][j] = {static_cast<int>(j) + 1, z[static_cast<size_t>(i)][j] / 4096.0};
-    zn[static_cast<size_t>(i)][J] = {-1, 0};
-  }
+  // Per model, the node list starts at its group's first feature (libsvm indices are
+  // renumbered from 1 within the slice).
+  std::vector<int> modelGroup;
+  for (size_t gi = 0; gi < m.groups.size(); ++gi)
+    for (size_t k = 0; k < m.groups[gi].faps.size(); ++k) modelGroup.push_back(static_cast<int>(gi));
+  std::vector<std::vector<std::vector<svm_node>>> zg(m.groups.size(), std::vector<std::vector<svm_node>>(frames));
+  for (size_t gi = 0; gi < m.groups.size(); ++gi)
+    for (int i = 0; i < frames; ++i) {
+      const auto& gr = m.groups[gi];
+      auto& v = zg[gi][static_cast<size_t>(i)];
+      for (int j = 0; j < gr.featureCount; ++j)
+        v.push_back({j + 1, z[static_cast<size_t>(i)][static_cast<size_t>(gr.featureBegin + j)] / 4096.0});
+      v.push_back({-1, 0});
+    }
   double sink = 0;
   const double svrLibsvm = perFrameUs(frames, reps, [&](int i) {
-    for (auto& sm : bank.models) sink += svm_predict(&sm, zn[static_cast<size_t>(i)].data());
+    for (size_t k = 0; k < bank.models.size(); ++k)
+      sink += svm_predict(&bank.models[k], zg[static_cast<size_t>(modelGroup[k])][static_cast<size_t>(i)].data());
   });
   // Agreement of the two SVR paths on these frames (sanity of the comparison).
   double worst = 0;
   for (int i = 0; i < frames; ++i) {
     engine.predict(z[static_cast<size_t>(i)], faps);
     for (size_t k = 0; k < bank.models.size(); ++k)
-      worst = std::max(worst, std::fabs(svm_predict(&bank.models[k], zn[static_cast<size_t>(i)].data()) - faps[k]));
+      worst = std::max(worst, std::fabs(svm_predict(&bank.models[k], zg[static_cast<size_t>(modelGroup[k])][static_cast<size_t>(i)].data()) - faps[k]));
   }
   const double fixedTotal = warpEriFixed + projFixed + svrFixed, floatTotal = warpEriFloat + projEigen + svrLibsvm;
   nlohmann::json j = {

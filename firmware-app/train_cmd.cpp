@@ -139,6 +139,12 @@ int runTrain(const TrainOptions& o) {
   }
   TrainConfig cfg;
   cfg.faps = faps;
+  // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
+  // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
+  // brows regress on the upper face alone (measured: lids r 0.85 -> 0.92 on held-out
+  // identities); the mouth and cheeks on both regions, whose co-occurring cues they use.
+  cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
+                 {"lower face", 38, g.height, {3, 4, 5, 6, 7, 12, 13, 41, 42}, true}};
   cfg.theta = o.theta;
   cfg.maxJ = o.maxJ;
   cfg.svrSamples = o.svrSamples;

@@ -67,7 +67,7 @@ struct Out {
   template <class T>
   void vec(const std::vector<T>& v) {
     put<uint32_t>(static_cast<uint32_t>(v.size()));
-    buf.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    if (!v.empty()) buf.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
   void str(const std::string& s) {
     put<uint32_t>(static_cast<uint32_t>(s.size()));
@@ -98,7 +98,7 @@ struct In {
       fail(std::string(what) + ": " + std::to_string(n) + " entries, expected " + std::to_string(expect));
     if (pos + static_cast<size_t>(n) * sizeof(T) > buf.size()) fail(std::string(what) + ": unexpected end of file");
     std::vector<T> v(n);
-    std::memcpy(v.data(), buf.data() + pos, n * sizeof(T));
+    if (n > 0) std::memcpy(v.data(), buf.data() + pos, n * sizeof(T));
     pos += n * sizeof(T);
     return v;
   }
@@ -142,6 +142,8 @@ void writeModel(std::ostream& os, const EriModel& m) {
     o.put<float>(gr.gamma);
     o.put<int32_t>(gr.gammaQ.mult);
     o.put<int32_t>(gr.gammaQ.shift);
+    o.put<int32_t>(gr.featureBegin);
+    o.put<int32_t>(gr.featureCount);
     o.put<int32_t>(gr.count);
     o.vec(gr.svQ10);
     o.put<uint32_t>(static_cast<uint32_t>(gr.faps.size()));
@@ -227,9 +229,14 @@ EriModel readModel(std::istream& is, const std::string& source) {
     gr.gamma = in.get<float>();
     gr.gammaQ.mult = in.get<int32_t>();
     gr.gammaQ.shift = in.get<int32_t>();
+    gr.featureBegin = in.get<int32_t>();
+    gr.featureCount = in.get<int32_t>();
+    if (gr.featureBegin < 0 || gr.featureCount < 1 || gr.featureBegin + gr.featureCount > b.count)
+      in.fail("SVR group features " + std::to_string(gr.featureBegin) + "+" + std::to_string(gr.featureCount) +
+              " outside the " + std::to_string(b.count) + " eigen-ERIs");
     gr.count = in.get<int32_t>();
     if (gr.count < 0 || gr.count > 1000000) in.fail("support vector count out of range");
-    gr.svQ10 = in.vec<int16_t>(static_cast<size_t>(gr.count) * J, "support vectors");
+    gr.svQ10 = in.vec<int16_t>(static_cast<size_t>(gr.count) * static_cast<size_t>(gr.featureCount), "support vectors");
     const uint32_t nf = in.get<uint32_t>();
     if (nf > 68) in.fail("too many FAPs in a group");
     for (uint32_t i = 0; i < nf; ++i) {
@@ -298,12 +305,14 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
   size_t out = 0;
   for (const SvrGroup& g : m_.groups) {
     // Kernel values shared by every FAP of the group.
+    const size_t F = static_cast<size_t>(g.featureCount);
+    const int16_t* zg = zq + g.featureBegin;
     for (int s = 0; s < g.count; ++s) {
-      const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * J;
+      const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * F;
       // |z - sv| <= 2^14 in Q10 (both clamp at +-8): the preconditions of dot().
       int16_t* diff = diff_.data();
-      for (size_t j = 0; j < J; ++j) diff[j] = static_cast<int16_t>(zq[j] - sv[j]);
-      const int64_t d2 = dot(diff, diff, J);  // Q20
+      for (size_t j = 0; j < F; ++j) diff[j] = static_cast<int16_t>(zg[j] - sv[j]);
+      const int64_t d2 = dot(diff, diff, F);  // Q20
       const int64_t t = g.gammaQ.apply(d2) >> 4;  // gamma * d^2 in Q16
       int32_t k = 0;
       if (t < (int64_t{16} << 16)) {
@@ -339,15 +348,15 @@ void projectFloat(const EriModel& m, std::span<const float> eri, std::span<float
 }
 
 void predictFloat(const EriModel& m, std::span<const float> z, std::span<float> faps) {
-  const size_t J = static_cast<size_t>(m.basis.count);
   size_t out = 0;
   std::vector<double> k;
   for (const SvrGroup& g : m.groups) {
     k.assign(static_cast<size_t>(g.count), 0.0);
+    const size_t F = static_cast<size_t>(g.featureCount);
     for (int s = 0; s < g.count; ++s) {
       double d2 = 0;
-      for (size_t j = 0; j < J; ++j) {
-        const double d = z[j] - g.svQ10[static_cast<size_t>(s) * J + j] / 1024.0;
+      for (size_t j = 0; j < F; ++j) {
+        const double d = z[static_cast<size_t>(g.featureBegin) + j] - g.svQ10[static_cast<size_t>(s) * F + j] / 1024.0;
         d2 += d * d;
       }
       k[static_cast<size_t>(s)] = std::exp(-g.gamma * d2);

@@ -59,13 +59,14 @@ struct SvrFap {
 struct SvrGroup {
   float gamma = 0;
   Requant gammaQ;                  // d2 (Q20) -> gamma * d2 (Q20); >> 4 gives Q16
+  int featureBegin = 0, featureCount = 0;  // the slice of the features the group uses
   int count = 0;                   // support vectors in the group (union over its FAPs)
-  std::vector<int16_t> svQ10;      // count x J, Q10 (features clamp at +-8)
+  std::vector<int16_t> svQ10;      // count x featureCount, Q10 (features clamp at +-8)
   std::vector<SvrFap> faps;
 };
 
 struct EriModel {
-  static constexpr uint32_t kVersion = 3;
+  static constexpr uint32_t kVersion = 4;
   CanonicalGeometry geometry;
   std::vector<uint16_t> mask;
   EigenBasis basis;

@@ -77,39 +77,71 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     if (cfg.progress) cfg.progress(s);
   };
 
-  // ---- PCA, eq. 4-7 ----------------------------------------------------------------------
+  // ---- PCA, eq. 4-7, per region ---------------------------------------------------------
+  // The paper computes one eigen-ERI space for the whole face. Here each face region (the
+  // upper face: brows, lids; the lower face: cheeks, mouth, jaw) gets its own, in the
+  // spirit of partial ERIs (Jiang et al. 2004, the paper's reference [11]): an SVR then sees
+  // only the variation of the region its FAP moves, not that of the rest of the face.
   const std::vector<int> pcaIdx = spread(M, cfg.pcaSamples);
   const int Mp = static_cast<int>(pcaIdx.size());
   Eigen::VectorXd psi = Eigen::VectorXd::Zero(P);
   for (const auto& s : samples)
     for (int i = 0; i < P; ++i) psi[i] += s.eri[static_cast<size_t>(i)];
   psi /= M;
-  Eigen::MatrixXd A(P, Mp);
-  for (int k = 0; k < Mp; ++k)
-    for (int i = 0; i < P; ++i) A(i, k) = samples[static_cast<size_t>(pcaIdx[static_cast<size_t>(k)])].eri[static_cast<size_t>(i)] - psi[i];
-  say("PCA: " + std::to_string(Mp) + " ERIs of " + std::to_string(P) + " pixels (M x M trick)");
-  // Eigenvectors of A^T A (M x M) map to those of A A^T through A.
-  Eigen::MatrixXd L = A.transpose() * A / Mp;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(L);
-  const Eigen::VectorXd ev = es.eigenvalues().reverse();
-  const Eigen::MatrixXd V = es.eigenvectors().rowwise().reverse();
-  const double total = std::max(ev.sum(), 1e-12);
-  report.eigenvalues.assign(ev.data(), ev.data() + ev.size());
+  struct RegionBasis {
+    std::vector<Eigen::VectorXd> u;  // full-length (P) unit vectors, zero outside the region
+    std::vector<double> ev;          // kept eigenvalues
+    std::vector<double> all;         // all eigenvalues
+    double kept = 0;
+  };
+  std::vector<RegionBasis> rb(cfg.regions.size());
   int J = 0;
-  double cum = 0;
-  while (J < static_cast<int>(ev.size()) && J < cfg.maxJ) {
-    cum += std::max(0.0, ev[J]);
-    ++J;
-    if (cum / total > cfg.theta) break;
+  double keptSum = 0, totalSum = 0;
+  for (size_t r = 0; r < cfg.regions.size(); ++r) {
+    std::vector<int> px;
+    for (int i = 0; i < P; ++i) {
+      const int y = mask[static_cast<size_t>(i)] / g.width;
+      if (y >= cfg.regions[r].rowBegin && y < cfg.regions[r].rowEnd) px.push_back(i);
+    }
+    const int Pr = static_cast<int>(px.size());
+    Eigen::MatrixXd A(Pr, Mp);
+    for (int k = 0; k < Mp; ++k)
+      for (int i = 0; i < Pr; ++i)
+        A(i, k) = samples[static_cast<size_t>(pcaIdx[static_cast<size_t>(k)])].eri[static_cast<size_t>(px[static_cast<size_t>(i)])] -
+                  psi[px[static_cast<size_t>(i)]];
+    // Eigenvectors of A^T A (M x M) map to those of A A^T through A.
+    Eigen::MatrixXd L = A.transpose() * A / Mp;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(L);
+    const Eigen::VectorXd ev = es.eigenvalues().reverse();
+    const Eigen::MatrixXd V = es.eigenvectors().rowwise().reverse();
+    const double total = std::max(ev.sum(), 1e-12);
+    int Jr = 0;
+    double cum = 0;
+    while (Jr < static_cast<int>(ev.size()) && Jr < cfg.maxJ) {
+      cum += std::max(0.0, ev[Jr]);
+      ++Jr;
+      if (cum / total > cfg.theta) break;
+    }
+    for (int j = 0; j < Jr; ++j) {
+      Eigen::VectorXd u = A * V.col(j);
+      u /= std::max(u.norm(), 1e-12);
+      Eigen::VectorXd full = Eigen::VectorXd::Zero(P);
+      for (int i = 0; i < Pr; ++i) full[px[static_cast<size_t>(i)]] = u[i];
+      rb[r].u.push_back(full);
+      rb[r].ev.push_back(ev[j]);
+    }
+    rb[r].all.assign(ev.data(), ev.data() + ev.size());
+    rb[r].kept = cum / total;
+    keptSum += cum;
+    totalSum += total;
+    J += Jr;
+    say("PCA " + cfg.regions[r].name + ": " + std::to_string(Mp) + " ERIs of " + std::to_string(Pr) +
+        " pixels (M x M trick): J = " + std::to_string(Jr) + " keep " + std::to_string(100 * cum / total) +
+        " % of the variance");
   }
   report.J = J;
-  report.varianceKept = cum / total;
-  say("PCA: J = " + std::to_string(J) + " eigen-ERIs keep " + std::to_string(100 * cum / total) + " % of the variance");
-  Eigen::MatrixXd U(P, J);
-  for (int j = 0; j < J; ++j) {
-    Eigen::VectorXd u = A * V.col(j);
-    U.col(j) = u / std::max(u.norm(), 1e-12);
-  }
+  report.varianceKept = keptSum / std::max(totalSum, 1e-12);
+  report.eigenvalues = rb.empty() ? std::vector<double>{} : rb[0].all;
 
   EriModel m;
   m.geometry = g;
@@ -118,7 +150,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   b.dims = P;
   b.count = J;
   b.theta = cfg.theta;
-  b.varianceKept = static_cast<float>(cum / total);
+  b.varianceKept = static_cast<float>(report.varianceKept);
   b.eigenvalues.assign(report.eigenvalues.begin(), report.eigenvalues.end());
   b.psiQ12.resize(static_cast<size_t>(P));
   for (int i = 0; i < P; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi[i], 0.0, 4.0) * 4096));
@@ -126,20 +158,28 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   b.basisScale.resize(static_cast<size_t>(J));
   b.sigma.resize(static_cast<size_t>(J));
   b.toFeature.resize(static_cast<size_t>(J));
-  for (int j = 0; j < J; ++j) {
-    const double mx = std::max(U.col(j).cwiseAbs().maxCoeff(), 1e-12);
-    const double scale = mx / 16383.0;
-    b.basisScale[static_cast<size_t>(j)] = static_cast<float>(scale);
-    for (int i = 0; i < P; ++i)
-      b.basisQ14[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(U(i, j) / scale));
-    // Whitened: each feature has unit variance over the training ERIs (measured better on
-    // held-out identities than a common scale, mean r 0.79 against 0.78).
-    b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(ev[j], 1e-12)));
-    // acc = sum(d_q12 * B_q14) = 4096 / scale * y; feature_q12 = 4096 y / sigma
-    //     = acc * scale / sigma; with acc pre-shifted by 16: * 65536 * scale / sigma.
-    b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale / b.sigma[static_cast<size_t>(j)]);
+  std::vector<int> regionBegin, regionCount;
+  int j = 0;
+  for (const auto& reg : rb) {
+    regionBegin.push_back(j);
+    regionCount.push_back(static_cast<int>(reg.u.size()));
+    for (size_t k = 0; k < reg.u.size(); ++k, ++j) {
+      const Eigen::VectorXd& u = reg.u[k];
+      const double mx = std::max(u.cwiseAbs().maxCoeff(), 1e-12);
+      const double scale = mx / 16383.0;
+      b.basisScale[static_cast<size_t>(j)] = static_cast<float>(scale);
+      for (int i = 0; i < P; ++i) b.basisQ14[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(u[i] / scale));
+      // Whitened: each feature has unit variance over the training ERIs (measured better on
+      // held-out identities than a common scale, mean r 0.79 against 0.78).
+      b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(reg.ev[k], 1e-12)));
+      // acc = sum(d_q12 * B_q14) = 4096 / scale * y; feature_q12 = 4096 y / sigma
+      //     = acc * scale / sigma; with acc pre-shifted by 16: * 65536 * scale / sigma.
+      b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale / b.sigma[static_cast<size_t>(j)]);
+      if (report.eigenEris.size() < 8 && k < 4)
+        report.eigenEris.emplace_back(u.data(), u.data() + P);
+    }
   }
-  for (int j = 0; j < std::min(J, 8); ++j) report.eigenEris.emplace_back(U.col(j).data(), U.col(j).data() + P);
+
 
   // ---- features of every sample, as the fixed-point device will see them -----------------
   // Features are computed from the quantised basis so that the SVR is trained on what the
@@ -154,25 +194,31 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   // ---- one SVR per FAP, eq. 9-12 -----------------------------------------------------------
   const std::vector<int> svrIdx = spread(M, cfg.svrSamples);
   const std::vector<int> gridIdx = spread(M, cfg.gridSamples);
-  // Gamma relative to the mean squared distance between two samples (2 x total variance).
-  double totalVar = 0;
-  for (int j = 0; j < J; ++j) {
-    double mu = 0, v = 0;
-    for (int k = 0; k < M; ++k) mu += Z[static_cast<size_t>(k) * J + j];
-    mu /= M;
-    for (int k = 0; k < M; ++k) v += std::pow(Z[static_cast<size_t>(k) * J + j] - mu, 2);
-    totalVar += v / M;
-  }
-  const double meanD2 = std::max(2 * totalVar, 1e-6);
-  const std::vector<double> gammas = {0.5 / meanD2, 1.0 / meanD2, 2.0 / meanD2};
+  // The region whose features each FAP's SVR sees.
+  auto regionOf = [&](int fap) {
+    for (size_t r = 0; r < cfg.regions.size(); ++r)
+      for (int f : cfg.regions[r].faps)
+        if (f == fap) return static_cast<int>(r);
+    return -1;
+  };
   struct Trained {
-    svm_model* model;
+    svm_model* model = nullptr;
     SvmData data;
     FapReport rep;
+    int region = 0;
   };
   std::vector<Trained> trained(cfg.faps.size());
   for (size_t f = 0; f < cfg.faps.size(); ++f) {
     const int fap = cfg.faps[f];
+    const int region = regionOf(fap);
+    if (region < 0) throw std::invalid_argument("train: FAP " + std::to_string(fap) + " is in no face region");
+    const bool all = cfg.regions[static_cast<size_t>(region)].allFeatures;
+    const int fb = all ? 0 : regionBegin[static_cast<size_t>(region)];
+    const int fc = all ? J : regionCount[static_cast<size_t>(region)];
+    // Gamma relative to the mean squared distance between two samples (2 x total variance;
+    // whitened features have unit variance each).
+    const double meanD2 = 2.0 * fc;
+    const std::vector<double> gammas = {0.5 / meanD2, 1.0 / meanD2, 2.0 / meanD2};
     double mean = 0, var = 0;
     for (const auto& s : samples) mean += s.target[f];
     mean /= M;
@@ -201,7 +247,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
                   test.push_back(k);
                   continue;
                 }
-                train.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J], J));
+                train.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J + fb], fc));
                 train.y.push_back(samples[static_cast<size_t>(k)].target[f]);
               }
               if (train.nodes.empty() || test.empty()) continue;
@@ -209,7 +255,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
               svm_parameter par = baseParam(cfg.svr, C, gm, e, nu);
               svm_model* sm = svm_train(&prob, &par);
               for (int k : test) {
-                auto nodes = toNodes(&Z[static_cast<size_t>(k) * J], J);
+                auto nodes = toNodes(&Z[static_cast<size_t>(k) * J + fb], fc);
                 const double p = svm_predict(sm, nodes.data());
                 const double d = p - samples[static_cast<size_t>(k)].target[f];
                 se += d * d;
@@ -234,13 +280,14 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     // Final model on the larger subsample.
     Trained& t = trained[f];
     for (int k : svrIdx) {
-      t.data.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J], J));
+      t.data.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J + fb], fc));
       t.data.y.push_back(samples[static_cast<size_t>(k)].target[f]);
     }
     svm_problem prob = t.data.prob();
     svm_parameter par = baseParam(cfg.svr, rep.C, rep.gamma, rep.epsilon, rep.nu);
     t.model = svm_train(&prob, &par);
     t.rep = rep;
+    t.region = region;
     say("SVR FAP " + std::to_string(fap) + ": C " + std::to_string(rep.C) + ", gamma " + std::to_string(rep.gamma) +
         ", CV RMSE " + std::to_string(rep.cvRmse) + " FAPU, " + std::to_string(svm_get_nr_sv(t.model)) +
         " support vectors");
@@ -248,11 +295,17 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   }
 
   // ---- quantise: group FAPs by gamma, union of support vectors per group ------------------
-  std::map<double, std::vector<size_t>> byGamma;
-  for (size_t f = 0; f < trained.size(); ++f) byGamma[trained[f].rep.gamma].push_back(f);
-  for (auto& [gamma, members] : byGamma) {
+  std::map<std::pair<int, double>, std::vector<size_t>> byGamma;
+  for (size_t f = 0; f < trained.size(); ++f) byGamma[{trained[f].region, trained[f].rep.gamma}].push_back(f);
+  for (auto& [key, members] : byGamma) {
+    const auto [region, gamma] = key;
+    const bool all = cfg.regions[static_cast<size_t>(region)].allFeatures;
+    const int fb = all ? 0 : regionBegin[static_cast<size_t>(region)];
+    const int fc = all ? J : regionCount[static_cast<size_t>(region)];
     SvrGroup gr;
     gr.gamma = static_cast<float>(gamma);
+    gr.featureBegin = fb;
+    gr.featureCount = fc;
     // t_q16 = (d2_q20 * gamma) >> 4.
     gr.gammaQ = Requant::of(gamma);
     // Union of support vectors, identified by their training index.
@@ -266,11 +319,11 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     int n = 0;
     for (auto& [i, s] : slot) s = n++;
     gr.count = n;
-    gr.svQ10.resize(static_cast<size_t>(n) * J);
+    gr.svQ10.resize(static_cast<size_t>(n) * fc);
     for (auto& [i, s] : slot) {
       const int k = svrIdx[static_cast<size_t>(i)];
-      for (int j = 0; j < J; ++j)
-        gr.svQ10[static_cast<size_t>(s) * J + j] = static_cast<int16_t>(std::lround(Z[static_cast<size_t>(k) * J + j] * 1024));
+      for (int jj = 0; jj < fc; ++jj)
+        gr.svQ10[static_cast<size_t>(s) * fc + jj] = static_cast<int16_t>(std::lround(Z[static_cast<size_t>(k) * J + fb + jj] * 1024));
     }
     for (size_t f : members) {
       const svm_model* sm = trained[f].model;

@@ -17,8 +17,17 @@ struct TrainSample {
   int sequence = 0;           // which sequence it came from (folds keep sequences apart)
 };
 
+// A band of canonical rows with its own eigen-ERI space, and the FAPs regressed from it.
+struct FaceRegion {
+  std::string name;
+  int rowBegin = 0, rowEnd = 0;
+  std::vector<int> faps;
+  bool allFeatures = false;  // its FAPs see every region's features, not only its own
+};
+
 struct TrainConfig {
   std::vector<int> faps;
+  std::vector<FaceRegion> regions;
   float theta = 0.96f;        // variance kept by the eigen-ERIs (eq. 7)
   int maxJ = 40;
   std::string svr = "epsilon";  // or "nu"

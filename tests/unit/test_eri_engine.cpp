@@ -51,8 +51,10 @@ EriModel randomModel(uint32_t seed, int J = 24, int nsv = 300, int nfap = 5) {
     SvrGroup g;
     g.gamma = static_cast<float>((gi + 1) * 0.5 / J);
     g.gammaQ = Requant::of(g.gamma);
+    g.featureBegin = gi == 0 ? 0 : J / 2;  // two groups on overlapping feature slices
+    g.featureCount = gi == 0 ? J : J / 2;
     g.count = nsv;
-    g.svQ10.resize(static_cast<size_t>(nsv) * J);
+    g.svQ10.resize(static_cast<size_t>(nsv) * static_cast<size_t>(g.featureCount));
     for (auto& v : g.svQ10) v = static_cast<int16_t>(std::lround(std::clamp(r.normal(), -7.9, 7.9) * 1024));
     for (int f = 0; f < nfap; ++f) {
       SvrFap sf;
@@ -182,6 +184,7 @@ TEST(EriModel, InferenceAllocatesNothing) {
 
 TEST(EriModel, RoundTripAndCorruptFiles) {
   EriModel m = randomModel(14, 8, 40, 2);
+  ASSERT_EQ(m.groups[0].featureCount, 8);
   std::stringstream ss;
   writeModel(ss, m);
   const std::string bytes = ss.str();
