@@ -847,6 +847,32 @@ struct Builder {
     t.meshes.push_back(std::move(m));
   }
 
+  // Adds a depth component to FAP `fap`'s table: the skin around `centre` moves toward the
+  // viewer by `amount` per unit of the FAP (a bulge for + values, a hollow for - values).
+  // The FAP's own feature point keeps its pure + direction.
+  void addBulge(int fap, Vec3 centre, float sigma, float amount) {
+    FaceDefMesh& m = av.tables.byFap[static_cast<size_t>(fap)].meshes.front();
+    const size_t nI = m.intervals();
+    const int fv = av.fdpVertexOf(fapInfo(fap).fdp);
+    auto pos = mesh.positions();
+    std::vector<int> entry(static_cast<size_t>(headEnd), -1);
+    for (size_t e = 0; e < m.vertices.size(); ++e)
+      if (m.vertices[e] < headEnd) entry[m.vertices[e]] = static_cast<int>(e);
+    for (int v = static_cast<int>(av.head.firstVertex); v < headEnd; ++v) {
+      if (v == fv) continue;
+      const size_t i = static_cast<size_t>(v) - av.head.firstVertex;
+      const Vec3 q = pos[static_cast<size_t>(v)];
+      const float w = amount * gauss(q.x - centre.x, sigma, q.y - centre.y, sigma) * frontWeight(baseZ0[i]);
+      if (w < 0.004f) continue;
+      if (entry[static_cast<size_t>(v)] < 0) {
+        entry[static_cast<size_t>(v)] = static_cast<int>(m.vertices.size());
+        m.vertices.push_back(static_cast<Index>(v));
+        for (size_t k = 0; k < nI; ++k) m.displacements.push_back({});
+      }
+      for (size_t k = 0; k < nI; ++k) m.displacements[static_cast<size_t>(entry[static_cast<size_t>(v)]) * nI + k].z += w;
+    }
+  }
+
   std::function<float(int, Vec3, size_t)> blob(Vec3 c, float sx, float syUp, float syDown, Side mouth = Side::Shared,
                                                Side eye = Side::Shared, int eyeIdx = -1) {
     return [=, this](int, Vec3 q, size_t i) {
@@ -940,6 +966,10 @@ struct Builder {
     // Lip corners: both lips and the cheek beside them.
     for (int f : {6, 12}) linearTable(f, blob(fdp(2, 4), 1.1f, 0.9f, 0.9f), dirOf(f));
     for (int f : {7, 13}) linearTable(f, blob(fdp(2, 5), 1.1f, 0.9f, 0.9f), dirOf(f));
+    // Raising a lip corner (zygomaticus) bunches the cheek above and beside it and deepens
+    // the nasolabial fold: the skin there comes forward.
+    addBulge(12, fdp(2, 4) + Vec3{0.9f, 1.3f, 0}, 0.9f, 0.45f);
+    addBulge(13, fdp(2, 5) + Vec3{-0.9f, 1.3f, 0}, 0.9f, 0.45f);
     linearTable(16, blob(fdp(2, 3), lipSx, 0.05f, 0.8f, Side::Lower), dirOf(16));
     linearTable(17, blob(fdp(2, 2), lipSx, 0.8f, 0.05f, Side::Upper), dirOf(17));
     linearTable(18, blob(fdp(2, 10), 1.4f, 0.8f, 0.9f, Side::Lower), dirOf(18));
