@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <unistd.h>
 
 #include "cli_error.hpp"
 #include "commands.hpp"
@@ -34,6 +35,7 @@ int runSynth(const SynthOptions& o) {
   labels.fps = SynthCamera::kFps;
   nlohmann::json frames = nlohmann::json::array();
   cv::Mat bgr;
+  const bool interactive = isatty(STDERR_FILENO) != 0;  // progress only on a terminal
   for (int i = 0; i < o.frames; ++i) {
     const SynthCamera::Frame& f = cam.render(i, bgr);
     writer.write(bgr);
@@ -43,12 +45,12 @@ int runSynth(const SynthOptions& o) {
                       {"face_box", {f.faceBox[0], f.faceBox[1], f.faceBox[2], f.faceBox[3]}},
                       {"eye_left", {f.eyeLeft[0], f.eyeLeft[1]}},
                       {"eye_right", {f.eyeRight[0], f.eyeRight[1]}}});
-    if ((i + 1) % 24 == 0 || i + 1 == o.frames) {
+    if (interactive && ((i + 1) % 24 == 0 || i + 1 == o.frames)) {
       std::fprintf(stderr, "\rsynth: %d/%d frames", i + 1, o.frames);
       std::fflush(stderr);
     }
   }
-  std::fprintf(stderr, "\n");
+  if (interactive) std::fprintf(stderr, "\n");
   writer.release();
   writeFapFile((fs::path(o.outDir) / "labels.fap").string(), labels);
 
