@@ -11,6 +11,8 @@ static void BM_DeformDrawReadback(benchmark::State& state) {
   const int ss = static_cast<int>(state.range(2));
   AvatarView view(AvatarParams{}, w, h, ss);
   FapFrame joy = expressionFaps(Expression::Joy, 63), sur = expressionFaps(Expression::Surprise, 63);
+  // Warm up: llvmpipe compiles the shaders on the first draws of a context.
+  for (int k = 0; k < 5; ++k) view.render(k & 1 ? joy : sur);
   int i = 0;
   for (auto _ : state) {
     view.render((i++ & 1) ? joy : sur);
@@ -18,8 +20,9 @@ static void BM_DeformDrawReadback(benchmark::State& state) {
   }
   state.SetLabel(std::to_string(w) + "x" + std::to_string(h) + " supersample " + std::to_string(ss));
 }
+// Wall time: llvmpipe rasterises on its own threads.
 BENCHMARK(BM_DeformDrawReadback)->Args({320, 240, 1})->Args({320, 240, 2})->Args({640, 480, 1})->Args({640, 480, 2})
-    ->Unit(benchmark::kMillisecond);
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 static void BM_DeformOnly(benchmark::State& state) {
   Avatar a = buildAvatar();
