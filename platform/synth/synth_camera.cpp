@@ -65,7 +65,7 @@ SynthCamera::SynthCamera(uint32_t seed, int frames)
   noiseSigma_ = r.uniform(1.0, 4.0);
   exposureTarget_ = r.uniform(0.38, 0.58);
   blurSigma_ = r.uniform(0.0, 0.8);
-  noise_.create(kHeight, kWidth, CV_32FC3);
+  composite_.create(kHeight, kWidth, CV_32FC3);
 }
 
 const SynthCamera::Frame& SynthCamera::render(int i, cv::Mat& bgr) {
@@ -74,7 +74,7 @@ const SynthCamera::Frame& SynthCamera::render(int i, cv::Mat& bgr) {
   cv::Mat rgba(kHeight, kWidth, CV_8UC4, const_cast<uint8_t*>(view_.rgba().data()));
   // Composite over the background using the rendered alpha.
   rgba.convertTo(avatar_, CV_32FC4, 1.0 / 255);
-  cv::Mat out(kHeight, kWidth, CV_32FC3);
+  cv::Mat& out = composite_;  // allocated once, in the constructor
   for (int y = 0; y < kHeight; ++y) {
     const cv::Vec4f* a = avatar_.ptr<cv::Vec4f>(y);
     const cv::Vec3f* b = background_.ptr<cv::Vec3f>(y);

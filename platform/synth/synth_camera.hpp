@@ -39,7 +39,7 @@ class SynthCamera {
   AvatarParams identity_;
   std::vector<SynthFrame> script_;
   AvatarView view_;
-  cv::Mat background_, avatar_, alpha_, noise_;
+  cv::Mat background_, avatar_, composite_;
   double noiseSigma_ = 0, blurSigma_ = 0;
   double exposureTarget_ = 0.5, gain_ = 0;  // auto exposure, fixed on the first frame
   Frame current_;
