@@ -152,10 +152,13 @@ int runRun(const RunOptions& o) {
                         {"mean_r_vs_truth", meanR},  {"faps_scored", rCount}, {"calibration_frames", calibrationFrames}};
     std::ofstream(o.statsJson) << j.dump(1) << '\n';
   }
-  std::printf("eriface run: %d frames in %.1f s: %.1f frames per second (synthetic camera + ERI engine + avatar, %s)\n",
-              frames, secs, fps, o.display.c_str());
-  std::printf("eriface run: estimated FAPs against the synthetic truth: mean Pearson r %.3f over %d FAPs\n", meanR,
-              rCount);
+  std::printf("eriface run: %d frames in %.1f s: %.1f frames per second (synthetic camera + ERI engine%s)\n", frames,
+              secs, fps, avatar ? " + headless avatar" : ", no display");
+  if (rCount > 0)
+    std::printf("eriface run: estimated FAPs against the synthetic truth: mean Pearson r %.3f over %d FAPs\n", meanR,
+                rCount);
+  else
+    std::printf("eriface run: no FAP of the synthetic truth varied after calibration: no accuracy to report\n");
   if (!o.record.empty()) std::printf("eriface run: avatar video %s\n", o.record.c_str());
   if (!o.fapOut.empty()) std::printf("eriface run: FAPs %s\n", o.fapOut.c_str());
   return 0;
