@@ -44,7 +44,6 @@ struct LibsvmBank {
   std::vector<svm_model> models;
   std::vector<int> counts;
   explicit LibsvmBank(const EriModel& m) {
-    const int J = m.basis.count;
     size_t nf = 0;
     for (const auto& g : m.groups) nf += g.faps.size();
     models.reserve(nf);
@@ -61,7 +60,6 @@ struct LibsvmBank {
         n[static_cast<size_t>(F)] = {-1, 0};
         nodes.push_back(std::move(n));
       }
-      (void)J;
       for (int s = 0; s < g.count; ++s) sv.push_back(nullptr);
       for (const auto& f : g.faps) {
         coef.emplace_back(static_cast<size_t>(g.count));

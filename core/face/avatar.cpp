@@ -161,7 +161,7 @@ struct Builder {
     if (t <= 0 || t >= 1) return 0;
     // The pupil sits at t = 0.5; the upper lid peaks slightly toward the inner corner.
     float s = std::sin(kPi * t);
-    float peak = upper ? std::pow(s, 0.75f) * (1.0f + 0.08f * std::sin(2 * kPi * (0.5f - t)) * (e == 0 ? 1 : 1))
+    float peak = upper ? std::pow(s, 0.75f) * (1.0f + 0.08f * std::sin(2 * kPi * (0.5f - t)))
                        : std::pow(s, 1.1f);
     return (upper ? hu0 : hl0) * peak;
   }
@@ -739,8 +739,6 @@ struct Builder {
     setFdp(5, 4, nearestHead(-3.5f, eyeY - 2.0f));
     // Group 6: tongue.
     const MeshPart tg = av.tongue;
-    const Vec3 tcen = mesh.positions()[tg.firstVertex + tg.vertexCount / 2];
-    (void)tcen;
     float tzMax = -1e9f, txMax = -1e9f, txMin = 1e9f;
     int tip = -1, left = -1, right = -1;
     for (uint32_t v = tg.firstVertex; v < tg.firstVertex + tg.vertexCount; ++v) {
@@ -947,7 +945,6 @@ struct Builder {
   }
 
   void buildTables() {
-    using D = FapDir;
     auto dirOf = [](int fap) { return dirVector(fapInfo(fap).plusDir); };
     // 3 open_jaw, 14 thrust_jaw, 15 shift_jaw: the jaw region plus the lower teeth and tongue.
     auto jaw = [this](int, Vec3 q, size_t i) { return jawWeight(q, i); };
@@ -1086,7 +1083,6 @@ struct Builder {
     linearTable(66, none, dirOf(66), {earR});
     linearTable(67, none, dirOf(67), {earL});
     linearTable(68, none, dirOf(68), {earR});
-    (void)D::None;
   }
 };
 

@@ -47,7 +47,6 @@ class Mesh {
   std::span<Rgba8> colors() { return colors_; }
   std::span<const Rgba8> colors() const { return colors_; }
   std::span<const Index> indices() const { return indices_; }
-  std::span<Vec3> mutableNeutral() { return neutral_; }
 
   // Area-weighted normals of `vertices` (those with dynamic[v] != 0), summed over
   // `triangles` (indices into the triangle list), which must hold every triangle touching

@@ -70,8 +70,7 @@ HeadlessEgl::HeadlessEgl(int width, int height, int supersample)
   glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depthRb_);
   if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
     throw RenderError("GLES2: offscreen framebuffer incomplete");
-  bigStorage_ = new uint8_t[static_cast<size_t>(fbWidth()) * fbHeight() * 4];
-  big_ = {bigStorage_, static_cast<size_t>(fbWidth()) * fbHeight() * 4};
+  big_.resize(static_cast<size_t>(fbWidth()) * fbHeight() * 4);
 }
 
 HeadlessEgl::~HeadlessEgl() {
@@ -79,7 +78,6 @@ HeadlessEgl::~HeadlessEgl() {
   if (fbo_) glDeleteFramebuffers(1, &fbo_);
   if (colorRb_) glDeleteRenderbuffers(1, &colorRb_);
   if (depthRb_) glDeleteRenderbuffers(1, &depthRb_);
-  delete[] bigStorage_;
   if (display_) {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (context_) eglDestroyContext(display_, context_);

@@ -6,6 +6,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace eriface {
 
@@ -40,8 +41,7 @@ class HeadlessEgl {
   void* display_ = nullptr;
   void* context_ = nullptr;
   unsigned fbo_ = 0, colorRb_ = 0, depthRb_ = 0;
-  std::span<uint8_t> big_;
-  uint8_t* bigStorage_ = nullptr;
+  std::vector<uint8_t> big_;  // the full-size framebuffer read back, allocated once
 };
 
 }  // namespace eriface
