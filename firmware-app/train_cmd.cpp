@@ -21,26 +21,34 @@ namespace {
 void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r) {
   namespace fs = std::filesystem;
   fs::create_directories(dir);
-  // Eigenvalue curve: cumulative variance against the number of eigen-ERIs.
+  // Eigenvalue curves: cumulative variance against the number of eigen-ERIs, per region.
   {
     cv::Mat img(300, 500, CV_8UC3, cv::Scalar(255, 255, 255));
-    double total = 0;
-    for (double v : r.eigenvalues) total += std::max(v, 0.0);
-    const int n = std::min<int>(static_cast<int>(r.eigenvalues.size()), 80);
-    double cum = 0;
-    cv::Point prev(40, 260);
-    for (int i = 0; i < n; ++i) {
-      cum += std::max(r.eigenvalues[static_cast<size_t>(i)], 0.0);
-      cv::Point p(40 + i * 440 / n, 260 - static_cast<int>(220 * cum / total));
-      cv::line(img, prev, p, cv::Scalar(180, 60, 20), 2, cv::LINE_AA);
-      prev = p;
+    const cv::Scalar colours[] = {cv::Scalar(180, 60, 20), cv::Scalar(20, 120, 200), cv::Scalar(40, 160, 40)};
+    const int n = 160;
+    std::string legend = "cumulative variance vs J:";
+    for (size_t reg = 0; reg < r.regionEigenvalues.size(); ++reg) {
+      const auto& ev = r.regionEigenvalues[reg];
+      double total = 0;
+      for (double v : ev) total += std::max(v, 0.0);
+      double cum = 0;
+      cv::Point prev(40, 260);
+      const cv::Scalar c = colours[reg % 3];
+      for (int i = 0; i < std::min<int>(n, static_cast<int>(ev.size())); ++i) {
+        cum += std::max(ev[static_cast<size_t>(i)], 0.0);
+        cv::Point p(40 + (i + 1) * 440 / n, 260 - static_cast<int>(220 * cum / total));
+        cv::line(img, prev, p, c, 2, cv::LINE_AA);
+        prev = p;
+      }
+      const int xJ = 40 + r.regionJ[reg] * 440 / n;
+      cv::line(img, {xJ, 40}, {xJ, 260}, c, 1);
+      legend += " " + r.regionNames[reg] + " J=" + std::to_string(r.regionJ[reg]);
     }
     const int yTheta = 260 - static_cast<int>(220 * m.basis.theta);
     cv::line(img, {40, yTheta}, {480, yTheta}, cv::Scalar(0, 0, 200), 1);
-    const int xJ = 40 + r.J * 440 / n;
-    cv::line(img, {xJ, 40}, {xJ, 260}, cv::Scalar(0, 140, 0), 1);
-    cv::putText(img, "cumulative variance vs J (J=" + std::to_string(r.J) + ")", {40, 25}, cv::FONT_HERSHEY_SIMPLEX,
-                0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, legend, {40, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, "0", {34, 278}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0));
+    cv::putText(img, std::to_string(n), {466, 278}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0));
     cv::rectangle(img, {40, 40}, {480, 260}, cv::Scalar(0, 0, 0));
     cv::imwrite((fs::path(dir) / "eigenvalues.png").string(), img);
   }

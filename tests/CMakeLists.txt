@@ -74,6 +74,10 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.dataset_frame_count COMMAND ${CLI} 2 "labels.fap: 29 frames, but .*video.avi has 30" bash -c
            "rm -rf ${TMP}/ds ${TMP}/ds29 && ${BIN} synth --out ${TMP}/ds --frames 30 --seed 3 >/dev/null && ${BIN} synth --out ${TMP}/ds29 --frames 29 --seed 3 >/dev/null && cp ${TMP}/ds29/labels.fap ${TMP}/ds/ && ${BIN} eval --model ${MODEL} --data ${TMP}/ds")
   set_tests_properties(cli.dataset_frame_count PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+  # Train, report and evaluate end to end on two short synthetic sequences.
+  add_test(NAME cli.train_eval COMMAND ${CLI} 0 "\"mean_r\"" bash -c
+           "rm -rf ${TMP}/tr && for s in 31 32; do ${BIN} synth --out ${TMP}/tr/s$s --frames 96 --seed $s >/dev/null || exit 3; done && ${BIN} train --data ${TMP}/tr/s31 --data ${TMP}/tr/s32 --out ${TMP}/tr/m.erim --report ${TMP}/tr/report --svr-samples 150 && test -s ${TMP}/tr/report/index.html && test -s ${TMP}/tr/report/eigenvalues.png && ${BIN} model info ${TMP}/tr/m.erim && ${BIN} eval --model ${TMP}/tr/m.erim --data ${TMP}/tr/s31 --json")
+  set_tests_properties(cli.train_eval PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}" TIMEOUT 900)
 
   find_package(benchmark QUIET)
   if(benchmark_FOUND)

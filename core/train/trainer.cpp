@@ -131,6 +131,9 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
       rb[r].ev.push_back(ev[j]);
     }
     rb[r].all.assign(ev.data(), ev.data() + ev.size());
+    report.regionEigenvalues.push_back(rb[r].all);
+    report.regionJ.push_back(Jr);
+    report.regionNames.push_back(cfg.regions[r].name);
     rb[r].kept = cum / total;
     keptSum += cum;
     totalSum += total;

@@ -46,7 +46,10 @@ struct FapReport {
 };
 
 struct TrainReport {
-  std::vector<double> eigenvalues;       // all, descending
+  std::vector<std::vector<double>> regionEigenvalues;  // per face region, all, descending
+  std::vector<int> regionJ;                            // eigen-ERIs kept per region
+  std::vector<std::string> regionNames;
+  std::vector<double> eigenvalues;       // the first region's (stored in the model)
   int J = 0;
   double varianceKept = 0;
   std::vector<std::vector<float>> eigenEris;  // the first few basis vectors (masked)
