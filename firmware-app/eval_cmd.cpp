@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_error.hpp"
+#include "accuracy.hpp"
 #include "commands.hpp"
 #include "dataset.hpp"
 #include "eri/model.hpp"
@@ -16,29 +17,14 @@ int runEval(const EvalOptions& o) {
   EriModel m = readModelFile(o.model);
   EriEngine engine(m);
   const std::vector<int> faps = m.faps();
-  struct Acc {
-    double se = 0, ae = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
-    long n = 0;
-  };
-  std::vector<Acc> acc(faps.size());
+  std::vector<FapAccuracy> acc(faps.size());
   std::vector<float> est(faps.size());
   long frames = 0;
   for (const auto& dir : o.dataDirs) {
     LoadedSequence s = loadSequence(dir, m.geometry, m.mask);
     for (size_t i = 0; i < s.eriQ12.size(); ++i) {
       engine.estimate(s.eriQ12[i], est);
-      for (size_t f = 0; f < faps.size(); ++f) {
-        const double y = s.labels.frames[i].get(faps[f]), p = est[f];
-        Acc& a = acc[f];
-        a.se += (p - y) * (p - y);
-        a.ae += std::fabs(p - y);
-        a.sx += y;
-        a.sy += p;
-        a.sxx += y * y;
-        a.syy += p * p;
-        a.sxy += y * p;
-        ++a.n;
-      }
+      for (size_t f = 0; f < faps.size(); ++f) acc[f].add(s.labels.frames[i].get(faps[f]), est[f]);
       ++frames;
     }
   }
@@ -47,13 +33,9 @@ int runEval(const EvalOptions& o) {
   nlohmann::json fj = nlohmann::json::object();
   double rSum = 0;
   for (size_t f = 0; f < faps.size(); ++f) {
-    const Acc& a = acc[f];
-    const double n = static_cast<double>(a.n);
-    const double cov = a.sxy / n - a.sx / n * a.sy / n;
-    const double vx = a.sxx / n - (a.sx / n) * (a.sx / n), vy = a.syy / n - (a.sy / n) * (a.sy / n);
-    const double r = (vx > 0 && vy > 0) ? cov / std::sqrt(vx * vy) : 0.0;
-    rSum += r;
-    fj[std::to_string(faps[f])] = {{"rmse", std::sqrt(a.se / n)}, {"mae", a.ae / n}, {"r", r}};
+    const FapAccuracy& a = acc[f];
+    rSum += a.r();
+    fj[std::to_string(faps[f])] = {{"rmse", a.rmse()}, {"mae", a.mae()}, {"r", a.r()}};
   }
   out["faps"] = fj;
   out["mean_r"] = faps.empty() ? 0.0 : rSum / static_cast<double>(faps.size());

@@ -12,6 +12,7 @@
 #include <opencv2/videoio.hpp>
 #include <string>
 
+#include "accuracy.hpp"
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "eri/eri.hpp"
@@ -93,8 +94,7 @@ int runRun(const RunOptions& o) {
   std::vector<int16_t> eri(model.mask.size());
   std::vector<float> estimate(faps.size());
   // Closed-loop accuracy against the synthetic truth.
-  std::vector<double> sx(faps.size()), sy(faps.size()), sxx(faps.size()), syy(faps.size()), sxy(faps.size());
-  long scored = 0;
+  std::vector<FapAccuracy> accuracy(faps.size());
   cv::Mat cameraFrame, grey, bgr(480, 640, CV_8UC3);
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < frames; ++i) {
@@ -113,10 +113,8 @@ int runRun(const RunOptions& o) {
       engine.estimate(eri, estimate);
       for (size_t k = 0; k < faps.size(); ++k) {
         shown.set(faps[k], std::round(estimate[k]));
-        const double y = f.fap.get(faps[k]), p = estimate[k];
-        sx[k] += y; sy[k] += p; sxx[k] += y * y; syy[k] += p * p; sxy[k] += y * p;
+        accuracy[k].add(f.fap.get(faps[k]), estimate[k]);
       }
-      ++scored;
     }
     if (avatar) {
       avatar->render(shown);
@@ -130,14 +128,11 @@ int runRun(const RunOptions& o) {
   }
   double rSum = 0;
   int rCount = 0;
-  for (size_t k = 0; k < faps.size() && scored > 1; ++k) {
-    const double n = static_cast<double>(scored);
-    const double vx = sxx[k] / n - (sx[k] / n) * (sx[k] / n), vy = syy[k] / n - (sy[k] / n) * (sy[k] / n);
-    if (vx > 0 && vy > 0) {
-      rSum += (sxy[k] / n - sx[k] / n * sy[k] / n) / std::sqrt(vx * vy);
+  for (const FapAccuracy& a : accuracy)
+    if (a.rDefined()) {
+      rSum += a.r();
       ++rCount;
     }
-  }
   const double meanR = rCount ? rSum / rCount : 0.0;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double fps = frames / secs;

@@ -98,7 +98,6 @@ class EriEngine {
   // One value per model FAP (FAPU), eq. 12.
   void predict(std::span<const int16_t> featuresQ12, std::span<float> faps);
   const EriModel& model() const { return m_; }
-  std::span<const int16_t> lastFeatures() const { return features_; }
   void estimate(std::span<const int16_t> eriQ12, std::span<float> faps);
 
  private:

@@ -447,6 +447,25 @@ struct Builder {
   }
 
   // ---- other parts ---------------------------------------------------------------------
+  // Triangles of a (rows+1) x (cols+1) vertex grid starting at `first`, row-major, facing
+  // the side from which rows run down and columns run right (or the other side).
+  void triangulateGrid(uint32_t first, int rows, int cols, bool inward = false) {
+    for (int i = 0; i < rows; ++i)
+      for (int j = 0; j < cols; ++j) {
+        auto v00 = static_cast<Index>(first + static_cast<uint32_t>(i * (cols + 1) + j));
+        auto v01 = static_cast<Index>(v00 + 1);
+        auto v10 = static_cast<Index>(v00 + cols + 1);
+        auto v11 = static_cast<Index>(v10 + 1);
+        if (!inward) {
+          mesh.addTriangle(v00, v10, v11);
+          mesh.addTriangle(v00, v11, v01);
+        } else {
+          mesh.addTriangle(v00, v11, v10);
+          mesh.addTriangle(v00, v01, v11);
+        }
+      }
+  }
+
   // An ellipsoid (or any star-shaped body) given by a function of the unit direction; the
   // pole faces `axis`. Returns the first vertex index.
   uint32_t addSphere(int rings, int segs, const std::vector<float>& ringAngles,
@@ -460,20 +479,7 @@ struct Builder {
         mesh.addVertex(place(a, b), {static_cast<float>(j) / segs, a / kPi}, colour(a, b));
       }
     }
-    for (int i = 0; i < rings; ++i)
-      for (int j = 0; j < segs; ++j) {
-        auto v00 = static_cast<Index>(first + static_cast<uint32_t>(i * (segs + 1) + j));
-        auto v01 = static_cast<Index>(v00 + 1);
-        auto v10 = static_cast<Index>(v00 + segs + 1);
-        auto v11 = static_cast<Index>(v10 + 1);
-        if (!inward) {
-          mesh.addTriangle(v00, v10, v11);
-          mesh.addTriangle(v00, v11, v01);
-        } else {
-          mesh.addTriangle(v00, v11, v10);
-          mesh.addTriangle(v00, v01, v11);
-        }
-      }
+    triangulateGrid(first, rings, segs, inward);
     return first;
   }
 
@@ -539,13 +545,7 @@ struct Builder {
           mesh.addVertex({x, y, arcZ(x) + zShift}, {}, toRgba(c, 0.5f));
         }
       }
-      for (int i = 0; i < vr; ++i)
-        for (int j = 0; j < n; ++j) {
-          auto v00 = static_cast<Index>(first + static_cast<uint32_t>(i * (n + 1) + j));
-          auto v01 = static_cast<Index>(v00 + 1), v10 = static_cast<Index>(v00 + n + 1), v11 = static_cast<Index>(v10 + 1);
-          mesh.addTriangle(v00, v10, v11);
-          mesh.addTriangle(v00, v11, v01);
-        }
+      triangulateGrid(first, vr, n);
     };
     uint32_t upperFirst = 0, lowerFirst = 0;
     addStrip(mouthY + 0.95f, mouthY - 0.08f, 0.0f, upperFirst);
@@ -613,13 +613,7 @@ struct Builder {
         mesh.addVertex(q, {}, toRgba(scale(p.skin, 0.80f), 0.12f));
       }
     }
-    for (int i = 0; i < ring; ++i)
-      for (int j = 0; j < seg; ++j) {
-        auto v00 = static_cast<Index>(av.neck.firstVertex + static_cast<uint32_t>(i * (seg + 1) + j));
-        auto v01 = static_cast<Index>(v00 + 1), v10 = static_cast<Index>(v00 + seg + 1), v11 = static_cast<Index>(v10 + 1);
-        mesh.addTriangle(v00, v10, v11);
-        mesh.addTriangle(v00, v11, v01);
-      }
+    triangulateGrid(av.neck.firstVertex, ring, seg);
     av.neck.vertexCount = static_cast<uint32_t>(mesh.vertexCount()) - av.neck.firstVertex;
 
     // Shoulders and chest: a wide flattened ellipsoid in a shirt colour.

@@ -35,7 +35,6 @@ class Mesh {
 
   size_t vertexCount() const { return positions_.size(); }
   size_t indexCount() const { return indices_.size(); }
-  size_t vertexCapacity() const { return positions_.capacity(); }
 
   std::span<Vec3> positions() { return positions_; }
   std::span<const Vec3> positions() const { return positions_; }

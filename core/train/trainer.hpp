@@ -29,7 +29,7 @@ struct TrainConfig {
   std::vector<int> faps;
   std::vector<FaceRegion> regions;
   float theta = 0.96f;        // variance kept by the eigen-ERIs (eq. 7)
-  int maxJ = 40;
+  int maxJ = 80;               // per face region
   std::string svr = "epsilon";  // or "nu"
   int folds = 3;
   int pcaSamples = 2000;      // the basis is computed from at most this many ERIs

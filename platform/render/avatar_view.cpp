@@ -22,11 +22,6 @@ void AvatarView::render(const FapFrame& frame, Vec3 translation) {
   egl_.readRgba(rgba_);
 }
 
-Vec3 AvatarView::toWorld(Vec3 p) const {
-  float w = 0;
-  return model_.transform(p, w);
-}
-
 bool AvatarView::project(Vec3 p, float& px, float& py) const {
   const float aspect = static_cast<float>(width()) / static_cast<float>(height());
   const float dist = std::sqrt(dot(camera.eye - camera.target, camera.eye - camera.target));

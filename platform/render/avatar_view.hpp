@@ -29,7 +29,6 @@ class AvatarView {
 
   // Projects a model-space point of the current (deformed, rotated) head to pixels.
   bool project(Vec3 modelPoint, float& px, float& py) const;
-  Vec3 toWorld(Vec3 modelPoint) const;
 
   Avatar& avatar() { return avatar_; }
   const Avatar& avatar() const { return avatar_; }

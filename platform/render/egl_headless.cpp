@@ -116,9 +116,4 @@ void HeadlessEgl::readRgba(std::span<uint8_t> rgba) {
   }
 }
 
-std::string HeadlessEgl::rendererName() const {
-  const char* r = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-  return r ? r : "unknown";
-}
-
 }  // namespace eriface

@@ -34,7 +34,6 @@ class HeadlessEgl {
   // Reads the framebuffer into `rgba` (width*height*4 bytes, top row first), downsampled.
   // Uses only buffers allocated at construction.
   void readRgba(std::span<uint8_t> rgba);
-  std::string rendererName() const;
 
  private:
   int width_, height_, ss_;

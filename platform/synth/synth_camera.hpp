@@ -31,8 +31,6 @@ class SynthCamera {
   // Renders frame i into `bgr` (8-bit, kWidth x kHeight); returns its truth.
   const Frame& render(int i, cv::Mat& bgr);
   nlohmann::json describe() const;
-  uint32_t seed() const { return seed_; }
-  int frames() const { return static_cast<int>(script_.size()); }
 
  private:
   uint32_t seed_;

@@ -1,0 +1,38 @@
+// Per-FAP accuracy of estimates against a truth: RMSE, MAE and Pearson r (one pass).
+#pragma once
+
+#include <cmath>
+
+namespace eriface {
+
+struct FapAccuracy {
+  double se = 0, ae = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  long n = 0;
+
+  void add(double truth, double estimate) {
+    const double d = estimate - truth;
+    se += d * d;
+    ae += std::fabs(d);
+    sx += truth;
+    sy += estimate;
+    sxx += truth * truth;
+    syy += estimate * estimate;
+    sxy += truth * estimate;
+    ++n;
+  }
+  double rmse() const { return n ? std::sqrt(se / n) : 0.0; }
+  double mae() const { return n ? ae / n : 0.0; }
+  // Pearson r is undefined when the truth or the estimate does not vary.
+  bool rDefined() const { return n > 1 && varX() > 0 && varY() > 0; }
+  double r() const {
+    if (!rDefined()) return 0.0;
+    const double m = static_cast<double>(n);
+    return (sxy / m - sx / m * sy / m) / std::sqrt(varX() * varY());
+  }
+
+ private:
+  double varX() const { return sxx / n - (sx / n) * (sx / n); }
+  double varY() const { return syy / n - (sy / n) * (sy / n); }
+};
+
+}  // namespace eriface
