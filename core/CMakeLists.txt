@@ -11,6 +11,7 @@ add_library(eriface_core STATIC
   eri/canonical.cpp
   eri/eri.cpp
   eri/model.cpp
+  detect/lbp_detector.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 if(NOT ERIFACE_CORE_ONLY)
@@ -18,3 +19,5 @@ if(NOT ERIFACE_CORE_ONLY)
 endif()
 # The fixed-point kernels are written to auto-vectorise; -O3 turns the vectoriser fully on.
 set_source_files_properties(eri/model.cpp eri/eri.cpp eri/canonical.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+# Bit-exact with OpenCV's resize tables: no fused multiply-add in the coefficient maths.
+set_source_files_properties(detect/lbp_detector.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=off")

@@ -1,3 +1,4 @@
 # platform: everything that touches the device or an OS library.
 add_subdirectory(render)
 add_subdirectory(synth)
+add_subdirectory(detect)

@@ -4,6 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
+./scripts/fetch-test-images.sh
 for preset in default asan; do
   echo "== preset $preset =="
   cmake --preset "$preset"

@@ -41,6 +41,13 @@ if(NOT ERIFACE_CORE_ONLY)
   target_compile_definitions(engine_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
   gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine ENVIRONMENT "${EGL_TEST_ENV}")
 
+  # Face detection against OpenCV: synthetic people and photographs from Debian packages.
+  set(ERIFACE_TEST_IMAGES ${PROJECT_SOURCE_DIR}/build/test-images)
+  add_executable(detect_tests detect/test_lbp_agreement.cpp)
+  target_link_libraries(detect_tests PRIVATE eriface_detect eriface_synth eriface_test_support GTest::gtest_main)
+  target_compile_definitions(detect_tests PRIVATE ERIFACE_TEST_IMAGES="${ERIFACE_TEST_IMAGES}")
+  gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS detect TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
+
   # Command line: exit codes and messages on bad input.
   set(CLI ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
   set(DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)

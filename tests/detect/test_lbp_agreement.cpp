@@ -1,0 +1,219 @@
+// core's LBP cascade detector against cv::CascadeClassifier on the same cascade and
+// settings (scale 1.1, minNeighbors 3, OpenCV's default minimum size), on synthetic people
+// and on real photographs from Debian packages (fetched by scripts/fetch-test-images.sh).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+#include <tuple>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
+
+#include "alloc_counter.hpp"
+#include "detect/cascade_file.hpp"
+#include "synth/synth_camera.hpp"
+
+using namespace eriface;
+
+namespace {
+
+struct Tally {
+  int opencv = 0, matched = 0, ours = 0, extra = 0, exact = 0;
+  void add(const std::vector<cv::Rect>& ref, std::span<const Detection> got) {
+    opencv += static_cast<int>(ref.size());
+    ours += static_cast<int>(got.size());
+    std::vector<bool> used(got.size(), false);
+    for (const auto& r : ref) {
+      const Box rb{r.x, r.y, r.width, r.height};
+      int best = -1;
+      float bestIou = 0.5f;
+      for (size_t j = 0; j < got.size(); ++j)
+        if (!used[j] && iou(rb, got[j].box) >= bestIou) best = static_cast<int>(j), bestIou = iou(rb, got[j].box);
+      if (best >= 0) {
+        used[static_cast<size_t>(best)] = true;
+        ++matched;
+        const Box& g = got[static_cast<size_t>(best)].box;
+        if (g.x == r.x && g.y == r.y && g.width == r.width && g.height == r.height) ++exact;
+      }
+    }
+    for (bool u : used) extra += u ? 0 : 1;
+  }
+};
+
+std::vector<cv::Rect> opencvDetect(cv::CascadeClassifier& cc, const cv::Mat& grey) {
+  std::vector<cv::Rect> faces;
+  cc.detectMultiScale(grey, faces, 1.1, 3);
+  return faces;
+}
+
+}  // namespace
+
+TEST(LbpCascadeFile, LoadsDebiansCascade) {
+  const LbpCascade c = loadLbpCascade(kDefaultFaceCascade);
+  EXPECT_EQ(c.windowWidth, 45);
+  EXPECT_EQ(c.windowHeight, 45);
+  EXPECT_GT(c.stages.size(), 10u);
+  EXPECT_GT(c.features.size(), 50u);
+}
+
+TEST(LbpCascadeFile, RejectsWhatIsNotAnLbpCascade) {
+  EXPECT_THROW(
+      {
+        try {
+          loadLbpCascade("/usr/share/opencv4/haarcascades/haarcascade_eye.xml");
+        } catch (const CascadeError& e) {
+          EXPECT_NE(std::string(e.what()).find("haarcascade_eye.xml"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      CascadeError);
+  EXPECT_THROW(loadLbpCascade("/nonexistent/cascade.xml"), CascadeError);
+  const std::string bad = testing::TempDir() + "bad_cascade.xml";
+  {
+    std::FILE* f = std::fopen(bad.c_str(), "w");
+    std::fputs("<?xml version=\"1.0\"?>\n<opencv_storage><cascade><stageType>BOOST</stageType>", f);
+    std::fclose(f);
+  }
+  EXPECT_THROW(loadLbpCascade(bad), CascadeError);
+}
+
+TEST(LbpDetector, AgreesWithOpenCvOnSyntheticPeople) {
+  const LbpCascade c = loadLbpCascade(kDefaultFaceCascade);
+  cv::CascadeClassifier cc(kDefaultFaceCascade);
+  LbpDetector det(c, SynthCamera::kWidth, SynthCamera::kHeight);
+  Tally t;
+  cv::Mat bgr, grey;
+  for (uint32_t seed : {41u, 42u, 43u, 44u}) {
+    SynthCamera cam(seed, 480);
+    for (int i = 0; i < 480; i += 8) {
+      cam.render(i, bgr);
+      cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+      const auto got = det.detect({grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)});
+      t.add(opencvDetect(cc, grey), got);
+    }
+  }
+  std::printf("synthetic: OpenCV %d faces, matched %d (%d identical boxes), ours %d, extra %d\n", t.opencv, t.matched,
+              t.exact, t.ours, t.extra);
+  ASSERT_GT(t.opencv, 150);
+  EXPECT_GE(t.matched, 0.98 * t.opencv);
+  EXPECT_LE(t.extra, 0.02 * t.opencv);
+}
+
+std::vector<cv::Mat> photographs() {
+  const std::filesystem::path dir = ERIFACE_TEST_IMAGES;
+  std::vector<std::filesystem::path> files;
+  if (std::filesystem::is_directory(dir))
+    for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  std::vector<cv::Mat> out;
+  for (const auto& f : files) {
+    cv::Mat grey = cv::imread(f.string(), cv::IMREAD_GRAYSCALE);
+    if (grey.empty() || grey.cols < 45 || grey.rows < 45) continue;
+    out.push_back(grey);
+  }
+  return out;
+}
+
+// The product's settings on ~120 photographs (faces and not) at their size, and on the
+// portraits among them at six sizes, mirrored and not.
+TEST(LbpDetector, AgreesWithOpenCvOnPhotographs) {
+  const LbpCascade c = loadLbpCascade(kDefaultFaceCascade);
+  cv::CascadeClassifier cc(kDefaultFaceCascade);
+  Tally t;
+  int images = 0;
+  auto run = [&](const cv::Mat& grey) {
+    ++images;
+    LbpDetector det(c, grey.cols, grey.rows);
+    t.add(opencvDetect(cc, grey), det.detect({grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)}));
+  };
+  for (const cv::Mat& grey : photographs()) run(grey);
+  const std::filesystem::path dir = ERIFACE_TEST_IMAGES;
+  int portraits = 0;
+  for (const char* name : {"messi5.jpg", "astronaut.png", "grace_hopper.jpg", "camera.png", "basketball1.png"}) {
+    const cv::Mat src = cv::imread((dir / name).string(), cv::IMREAD_GRAYSCALE);
+    if (src.empty()) continue;
+    ++portraits;
+    for (double s : {0.6, 0.8, 1.25, 1.6, 2.0})
+      for (bool mirror : {false, true}) {
+        cv::Mat g;
+        cv::resize(src, g, {}, s, s, cv::INTER_AREA);
+        if (mirror) cv::flip(g, g, 1);
+        run(g);
+      }
+  }
+  std::printf("photographs: %d images, OpenCV %d detections, matched %d (%d identical boxes), ours %d, extra %d\n",
+              images, t.opencv, t.matched, t.exact, t.ours, t.extra);
+  ASSERT_EQ(portraits, 5) << "run scripts/fetch-test-images.sh";
+  ASSERT_GE(images, 150);
+  ASSERT_GE(t.opencv, 20);
+  EXPECT_GE(t.matched, 0.98 * t.opencv);
+  EXPECT_LE(t.extra, 0.02 * t.opencv);
+}
+
+// Every accepted window (minNeighbors 0: no grouping) of four LBP cascades, window for
+// window, on the photographs: the evaluator, the scaling and the stepping are OpenCV's.
+TEST(LbpDetector, SameRawWindowsAsOpenCvForFourCascades) {
+  const auto images = photographs();
+  ASSERT_GE(images.size(), 100u) << "run scripts/fetch-test-images.sh";
+  long total = 0, same = 0, ours = 0;
+  for (const char* name : {"lbpcascade_frontalface_improved", "lbpcascade_frontalface", "lbpcascade_profileface",
+                           "lbpcascade_frontalcatface"}) {
+    const std::string path = std::string("/usr/share/opencv4/lbpcascades/") + name + ".xml";
+    const LbpCascade c = loadLbpCascade(path);
+    cv::CascadeClassifier cc(path);
+    DetectParams p;
+    p.minNeighbors = 0;
+    for (size_t i = 0; i < images.size(); i += 5) {
+      const cv::Mat& grey = images[i];
+      std::vector<cv::Rect> ref;
+      cc.detectMultiScale(grey, ref, 1.1, 0);
+      LbpDetector det(c, grey.cols, grey.rows, p);
+      det.detect({grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)});
+      auto key = [](int x, int y, int w, int h) { return std::tuple(x, y, w, h); };
+      std::multiset<std::tuple<int, int, int, int>> mine;
+      for (const Box& raw : det.candidates()) {
+        const Box b = clipToFrame(raw, grey.cols, grey.rows);
+        mine.insert(key(b.x, b.y, b.width, b.height));
+      }
+      ours += static_cast<long>(mine.size());
+      total += static_cast<long>(ref.size());
+      for (const auto& r : ref) {
+        auto it = mine.find(key(r.x, r.y, r.width, r.height));
+        if (it != mine.end())
+          ++same, mine.erase(it);
+        else
+          std::printf("  %s, image %zu (%dx%d): OpenCV's window %d,%d %dx%d not found\n", name, i, grey.cols, grey.rows,
+                      r.x, r.y, r.width, r.height);
+      }
+      for (const auto& [x, y, w, h] : mine)
+        std::printf("  %s, image %zu (%dx%d): extra window %d,%d %dx%d\n", name, i, grey.cols, grey.rows, x, y, w, h);
+      EXPECT_FALSE(det.candidatesOverflowed());
+    }
+  }
+  std::printf("raw windows: OpenCV %ld, ours %ld, identical %ld\n", total, ours, same);
+  ASSERT_GT(total, 300);
+  EXPECT_GE(same, total * 999 / 1000);
+  EXPECT_LE(ours - same, total / 1000);
+}
+
+TEST(LbpDetector, DetectionAllocatesNothing) {
+  const LbpCascade c = loadLbpCascade(kDefaultFaceCascade);
+  LbpDetector det(c, SynthCamera::kWidth, SynthCamera::kHeight);
+  SynthCamera cam(45, 48);
+  cv::Mat bgr, grey;
+  cam.render(30, bgr);
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  const GreyView v{grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
+  det.detect(v);
+  test::AllocationScope counter;
+  const auto full = det.detect(v);
+  ASSERT_EQ(full.size(), 1u);
+  const Box b = full[0].box;
+  const auto near = det.detectIn(v, {b.x - b.width / 2, b.y - b.height / 2, 2 * b.width, 2 * b.height},
+                                 b.width * 4 / 5, b.width * 5 / 4);
+  EXPECT_EQ(counter.count(), 0u);
+  ASSERT_EQ(near.size(), 1u);
+  EXPECT_GT(iou(near[0].box, b), 0.8f);
+}
