@@ -12,6 +12,10 @@ add_library(eriface_core STATIC
   eri/eri.cpp
   eri/model.cpp
   detect/lbp_detector.cpp
+  detect/eyes.cpp
+  detect/face_tracker.cpp
+  detect/registration.cpp
+  detect/face_aligner.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 if(NOT ERIFACE_CORE_ONLY)

@@ -18,6 +18,11 @@ const std::vector<int>& defaultEngineFaps() {
   return f;
 }
 
+const std::vector<int>& enginePoseFaps() {
+  static const std::vector<int> f = {48, 49};
+  return f;
+}
+
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                             int neutralFrames) {
   namespace fs = std::filesystem;

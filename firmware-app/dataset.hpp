@@ -26,5 +26,9 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
 
 // The FAPs the engine estimates by default.
 const std::vector<int>& defaultEngineFaps();
+// Head pitch and yaw (FAPs 48, 49): regressed from the whole-face ERI like an expression
+// (a turned head changes the ratio image on both halves of the face); roll comes from the
+// alignment's rotation.
+const std::vector<int>& enginePoseFaps();
 
 }  // namespace eriface

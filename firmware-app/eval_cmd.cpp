@@ -32,13 +32,14 @@ int runEval(const EvalOptions& o) {
   out["frames"] = frames;
   nlohmann::json fj = nlohmann::json::object();
   double rSum = 0;
+  int rCount = 0;
   for (size_t f = 0; f < faps.size(); ++f) {
     const FapAccuracy& a = acc[f];
-    rSum += a.r();
+    if (faps[f] < 48 || faps[f] > 50) rSum += a.r(), ++rCount;  // head pose is not an expression
     fj[std::to_string(faps[f])] = {{"rmse", a.rmse()}, {"mae", a.mae()}, {"r", a.r()}};
   }
   out["faps"] = fj;
-  out["mean_r"] = faps.empty() ? 0.0 : rSum / static_cast<double>(faps.size());
+  out["mean_r"] = rCount == 0 ? 0.0 : rSum / rCount;
   if (o.json) {
     std::printf("%s\n", out.dump(1).c_str());
   } else {
@@ -48,7 +49,8 @@ int runEval(const EvalOptions& o) {
       std::printf("%2d %-21s %8.1f %8.1f %6.3f\n", fap, std::string(fapInfo(fap).name).c_str(), e["rmse"].get<double>(),
                   e["mae"].get<double>(), e["r"].get<double>());
     }
-    std::printf("frames %ld, mean r %.3f\n", frames, out["mean_r"].get<double>());
+    std::printf("frames %ld, mean r %.3f (expression FAPs; head pose 48-50 not included)\n", frames,
+                out["mean_r"].get<double>());
   }
   return 0;
 }

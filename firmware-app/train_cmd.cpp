@@ -128,7 +128,8 @@ int runTrain(const TrainOptions& o) {
   CanonicalGeometry g;
   const std::vector<uint16_t> mask = makeMask(g);
   std::vector<TrainSample> samples;
-  const std::vector<int>& faps = defaultEngineFaps();
+  std::vector<int> faps = defaultEngineFaps();
+  faps.insert(faps.end(), enginePoseFaps().begin(), enginePoseFaps().end());
   nlohmann::json sequences = nlohmann::json::array();
   for (size_t d = 0; d < o.dataDirs.size(); ++d) {
     LoadedSequence s = loadSequence(o.dataDirs[d], g, mask);
@@ -150,9 +151,10 @@ int runTrain(const TrainOptions& o) {
   // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
   // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
   // brows regress on the upper face alone (measured: lids r 0.85 -> 0.92 on held-out
-  // identities); the mouth and cheeks on both regions, whose co-occurring cues they use.
+  // identities); the mouth and cheeks on both regions, whose co-occurring cues they use,
+  // and so do head pitch and yaw.
   cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
-                 {"lower face", 38, g.height, {3, 4, 5, 6, 7, 12, 13, 41, 42}, true}};
+                 {"lower face", 38, g.height, {3, 4, 5, 6, 7, 12, 13, 41, 42, 48, 49}, true}};
   cfg.theta = o.theta;
   cfg.maxJ = o.maxJ;
   cfg.svrSamples = o.svrSamples;

@@ -43,7 +43,7 @@ if(NOT ERIFACE_CORE_ONLY)
 
   # Face detection against OpenCV: synthetic people and photographs from Debian packages.
   set(ERIFACE_TEST_IMAGES ${PROJECT_SOURCE_DIR}/build/test-images)
-  add_executable(detect_tests detect/test_lbp_agreement.cpp)
+  add_executable(detect_tests detect/test_lbp_agreement.cpp detect/test_tracking.cpp)
   target_link_libraries(detect_tests PRIVATE eriface_detect eriface_synth eriface_test_support GTest::gtest_main)
   target_compile_definitions(detect_tests PRIVATE ERIFACE_TEST_IMAGES="${ERIFACE_TEST_IMAGES}")
   gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS detect TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")

@@ -289,10 +289,11 @@ std::span<const Detection> LbpDetector::detect(const GreyView& frame) {
   overflow_ = false;
   windows_ = 0;
   for (const auto& s : scales_) scanScale(frame, s, 0, 0, s.width, s.height);
-  return group();
+  return group(params_.minNeighbors);
 }
 
-std::span<const Detection> LbpDetector::detectIn(const GreyView& frame, const Box& roi, int minSide, int maxSide) {
+std::span<const Detection> LbpDetector::detectIn(const GreyView& frame, const Box& roi, int minNeighbors, int minSide,
+                                                 int maxSide) {
   if (frame.width != frameW_ || frame.height != frameH_ || frame.data == nullptr)
     throw CascadeError("frame size differs from the detector's");
   candidateCount_ = 0;
@@ -307,7 +308,7 @@ std::span<const Detection> LbpDetector::detectIn(const GreyView& frame, const Bo
     const int y1 = std::clamp(static_cast<int>(std::floor(static_cast<float>(roi.y + roi.height) / f)), 0, s.height);
     scanScale(frame, s, x0, y0, x1, y1);
   }
-  return group();
+  return group(minNeighbors);
 }
 
 // groupRectangles(eps = 0.2): connected components of "similar" boxes, their mean, then
@@ -319,10 +320,10 @@ Box clipToFrame(const Box& b, int w, int h) {
   return {x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
 }
 
-std::span<const Detection> LbpDetector::group() {
+std::span<const Detection> LbpDetector::group(int minNeighbors) {
   detectionCount_ = 0;
   const int n = candidateCount_;
-  const int thr = params_.minNeighbors;
+  const int thr = minNeighbors;
   if (thr <= 0) {
     for (int i = 0; i < n && detectionCount_ < kMaxDetections; ++i)
       detections_[static_cast<size_t>(detectionCount_++)] = {clipToFrame(candidates_[static_cast<size_t>(i)], frameW_, frameH_), 1};

@@ -84,8 +84,9 @@ class LbpDetector {
   // Full search of the frame (which must have the size given at construction).
   std::span<const Detection> detect(const GreyView& frame);
   // Tracking search: windows whose box lies inside `roi` (frame pixels) at the scales whose
-  // window side is within [minSide, maxSide]. Same grouping as detect().
-  std::span<const Detection> detectIn(const GreyView& frame, const Box& roi, int minSide, int maxSide);
+  // window side is within [minSide, maxSide], grouped with the given minNeighbors.
+  std::span<const Detection> detectIn(const GreyView& frame, const Box& roi, int minNeighbors, int minSide,
+                                      int maxSide);
 
   // The raw accepted windows of the last call, before grouping and clipping (for tests).
   std::span<const Box> candidates() const { return {candidates_.data(), static_cast<size_t>(candidateCount_)}; }
@@ -117,7 +118,7 @@ class LbpDetector {
   void resizeRegion(const GreyView& frame, const Scale& s, int x0, int y0, int x1, int y1);
   void integralRegion(int w, int h);
   int evaluate(const int32_t* window) const;
-  std::span<const Detection> group();
+  std::span<const Detection> group(int minNeighbors);
 
   int frameW_, frameH_;
   DetectParams params_;

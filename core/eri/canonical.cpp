@@ -29,13 +29,13 @@ Similarity similarityFor(const CanonicalGeometry& g, const EyePair& e) {
   return s;
 }
 
-void warpToCanonical(const GreyView& src, const Similarity& s, const CanonicalGeometry& g, std::span<uint8_t> out) {
+void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out) {
   // Q16 coordinates of pixel centres; the sample point of canonical pixel (u, v) is at
   // (u + 0.5, v + 0.5) and lands at camera (x + 0.5, y + 0.5) convention-wise.
   const auto q16 = [](float v) { return static_cast<int32_t>(std::lround(v * 65536.0f)); };
-  const int32_t dxdu = q16(s.a), dydu = q16(s.b), dxdv = q16(-s.b), dydv = q16(s.a);
-  const int32_t x00 = q16(s.a * 0.5f - s.b * 0.5f + s.tx - 0.5f);
-  const int32_t y00 = q16(s.b * 0.5f + s.a * 0.5f + s.ty - 0.5f);
+  const int32_t dxdu = q16(s.xu), dydu = q16(s.yu), dxdv = q16(s.xv), dydv = q16(s.yv);
+  const int32_t x00 = q16(s.xu * 0.5f + s.xv * 0.5f + s.tx - 0.5f);
+  const int32_t y00 = q16(s.yu * 0.5f + s.yv * 0.5f + s.ty - 0.5f);
   const int32_t maxX = (src.width - 1), maxY = (src.height - 1);
   for (int v = 0; v < g.height; ++v) {
     int32_t x = x00 + v * dxdv, y = y00 + v * dydv;
@@ -58,12 +58,12 @@ void warpToCanonical(const GreyView& src, const Similarity& s, const CanonicalGe
   }
 }
 
-void warpToCanonicalFloat(const GreyView& src, const Similarity& s, const CanonicalGeometry& g,
+void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g,
                           std::span<float> out) {
   for (int v = 0; v < g.height; ++v)
     for (int u = 0; u < g.width; ++u) {
       const float cu = u + 0.5f, cv = v + 0.5f;
-      const float x = s.a * cu - s.b * cv + s.tx - 0.5f, y = s.b * cu + s.a * cv + s.ty - 0.5f;
+      const float x = s.xu * cu + s.xv * cv + s.tx - 0.5f, y = s.yu * cu + s.yv * cv + s.ty - 0.5f;
       const float fx0 = std::floor(x), fy0 = std::floor(y);
       const float fx = x - fx0, fy = y - fy0;
       auto px = [&](int xx, int yy) {

@@ -40,11 +40,22 @@ struct Similarity {
 };
 Similarity similarityFor(const CanonicalGeometry& g, const EyePair& eyes);
 
+// The general map canonical (u, v) -> camera (x, y): x = xu*u + xv*v + tx,
+// y = yu*u + yv*v + ty. Registration refines the eyes' similarity to an affine map, which
+// also follows the foreshortening of a turned or tilted head.
+struct Affine {
+  float xu = 1, xv = 0, tx = 0, yu = 0, yv = 1, ty = 0;
+  Affine() = default;
+  Affine(float xu_, float xv_, float tx_, float yu_, float yv_, float ty_)
+      : xu(xu_), xv(xv_), tx(tx_), yu(yu_), yv(yv_), ty(ty_) {}
+  Affine(const Similarity& s) : xu(s.a), xv(-s.b), tx(s.tx), yu(s.b), yv(s.a), ty(s.ty) {}  // NOLINT: implicit on purpose
+};
+
 // Fixed-point bilinear warp: coordinates in Q16, weights in Q8; outside the frame the
 // edge pixels repeat. `out` holds width*height bytes.
-void warpToCanonical(const GreyView& src, const Similarity& s, const CanonicalGeometry& g, std::span<uint8_t> out);
+void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out);
 // The float twin (the reference the fixed-point kernel is tested against).
-void warpToCanonicalFloat(const GreyView& src, const Similarity& s, const CanonicalGeometry& g,
+void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g,
                           std::span<float> out);
 
 }  // namespace eriface

@@ -100,15 +100,25 @@ std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps) 
       t += len + r.uniform(0.1, 0.4);
       // A mixed low-level segment after each expression.
       FapFrame m;
+      // The lips' outer contour (51-60) follows the inner one, as on a real mouth and as in
+      // the expressions: a corner that rises inside but not outside is no face's motion.
+      const double outer = r.uniform(0.85, 1.0);
       m.set(3, static_cast<float>(std::max(0.0, r.uniform(-200, 700))));
-      m.set(4, static_cast<float>(r.uniform(-150, 150)));
-      m.set(5, static_cast<float>(r.uniform(-150, 150)));
+      const double top = r.uniform(-150, 150), bottom = r.uniform(-150, 150);
+      m.set(4, static_cast<float>(top));
+      m.set(5, static_cast<float>(bottom));
+      m.set(51, static_cast<float>(outer * top));
+      m.set(52, static_cast<float>(outer * bottom));
       double corner = r.uniform(-250, 350), cornerAsym = r.uniform(-80, 80);
       m.set(12, static_cast<float>(corner + cornerAsym));
       m.set(13, static_cast<float>(corner - cornerAsym));
+      m.set(59, static_cast<float>(outer * (corner + cornerAsym)));
+      m.set(60, static_cast<float>(outer * (corner - cornerAsym)));
       double stretch = r.uniform(-100, 220);
       m.set(6, static_cast<float>(stretch));
       m.set(7, static_cast<float>(stretch));
+      m.set(53, static_cast<float>(stretch));
+      m.set(54, static_cast<float>(stretch));
       double brow = r.uniform(-200, 280), browIn = r.uniform(-120, 120);
       for (int f : {31, 32}) m.set(f, static_cast<float>(brow + browIn));
       for (int f : {33, 34}) m.set(f, static_cast<float>(brow));

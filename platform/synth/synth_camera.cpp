@@ -116,12 +116,10 @@ const SynthCamera::Frame& SynthCamera::render(int i, cv::Mat& bgr) {
   current_.fap = sf.fap;
   current_.label = sf.label;
   const Avatar& av = view_.avatar();
-  auto eye = [&](FdpId outer, FdpId inner, std::array<float, 2>& px) {
-    Vec3 m = (av.fdpPosition(outer) + av.fdpPosition(inner)) * 0.5f;
-    view_.project(m, px[0], px[1]);
-  };
-  eye({3, 7}, {3, 11}, current_.eyeLeft);
-  eye({3, 8}, {3, 12}, current_.eyeRight);
+  // Eye centres are the pupils (FDPs 3.5 and 3.6), where an eye locator finds them.
+  auto eye = [&](FdpId pupil, std::array<float, 2>& px) { view_.project(av.fdpPosition(pupil), px[0], px[1]); };
+  eye({3, 5}, current_.eyeLeft);
+  eye({3, 6}, current_.eyeRight);
   const float dx = current_.eyeLeft[0] - current_.eyeRight[0], dy = current_.eyeLeft[1] - current_.eyeRight[1];
   const float ed = std::sqrt(dx * dx + dy * dy);
   const float side = 1.6f * ed;

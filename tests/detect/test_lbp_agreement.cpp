@@ -211,7 +211,7 @@ TEST(LbpDetector, DetectionAllocatesNothing) {
   const auto full = det.detect(v);
   ASSERT_EQ(full.size(), 1u);
   const Box b = full[0].box;
-  const auto near = det.detectIn(v, {b.x - b.width / 2, b.y - b.height / 2, 2 * b.width, 2 * b.height},
+  const auto near = det.detectIn(v, {b.x - b.width / 2, b.y - b.height / 2, 2 * b.width, 2 * b.height}, 3,
                                  b.width * 4 / 5, b.width * 5 / 4);
   EXPECT_EQ(counter.count(), 0u);
   ASSERT_EQ(near.size(), 1u);
