@@ -8,12 +8,16 @@
 #include <chrono>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/objdetect.hpp>
 
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "eri/eri.hpp"
 #include "eri/model.hpp"
+#include "detect/cascade_file.hpp"
+#include "detect/face_aligner.hpp"
 #include "synth/synth_camera.hpp"
 
 namespace eriface {
@@ -180,6 +184,43 @@ int runBench(const BenchOptions& o) {
       worst = std::max(worst, std::fabs(svm_predict(&bank.models[k], zg[static_cast<size_t>(modelGroup[k])][static_cast<size_t>(i)].data()) - faps[k]));
   }
   const double fixedTotal = warpEriFixed + projFixed + svrFixed, floatTotal = warpEriFloat + projEigen + svrLibsvm;
+
+  // Face detection on the same frames: core's full search, its tracking search near the
+  // last face (the tracker's steady state between full searches), OpenCV's
+  // detectMultiScale with its thread pool and on one thread; then the whole aligner
+  // (tracker, eyes, registration to the neutral) per frame.
+  const LbpCascade cascade = loadLbpCascade(kDefaultFaceCascade);
+  LbpDetector det(cascade, SynthCamera::kWidth, SynthCamera::kHeight);
+  std::vector<Box> boxes(static_cast<size_t>(frames));
+  long windowsFull = 0, windowsTrack = 0;
+  const double detectFull = perFrameUs(frames, reps, [&](int i) {
+    const auto d = det.detect(view(i));
+    boxes[static_cast<size_t>(i)] = d.empty() ? Box{} : d[0].box;
+    windowsFull = det.windowsEvaluated();
+  });
+  TrackerParams tp;
+  const double detectTrack = perFrameUs(frames, reps, [&](int i) {
+    const Box& b = boxes[static_cast<size_t>(i > 0 ? i - 1 : 0)];
+    const int mgn = static_cast<int>(tp.searchMargin * static_cast<float>(b.width));
+    det.detectIn(view(i), {b.x - mgn, b.y - mgn, b.width + 2 * mgn, b.height + 2 * mgn}, tp.trackMinNeighbors,
+                 static_cast<int>(static_cast<float>(b.width) / tp.scaleRange),
+                 static_cast<int>(static_cast<float>(b.width) * tp.scaleRange) + 1);
+    windowsTrack = det.windowsEvaluated();
+  });
+  cv::CascadeClassifier cc(kDefaultFaceCascade);
+  std::vector<cv::Rect> ocvFaces;
+  const double opencvThreads = perFrameUs(frames, reps, [&](int i) {
+    cc.detectMultiScale(grey[static_cast<size_t>(i)], ocvFaces, 1.1, 3);
+  });
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  const double opencvOne = perFrameUs(frames, reps, [&](int i) {
+    cc.detectMultiScale(grey[static_cast<size_t>(i)], ocvFaces, 1.1, 3);
+  });
+  cv::setNumThreads(threads);
+  FaceAligner aligner(cascade, g, SynthCamera::kWidth, SynthCamera::kHeight);
+  aligner.setReference(rec);
+  const double alignUs = perFrameUs(frames, reps, [&](int i) { aligner.align(view(i)); });
   nlohmann::json j = {
       {"frame", "320x240 grey, canonical " + std::to_string(g.width) + "x" + std::to_string(g.height)},
       {"frames", frames},
@@ -197,7 +238,18 @@ int runBench(const BenchOptions& o) {
       {"engine_fixed_us", fixedTotal},
       {"engine_float_us", floatTotal},
       {"float_over_fixed", floatTotal / fixedTotal},
-      {"svr_max_abs_diff_fapu", worst}};
+      {"svr_max_abs_diff_fapu", worst},
+      {"detect_full_us", detectFull},
+      {"detect_tracking_us", detectTrack},
+      {"detect_opencv_us", opencvThreads},
+      {"detect_opencv_threads", threads},
+      {"detect_opencv_one_thread_us", opencvOne},
+      {"opencv_over_tracking", opencvThreads / detectTrack},
+      {"opencv_one_thread_over_full", opencvOne / detectFull},
+      {"detect_windows_full", windowsFull},
+      {"detect_windows_tracking", windowsTrack},
+      {"align_us", alignUs},
+      {"vision_us", alignUs + fixedTotal}};
   if (o.json) {
     std::printf("%s\n", j.dump(1).c_str());
   } else {
@@ -208,6 +260,14 @@ int runBench(const BenchOptions& o) {
     std::printf("engine            %9.1f  %9.1f   %6.2f\n", fixedTotal, floatTotal, floatTotal / fixedTotal);
     std::printf("%zu masked pixels, J = %zu, %zu FAPs, %zu support vectors; SVR paths agree within %.3f FAPU\n", P, J,
                 F, m.totalSupportVectors(), worst);
+    std::printf("face detection    %9.1f us full search (%ld windows), %.1f us tracking (%ld windows)\n", detectFull,
+                windowsFull, detectTrack, windowsTrack);
+    std::printf("OpenCV            %9.1f us detectMultiScale (%d threads), %.1f us on one thread\n", opencvThreads,
+                threads, opencvOne);
+    std::printf("                  OpenCV / tracking %.1fx; OpenCV (1 thread) / full search %.2fx\n",
+                opencvThreads / detectTrack, opencvOne / detectFull);
+    std::printf("aligner           %9.1f us per frame (tracker, eyes, registration); vision total %.1f us\n", alignUs,
+                alignUs + fixedTotal);
   }
   return sink == 12345.678 ? 1 : 0;
 }

@@ -47,10 +47,20 @@ int runTrain(const TrainOptions& o);
 struct EvalOptions {
   std::string model;
   std::vector<std::string> dataDirs;
+  std::string align = "detector";  // or "oracle" (meta.json eye centres)
   bool json = false;
 };
 int runEval(const EvalOptions& o);
 int runModelInfo(const std::string& path);
+
+struct DetectOptions {
+  std::string image, video;
+  std::string cascade = "/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml";
+  bool opencv = false;
+  bool json = false;
+  int maxFrames = 0;
+};
+int runDetect(const DetectOptions& o);
 
 struct BenchOptions {
   std::string model = "models/default.erim";

@@ -1,14 +1,19 @@
-// Loading a labelled sequence: oracle alignment, neutral calibration, fixed-point ERIs.
+// Loading a labelled sequence: alignment (oracle or detector), neutral calibration,
+// fixed-point ERIs.
 #include "dataset.hpp"
 
 #include <cmath>
 #include <filesystem>
+#include <memory>
+#include <optional>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "cli_error.hpp"
+#include "detect/cascade_file.hpp"
+#include "detect/face_aligner.hpp"
 #include "fap/fap_file.hpp"
 
 namespace eriface {
@@ -24,54 +29,45 @@ const std::vector<int>& enginePoseFaps() {
 }
 
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                            int neutralFrames) {
+                            Alignment alignment, int neutralFrames) {
   namespace fs = std::filesystem;
+  const bool oracle = alignment == Alignment::Oracle;
   const std::string video = (fs::path(dir) / "video.avi").string(), labels = (fs::path(dir) / "labels.fap").string(),
                     metaPath = (fs::path(dir) / "meta.json").string();
-  for (const auto& p : {video, labels, metaPath})
+  for (const auto& p : {video, labels})
     if (!fs::exists(p)) throw UsageError(p + ": missing (a dataset folder holds video.avi, labels.fap and meta.json)");
+  if (oracle && !fs::exists(metaPath))
+    throw UsageError(metaPath + ": missing (the oracle alignment reads its eye centres; --align detector does not need it)");
   LoadedSequence s;
   s.dir = dir;
   s.labels = readFapFile(labels);
   nlohmann::json meta;
-  try {
-    std::ifstream in(metaPath);
-    meta = nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
-    throw UsageError(metaPath + ": not valid JSON (" + e.what() + ")");
+  if (oracle) {
+    try {
+      std::ifstream in(metaPath);
+      meta = nlohmann::json::parse(in);
+    } catch (const std::exception& e) {
+      throw UsageError(metaPath + ": not valid JSON (" + e.what() + ")");
+    }
+    if (!meta.contains("frames") || !meta["frames"].is_array())
+      throw UsageError(metaPath + ": no \"frames\" array with per-frame eye centres");
   }
-  if (!meta.contains("frames") || !meta["frames"].is_array())
-    throw UsageError(metaPath + ": no \"frames\" array with per-frame eye centres");
-  const auto& mf = meta["frames"];
   cv::VideoCapture cap(video);
   if (!cap.isOpened()) throw UsageError(video + ": cannot be opened as a video");
-  NeutralAccumulator acc(g);
-  std::vector<std::vector<uint8_t>> aligned;
-  cv::Mat frame, grey;
-  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
-  int n = 0;
+  std::vector<cv::Mat> greys;
+  cv::Mat frame;
   while (cap.read(frame)) {
-    if (n >= static_cast<int>(mf.size()) || n >= static_cast<int>(s.labels.frames.size())) {
-      ++n;
-      continue;
-    }
+    cv::Mat grey;
     cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
-    const auto& fm = mf[static_cast<size_t>(n)];
-    if (!fm.contains("eye_left") || !fm.contains("eye_right"))
-      throw UsageError(metaPath + ": frame " + std::to_string(n) + " has no eye_left / eye_right");
-    EyePair eyes{fm["eye_left"][0].get<float>(), fm["eye_left"][1].get<float>(), fm["eye_right"][0].get<float>(),
-                 fm["eye_right"][1].get<float>()};
-    GreyView view{grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
-    warpToCanonical(view, similarityFor(g, eyes), g, canon);
-    aligned.push_back(canon);
-    if (n < neutralFrames) acc.add(canon);
-    ++n;
+    greys.push_back(grey);
   }
+  const int n = static_cast<int>(greys.size());
   if (n != static_cast<int>(s.labels.frames.size()))
     throw UsageError(labels + ": " + std::to_string(s.labels.frames.size()) + " frames, but " + video + " has " +
                      std::to_string(n));
-  if (n != static_cast<int>(mf.size()))
-    throw UsageError(metaPath + ": " + std::to_string(mf.size()) + " frames, but " + video + " has " + std::to_string(n));
+  if (oracle && n != static_cast<int>(meta["frames"].size()))
+    throw UsageError(metaPath + ": " + std::to_string(meta["frames"].size()) + " frames, but " + video + " has " +
+                     std::to_string(n));
   if (n < neutralFrames + 1)
     throw UsageError(video + ": " + std::to_string(n) + " frames; a sequence needs a neutral opening of " +
                      std::to_string(neutralFrames) + " frames and more after it");
@@ -81,17 +77,70 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
         throw UsageError(labels + ": frame " + std::to_string(i) + " is not neutral (FAP " + std::to_string(fap) +
                          " = " + std::to_string(s.labels.frames[static_cast<size_t>(i)].get(fap)) +
                          "); sequences must open with " + std::to_string(neutralFrames) + " neutral frames");
-  s.neutral = acc.finish(neutralFrames, mask);
+
+  // Alignment of every frame: the oracle's eye centres, or the detector (tracker and eyes
+  // for the neutral opening, then registration to the neutral face it gave).
+  std::vector<std::optional<Affine>> where(static_cast<size_t>(n));
+  std::unique_ptr<FaceAligner> aligner;
+  if (oracle) {
+    for (int i = 0; i < n; ++i) {
+      const auto& fm = meta["frames"][static_cast<size_t>(i)];
+      if (!fm.contains("eye_left") || !fm.contains("eye_right"))
+        throw UsageError(metaPath + ": frame " + std::to_string(i) + " has no eye_left / eye_right");
+      const EyePair eyes{fm["eye_left"][0].get<float>(), fm["eye_left"][1].get<float>(),
+                         fm["eye_right"][0].get<float>(), fm["eye_right"][1].get<float>()};
+      where[static_cast<size_t>(i)] = Affine(similarityFor(g, eyes));
+    }
+  } else {
+    static const LbpCascade cascade = loadLbpCascade(kDefaultFaceCascade);
+    aligner = std::make_unique<FaceAligner>(cascade, g, greys[0].cols, greys[0].rows);
+  }
+  auto view = [&](int i) {
+    const cv::Mat& m = greys[static_cast<size_t>(i)];
+    return GreyView{m.data, m.cols, m.rows, static_cast<int>(m.step)};
+  };
+  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
+  NeutralAccumulator acc(g);
+  for (int i = 0; i < neutralFrames; ++i) {
+    if (aligner) {
+      const AlignResult r = aligner->align(view(i));
+      if (r.ok) where[static_cast<size_t>(i)] = r.transform;
+    }
+    if (!where[static_cast<size_t>(i)]) continue;
+    warpToCanonical(view(i), *where[static_cast<size_t>(i)], g, canon);
+    acc.add(canon);
+  }
+  try {
+    s.neutral = acc.finish(neutralFrames / 2, mask);
+  } catch (const CalibrationError& e) {
+    throw UsageError(video + ": no neutral face: " + e.what() + " (the face was found in " +
+                     std::to_string(acc.count()) + " of the first " + std::to_string(neutralFrames) + " frames)");
+  }
+  if (aligner) {
+    aligner->setReference(s.neutral);
+    aligner->tracker().reset();
+    for (int i = 0; i < n; ++i) {
+      const AlignResult r = aligner->align(view(i));
+      where[static_cast<size_t>(i)] = r.ok ? std::optional<Affine>(r.transform) : std::nullopt;
+    }
+  }
   std::vector<uint16_t> smooth(static_cast<size_t>(g.width * g.height));
   double resid = 0;
+  int residFrames = 0;
   for (int i = 0; i < n; ++i) {
-    std::vector<int16_t> eri(mask.size());
-    computeEri(aligned[static_cast<size_t>(i)], s.neutral, mask, smooth, eri);
-    if (i < neutralFrames)
-      for (int16_t v : eri) resid += std::fabs(v / 4096.0 - 1.0);
-    s.eriQ12.push_back(std::move(eri));
+    std::vector<int16_t> eri;
+    if (where[static_cast<size_t>(i)]) {
+      eri.resize(mask.size());
+      warpToCanonical(view(i), *where[static_cast<size_t>(i)], g, canon);
+      computeEri(canon, s.neutral, mask, smooth, eri);
+      if (i < neutralFrames) {
+        for (int16_t v : eri) resid += std::fabs(v / 4096.0 - 1.0);
+        ++residFrames;
+      }
+    }
+    s.eriQ12.push_back(std::move(eri));  // empty: no face in this frame
   }
-  s.neutralResidual = resid / (static_cast<double>(neutralFrames) * static_cast<double>(mask.size()));
+  s.neutralResidual = residFrames ? resid / (static_cast<double>(residFrames) * static_cast<double>(mask.size())) : 1.0;
   return s;
 }
 

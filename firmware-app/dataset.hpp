@@ -12,17 +12,22 @@ namespace eriface {
 
 struct LoadedSequence {
   std::string dir;
-  std::vector<std::vector<int16_t>> eriQ12;  // per frame, masked
+  std::vector<std::vector<int16_t>> eriQ12;  // per frame, masked; empty where no face was found
   FapSequence labels;
   NeutralRecord neutral;
   double neutralResidual = 0;  // mean |ERI - 1| inside the mask over the neutral frames
 };
 
-// Aligns with the eye centres in meta.json (the oracle until face detection exists) and
-// takes the first `neutralFrames` frames as the neutral face. Throws UsageError naming the
-// file when something is missing or the frame counts disagree.
+enum class Alignment {
+  Oracle,    // the eye centres meta.json gives (synthetic data: the truth); training uses it
+  Detector,  // the product's: LBP face tracker, eye locator, registration to the neutral
+};
+
+// Aligns every frame and takes the first `neutralFrames` frames as the neutral face.
+// Frames where the detector found no usable face get an empty ERI. Throws UsageError
+// naming the file when something is missing or the frame counts disagree.
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                            int neutralFrames = 24);
+                            Alignment alignment = Alignment::Oracle, int neutralFrames = 24);
 
 // The FAPs the engine estimates by default.
 const std::vector<int>& defaultEngineFaps();

@@ -19,10 +19,15 @@ int runEval(const EvalOptions& o) {
   const std::vector<int> faps = m.faps();
   std::vector<FapAccuracy> acc(faps.size());
   std::vector<float> est(faps.size());
-  long frames = 0;
+  long frames = 0, noFace = 0;
+  const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
   for (const auto& dir : o.dataDirs) {
-    LoadedSequence s = loadSequence(dir, m.geometry, m.mask);
+    LoadedSequence s = loadSequence(dir, m.geometry, m.mask, align);
     for (size_t i = 0; i < s.eriQ12.size(); ++i) {
+      if (s.eriQ12[i].empty()) {  // no face: nothing estimated, nothing scored
+        ++noFace;
+        continue;
+      }
       engine.estimate(s.eriQ12[i], est);
       for (size_t f = 0; f < faps.size(); ++f) acc[f].add(s.labels.frames[i].get(faps[f]), est[f]);
       ++frames;
@@ -30,6 +35,8 @@ int runEval(const EvalOptions& o) {
   }
   nlohmann::json out;
   out["frames"] = frames;
+  out["frames_without_face"] = noFace;
+  out["alignment"] = o.align;
   nlohmann::json fj = nlohmann::json::object();
   double rSum = 0;
   int rCount = 0;
@@ -49,8 +56,9 @@ int runEval(const EvalOptions& o) {
       std::printf("%2d %-21s %8.1f %8.1f %6.3f\n", fap, std::string(fapInfo(fap).name).c_str(), e["rmse"].get<double>(),
                   e["mae"].get<double>(), e["r"].get<double>());
     }
-    std::printf("frames %ld, mean r %.3f (expression FAPs; head pose 48-50 not included)\n", frames,
-                out["mean_r"].get<double>());
+    std::printf("frames %ld (%ld more without a face), alignment %s, mean r %.3f (expression FAPs; head pose "
+                "48-50 not included)\n",
+                frames, noFace, o.align.c_str(), out["mean_r"].get<double>());
   }
   return 0;
 }

@@ -55,6 +55,11 @@ int main(int argc, char** argv) {
   auto* eval = app.add_subcommand("eval", "Per-FAP RMSE, MAE and Pearson r of a model on labelled sequences");
   eval->add_option("--model", eo.model, "model file (.erim)")->required();
   eval->add_option("--data", eo.dataDirs, "a sequence folder; repeatable")->required();
+  eval->add_option("--align", eo.align,
+                   "detector: find and align the face in the pixels (the product's path); oracle: the eye centres "
+                   "in meta.json (synthetic data)")
+      ->check(CLI::IsMember({"detector", "oracle"}))
+      ->capture_default_str();
   eval->add_flag("--json", eo.json, "print JSON");
 
   std::string modelPath;
@@ -62,6 +67,15 @@ int main(int argc, char** argv) {
   auto* info = model->add_subcommand("info", "Print what a model holds");
   info->add_option("model", modelPath, "model file (.erim)")->required();
   model->require_subcommand(1);
+
+  DetectOptions dopt;
+  auto* detect = app.add_subcommand("detect", "Find faces (box, eye centres, confidence) in an image or a video");
+  detect->add_option("--image", dopt.image, "an image file");
+  detect->add_option("--video", dopt.video, "a video file (the tracker runs over it)");
+  detect->add_option("--cascade", dopt.cascade, "an OpenCV LBP cascade")->capture_default_str();
+  detect->add_flag("--opencv", dopt.opencv, "also print what cv::CascadeClassifier finds (scale 1.1, minNeighbors 3)");
+  detect->add_option("--frames", dopt.maxFrames, "video: stop after N frames");
+  detect->add_flag("--json", dopt.json, "print JSON");
 
   BenchOptions bo;
   auto* bench = app.add_subcommand("bench", "Per-frame cost of the ERI engine, fixed point against float references");
@@ -83,6 +97,7 @@ int main(int argc, char** argv) {
     if (*eval) return runEval(eo);
     if (*info) return runModelInfo(modelPath);
     if (*bench) return runBench(bo);
+    if (*detect) return runDetect(dopt);
   } catch (const FapFormatError& e) {
     std::fprintf(stderr, "eriface: %s\n", e.what());
     return 2;

@@ -66,6 +66,10 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.render_ok COMMAND ${CLI} 0 "rendered 3 frames" $<TARGET_FILE:eriface> render --fap ${DATA}/good.fap --out ${CMAKE_CURRENT_BINARY_DIR}/cli-render.avi)
   set_tests_properties(cli.render_ok PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
+  add_test(NAME cli.detect_image COMMAND ${CLI} 0 "box 188,85 74x74  eyes \\(24[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\) \\(20[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\)" $<TARGET_FILE:eriface> detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --opencv)
+  add_test(NAME cli.detect_missing_image COMMAND ${CLI} 2 "nope.png: cannot be read as an image" $<TARGET_FILE:eriface> detect --image ${CMAKE_CURRENT_BINARY_DIR}/nope.png)
+  add_test(NAME cli.detect_haar_cascade COMMAND ${CLI} 2 "haarcascade_eye.xml: featureType is 'HAAR', expected LBP" $<TARGET_FILE:eriface> detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --cascade /usr/share/opencv4/haarcascades/haarcascade_eye.xml)
+
   # Models and datasets.
   set(BIN $<TARGET_FILE:eriface>)
   set(MODEL ${PROJECT_SOURCE_DIR}/models/default.erim)

@@ -154,8 +154,19 @@ const FaceObservation& FaceTracker::update(const GreyView& frame) {
   const bool atEdge = static_cast<float>(d.box.x) < mx || static_cast<float>(d.box.y) < my ||
                       static_cast<float>(d.box.x + d.box.width) > W - mx ||
                       static_cast<float>(d.box.y + d.box.height) > H - my;
-  o.problem = atEdge ? FaceProblem::AtEdge : FaceProblem::None;
-  o.fresh = !atEdge;
+  // A face found in a nearly black or washed-out picture still has no usable shading.
+  long fs = 0;
+  int fc = 0;
+  const int step = std::max(2, d.box.width / 16);
+  for (int y = std::max(d.box.y, 0); y < std::min(d.box.y + d.box.height, frame.height); y += step)
+    for (int x = std::max(d.box.x, 0); x < std::min(d.box.x + d.box.width, frame.width); x += step)
+      fs += frame.data[static_cast<ptrdiff_t>(y) * frame.stride + x], ++fc;
+  o.faceLevel = fc ? static_cast<float>(fs) / static_cast<float>(fc) : 0.f;
+  o.problem = o.faceLevel < p_.darkLevel     ? FaceProblem::TooDark
+              : o.faceLevel > p_.brightLevel ? FaceProblem::TooBright
+              : atEdge                       ? FaceProblem::AtEdge
+                                             : FaceProblem::None;
+  o.fresh = o.problem == FaceProblem::None;
   lastBox_ = d.box;
   lastEyes_ = o.eyes;
   haveLast_ = true;

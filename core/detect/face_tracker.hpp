@@ -31,6 +31,7 @@ struct FaceObservation {
   int neighbors = 0;           // the cascade's confidence (windows in the group)
   int facesInFrame = 0;        // when several: the largest, most central one wins
   float frameLevel = 0;        // mean grey level of the frame
+  float faceLevel = 0;         // mean grey level of the face box
   uint32_t frame = 0;
 };
 
@@ -39,7 +40,7 @@ struct TrackerParams {
   int lostAfter = 12;         // missed frames before Lost becomes Searching
   float searchMargin = 0.45f; // the tracking window: the last box grown by this on each side
   float scaleRange = 1.3f;    // tracking scales: last side / range .. last side * range
-  float darkLevel = 30, brightLevel = 230;  // frame mean outside these: too dark / bright
+  float darkLevel = 30, brightLevel = 215;  // frame or face mean outside these: too dark / bright
   float edgeMargin = 0.02f;
   int trackMinNeighbors = 1;  // near the last face, one window group is evidence enough
   float maxEyeJump = 0.06f;   // eye motion against the box, fraction of the side, per frame   // a box closer than this (fraction of the frame) to an edge is "at edge"

@@ -154,3 +154,88 @@ TEST(FaceAligner, EyesNeutralResidualAndRollOnSyntheticPeople) {
     EXPECT_LE(f.neutralResidual, 0.01);
   }
 }
+
+namespace {
+
+cv::Mat syntheticGrey(uint32_t seed, int frame) {
+  SynthCamera cam(seed, 48);
+  cv::Mat bgr, grey;
+  cam.render(frame, bgr);
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  return grey;
+}
+
+GreyView viewOf(const cv::Mat& m) { return {m.data, m.cols, m.rows, static_cast<int>(m.step)}; }
+
+bool finite(const EyePair& e) {
+  return std::isfinite(e.leftX) && std::isfinite(e.leftY) && std::isfinite(e.rightX) && std::isfinite(e.rightY);
+}
+
+}  // namespace
+
+TEST(FaceTracker, ReportsNoFaceDarkBrightAndStaysSane) {
+  const LbpCascade c = loadLbpCascade(kDefaultFaceCascade);
+  FaceTracker t(c, SynthCamera::kWidth, SynthCamera::kHeight);
+  const cv::Mat face = syntheticGrey(71, 10);
+  ASSERT_TRUE(t.update(viewOf(face)).fresh);
+  // The person leaves: an empty wall.
+  cv::Mat wall(face.size(), CV_8UC1, cv::Scalar(120));
+  cv::randn(wall, 120, 8);
+  const FaceObservation& lost = t.update(viewOf(wall));
+  EXPECT_FALSE(lost.fresh);
+  EXPECT_EQ(lost.state, FaceState::Lost);
+  EXPECT_EQ(lost.problem, FaceProblem::NoFace);
+  for (int i = 0; i < 20; ++i) t.update(viewOf(wall));
+  EXPECT_EQ(t.last().state, FaceState::Searching);
+  // A covered lens and a blinding lamp.
+  cv::Mat dark = face * 0.05, bright;
+  face.convertTo(bright, -1, 4.0, 120);
+  EXPECT_EQ(t.update(viewOf(dark)).problem, FaceProblem::TooDark);
+  EXPECT_FALSE(t.last().fresh);
+  EXPECT_EQ(t.update(viewOf(bright)).problem, FaceProblem::TooBright);
+  EXPECT_FALSE(t.last().fresh);
+  // Back in view.
+  EXPECT_TRUE(t.update(viewOf(face)).fresh);
+  EXPECT_TRUE(finite(t.last().eyes));
+}
+
+TEST(FaceTracker, TwoFacesTheLargestAndMostCentralWins) {
+  const LbpCascade c = loadLbpCascade(kDefaultFaceCascade);
+  const cv::Mat a = syntheticGrey(72, 10), b = syntheticGrey(73, 10);
+  // Two people side by side: a smaller one on the left, a larger one on the right.
+  cv::Mat scene(a.size(), CV_8UC1, cv::Scalar(90));
+  cv::Mat small, large;
+  cv::resize(a(cv::Rect(80, 30, 160, 180)), small, {}, 0.7, 0.7, cv::INTER_AREA);
+  cv::resize(b(cv::Rect(80, 30, 160, 180)), large, {}, 1.0, 1.0, cv::INTER_AREA);
+  small.copyTo(scene(cv::Rect(5, 60, small.cols, small.rows)));
+  large.copyTo(scene(cv::Rect(150, 30, large.cols, large.rows)));
+  FaceTracker t(c, scene.cols, scene.rows);
+  const FaceObservation& o = t.update(viewOf(scene));
+  ASSERT_EQ(o.facesInFrame, 2);
+  EXPECT_TRUE(o.fresh);
+  EXPECT_GT(o.box.x, 150);  // the larger face on the right
+}
+
+TEST(FaceTracker, FaceHalfOutOfThePictureIsNotPresentedAsFresh) {
+  const LbpCascade c = loadLbpCascade(kDefaultFaceCascade);
+  const cv::Mat face = syntheticGrey(74, 10);
+  FaceTracker t(c, face.cols, face.rows);
+  ASSERT_TRUE(t.update(viewOf(face)).fresh);
+  int fresh = 0;
+  for (int shift = 20; shift <= 160; shift += 20) {
+    cv::Mat moved(face.size(), CV_8UC1, cv::Scalar(100));
+    face(cv::Rect(shift, 0, face.cols - shift, face.rows)).copyTo(moved(cv::Rect(0, 0, face.cols - shift, face.rows)));
+    const FaceObservation& o = t.update(viewOf(moved));
+    EXPECT_TRUE(finite(o.eyes));
+    if (o.fresh) {
+      ++fresh;
+      EXPECT_GE(o.box.x, 0);
+    } else {
+      EXPECT_NE(o.problem, FaceProblem::None);
+    }
+    if (shift >= 140) {
+      EXPECT_FALSE(o.fresh) << "shift " << shift;  // the face is more than half out
+    }
+  }
+  EXPECT_GE(fresh, 1);
+}
