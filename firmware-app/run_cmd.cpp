@@ -1,7 +1,7 @@
-// `eriface run`: source -> ERI engine -> avatar -> display. This version is a single loop
-// (the threaded pipeline comes with its own issue); faces are aligned with the synthetic
-// camera's eye centres until face detection exists, and the neutral face is the first
-// second of the source.
+// `eriface run`: source -> face tracker and alignment -> ERI engine -> avatar -> display.
+// This version is a single loop (the threaded pipeline comes with its own issue); the
+// neutral face is the first second of the source.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,6 +14,8 @@
 
 #include "accuracy.hpp"
 #include "cli_error.hpp"
+#include "detect/cascade_file.hpp"
+#include "detect/face_aligner.hpp"
 #include "commands.hpp"
 #include "eri/eri.hpp"
 #include "eri/model.hpp"
@@ -69,11 +71,19 @@ int runRun(const RunOptions& o) {
   const CanonicalGeometry& g = model.geometry;
   const std::vector<int> faps = model.faps();
   std::fprintf(stderr,
-               "eriface run: model %s (%zu FAPs); faces aligned by the synthetic camera's eye centres (no face "
-               "detector yet); head pose (FAPs 48-50) from the synthetic truth (no pose estimate yet); the first "
-               "second is the neutral face\n",
-               o.model.c_str(), faps.size());
+               "eriface run: model %s (%zu FAPs); face found and aligned by the LBP tracker, eye locator and "
+               "registration to the neutral face; head roll from the alignment, pitch and yaw from the model%s; the "
+               "first second is the neutral face\n",
+               o.model.c_str(), faps.size(),
+               std::find(faps.begin(), faps.end(), 49) == faps.end() ? " (this model has none: held at 0)" : "");
   SynthCamera camera(src.seed, frames);
+  LbpCascade cascade;
+  try {
+    cascade = loadLbpCascade(kDefaultFaceCascade);
+  } catch (const CascadeError& e) {
+    throw std::runtime_error(std::string(e.what()) + " (install Debian's opencv-data)");
+  }
+  FaceAligner aligner(cascade, g, SynthCamera::kWidth, SynthCamera::kHeight);
   std::unique_ptr<AvatarView> avatar;
   if (o.display == "headless") avatar = std::make_unique<AvatarView>(AvatarParams{}, 640, 480, 2);
   cv::VideoWriter writer;
@@ -94,27 +104,41 @@ int runRun(const RunOptions& o) {
   std::vector<int16_t> eri(model.mask.size());
   std::vector<float> estimate(faps.size());
   // Closed-loop accuracy against the synthetic truth.
-  std::vector<FapAccuracy> accuracy(faps.size());
+  std::vector<FapAccuracy> accuracy(faps.size() + 1);  // the model's FAPs, then roll
   cv::Mat cameraFrame, grey, bgr(480, 640, CV_8UC3);
   const auto t0 = std::chrono::steady_clock::now();
+  int noFace = 0, calibrated = 0;
+  FapFrame shown;  // what the avatar shows: the last fresh estimate, held while no face is seen
   for (int i = 0; i < frames; ++i) {
     const SynthCamera::Frame& f = camera.render(i, cameraFrame);
     cv::cvtColor(cameraFrame, grey, cv::COLOR_BGR2GRAY);
     const GreyView view{grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
-    const EyePair eyes{f.eyeLeft[0], f.eyeLeft[1], f.eyeRight[0], f.eyeRight[1]};
-    warpToCanonical(view, similarityFor(g, eyes), g, canon);
-    FapFrame shown;
-    for (int n : {48, 49, 50}) shown.set(n, f.fap.get(n));
+    const AlignResult a = aligner.align(view);
+    if (!a.ok) ++noFace;
+    if (a.ok) warpToCanonical(view, a.transform, g, canon);
     if (i < calibrationFrames) {
-      neutral.add(canon);
-      if (i + 1 == calibrationFrames) record = neutral.finish(calibrationFrames, model.mask);
-    } else {
+      if (a.ok) neutral.add(canon);
+      if (i + 1 == calibrationFrames) {
+        try {
+          record = neutral.finish(calibrationFrames / 2, model.mask);
+          aligner.setReference(record);
+          calibrated = neutral.count();
+        } catch (const CalibrationError& e) {
+          throw std::runtime_error(std::string("calibration: ") + e.what() + " (no face in the first second of " +
+                                   o.source + ")");
+        }
+      }
+    } else if (a.ok) {
       computeEri(canon, record, model.mask, smooth, eri);
       engine.estimate(eri, estimate);
+      shown = FapFrame{};
       for (size_t k = 0; k < faps.size(); ++k) {
         shown.set(faps[k], std::round(estimate[k]));
         accuracy[k].add(f.fap.get(faps[k]), estimate[k]);
       }
+      // Roll: FAP 50 is counter-clockwise positive, image y points down.
+      shown.set(50, std::round(-a.roll * 1e5f));
+      accuracy.back().add(f.fap.get(50), -a.roll * 1e5f);
     }
     if (avatar) {
       avatar->render(shown);
@@ -128,11 +152,18 @@ int runRun(const RunOptions& o) {
   }
   double rSum = 0;
   int rCount = 0;
-  for (const FapAccuracy& a : accuracy)
-    if (a.rDefined()) {
-      rSum += a.r();
+  nlohmann::json pose = nlohmann::json::object();
+  for (size_t k = 0; k < accuracy.size(); ++k) {
+    const int fap = k < faps.size() ? faps[k] : 50;
+    if (fap >= 48 && fap <= 50) {  // head pose, reported apart: RMS in degrees
+      pose[std::to_string(fap)] = {{"rms_deg", accuracy[k].rmse() * 1e-5 * 180 / 3.14159265}, {"r", accuracy[k].r()}};
+      continue;
+    }
+    if (accuracy[k].rDefined()) {
+      rSum += accuracy[k].r();
       ++rCount;
     }
+  }
   const double meanR = rCount ? rSum / rCount : 0.0;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double fps = frames / secs;
@@ -144,11 +175,16 @@ int runRun(const RunOptions& o) {
     ensureParent(o.statsJson);
     nlohmann::json j = {{"frames", frames},          {"seconds", secs},       {"fps", fps},
                         {"source", o.source},        {"display", o.display},  {"model", o.model},
-                        {"mean_r_vs_truth", meanR},  {"faps_scored", rCount}, {"calibration_frames", calibrationFrames}};
+                        {"mean_r_vs_truth", meanR},  {"faps_scored", rCount}, {"calibration_frames", calibrated},
+                        {"frames_without_face", noFace}, {"head_pose_vs_truth", pose}};
     std::ofstream(o.statsJson) << j.dump(1) << '\n';
   }
-  std::printf("eriface run: %d frames in %.1f s: %.1f frames per second (synthetic camera + ERI engine%s)\n", frames,
-              secs, fps, avatar ? " + headless avatar" : ", no display");
+  std::printf("eriface run: %d frames in %.1f s: %.1f frames per second (synthetic camera + face tracking + ERI "
+              "engine%s); %d frames without a usable face\n",
+              frames, secs, fps, avatar ? " + headless avatar" : ", no display", noFace);
+  for (const auto& [fap, v] : pose.items())
+    std::printf("eriface run: head pose FAP %s against the truth: RMS %.2f degrees, r %.3f\n", fap.c_str(),
+                v["rms_deg"].get<double>(), v["r"].get<double>());
   if (rCount > 0)
     std::printf("eriface run: estimated FAPs against the synthetic truth: mean Pearson r %.3f over %d FAPs\n", meanR,
                 rCount);

@@ -16,6 +16,12 @@ add_executable(core_tests
 target_link_libraries(core_tests PRIVATE eriface_core eriface_test_support GTest::gtest_main)
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
+# The pipeline's lock-free hand-off (also the whole suite of the `tsan` preset).
+find_package(Threads REQUIRED)
+add_executable(pipeline_tests pipeline/test_primitives.cpp)
+target_link_libraries(pipeline_tests PRIVATE eriface_core Threads::Threads GTest::gtest_main)
+gtest_discover_tests(pipeline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
+
 # Mesa's driver is unloaded by eglTerminate(); LeakSanitizer then reports ~100 bytes the
 # driver kept, from an "<unknown module>" that no suppression can name. Leak checking stays
 # on for everything that does not load the GL driver.

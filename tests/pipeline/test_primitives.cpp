@@ -1,0 +1,147 @@
+// The pipeline's lock-free parts under load (run natively and under ThreadSanitizer, the
+// `tsan` preset): a torn or stale read of a mailbox value, a lost or duplicated queue
+// item, or a data race fails these tests.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <atomic>
+#include <thread>
+
+#include "pipeline/mailbox.hpp"
+#include "pipeline/one_euro.hpp"
+#include "pipeline/spsc_queue.hpp"
+#include "pipeline/stats.hpp"
+
+using namespace eriface;
+
+namespace {
+
+// A value big enough that copying it is not atomic: every word carries the sequence number.
+struct Big {
+  uint64_t seq = 0;
+  std::array<uint64_t, 512> words{};
+};
+
+}  // namespace
+
+TEST(Mailbox, ReaderGetsNewestCompleteValuesInOrderUnderStress) {
+  Mailbox<Big> box;
+  constexpr uint64_t kWrites = 200000;
+  std::atomic<bool> done{false};
+  uint64_t drops = 0;
+  std::thread writer([&] {
+    for (uint64_t s = 1; s <= kWrites; ++s) {
+      Big& b = box.writeSlot();
+      b.seq = s;
+      for (auto& w : b.words) w = s;
+      if (box.publish()) ++drops;
+    }
+    done.store(true, std::memory_order_release);
+  });
+  uint64_t last = 0, reads = 0, torn = 0, backwards = 0;
+  while (true) {
+    const bool finished = done.load(std::memory_order_acquire);
+    if (box.take()) {
+      const Big& b = box.readSlot();
+      for (uint64_t w : b.words) torn += (w != b.seq);
+      backwards += (b.seq <= last);
+      last = b.seq;
+      ++reads;
+    } else if (finished) {
+      break;
+    }
+  }
+  writer.join();
+  EXPECT_EQ(torn, 0u);
+  EXPECT_EQ(backwards, 0u);
+  EXPECT_EQ(last, kWrites);  // the newest value always arrives
+  EXPECT_GT(reads, 0u);
+  EXPECT_EQ(reads + drops, kWrites);  // every value was either read or counted as dropped
+}
+
+TEST(Mailbox, NothingNewNothingRead) {
+  Mailbox<int> box;
+  EXPECT_FALSE(box.take());
+  box.writeSlot() = 7;
+  EXPECT_FALSE(box.publish());
+  EXPECT_TRUE(box.take());
+  EXPECT_EQ(box.readSlot(), 7);
+  EXPECT_FALSE(box.take());
+  box.writeSlot() = 8;
+  box.publish();
+  box.writeSlot() = 9;
+  EXPECT_TRUE(box.publish());  // 8 was never read
+  EXPECT_TRUE(box.take());
+  EXPECT_EQ(box.readSlot(), 9);
+}
+
+TEST(SpscQueue, EveryItemOnceInOrderUnderStress) {
+  SpscQueue<uint64_t, 64> q;
+  constexpr uint64_t kItems = 500000;
+  std::thread producer([&] {
+    for (uint64_t i = 1; i <= kItems;)
+      if (q.tryPush(i)) ++i;
+  });
+  uint64_t expect = 1, wrong = 0;
+  while (expect <= kItems)
+    if (auto v = q.tryPop()) {
+      wrong += (*v != expect);
+      ++expect;
+    }
+  producer.join();
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_FALSE(q.tryPop().has_value());
+}
+
+TEST(SpscQueue, FullQueueRefusesAndRecovers) {
+  SpscQueue<int, 4> q;
+  for (int i = 0; i < 4; ++i) EXPECT_TRUE(q.tryPush(i));
+  EXPECT_FALSE(q.tryPush(99));
+  EXPECT_EQ(*q.tryPop(), 0);
+  EXPECT_TRUE(q.tryPush(4));
+  for (int i = 1; i <= 4; ++i) EXPECT_EQ(*q.tryPop(), i);
+}
+
+TEST(LatencyHistogram, PercentilesWithinHalfABucket) {
+  LatencyHistogram h;
+  EXPECT_EQ(h.quantile(0.5), 0.0);
+  for (int i = 1; i <= 1000; ++i) h.add(1000.0 * i);  // 1 ms .. 1 s, uniform
+  EXPECT_EQ(h.count(), 1000u);
+  EXPECT_NEAR(h.quantile(0.5), 500000.0, 0.1 * 500000.0);
+  EXPECT_NEAR(h.quantile(0.99), 990000.0, 0.1 * 990000.0);
+}
+
+TEST(LatencyHistogram, ConcurrentWritersLoseNothing) {
+  LatencyHistogram h;
+  Counter c;
+  std::thread a([&] {
+    for (int i = 0; i < 100000; ++i) h.add(100), c.add();
+  });
+  std::thread b([&] {
+    for (int i = 0; i < 100000; ++i) h.add(20000), c.add();
+  });
+  a.join();
+  b.join();
+  EXPECT_EQ(h.count(), 200000u);
+  EXPECT_EQ(c.get(), 200000u);
+  EXPECT_LT(h.quantile(0.25), 200.0);
+  EXPECT_GT(h.quantile(0.75), 10000.0);
+}
+
+TEST(OneEuro, StillSignalSmoothedStepFollowedQuickly) {
+  OneEuroFilter f;
+  const float dt = 1.0f / 24;
+  // Jitter of +-20 FAPU on a still value: the output varies much less.
+  float lo = 1e9f, hi = -1e9f;
+  for (int i = 0; i < 240; ++i) {
+    const float y = f.filter(100.0f + ((i % 2) ? 20.0f : -20.0f), dt);
+    if (i > 24) lo = std::min(lo, y), hi = std::max(hi, y);
+  }
+  EXPECT_LT(hi - lo, 15.0f);
+  // A blink: 0 -> 1000 FAPU in one frame; within 3 frames the output is past 800.
+  OneEuroFilter g;
+  for (int i = 0; i < 24; ++i) g.filter(0, dt);
+  float y = 0;
+  for (int i = 0; i < 3; ++i) y = g.filter(1000, dt);
+  EXPECT_GT(y, 800.0f);
+}
