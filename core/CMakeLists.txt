@@ -16,6 +16,7 @@ add_library(eriface_core STATIC
   detect/face_tracker.cpp
   detect/registration.cpp
   detect/face_aligner.cpp
+  pipeline/calibration.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 if(NOT ERIFACE_CORE_ONLY)

@@ -22,16 +22,26 @@ struct SynthOptions {
 };
 int runSynth(const SynthOptions& o);
 
+// Empty strings / false: not given on the command line (the config or its default holds).
 struct RunOptions {
-  std::string source = "synth:seed=1";
-  std::string display = "headless";
+  std::string config;
+  std::string source;
+  std::string display;
   std::string record;
   std::string fapOut;
   std::string statsJson;
-  std::string model = "models/default.erim";
+  std::string model;
+  std::string stateDir;
+  std::string pidFile;
+  bool calibrateFromStart = false;
+  bool freeRun = false;
   int frames = 0;
 };
 int runRun(const RunOptions& o);
+
+// Asks the running `eriface run` (by its pid file) to calibrate: SIGUSR1.
+int runCalibrate(const std::string& pidFile);
+inline constexpr const char* kDefaultPidFile = "/run/eriface/eriface.pid";
 
 struct TrainOptions {
   std::vector<std::string> dataDirs;

@@ -30,15 +30,25 @@ int main(int argc, char** argv) {
   synth->add_option("--seed", so.seed, "identity, environment and motion seed");
 
   RunOptions rn;
-  auto* run = app.add_subcommand("run", "Run the pipeline: source -> avatar -> display");
-  run->add_option("--source", rn.source, "synth:seed=N (file:, v4l2:, libcamera: come later)");
-  run->add_option("--display", rn.display, "headless or none");
+  auto* run = app.add_subcommand("run", "Run the pipeline: camera -> face -> FAPs -> avatar -> display");
+  run->add_option("--config", rn.config, "TOML config (default /etc/eriface/eriface.toml when it exists)");
+  run->add_option("--source", rn.source, "file:PATH or synth:seed=N (default synth:seed=1)");
+  run->add_option("--display", rn.display, "headless or none (default headless)");
   run->add_option("--record", rn.record, "record the avatar to this .avi");
   run->add_option("--fap-out", rn.fapOut, "write the FAPs driving the avatar to this .fap");
   run->add_option("--stats-json", rn.statsJson, "write statistics to this JSON file at exit");
-  run->add_option("--model", rn.model, "ERI -> FAP model (.erim)");
-  run->add_option("--frames", rn.frames, "stop after N frames (0 = until the source ends)")
+  run->add_option("--model", rn.model, "ERI -> FAP model (.erim; default models/default.erim)");
+  run->add_option("--state-dir", rn.stateDir, "where the calibration lives (default /var/lib/eriface)");
+  run->add_option("--pid-file", rn.pidFile, "write the process id here (for eriface calibrate)");
+  run->add_flag("--calibrate-from-start", rn.calibrateFromStart,
+                "take the first second of the source as the neutral face (recorded clips, tests)");
+  run->add_flag("--free-run", rn.freeRun, "file: sources: as fast as possible instead of the file's frame rate");
+  run->add_option("--frames", rn.frames, "stop after N frames (0 = until the source ends or a signal)")
       ->check(CLI::NonNegativeNumber);
+
+  std::string calPid = kDefaultPidFile;
+  auto* calibrate = app.add_subcommand("calibrate", "Ask the running eriface to calibrate the neutral face now");
+  calibrate->add_option("--pid-file", calPid, "the running instance's pid file")->capture_default_str();
 
   TrainOptions to;
   auto* train = app.add_subcommand("train", "Train an ERI -> FAP model from labelled sequences");
@@ -93,6 +103,7 @@ int main(int argc, char** argv) {
     if (*render) return runRender(ro);
     if (*synth) return runSynth(so);
     if (*run) return runRun(rn);
+    if (*calibrate) return runCalibrate(calPid);
     if (*train) return runTrain(to);
     if (*eval) return runEval(eo);
     if (*info) return runModelInfo(modelPath);

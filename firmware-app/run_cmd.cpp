@@ -1,7 +1,21 @@
-// `eriface run`: source -> face tracker and alignment -> ERI engine -> avatar -> display.
-// This version is a single loop (the threaded pipeline comes with its own issue); the
-// neutral face is the first second of the source.
+// `eriface run`: the device pipeline.
+//
+//   capture ──frame mailbox──► vision ──FAP mailbox──► render
+//                                 ▲
+//   signals / `eriface calibrate` ─┘ (SPSC command queue)     supervisor (main thread):
+//                                                              stats, journal, watchdog
+//
+// Each arrow is a lock-free triple buffer: the writer never waits and the reader takes
+// the newest value, so a slow stage drops frames (counted) instead of queueing latency.
+// Every buffer is allocated before the threads start; the program counts its own heap
+// allocations after warm-up.
+#include <signal.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -11,187 +25,488 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <string>
+#include <thread>
 
 #include "accuracy.hpp"
+#include "alloc_count.hpp"
+#include "calibration_store.hpp"
 #include "cli_error.hpp"
+#include "commands.hpp"
+#include "config.hpp"
 #include "detect/cascade_file.hpp"
 #include "detect/face_aligner.hpp"
-#include "commands.hpp"
-#include "eri/eri.hpp"
 #include "eri/model.hpp"
 #include "fap/fap_file.hpp"
+#include "pipeline/calibration.hpp"
+#include "pipeline/mailbox.hpp"
+#include "pipeline/one_euro.hpp"
+#include "pipeline/spsc_queue.hpp"
+#include "pipeline/stats.hpp"
 #include "render/avatar_view.hpp"
-#include "synth/synth_camera.hpp"
+#include "service/service.hpp"
+#include "synth/synth_source.hpp"
 
 namespace eriface {
 namespace {
 
-struct SourceSpec {
-  uint32_t seed = 1;
+enum class Command : uint8_t { Calibrate };
+
+// What vision hands to render for one camera frame.
+struct FapMessage {
+  FapFrame faps;
+  uint64_t sequence = 0;
+  int64_t captureNs = 0;
+  int truthIndex = -1;
+  FaceState face = FaceState::Searching;
+  FaceProblem problem = FaceProblem::NoFace;
+  bool estimated = false;  // the FAPs are this frame's estimate (else idle or held)
+  CalibrationState calibration = CalibrationState::Uncalibrated;
+  CalibrationReject reject = CalibrationReject::None;
 };
 
-SourceSpec parseSource(const std::string& s) {
-  SourceSpec spec;
-  if (s == "synth") return spec;
-  if (s.rfind("synth:", 0) == 0) {
-    const std::string args = s.substr(6);
-    if (args.rfind("seed=", 0) != 0)
-      throw UsageError("--source " + s + ": expected synth:seed=N");
-    try {
-      size_t used = 0;
-      unsigned long v = std::stoul(args.substr(5), &used);
-      if (used != args.size() - 5 || v > 0xFFFFFFFFul) throw std::invalid_argument("");
-      spec.seed = static_cast<uint32_t>(v);
-    } catch (const std::exception&) {
-      throw UsageError("--source " + s + ": the seed must be a non-negative integer");
-    }
-    return spec;
-  }
-  throw UsageError("--source " + s +
-                   ": this build supports synth:seed=N; file:, v4l2: and libcamera: sources are not built yet");
-}
+struct Stats {
+  Counter captured, captureDrops, visionFrames, visionDrops, rendered, estimated;
+  Counter faceTracking, faceLost, faceSearching;
+  LatencyHistogram latency, visionCost, renderCost;
+};
 
 void ensureParent(const std::string& path) {
   auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);
 }
 
+uint32_t parseSeed(const std::string& s) {
+  const std::string args = s.substr(6);
+  if (args.rfind("seed=", 0) != 0) throw UsageError("--source " + s + ": expected synth:seed=N");
+  try {
+    size_t used = 0;
+    const unsigned long v = std::stoul(args.substr(5), &used);
+    if (used != args.size() - 5 || v > 0xFFFFFFFFul) throw std::invalid_argument("");
+    return static_cast<uint32_t>(v);
+  } catch (const std::exception&) {
+    throw UsageError("--source " + s + ": the seed must be a non-negative integer");
+  }
+}
+
+// The avatar when nobody is calibrated (or nobody is there): neutral, with a blink every
+// few seconds and a slow, small head sway, so the kiosk looks alive.
+void idleFaps(double t, FapFrame& f) {
+  f = FapFrame{};
+  const double period = 3.7, phase = std::fmod(t, period);
+  if (phase < 0.22) {
+    const float k = static_cast<float>(std::sin(phase / 0.22 * 3.14159265));
+    f.set(19, 1000 * k);
+    f.set(20, 1000 * k);
+  }
+  f.set(48, static_cast<float>(2500 * std::sin(t * 0.41)));  // AU (1e-5 rad): ~1.4 degrees
+  f.set(49, static_cast<float>(4000 * std::sin(t * 0.23 + 1.0)));
+  f.set(50, static_cast<float>(1500 * std::sin(t * 0.31 + 2.0)));
+}
+
+std::atomic<int> gSignal{0};
+extern "C" void onSignal(int s) { gSignal.store(s, std::memory_order_relaxed); }
+
 }  // namespace
 
-int runRun(const RunOptions& o) {
-  const SourceSpec src = parseSource(o.source);
-  if (o.display != "headless" && o.display != "none")
-    throw UsageError("--display " + o.display + ": this build supports headless and none (kms comes later)");
-  if (!o.record.empty() && o.display == "none")
+int runRun(const RunOptions& opt) {
+  // ---- configuration: defaults < config file < command line -------------------------
+  Config cfg;
+  if (!opt.config.empty())
+    cfg = loadConfig(opt.config);
+  else if (std::filesystem::exists(kDefaultConfigPath))
+    cfg = loadConfig(kDefaultConfigPath);
+  if (!opt.source.empty()) cfg.source = opt.source;
+  if (!opt.display.empty()) cfg.display = opt.display;
+  if (!opt.model.empty()) cfg.model = opt.model;
+  if (!opt.stateDir.empty()) cfg.stateDir = opt.stateDir;
+  if (opt.calibrateFromStart) cfg.calibrateFromStart = true;
+  if (opt.freeRun) cfg.freeRun = true;
+  if (cfg.display == "kms" || cfg.display.rfind("kms:", 0) == 0)
+    throw UsageError("--display " + cfg.display + ": the KMS display is not built yet (headless or none)");
+  if (cfg.display != "headless" && cfg.display != "none")
+    throw UsageError("--display " + cfg.display + ": expected headless or none");
+  if (!opt.record.empty() && cfg.display == "none")
     throw UsageError("--record needs --display headless (nothing is rendered with --display none)");
-  const int frames = o.frames > 0 ? o.frames : 240;
+  const bool isSynth = cfg.source == "synth" || cfg.source.rfind("synth:", 0) == 0;
+  const bool isFile = cfg.source.rfind("file:", 0) == 0;
+  if (!isSynth && !isFile) {
+    if (cfg.source.rfind("v4l2:", 0) == 0 || cfg.source.rfind("libcamera:", 0) == 0)
+      throw UsageError("--source " + cfg.source + ": camera backends are not built yet (file:PATH or synth:seed=N)");
+    throw UsageError("--source " + cfg.source + ": expected file:PATH or synth:seed=N");
+  }
+  Service service;
 
-  const EriModel model = readModelFile(o.model);
+  // ---- start-up: everything allocated here ------------------------------------------
+  EriModel model;
+  try {
+    model = readModelFile(cfg.model);
+  } catch (const std::exception& e) {
+    throw UsageError(std::string(e.what()) + " (set [model] path or --model)");
+  }
   EriEngine engine(model);
   const CanonicalGeometry& g = model.geometry;
   const std::vector<int> faps = model.faps();
-  std::fprintf(stderr,
-               "eriface run: model %s (%zu FAPs); face found and aligned by the LBP tracker, eye locator and "
-               "registration to the neutral face; head roll from the alignment, pitch and yaw from the model%s; the "
-               "first second is the neutral face\n",
-               o.model.c_str(), faps.size(),
-               std::find(faps.begin(), faps.end(), 49) == faps.end() ? " (this model has none: held at 0)" : "");
-  SynthCamera camera(src.seed, frames);
+  std::unique_ptr<FrameSource> source;
+  SynthSource* synth = nullptr;
+  if (isSynth) {
+    const uint32_t seed = cfg.source == "synth" ? 1u : parseSeed(cfg.source);
+    const int n = opt.frames > 0 ? std::min(opt.frames, 2400) : 1200;
+    std::fprintf(stderr, "eriface: rendering the synthetic camera's %d frames (seed %u) before starting\n", n, seed);
+    auto s = std::make_unique<SynthSource>(seed, n);
+    synth = s.get();
+    source = std::move(s);
+  } else {
+    SourceOptions so;
+    so.freeRun = cfg.freeRun;
+    try {
+      source = openFileSource(cfg.source.substr(5), so);
+    } catch (const SourceError& e) {
+      throw UsageError(e.what());
+    }
+  }
   LbpCascade cascade;
   try {
     cascade = loadLbpCascade(kDefaultFaceCascade);
   } catch (const CascadeError& e) {
     throw std::runtime_error(std::string(e.what()) + " (install Debian's opencv-data)");
   }
-  FaceAligner aligner(cascade, g, SynthCamera::kWidth, SynthCamera::kHeight);
-  std::unique_ptr<AvatarView> avatar;
-  if (o.display == "headless") avatar = std::make_unique<AvatarView>(AvatarParams{}, 640, 480, 2);
-  cv::VideoWriter writer;
-  if (!o.record.empty()) {
-    ensureParent(o.record);
-    writer.open(o.record, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), SynthCamera::kFps, cv::Size(640, 480));
-    if (!writer.isOpened()) throw std::runtime_error(o.record + ": cannot open for writing an MJPG video");
+  FaceAligner aligner(cascade, g, source->width(), source->height());
+  CalibrationParams cp;
+  cp.frames = cfg.calibrationFrames;
+  cp.timeoutFrames = static_cast<int>(cfg.calibrationTimeout * source->fps());
+  Calibrator calibrator(g, model.mask, cp);
+  const std::string calibrationPath = (std::filesystem::path(cfg.stateDir) / kCalibrationFileName).string();
+  std::string calibrationNote = "calibrating from the start of the source";
+  if (!cfg.calibrateFromStart) {
+    try {
+      calibrator.adopt(loadCalibration(calibrationPath, g));
+      aligner.setReference(calibrator.record());
+      calibrationNote = "calibration loaded from " + calibrationPath;
+    } catch (const CalibrationFileError& e) {
+      calibrationNote = std::string(e.what()) + "; waiting for a calibration";
+    }
   }
-  FapSequence out;
-  out.name = "eriface_run";
-  out.fps = SynthCamera::kFps;
-  out.frames.reserve(static_cast<size_t>(frames));
-  const int calibrationFrames = static_cast<int>(SynthCamera::kFps);
-  NeutralAccumulator neutral(g);
-  NeutralRecord record;
-  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
-  std::vector<uint16_t> smooth(canon.size());
-  std::vector<int16_t> eri(model.mask.size());
-  std::vector<float> estimate(faps.size());
-  // Closed-loop accuracy against the synthetic truth.
-  std::vector<FapAccuracy> accuracy(faps.size() + 1);  // the model's FAPs, then roll
-  cv::Mat cameraFrame, grey, bgr(480, 640, CV_8UC3);
-  const auto t0 = std::chrono::steady_clock::now();
-  int noFace = 0, calibrated = 0;
-  FapFrame shown;  // what the avatar shows: the last fresh estimate, held while no face is seen
-  for (int i = 0; i < frames; ++i) {
-    const SynthCamera::Frame& f = camera.render(i, cameraFrame);
-    cv::cvtColor(cameraFrame, grey, cv::COLOR_BGR2GRAY);
-    const GreyView view{grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
-    const AlignResult a = aligner.align(view);
-    if (!a.ok) ++noFace;
-    if (a.ok) warpToCanonical(view, a.transform, g, canon);
-    if (i < calibrationFrames) {
-      if (a.ok) neutral.add(canon);
-      if (i + 1 == calibrationFrames) {
-        try {
-          record = neutral.finish(calibrationFrames / 2, model.mask);
-          aligner.setReference(record);
-          calibrated = neutral.count();
-        } catch (const CalibrationError& e) {
-          throw std::runtime_error(std::string("calibration: ") + e.what() + " (no face in the first second of " +
-                                   o.source + ")");
+  std::unique_ptr<AvatarView> avatar;
+  if (cfg.display == "headless") avatar = std::make_unique<AvatarView>(AvatarParams{}, cfg.width, cfg.height, 2);
+  cv::VideoWriter writer;
+  cv::Mat recordBgr;
+  if (!opt.record.empty()) {
+    ensureParent(opt.record);
+    writer.open(opt.record, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), source->fps(), cv::Size(cfg.width, cfg.height));
+    if (!writer.isOpened()) throw std::runtime_error(opt.record + ": cannot open for writing an MJPG video");
+    recordBgr.create(cfg.height, cfg.width, CV_8UC3);
+  }
+  const int maxFrames = opt.frames;
+  FapSequence fapOut;
+  fapOut.name = "eriface_run";
+  fapOut.fps = source->fps();
+  fapOut.frames.reserve(static_cast<size_t>(maxFrames > 0 ? maxFrames : 100000));
+  std::vector<FapAccuracy> accuracy(faps.size());
+
+  Mailbox<GreyFrame> frameBox;
+  frameBox.forEachSlot([&](GreyFrame& f) {
+    f.pixels.assign(static_cast<size_t>(source->width()) * static_cast<size_t>(source->height()), 0);
+  });
+  Mailbox<FapMessage> fapBox;
+  SpscQueue<Command, 16> commands;
+  Stats st;
+  std::atomic<bool> stop{false}, captureDone{false};
+  std::atomic<uint64_t> visionSeen{0};                  // frames vision finished (watchdog)
+  std::atomic<bool> calibrationReady{false};           // vision -> supervisor: persist record()
+  std::atomic<int> calibState{static_cast<int>(calibrator.state())};
+  std::atomic<int> faceState{0};
+  std::atomic<uint64_t> warmAllocations{0};
+  std::atomic<bool> warm{false};
+  if (cfg.calibrateFromStart) commands.tryPush(Command::Calibrate);
+
+  // ---- capture ---------------------------------------------------------------------
+  std::thread capture([&] {
+    uint64_t n = 0;
+    while (!stop.load(std::memory_order_relaxed)) {
+      GreyFrame& slot = frameBox.writeSlot();
+      ReadStatus r;
+      try {
+        r = source->read(slot);
+      } catch (const std::exception& e) {
+        service.log(3, std::string("camera: ") + e.what());
+        break;
+      }
+      if (r != ReadStatus::Frame) break;
+      if (frameBox.publish()) st.captureDrops.add();
+      st.captured.add();
+      if (maxFrames > 0 && ++n >= static_cast<uint64_t>(maxFrames)) break;
+    }
+    captureDone.store(true, std::memory_order_release);
+  });
+
+  // ---- vision ----------------------------------------------------------------------
+  std::thread vision([&] {
+    std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
+    std::vector<uint16_t> smooth(canon.size());
+    std::vector<int16_t> eri(model.mask.size());
+    std::vector<float> est(faps.size());
+    std::vector<OneEuroFilter> filters;
+    for (int f : faps) {
+      OneEuroParams p;
+      p.minCutoff = static_cast<float>(cfg.minCutoff);
+      // Eyelids: a higher beta lets a blink through in a frame or two.
+      p.beta = static_cast<float>(f >= 19 && f <= 22 ? cfg.eyelidBeta : cfg.beta);
+      filters.emplace_back(p);
+    }
+    FapFrame held;
+    int64_t lastNs = 0, lastFreshNs = 0;
+    const double dt0 = 1.0 / source->fps();
+    uint64_t frames = 0;
+    while (!stop.load(std::memory_order_relaxed)) {
+      if (auto c = commands.tryPop(); c && *c == Command::Calibrate && !calibrationReady.load(std::memory_order_acquire))
+        calibrator.start();
+      if (!frameBox.take()) {
+        if (captureDone.load(std::memory_order_acquire) && !frameBox.take()) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(300));
+        continue;
+      }
+      if (cfg.stallVisionAfterFrames > 0 && frames >= static_cast<uint64_t>(cfg.stallVisionAfterFrames)) {
+        // Test-only fault injection ([testing] stall_vision_after_frames): a hung stage.
+        while (!stop.load(std::memory_order_relaxed)) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        break;
+      }
+      const int64_t t0 = monotonicNs();
+      const GreyFrame& f = frameBox.readSlot();
+      const GreyView view{f.pixels.data(), f.width, f.height, f.width};
+      const AlignResult a = aligner.align(view);
+      if (a.ok) warpToCanonical(view, a.transform, g, canon);
+      const FaceObservation& face = *a.face;
+      (face.state == FaceState::Tracking ? st.faceTracking : face.state == FaceState::Lost ? st.faceLost : st.faceSearching).add();
+      faceState.store(static_cast<int>(face.state), std::memory_order_relaxed);
+      if (calibrator.state() == CalibrationState::Collecting) {
+        const auto ev = calibrator.feed(face, a.eyes, canon);
+        if (ev == Calibrator::Event::Accepted) {
+          aligner.setReference(calibrator.record());
+          for (auto& fl : filters) fl.reset();
+          // release: the record's contents are complete before the supervisor reads them.
+          calibrationReady.store(true, std::memory_order_release);
+        } else if (ev == Calibrator::Event::Rejected) {
+          service.log(4, std::string("calibration rejected: ") + calibrationRejectName(calibrator.lastReject()) +
+                             " (" + calibrationPrompt(calibrator.state(), calibrator.lastReject()) + ")");
         }
       }
-    } else if (a.ok) {
-      computeEri(canon, record, model.mask, smooth, eri);
-      engine.estimate(eri, estimate);
-      shown = FapFrame{};
-      for (size_t k = 0; k < faps.size(); ++k) {
-        shown.set(faps[k], std::round(estimate[k]));
-        accuracy[k].add(f.fap.get(faps[k]), estimate[k]);
+      calibState.store(static_cast<int>(calibrator.state()), std::memory_order_relaxed);
+      FapMessage& m = fapBox.writeSlot();
+      m.sequence = f.sequence;
+      m.captureNs = f.captureNs;
+      m.truthIndex = f.truthIndex;
+      m.face = face.state;
+      m.problem = face.problem;
+      m.calibration = calibrator.state();
+      m.reject = calibrator.lastReject();
+      m.estimated = false;
+      const double dt = lastNs ? static_cast<double>(f.captureNs - lastNs) * 1e-9 : dt0;
+      lastNs = f.captureNs;
+      const bool calibrated = calibrator.state() == CalibrationState::Calibrated && aligner.hasReference();
+      if (calibrated && a.ok) {
+        computeEri(canon, calibrator.record(), model.mask, smooth, eri);
+        engine.estimate(eri, est);
+        held = FapFrame{};
+        for (size_t k = 0; k < faps.size(); ++k) held.set(faps[k], std::round(filters[k].filter(est[k], static_cast<float>(dt))));
+        held.set(50, std::round(-a.roll * 1e5f));  // FAP 50 counter-clockwise positive; image y is down
+        m.faps = held;
+        m.estimated = true;
+        lastFreshNs = f.captureNs;
+        st.estimated.add();
+        if (synth && f.truthIndex >= 0)
+          for (size_t k = 0; k < faps.size(); ++k) accuracy[k].add(synth->truth(f.truthIndex).get(faps[k]), held.get(faps[k]));
+      } else if (calibrated && f.captureNs - lastFreshNs < 500000000) {
+        m.faps = held;  // a moment without a face: hold (not fresh: estimated stays false)
+      } else {
+        idleFaps(static_cast<double>(f.captureNs) * 1e-9, m.faps);
       }
-      // Roll: FAP 50 is counter-clockwise positive, image y points down.
-      shown.set(50, std::round(-a.roll * 1e5f));
-      accuracy.back().add(f.fap.get(50), -a.roll * 1e5f);
+      if (fapBox.publish()) st.visionDrops.add();
+      st.visionFrames.add();
+      st.visionCost.add(static_cast<double>(monotonicNs() - t0) * 1e-3);
+      visionSeen.store(++frames, std::memory_order_relaxed);
     }
-    if (avatar) {
-      avatar->render(shown);
-      if (writer.isOpened()) {
-        cv::Mat rgba(480, 640, CV_8UC4, const_cast<uint8_t*>(avatar->rgba().data()));
-        cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
-        writer.write(bgr);
+  });
+
+  // ---- render ----------------------------------------------------------------------
+  std::atomic<bool> visionDone{false};
+  std::thread render([&] {
+    while (true) {
+      if (!fapBox.take()) {
+        if (visionDone.load(std::memory_order_acquire) && !fapBox.take()) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(300));
+        continue;
+      }
+      const FapMessage& m = fapBox.readSlot();
+      const int64_t t0 = monotonicNs();
+      if (avatar) {
+        avatar->render(m.faps);
+        if (writer.isOpened()) {
+          cv::Mat rgba(cfg.height, cfg.width, CV_8UC4, const_cast<uint8_t*>(avatar->rgba().data()));
+          cv::cvtColor(rgba, recordBgr, cv::COLOR_RGBA2BGR);
+          writer.write(recordBgr);
+        }
+      }
+      const int64_t shown = monotonicNs();
+      st.renderCost.add(static_cast<double>(shown - t0) * 1e-3);
+      st.latency.add(static_cast<double>(shown - m.captureNs) * 1e-3);
+      st.rendered.add();
+      if (!opt.fapOut.empty() && fapOut.frames.size() < fapOut.frames.capacity()) fapOut.frames.push_back(m.faps);
+      // Warm-up: the first second of frames (lazy initialisation in libraries, first calibration).
+      if (!warm.load(std::memory_order_relaxed) && st.rendered.get() >= 48) {
+        warmAllocations.store(heapAllocations(), std::memory_order_relaxed);
+        warm.store(true, std::memory_order_release);
       }
     }
-    out.frames.push_back(shown);
+  });
+
+  // ---- supervisor (this thread): signals, calibration persistence, stats, watchdog ---
+  struct sigaction sa {};
+  sa.sa_handler = onSignal;
+  sigemptyset(&sa.sa_mask);
+  for (int s : {SIGINT, SIGTERM, SIGUSR1}) sigaction(s, &sa, nullptr);
+  std::string pidFile = opt.pidFile;
+  if (pidFile.empty() && std::getenv("RUNTIME_DIRECTORY"))  // systemd's RuntimeDirectory=
+    pidFile = (std::filesystem::path(std::getenv("RUNTIME_DIRECTORY")) / "eriface.pid").string();
+  if (!pidFile.empty()) {
+    ensureParent(pidFile);
+    std::ofstream(pidFile) << getpid() << '\n';
   }
+  service.log(6, "source " + source->describe() + ", display " + cfg.display + ", model " + cfg.model + " (" +
+                     std::to_string(faps.size()) + " FAPs); " + calibrationNote);
+  service.ready(std::string(calibrationPrompt(calibrator.state(), CalibrationReject::None)));
+  const auto start = std::chrono::steady_clock::now();
+  auto lastJournal = start;
+  uint64_t lastVision = 0, lastRendered = 0;
+  auto lastTick = start;
+  const auto watchdogPeriod = std::chrono::microseconds(service.watchdogEnabled() ? service.watchdogUs() / 3 : 1000000);
+  int lastCalib = -1;
+  while (true) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const int sig = gSignal.exchange(0, std::memory_order_relaxed);
+    if (sig == SIGINT || sig == SIGTERM) {
+      service.log(6, std::string("stopping on ") + (sig == SIGINT ? "SIGINT" : "SIGTERM"));
+      break;
+    }
+    if (sig == SIGUSR1) {
+      service.log(6, "calibration requested (SIGUSR1): look at the camera and keep still");
+      if (!commands.tryPush(Command::Calibrate)) service.log(4, "calibration request dropped: the queue is full");
+    }
+    if (calibrationReady.load(std::memory_order_acquire)) {
+      try {
+        saveCalibration(calibrationPath, calibrator.record());
+        service.log(5, "calibration accepted (" + std::to_string(calibrator.record().frames) + " neutral frames), saved to " +
+                           calibrationPath);
+      } catch (const CalibrationFileError& e) {
+        service.log(3, std::string("calibration accepted but not saved: ") + e.what());
+      }
+      calibrationReady.store(false, std::memory_order_release);
+    }
+    const int cs = calibState.load(std::memory_order_relaxed);
+    if (cs != lastCalib) {
+      service.status(calibrationPrompt(static_cast<CalibrationState>(cs), CalibrationReject::None));
+      lastCalib = cs;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (now - lastTick >= watchdogPeriod) {
+      const uint64_t v = visionSeen.load(std::memory_order_relaxed);
+      if (v != lastVision) service.watchdog();  // only when frames advanced
+      const double secs = std::chrono::duration<double>(now - lastTick).count();
+      const double fps = static_cast<double>(st.rendered.get() - lastRendered) / secs;
+      lastVision = v;
+      lastRendered = st.rendered.get();
+      lastTick = now;
+      if (now - lastJournal >= std::chrono::duration<double>(cfg.journalInterval)) {
+        lastJournal = now;
+        JournalFields jf;
+        jf.fps = fps;
+        jf.face = faceStateName(static_cast<FaceState>(faceState.load(std::memory_order_relaxed)));
+        jf.calibrated = cs == static_cast<int>(CalibrationState::Calibrated);
+        jf.latencyP50Ms = st.latency.quantile(0.5) * 1e-3;
+        jf.latencyP99Ms = st.latency.quantile(0.99) * 1e-3;
+        jf.drops = st.captureDrops.get() + st.visionDrops.get();
+        char line[256];
+        std::snprintf(line, sizeof line, "%.1f fps, face %s, %s, latency p50 %.0f ms p99 %.0f ms, %llu drops", fps, jf.face,
+                      calibrationStateName(static_cast<CalibrationState>(cs)), jf.latencyP50Ms, jf.latencyP99Ms,
+                      static_cast<unsigned long long>(jf.drops));
+        service.logStats(line, jf);
+      }
+    }
+    if (captureDone.load(std::memory_order_acquire) && visionSeen.load(std::memory_order_relaxed) >= st.captured.get() -
+                                                           st.captureDrops.get())
+      break;
+  }
+  service.stopping();
+  stop.store(true);
+  capture.join();
+  vision.join();
+  visionDone.store(true, std::memory_order_release);
+  render.join();
+  if (calibrationReady.load(std::memory_order_acquire)) saveCalibration(calibrationPath, calibrator.record());
+  const uint64_t allocAfterWarm = warm.load() ? heapAllocations() - warmAllocations.load() : 0;
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  // ---- results ---------------------------------------------------------------------
   double rSum = 0;
   int rCount = 0;
-  nlohmann::json pose = nlohmann::json::object();
-  for (size_t k = 0; k < accuracy.size(); ++k) {
-    const int fap = k < faps.size() ? faps[k] : 50;
-    if (fap >= 48 && fap <= 50) {  // head pose, reported apart: RMS in degrees
-      pose[std::to_string(fap)] = {{"rms_deg", accuracy[k].rmse() * 1e-5 * 180 / 3.14159265}, {"r", accuracy[k].r()}};
-      continue;
-    }
-    if (accuracy[k].rDefined()) {
-      rSum += accuracy[k].r();
-      ++rCount;
-    }
+  for (const auto& a : accuracy)
+    if (a.rDefined()) rSum += a.r(), ++rCount;
+  if (!opt.fapOut.empty()) {
+    ensureParent(opt.fapOut);
+    writeFapFile(opt.fapOut, fapOut);
   }
-  const double meanR = rCount ? rSum / rCount : 0.0;
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const double fps = frames / secs;
-  if (!o.fapOut.empty()) {
-    ensureParent(o.fapOut);
-    writeFapFile(o.fapOut, out);
+  const double fps = static_cast<double>(st.rendered.get()) / secs;
+  if (!opt.statsJson.empty()) {
+    ensureParent(opt.statsJson);
+    nlohmann::json j = {
+        {"source", cfg.source},
+        {"display", cfg.display},
+        {"model", cfg.model},
+        {"seconds", secs},
+        {"frames_captured", st.captured.get()},
+        {"frames_processed", st.visionFrames.get()},
+        {"frames_estimated", st.estimated.get()},
+        {"frames_displayed", st.rendered.get()},
+        {"fps", {{"capture", static_cast<double>(st.captured.get()) / secs},
+                 {"vision", static_cast<double>(st.visionFrames.get()) / secs},
+                 {"display", fps}}},
+        {"dropped", {{"vision", st.captureDrops.get()}, {"render", st.visionDrops.get()}}},
+        {"latency_ms", {{"p50", st.latency.quantile(0.5) * 1e-3}, {"p99", st.latency.quantile(0.99) * 1e-3}}},
+        {"vision_ms", {{"p50", st.visionCost.quantile(0.5) * 1e-3}, {"p99", st.visionCost.quantile(0.99) * 1e-3}}},
+        {"render_ms", {{"p50", st.renderCost.quantile(0.5) * 1e-3}, {"p99", st.renderCost.quantile(0.99) * 1e-3}}},
+        {"face_frames", {{"tracking", st.faceTracking.get()}, {"lost", st.faceLost.get()}, {"searching", st.faceSearching.get()}}},
+        {"calibration", calibrationStateName(calibrator.state())},
+        {"allocations_after_warmup", allocAfterWarm},
+        {"mean_r_vs_truth", rCount ? rSum / rCount : 0.0},
+        {"faps_scored", rCount}};
+    std::ofstream(opt.statsJson) << j.dump(1) << '\n';
   }
-  if (!o.statsJson.empty()) {
-    ensureParent(o.statsJson);
-    nlohmann::json j = {{"frames", frames},          {"seconds", secs},       {"fps", fps},
-                        {"source", o.source},        {"display", o.display},  {"model", o.model},
-                        {"mean_r_vs_truth", meanR},  {"faps_scored", rCount}, {"calibration_frames", calibrated},
-                        {"frames_without_face", noFace}, {"head_pose_vs_truth", pose}};
-    std::ofstream(o.statsJson) << j.dump(1) << '\n';
-  }
-  std::printf("eriface run: %d frames in %.1f s: %.1f frames per second (synthetic camera + face tracking + ERI "
-              "engine%s); %d frames without a usable face\n",
-              frames, secs, fps, avatar ? " + headless avatar" : ", no display", noFace);
-  for (const auto& [fap, v] : pose.items())
-    std::printf("eriface run: head pose FAP %s against the truth: RMS %.2f degrees, r %.3f\n", fap.c_str(),
-                v["rms_deg"].get<double>(), v["r"].get<double>());
+  std::printf("eriface run: %llu frames displayed in %.1f s: %.1f frames per second; dropped %llu (vision) %llu "
+              "(render); %llu heap allocations after warm-up\n",
+              static_cast<unsigned long long>(st.rendered.get()), secs, fps,
+              static_cast<unsigned long long>(st.captureDrops.get()), static_cast<unsigned long long>(st.visionDrops.get()),
+              static_cast<unsigned long long>(allocAfterWarm));
   if (rCount > 0)
-    std::printf("eriface run: estimated FAPs against the synthetic truth: mean Pearson r %.3f over %d FAPs\n", meanR,
-                rCount);
-  else
-    std::printf("eriface run: no FAP of the synthetic truth varied after calibration: no accuracy to report\n");
-  if (!o.record.empty()) std::printf("eriface run: avatar video %s\n", o.record.c_str());
-  if (!o.fapOut.empty()) std::printf("eriface run: FAPs %s\n", o.fapOut.c_str());
+    std::printf("eriface run: estimated FAPs against the synthetic truth: mean Pearson r %.3f over %d FAPs\n",
+                rSum / rCount, rCount);
+  if (!opt.record.empty()) std::printf("eriface run: avatar video %s\n", opt.record.c_str());
+  if (!opt.fapOut.empty()) std::printf("eriface run: FAPs %s\n", opt.fapOut.c_str());
+  return 0;
+}
+
+}  // namespace eriface
+
+namespace eriface {
+
+int runCalibrate(const std::string& pidFile) {
+  std::ifstream in(pidFile);
+  long pid = 0;
+  if (!(in >> pid) || pid <= 1)
+    throw UsageError(pidFile + ": no running eriface found (start it with --pid-file, or the service writes " +
+                     std::string(kDefaultPidFile) + ")");
+  if (::kill(static_cast<pid_t>(pid), SIGUSR1) != 0)
+    throw std::runtime_error("cannot signal process " + std::to_string(pid) + " from " + pidFile + ": " +
+                             std::strerror(errno) + " (is it still running? are you allowed to signal it?)");
+  std::printf("eriface calibrate: asked process %ld to calibrate: look at the camera with a neutral face\n", pid);
   return 0;
 }
 

@@ -2,3 +2,5 @@
 add_subdirectory(render)
 add_subdirectory(synth)
 add_subdirectory(detect)
+add_subdirectory(source)
+add_subdirectory(service)

@@ -48,29 +48,36 @@ void finalizeNeutral(NeutralRecord& r, std::span<const uint16_t> mask) {
 }
 
 NeutralRecord NeutralAccumulator::finish(int minFrames, std::span<const uint16_t> mask) const {
+  NeutralRecord r;
+  r.meanQ8.resize(sum_.size());
+  r.recipQ20.resize(sum_.size());
+  finishInto(minFrames, mask, r);
+  return r;
+}
+
+void NeutralAccumulator::finishInto(int minFrames, std::span<const uint16_t> mask, NeutralRecord& r) const {
   if (count_ < minFrames)
     throw CalibrationError("calibration: " + std::to_string(count_) + " neutral frames collected, at least " +
                            std::to_string(minFrames) + " are needed");
   const int w = g_.width, h = g_.height;
-  // Mean in Q8.8, then the 3x3 box average in Q8.8.
-  std::vector<uint32_t> meanQ8(sum_.size());
-  for (size_t i = 0; i < sum_.size(); ++i)
-    meanQ8[i] = static_cast<uint32_t>((static_cast<uint64_t>(sum_[i]) * 256 + static_cast<uint64_t>(count_) / 2) /
-                                      static_cast<uint64_t>(count_));
-  NeutralRecord r;
   r.geometry = g_;
   r.frames = count_;
-  r.meanQ8.resize(sum_.size());
+  r.meanQ8.resize(sum_.size());  // no-ops when the record was sized before
+  r.recipQ20.resize(sum_.size());
+  // Mean in Q8.8, then the 3x3 box average in Q8.8 (the mean goes through recipQ20 as scratch).
+  uint32_t* mean = r.recipQ20.data();
+  for (size_t i = 0; i < sum_.size(); ++i)
+    mean[i] = static_cast<uint32_t>((static_cast<uint64_t>(sum_[i]) * 256 + static_cast<uint64_t>(count_) / 2) /
+                                    static_cast<uint64_t>(count_));
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       uint32_t s = 0;
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx)
-          s += meanQ8[static_cast<size_t>(std::clamp(y + dy, 0, h - 1) * w + std::clamp(x + dx, 0, w - 1))];
+          s += mean[static_cast<size_t>(std::clamp(y + dy, 0, h - 1) * w + std::clamp(x + dx, 0, w - 1))];
       r.meanQ8[static_cast<size_t>(y * w + x)] = static_cast<uint16_t>((s + 4) / 9);
     }
   finalizeNeutral(r, mask);
-  return r;
 }
 
 void computeEri(std::span<const uint8_t> aligned, const NeutralRecord& n, std::span<const uint16_t> mask,

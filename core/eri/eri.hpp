@@ -45,6 +45,8 @@ class NeutralAccumulator {
   int count() const { return count_; }
   // Throws CalibrationError when fewer than `minFrames` frames were added.
   NeutralRecord finish(int minFrames, std::span<const uint16_t> mask) const;
+  // The same into a record whose buffers are already sized (no allocation then).
+  void finishInto(int minFrames, std::span<const uint16_t> mask, NeutralRecord& out) const;
 
  private:
   CanonicalGeometry g_;

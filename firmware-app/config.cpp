@@ -1,0 +1,114 @@
+#include "config.hpp"
+
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <toml++/toml.h>
+
+#include "cli_error.hpp"
+
+namespace eriface {
+
+namespace {
+
+struct Key {
+  std::function<void(const toml::node&, const std::string& where)> set;
+};
+
+std::string where(const std::string& file, const toml::node& n, const std::string& key) {
+  return file + ":" + std::to_string(n.source().begin.line) + ": " + key;
+}
+
+}  // namespace
+
+Config loadConfig(const std::string& path) {
+  Config c;
+  if (!std::filesystem::exists(path)) throw UsageError(path + ": no such config file");
+  toml::table t;
+  try {
+    t = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw UsageError(path + ":" + std::to_string(e.source().begin.line) + ": not valid TOML: " +
+                     std::string(e.description()));
+  }
+  auto str = [&](std::string& dst) {
+    return [&dst](const toml::node& n, const std::string& w) {
+      if (!n.is_string()) throw UsageError(w + " must be a string");
+      dst = n.as_string()->get();
+    };
+  };
+  auto boolean = [&](bool& dst) {
+    return [&dst](const toml::node& n, const std::string& w) {
+      if (!n.is_boolean()) throw UsageError(w + " must be true or false");
+      dst = n.as_boolean()->get();
+    };
+  };
+  auto integer = [&](int& dst, long lo, long hi) {
+    return [&dst, lo, hi](const toml::node& n, const std::string& w) {
+      if (!n.is_integer()) throw UsageError(w + " must be an integer");
+      const long v = static_cast<long>(n.as_integer()->get());
+      if (v < lo || v > hi)
+        throw UsageError(w + " = " + std::to_string(v) + " is outside " + std::to_string(lo) + "-" + std::to_string(hi));
+      dst = static_cast<int>(v);
+    };
+  };
+  auto real = [&](double& dst, double lo, double hi) {
+    return [&dst, lo, hi](const toml::node& n, const std::string& w) {
+      double v;
+      if (n.is_floating_point()) v = n.as_floating_point()->get();
+      else if (n.is_integer()) v = static_cast<double>(n.as_integer()->get());
+      else throw UsageError(w + " must be a number");
+      if (!(v >= lo && v <= hi))
+        throw UsageError(w + " = " + std::to_string(v) + " is outside " + std::to_string(lo) + "-" + std::to_string(hi));
+      dst = v;
+    };
+  };
+  auto oneOf = [&](std::string& dst, std::vector<std::string> allowed) {
+    return [&dst, allowed](const toml::node& n, const std::string& w) {
+      if (!n.is_string()) throw UsageError(w + " must be a string");
+      const std::string v = n.as_string()->get();
+      for (const auto& a : allowed)
+        if (v == a || v.rfind(a + ":", 0) == 0) {
+          dst = v;
+          return;
+        }
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      throw UsageError(w + " = \"" + v + "\" is not one of " + list);
+    };
+  };
+  const std::map<std::string, std::map<std::string, Key>> schema = {
+      {"source", {{"uri", {str(c.source)}}, {"free_run", {boolean(c.freeRun)}}}},
+      {"display",
+       {{"kind", {oneOf(c.display, {"headless", "none", "kms"})}},
+        {"width", {integer(c.width, 64, 4096)}},
+        {"height", {integer(c.height, 64, 4096)}}}},
+      {"model", {{"path", {str(c.model)}}}},
+      {"calibration",
+       {{"state_dir", {str(c.stateDir)}},
+        {"frames", {integer(c.calibrationFrames, 4, 240)}},
+        {"timeout_s", {real(c.calibrationTimeout, 0.5, 60)}},
+        {"from_start", {boolean(c.calibrateFromStart)}}}},
+      {"filter",
+       {{"min_cutoff_hz", {real(c.minCutoff, 0.01, 50)}},
+        {"beta", {real(c.beta, 0, 10)}},
+        {"eyelid_beta", {real(c.eyelidBeta, 0, 10)}}}},
+      {"stats", {{"journal_interval_s", {real(c.journalInterval, 1, 3600)}}}},
+      {"testing", {{"stall_vision_after_frames", {integer(c.stallVisionAfterFrames, 0, 100000000)}}}},
+  };
+  for (const auto& [section, node] : t) {
+    const std::string s(section.str());
+    const auto sec = schema.find(s);
+    if (sec == schema.end()) throw UsageError(where(path, node, "[" + s + "]") + " is not a known section");
+    if (!node.is_table()) throw UsageError(where(path, node, s) + " must be a table ([" + s + "])");
+    for (const auto& [key, value] : *node.as_table()) {
+      const std::string k(key.str());
+      const auto it = sec->second.find(k);
+      if (it == sec->second.end()) throw UsageError(where(path, value, s + "." + k) + " is not a known key");
+      it->second.set(value, where(path, value, s + "." + k));
+    }
+  }
+  return c;
+}
+
+}  // namespace eriface

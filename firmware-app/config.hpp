@@ -1,0 +1,38 @@
+// The program's configuration: TOML (Debian's tomlplusplus), /etc/eriface/eriface.toml or
+// --config F; every key has a default (systemd/eriface.toml.example lists them all); an
+// unknown key, a wrong type or an out-of-range value is an error naming the key and line.
+// Command-line flags override the file.
+#pragma once
+
+#include <string>
+
+namespace eriface {
+
+struct Config {
+  // [source]
+  std::string source = "synth:seed=1";
+  bool freeRun = false;
+  // [display]
+  std::string display = "headless";
+  int width = 640, height = 480;
+  // [model]
+  std::string model = "models/default.erim";
+  // [calibration]
+  std::string stateDir = "/var/lib/eriface";
+  int calibrationFrames = 24;
+  double calibrationTimeout = 5.0;  // seconds
+  bool calibrateFromStart = false;
+  // [filter]
+  double minCutoff = 1.5, beta = 0.02, eyelidBeta = 0.5;
+  // [stats]
+  double journalInterval = 10.0;  // seconds between journal lines
+  // [testing] (only for tests: never set these on a kiosk)
+  int stallVisionAfterFrames = 0;
+};
+
+inline constexpr const char* kDefaultConfigPath = "/etc/eriface/eriface.toml";
+
+// Reads `path` over the defaults. Throws ConfigError (a UsageError) naming file, line, key.
+Config loadConfig(const std::string& path);
+
+}  // namespace eriface

@@ -1,0 +1,7 @@
+# systemd: sd_notify and the journal (libsystemd when found; no-ops otherwise).
+add_library(eriface_service STATIC service.cpp)
+target_include_directories(eriface_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+if(SYSTEMD_FOUND)
+  target_compile_definitions(eriface_service PRIVATE ERIFACE_HAVE_SYSTEMD)
+  target_link_libraries(eriface_service PRIVATE PkgConfig::SYSTEMD)
+endif()

@@ -1,0 +1,71 @@
+#include "service/service.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+
+#ifdef ERIFACE_HAVE_SYSTEMD
+#include <systemd/sd-daemon.h>
+#include <systemd/sd-journal.h>
+#endif
+
+namespace eriface {
+
+Service::Service() {
+#ifdef ERIFACE_HAVE_SYSTEMD
+  uint64_t us = 0;
+  if (sd_watchdog_enabled(0, &us) > 0) watchdogUs_ = us;
+#endif
+}
+
+void Service::ready(const std::string& s) {
+#ifdef ERIFACE_HAVE_SYSTEMD
+  sd_notifyf(0, "READY=1\nSTATUS=%s", s.c_str());
+#else
+  (void)s;
+#endif
+}
+
+void Service::status(const std::string& s) {
+#ifdef ERIFACE_HAVE_SYSTEMD
+  sd_notifyf(0, "STATUS=%s", s.c_str());
+#else
+  (void)s;
+#endif
+}
+
+void Service::watchdog() {
+#ifdef ERIFACE_HAVE_SYSTEMD
+  sd_notify(0, "WATCHDOG=1");
+#endif
+}
+
+void Service::stopping() {
+#ifdef ERIFACE_HAVE_SYSTEMD
+  sd_notify(0, "STOPPING=1");
+#endif
+}
+
+void Service::log(int priority, const std::string& m) {
+  std::fprintf(stderr, "eriface: %s\n", m.c_str());
+#ifdef ERIFACE_HAVE_SYSTEMD
+  if (std::getenv("JOURNAL_STREAM") || std::getenv("INVOCATION_ID"))
+    sd_journal_send("MESSAGE=%s", m.c_str(), "PRIORITY=%i", priority, "SYSLOG_IDENTIFIER=eriface", nullptr);
+#else
+  (void)priority;
+#endif
+}
+
+void Service::logStats(const std::string& m, const JournalFields& f) {
+  std::fprintf(stderr, "eriface: %s\n", m.c_str());
+#ifdef ERIFACE_HAVE_SYSTEMD
+  if (std::getenv("JOURNAL_STREAM") || std::getenv("INVOCATION_ID"))
+    sd_journal_send("MESSAGE=%s", m.c_str(), "PRIORITY=6", "SYSLOG_IDENTIFIER=eriface", "ERIFACE_FPS=%.1f", f.fps,
+                    "ERIFACE_FACE=%s", f.face, "ERIFACE_CALIBRATED=%d", f.calibrated ? 1 : 0,
+                    "ERIFACE_LATENCY_P50_MS=%.1f", f.latencyP50Ms, "ERIFACE_LATENCY_P99_MS=%.1f", f.latencyP99Ms,
+                    "ERIFACE_DROPS=%llu", static_cast<unsigned long long>(f.drops), nullptr);
+#else
+  (void)f;
+#endif
+}
+
+}  // namespace eriface
