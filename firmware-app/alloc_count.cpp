@@ -7,25 +7,31 @@
 
 namespace {
 std::atomic<uint64_t> gCount{0};  // relaxed: a statistic, read at warm-up and at exit
+thread_local uint64_t tCount = 0;  // this thread's own
+inline void counted() {
+  gCount.fetch_add(1, std::memory_order_relaxed);
+  ++tCount;
 }
+}  // namespace
 
 namespace eriface {
 uint64_t heapAllocations() { return gCount.load(std::memory_order_relaxed); }
+uint64_t threadHeapAllocations() { return tCount; }
 }  // namespace eriface
 
 void* operator new(std::size_t n) {
-  gCount.fetch_add(1, std::memory_order_relaxed);
+  counted();
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t n) { return operator new(n); }
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  gCount.fetch_add(1, std::memory_order_relaxed);
+  counted();
   return std::malloc(n ? n : 1);
 }
 void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
 void* operator new(std::size_t n, std::align_val_t a) {
-  gCount.fetch_add(1, std::memory_order_relaxed);
+  counted();
   void* p = nullptr;
   if (posix_memalign(&p, std::max(sizeof(void*), static_cast<size_t>(a)), n ? n : 1) == 0) return p;
   throw std::bad_alloc();

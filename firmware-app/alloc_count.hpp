@@ -6,5 +6,6 @@
 #include <cstdint>
 
 namespace eriface {
-uint64_t heapAllocations();
+uint64_t heapAllocations();        // all threads
+uint64_t threadHeapAllocations();  // the calling thread's
 }

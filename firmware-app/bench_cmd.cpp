@@ -14,6 +14,7 @@
 
 #include "cli_error.hpp"
 #include "commands.hpp"
+#include "config.hpp"
 #include "eri/eri.hpp"
 #include "eri/model.hpp"
 #include "detect/cascade_file.hpp"
@@ -95,7 +96,7 @@ struct LibsvmBank {
 }  // namespace
 
 int runBench(const BenchOptions& o) {
-  const EriModel m = readModelFile(o.model);
+  const EriModel m = readModelFile(o.model.empty() ? defaultModelPath() : o.model);
   const CanonicalGeometry& g = m.geometry;
   const int frames = 48;
   // Frames and their oracle eyes from the synthetic camera.

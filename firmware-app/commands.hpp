@@ -73,7 +73,7 @@ struct DetectOptions {
 int runDetect(const DetectOptions& o);
 
 struct BenchOptions {
-  std::string model = "models/default.erim";
+  std::string model;  // empty: the default model
   int reps = 7;
   bool json = false;
 };

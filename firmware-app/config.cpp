@@ -21,6 +21,20 @@ std::string where(const std::string& file, const toml::node& n, const std::strin
 
 }  // namespace
 
+std::string defaultModelPath() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  std::vector<fs::path> candidates = {"models/default.erim"};
+  if (!ec) candidates.push_back(exe.parent_path().parent_path() / "share/eriface/default.erim");
+#ifdef ERIFACE_SOURCE_MODEL
+  candidates.push_back(ERIFACE_SOURCE_MODEL);
+#endif
+  for (const auto& c : candidates)
+    if (fs::exists(c, ec)) return c.string();
+  return candidates.front().string();
+}
+
 Config loadConfig(const std::string& path) {
   Config c;
   if (!std::filesystem::exists(path)) throw UsageError(path + ": no such config file");

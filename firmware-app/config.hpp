@@ -16,7 +16,7 @@ struct Config {
   std::string display = "headless";
   int width = 640, height = 480;
   // [model]
-  std::string model = "models/default.erim";
+  std::string model;  // empty: defaultModelPath()
   // [calibration]
   std::string stateDir = "/var/lib/eriface";
   int calibrationFrames = 24;
@@ -31,6 +31,10 @@ struct Config {
 };
 
 inline constexpr const char* kDefaultConfigPath = "/etc/eriface/eriface.toml";
+
+// The default model: ./models/default.erim, else the installed one (<prefix>/share/eriface/
+// default.erim next to <prefix>/bin/eriface), else the source tree's this program was built from.
+std::string defaultModelPath();
 
 // Reads `path` over the defaults. Throws ConfigError (a UsageError) naming file, line, key.
 Config loadConfig(const std::string& path);

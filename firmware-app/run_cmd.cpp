@@ -118,6 +118,7 @@ int runRun(const RunOptions& opt) {
   if (!opt.source.empty()) cfg.source = opt.source;
   if (!opt.display.empty()) cfg.display = opt.display;
   if (!opt.model.empty()) cfg.model = opt.model;
+  if (cfg.model.empty()) cfg.model = defaultModelPath();
   if (!opt.stateDir.empty()) cfg.stateDir = opt.stateDir;
   if (opt.calibrateFromStart) cfg.calibrateFromStart = true;
   if (opt.freeRun) cfg.freeRun = true;
@@ -137,6 +138,17 @@ int runRun(const RunOptions& opt) {
   Service service;
 
   // ---- start-up: everything allocated here ------------------------------------------
+  std::unique_ptr<FrameSource> source;
+  SynthSource* synth = nullptr;
+  if (isFile) {
+    SourceOptions so;
+    so.freeRun = cfg.freeRun;
+    try {
+      source = openFileSource(cfg.source.substr(5), so);
+    } catch (const SourceError& e) {
+      throw UsageError(e.what());
+    }
+  }
   EriModel model;
   try {
     model = readModelFile(cfg.model);
@@ -146,8 +158,6 @@ int runRun(const RunOptions& opt) {
   EriEngine engine(model);
   const CanonicalGeometry& g = model.geometry;
   const std::vector<int> faps = model.faps();
-  std::unique_ptr<FrameSource> source;
-  SynthSource* synth = nullptr;
   if (isSynth) {
     const uint32_t seed = cfg.source == "synth" ? 1u : parseSeed(cfg.source);
     const int n = opt.frames > 0 ? std::min(opt.frames, 2400) : 1200;
@@ -155,14 +165,6 @@ int runRun(const RunOptions& opt) {
     auto s = std::make_unique<SynthSource>(seed, n);
     synth = s.get();
     source = std::move(s);
-  } else {
-    SourceOptions so;
-    so.freeRun = cfg.freeRun;
-    try {
-      source = openFileSource(cfg.source.substr(5), so);
-    } catch (const SourceError& e) {
-      throw UsageError(e.what());
-    }
   }
   LbpCascade cascade;
   try {
@@ -215,14 +217,40 @@ int runRun(const RunOptions& opt) {
   std::atomic<bool> calibrationReady{false};           // vision -> supervisor: persist record()
   std::atomic<int> calibState{static_cast<int>(calibrator.state())};
   std::atomic<int> faceState{0};
-  std::atomic<uint64_t> warmAllocations{0};
+  // Allocations of the frame threads (capture, vision, render) after warm-up: each thread
+  // notes its own count when warm-up ends and adds what it allocated since at exit.
   std::atomic<bool> warm{false};
+  std::atomic<uint64_t> frameThreadAllocations{0};
+  std::atomic<uint64_t> warmTotal{0};
+  auto allocationWatch = [&] {
+    struct Watch {
+      std::atomic<bool>& warm;
+      std::atomic<uint64_t>& sum;
+      bool noted = false;
+      uint64_t base = 0;
+      void poll() {
+        if (!noted && warm.load(std::memory_order_acquire)) noted = true, base = threadHeapAllocations();
+      }
+      ~Watch() {
+        if (noted) sum.fetch_add(threadHeapAllocations() - base, std::memory_order_relaxed);
+      }
+    };
+    return Watch{warm, frameThreadAllocations};
+  };
   if (cfg.calibrateFromStart) commands.tryPush(Command::Calibrate);
 
   // ---- capture ---------------------------------------------------------------------
+  // --free-run on a file is offline processing: nothing may be dropped, so each stage waits
+  // for the next one to take its value (a live source never waits).
+  const bool lossless = isFile && cfg.freeRun;
+  std::atomic<uint64_t> renderSeen{0};
   std::thread capture([&] {
+    auto watch = allocationWatch();
     uint64_t n = 0;
     while (!stop.load(std::memory_order_relaxed)) {
+      watch.poll();
+      while (lossless && visionSeen.load(std::memory_order_acquire) < n && !stop.load(std::memory_order_relaxed))
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
       GreyFrame& slot = frameBox.writeSlot();
       ReadStatus r;
       try {
@@ -234,13 +262,15 @@ int runRun(const RunOptions& opt) {
       if (r != ReadStatus::Frame) break;
       if (frameBox.publish()) st.captureDrops.add();
       st.captured.add();
-      if (maxFrames > 0 && ++n >= static_cast<uint64_t>(maxFrames)) break;
+      ++n;
+      if (maxFrames > 0 && n >= static_cast<uint64_t>(maxFrames)) break;
     }
     captureDone.store(true, std::memory_order_release);
   });
 
   // ---- vision ----------------------------------------------------------------------
   std::thread vision([&] {
+    auto watch = allocationWatch();
     std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
     std::vector<uint16_t> smooth(canon.size());
     std::vector<int16_t> eri(model.mask.size());
@@ -258,6 +288,7 @@ int runRun(const RunOptions& opt) {
     const double dt0 = 1.0 / source->fps();
     uint64_t frames = 0;
     while (!stop.load(std::memory_order_relaxed)) {
+      watch.poll();
       if (auto c = commands.tryPop(); c && *c == Command::Calibrate && !calibrationReady.load(std::memory_order_acquire))
         calibrator.start();
       if (!frameBox.take()) {
@@ -322,6 +353,8 @@ int runRun(const RunOptions& opt) {
       }
       if (fapBox.publish()) st.visionDrops.add();
       st.visionFrames.add();
+      while (lossless && renderSeen.load(std::memory_order_acquire) < frames + 1 && !stop.load(std::memory_order_relaxed))
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
       st.visionCost.add(static_cast<double>(monotonicNs() - t0) * 1e-3);
       visionSeen.store(++frames, std::memory_order_relaxed);
     }
@@ -330,7 +363,9 @@ int runRun(const RunOptions& opt) {
   // ---- render ----------------------------------------------------------------------
   std::atomic<bool> visionDone{false};
   std::thread render([&] {
+    auto watch = allocationWatch();
     while (true) {
+      watch.poll();
       if (!fapBox.take()) {
         if (visionDone.load(std::memory_order_acquire) && !fapBox.take()) break;
         std::this_thread::sleep_for(std::chrono::microseconds(300));
@@ -350,10 +385,11 @@ int runRun(const RunOptions& opt) {
       st.renderCost.add(static_cast<double>(shown - t0) * 1e-3);
       st.latency.add(static_cast<double>(shown - m.captureNs) * 1e-3);
       st.rendered.add();
+      renderSeen.store(st.rendered.get(), std::memory_order_release);
       if (!opt.fapOut.empty() && fapOut.frames.size() < fapOut.frames.capacity()) fapOut.frames.push_back(m.faps);
       // Warm-up: the first second of frames (lazy initialisation in libraries, first calibration).
       if (!warm.load(std::memory_order_relaxed) && st.rendered.get() >= 48) {
-        warmAllocations.store(heapAllocations(), std::memory_order_relaxed);
+        warmTotal.store(heapAllocations(), std::memory_order_relaxed);
         warm.store(true, std::memory_order_release);
       }
     }
@@ -442,7 +478,8 @@ int runRun(const RunOptions& opt) {
   visionDone.store(true, std::memory_order_release);
   render.join();
   if (calibrationReady.load(std::memory_order_acquire)) saveCalibration(calibrationPath, calibrator.record());
-  const uint64_t allocAfterWarm = warm.load() ? heapAllocations() - warmAllocations.load() : 0;
+  const uint64_t allocAfterWarm = frameThreadAllocations.load();
+  const uint64_t allocAfterWarmAll = warm.load() ? heapAllocations() - warmTotal.load() : 0;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   // ---- results ---------------------------------------------------------------------
@@ -476,6 +513,7 @@ int runRun(const RunOptions& opt) {
         {"face_frames", {{"tracking", st.faceTracking.get()}, {"lost", st.faceLost.get()}, {"searching", st.faceSearching.get()}}},
         {"calibration", calibrationStateName(calibrator.state())},
         {"allocations_after_warmup", allocAfterWarm},
+        {"allocations_after_warmup_all_threads", allocAfterWarmAll},
         {"mean_r_vs_truth", rCount ? rSum / rCount : 0.0},
         {"faps_scored", rCount}};
     std::ofstream(opt.statsJson) << j.dump(1) << '\n';

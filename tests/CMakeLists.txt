@@ -54,6 +54,19 @@ if(NOT ERIFACE_CORE_ONLY)
   target_compile_definitions(detect_tests PRIVATE ERIFACE_TEST_IMAGES="${ERIFACE_TEST_IMAGES}")
   gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS detect TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
+  # The pipeline end to end (real time, notify socket, watchdog, calibration).
+  add_executable(calib_writer pipeline/calib_writer.cpp ${PROJECT_SOURCE_DIR}/firmware-app/calibration_store.cpp)
+  target_include_directories(calib_writer PRIVATE ${PROJECT_SOURCE_DIR}/firmware-app)
+  target_link_libraries(calib_writer PRIVATE eriface_core)
+  add_executable(run_tests pipeline/test_run.cpp ${PROJECT_SOURCE_DIR}/firmware-app/calibration_store.cpp)
+  target_include_directories(run_tests PRIVATE ${PROJECT_SOURCE_DIR}/firmware-app)
+  target_link_libraries(run_tests PRIVATE eriface_core nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_definitions(run_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface>"
+    ERIFACE_CALIB_WRITER="$<TARGET_FILE:calib_writer>" ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  # RUN_SERIAL: the real-time test measures frames per second on this machine's two cores.
+  gtest_discover_tests(run_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline RUN_SERIAL TRUE TIMEOUT 900
+    ENVIRONMENT "${EGL_TEST_ENV}")
+
   # Command line: exit codes and messages on bad input.
   set(CLI ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
   set(DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
@@ -75,6 +88,29 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.detect_image COMMAND ${CLI} 0 "box 188,85 74x74  eyes \\(24[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\) \\(20[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\)" $<TARGET_FILE:eriface> detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --opencv)
   add_test(NAME cli.detect_missing_image COMMAND ${CLI} 2 "nope.png: cannot be read as an image" $<TARGET_FILE:eriface> detect --image ${CMAKE_CURRENT_BINARY_DIR}/nope.png)
   add_test(NAME cli.detect_haar_cascade COMMAND ${CLI} 2 "haarcascade_eye.xml: featureType is 'HAAR', expected LBP" $<TARGET_FILE:eriface> detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --cascade /usr/share/opencv4/haarcascades/haarcascade_eye.xml)
+
+  # Config, calibration and model errors of `eriface run`.
+  set(BIN $<TARGET_FILE:eriface>)
+  set(TMP ${CMAKE_CURRENT_BINARY_DIR}/cli-tmp)
+  set(CFG ${DATA}/config)
+  cli_test(config_unknown_key 2 "unknown_key.toml:6: display.colour is not a known key" run --config ${CFG}/unknown_key.toml --frames 1)
+  cli_test(config_wrong_type 2 "wrong_type.toml:2: calibration.frames must be an integer" run --config ${CFG}/wrong_type.toml --frames 1)
+  cli_test(config_out_of_range 2 "out_of_range.toml:2: filter.beta = 99.000000 is outside 0" run --config ${CFG}/out_of_range.toml --frames 1)
+  cli_test(config_bad_display 2 "bad_display.toml:2: display.kind = .hologram. is not one of headless, none, kms" run --config ${CFG}/bad_display.toml --frames 1)
+  cli_test(config_not_toml 2 "not_toml.toml:1: not valid TOML" run --config ${CFG}/not_toml.toml --frames 1)
+  cli_test(config_missing 2 "nope.toml: no such config file" run --config ${CFG}/nope.toml --frames 1)
+  cli_test(run_model_missing 2 "cannot open the model file" run --model ${DATA}/nope.erim --display none --frames 1)
+  add_test(NAME cli.run_calibration_corrupt COMMAND ${CLI} 0 "calibration.eric: CRC mismatch: the file is corrupt; calibrate again; waiting for a calibration" bash -c
+           "rm -rf ${TMP}/corrupt-state && ${BIN} run --source synth:seed=2 --display none --frames 30 --calibrate-from-start --state-dir ${TMP}/corrupt-state >/dev/null 2>&1 && printf 'XXXX' | dd of=${TMP}/corrupt-state/calibration.eric bs=1 seek=500 conv=notrunc 2>/dev/null && ${BIN} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/corrupt-state")
+  add_test(NAME cli.run_calibration_missing COMMAND ${CLI} 0 "no calibration yet .press the calibration button with a neutral face.; waiting for a calibration" ${BIN} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/empty-state)
+  add_test(NAME cli.run_file_source COMMAND ${CLI} 0 "30 frames displayed" bash -c
+           "rm -rf ${TMP}/fs && ${BIN} synth --out ${TMP}/fs --frames 30 --seed 6 >/dev/null && ${BIN} run --source file:${TMP}/fs/video.avi --display none --free-run --calibrate-from-start --state-dir ${TMP}/fs")
+  add_test(NAME cli.run_file_missing COMMAND ${CLI} 2 "file:/nonexistent.avi: no such file" ${BIN} run --source file:/nonexistent.avi --display none)
+  set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_file_source PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+
+  add_test(NAME cli.run_example_config COMMAND ${CLI} 0 "1 frames displayed" ${BIN} run --config ${PROJECT_SOURCE_DIR}/systemd/eriface.toml.example --display none --frames 1 --state-dir ${TMP}/example-state)
+  set_tests_properties(cli.run_example_config PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+  add_test(NAME systemd.unit COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/check_unit.sh ${PROJECT_SOURCE_DIR}/systemd/eriface.service $<TARGET_FILE:eriface> 2.0)
 
   # Models and datasets.
   set(BIN $<TARGET_FILE:eriface>)

@@ -1,0 +1,177 @@
+// The `eriface run` pipeline end to end: real-time delivery, fixed memory, systemd
+// notifications and watchdog, calibration by signal, and crash-safe calibration files.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <fcntl.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <thread>
+
+#include "calibration_store.hpp"
+
+namespace fs = std::filesystem;
+using namespace eriface;
+
+namespace {
+
+std::string tmpDir(const std::string& name) {
+  const fs::path p = fs::path(testing::TempDir()) / ("eriface-" + name + "-" + std::to_string(getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+nlohmann::json readJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>& env = {}) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    for (const auto& e : env) putenv(strdup(e.c_str()));
+    if (std::getenv("WATCHDOG_USEC")) setenv("WATCHDOG_PID", std::to_string(getpid()).c_str(), 1);
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    if (devnull >= 0 && !std::getenv("ERIFACE_TEST_VERBOSE")) dup2(devnull, 1);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int waitExit(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+}  // namespace
+
+// The product's figure of merit on this 2-core machine: a live 24 fps camera, 1200 frames.
+TEST(Run, RealTimeFixedMemoryAndStatistics) {
+  const std::string dir = tmpDir("realtime");
+  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--source", "synth:seed=3", "--display", "headless", "--frames",
+                           "1200", "--stats-json", dir + "/stats.json", "--state-dir", dir, "--calibrate-from-start"});
+  ASSERT_EQ(waitExit(pid), 0);
+  const auto s = readJson(dir + "/stats.json");
+  std::printf("display %.2f fps, dropped vision %d render %d, latency p50 %.1f p99 %.1f ms, allocations after warm-up %d\n",
+              s["fps"]["display"].get<double>(), s["dropped"]["vision"].get<int>(), s["dropped"]["render"].get<int>(),
+              s["latency_ms"]["p50"].get<double>(), s["latency_ms"]["p99"].get<double>(),
+              s["allocations_after_warmup"].get<int>());
+  EXPECT_EQ(s["frames_captured"].get<int>(), 1200);
+  EXPECT_EQ(s["allocations_after_warmup"].get<int>(), 0);
+  EXPECT_EQ(s["calibration"].get<std::string>(), "calibrated");
+  EXPECT_GT(s["latency_ms"]["p99"].get<double>(), 0.0);
+  EXPECT_GE(s["latency_ms"]["p99"].get<double>(), s["latency_ms"]["p50"].get<double>());
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  std::printf("sanitizer build: real-time figures not asserted\n");
+#else
+  EXPECT_GE(s["fps"]["display"].get<double>(), 23.5);
+  EXPECT_EQ(s["dropped"]["vision"].get<int>(), 0);
+#endif
+  EXPECT_TRUE(fs::exists(dir + "/calibration.eric"));
+}
+
+// A NOTIFY_SOCKET of our own: READY, STATUS and WATCHDOG arrive; when the vision stage is
+// made to stall (test-only config), WATCHDOG stops while the process keeps running.
+TEST(Run, NotifiesSystemdAndStopsPettingTheWatchdogWhenStalled) {
+  const std::string dir = tmpDir("notify");
+  const std::string sock = dir + "/notify.sock";
+  const int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", sock.c_str());
+  ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  timeval tv{0, 100000};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--config", std::string(ERIFACE_TEST_DATA) + "/config/stall.toml",
+                           "--source", "synth:seed=4", "--display", "none", "--frames", "240", "--state-dir", dir},
+                          {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=600000"});
+  using Clock = std::chrono::steady_clock;
+  bool ready = false, status = false;
+  int watchdogBefore = 0, watchdogAfter = 0;
+  Clock::time_point readyAt{};
+  const auto deadline = Clock::now() + std::chrono::seconds(120);
+  while (Clock::now() < deadline) {
+    char buf[512];
+    const ssize_t n = recv(fd, buf, sizeof buf - 1, 0);
+    if (ready && Clock::now() - readyAt > std::chrono::seconds(8)) break;
+    if (n <= 0) continue;
+    buf[n] = 0;
+    const std::string m(buf);
+    if (m.find("READY=1") != std::string::npos) ready = true, readyAt = Clock::now();
+    if (m.find("STATUS=") != std::string::npos) status = true;
+    if (m.find("WATCHDOG=1") != std::string::npos) {
+      // The stall begins after 48 frames (2 s at 24 fps); allow one period of slack.
+      if (Clock::now() - readyAt < std::chrono::milliseconds(1500)) ++watchdogBefore;
+      if (Clock::now() - readyAt > std::chrono::milliseconds(3500)) ++watchdogAfter;
+    }
+  }
+  const bool alive = kill(pid, 0) == 0;
+  kill(pid, SIGTERM);
+  waitExit(pid);
+  close(fd);
+  EXPECT_TRUE(ready);
+  EXPECT_TRUE(status);
+  EXPECT_GE(watchdogBefore, 2);
+  EXPECT_EQ(watchdogAfter, 0);
+  EXPECT_TRUE(alive);
+}
+
+// `eriface calibrate` signals the running instance (SIGUSR1): the calibration is taken
+// and saved in the state directory.
+TEST(Run, CalibrateCommandSignalsTheRunningInstance) {
+  const std::string dir = tmpDir("calibrate");
+  const std::string pidFile = dir + "/eriface.pid";
+  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--source", "synth:seed=5", "--display", "none", "--frames", "480",
+                           "--stats-json", dir + "/stats.json", "--state-dir", dir, "--pid-file", pidFile});
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (!fs::exists(pidFile) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(fs::exists(pidFile));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_EQ(waitExit(spawn({ERIFACE_BINARY, "calibrate", "--pid-file", pidFile})), 0);
+  ASSERT_EQ(waitExit(pid), 0);
+  EXPECT_EQ(readJson(dir + "/stats.json")["calibration"].get<std::string>(), "calibrated");
+  EXPECT_NO_THROW(loadCalibration(dir + "/calibration.eric", CanonicalGeometry{}));
+}
+
+// SIGKILL at random moments while calibrations are being saved: afterwards the file is
+// always one of the two records, intact (or, before the first save finished, absent).
+TEST(CalibrationStore, SurvivesSigkillAtAnyMoment) {
+  const std::string dir = tmpDir("kill");
+  const std::string path = dir + "/calibration.eric";
+  std::mt19937 rng(12345);
+  int seenA = 0, seenB = 0, absent = 0;
+  for (int i = 0; i < 120; ++i) {
+    const pid_t pid = spawn({ERIFACE_CALIB_WRITER, path});
+    std::this_thread::sleep_for(std::chrono::microseconds(std::uniform_int_distribution<int>(200, 30000)(rng)));
+    kill(pid, SIGKILL);
+    waitExit(pid);
+    if (!fs::exists(path)) {
+      ++absent;
+      continue;
+    }
+    NeutralRecord r;
+    ASSERT_NO_THROW(r = loadCalibration(path, CanonicalGeometry{})) << "after kill " << i;
+    ASSERT_TRUE(r.frames == 24 || r.frames == 30);
+    const uint16_t want = r.frames == 24 ? 100 * 256 : 150 * 256;
+    for (uint16_t v : r.meanQ8) ASSERT_EQ(v, want);
+    (r.frames == 24 ? seenA : seenB)++;
+  }
+  std::printf("120 kills: record A %d, record B %d, no file yet %d\n", seenA, seenB, absent);
+  EXPECT_GT(seenA + seenB, 100);
+}
