@@ -25,6 +25,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <string>
+#include <mutex>
 #include <thread>
 
 #include "accuracy.hpp"
@@ -189,7 +190,13 @@ int runRun(const RunOptions& opt) {
     }
   }
   std::unique_ptr<AvatarView> avatar;
-  if (cfg.display == "headless") avatar = std::make_unique<AvatarView>(AvatarParams{}, cfg.width, cfg.height, 2);
+  if (cfg.display == "headless") {
+    AvatarParams look;
+    look.headRows = cfg.headRows;
+    look.headCols = cfg.headCols;
+    avatar = std::make_unique<AvatarView>(look, cfg.width, cfg.height, 2);
+    avatar->release();  // the render thread binds it
+  }
   cv::VideoWriter writer;
   cv::Mat recordBgr;
   if (!opt.record.empty()) {
@@ -269,7 +276,15 @@ int runRun(const RunOptions& opt) {
   });
 
   // ---- vision ----------------------------------------------------------------------
+  std::mutex failureMutex;  // only on the way out: a stage that failed
+  std::string failure;
+  auto fail = [&](const char* stage, const std::exception& e) {
+    std::lock_guard<std::mutex> lock(failureMutex);
+    if (failure.empty()) failure = std::string(stage) + ": " + e.what();
+    stop.store(true);
+  };
   std::thread vision([&] {
+   try {
     auto watch = allocationWatch();
     std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
     std::vector<uint16_t> smooth(canon.size());
@@ -358,11 +373,15 @@ int runRun(const RunOptions& opt) {
       st.visionCost.add(static_cast<double>(monotonicNs() - t0) * 1e-3);
       visionSeen.store(++frames, std::memory_order_relaxed);
     }
+   } catch (const std::exception& e) {
+    fail("vision", e);
+   }
   });
 
   // ---- render ----------------------------------------------------------------------
   std::atomic<bool> visionDone{false};
   std::thread render([&] {
+   try {
     auto watch = allocationWatch();
     while (true) {
       watch.poll();
@@ -393,6 +412,10 @@ int runRun(const RunOptions& opt) {
         warm.store(true, std::memory_order_release);
       }
     }
+    if (avatar) avatar->release();  // back to the main thread, which destroys it
+   } catch (const std::exception& e) {
+    fail("render", e);
+   }
   });
 
   // ---- supervisor (this thread): signals, calibration persistence, stats, watchdog ---
@@ -416,7 +439,7 @@ int runRun(const RunOptions& opt) {
   auto lastTick = start;
   const auto watchdogPeriod = std::chrono::microseconds(service.watchdogEnabled() ? service.watchdogUs() / 3 : 1000000);
   int lastCalib = -1;
-  while (true) {
+  while (!stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     const int sig = gSignal.exchange(0, std::memory_order_relaxed);
     if (sig == SIGINT || sig == SIGTERM) {
@@ -478,6 +501,10 @@ int runRun(const RunOptions& opt) {
   visionDone.store(true, std::memory_order_release);
   render.join();
   if (calibrationReady.load(std::memory_order_acquire)) saveCalibration(calibrationPath, calibrator.record());
+  if (!failure.empty()) {
+    service.log(3, failure);
+    throw std::runtime_error(failure);
+  }
   const uint64_t allocAfterWarm = frameThreadAllocations.load();
   const uint64_t allocAfterWarmAll = warm.load() ? heapAllocations() - warmTotal.load() : 0;
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

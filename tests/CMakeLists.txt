@@ -60,7 +60,7 @@ if(NOT ERIFACE_CORE_ONLY)
   target_link_libraries(calib_writer PRIVATE eriface_core)
   add_executable(run_tests pipeline/test_run.cpp ${PROJECT_SOURCE_DIR}/firmware-app/calibration_store.cpp)
   target_include_directories(run_tests PRIVATE ${PROJECT_SOURCE_DIR}/firmware-app)
-  target_link_libraries(run_tests PRIVATE eriface_core nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_link_libraries(run_tests PRIVATE eriface_core PkgConfig::OPENCV nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_definitions(run_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface>"
     ERIFACE_CALIB_WRITER="$<TARGET_FILE:calib_writer>" ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   # RUN_SERIAL: the real-time test measures frames per second on this machine's two cores.

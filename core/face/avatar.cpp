@@ -188,7 +188,7 @@ struct Builder {
 
   // Angles of the rows, with rows exactly at the eye slit and the lip line.
   std::vector<float> rowAngles() {
-    rows = 150;
+    rows = std::clamp(p.headRows, 40, 400);
     std::vector<float> g(static_cast<size_t>(rows + 1));
     const float k = 0.62f;  // rows denser near the middle (s = 0.5, the face)
     for (int r = 0; r <= rows; ++r) {
@@ -216,7 +216,7 @@ struct Builder {
   }
 
   std::vector<float> colAngles() {
-    cols = 180;
+    cols = std::clamp(p.headCols, 48, 480) / 4 * 4;
     std::vector<float> t(static_cast<size_t>(cols));
     const float k = 0.62f;
     for (int c = 0; c < cols; ++c) {

@@ -46,6 +46,10 @@ struct AvatarParams {
   float skinNoise = 0.035f;     // per-vertex albedo variation (skin texture)
   float cheekBlush = 0.06f;
   uint32_t textureSeed = 1;
+  // Tessellation of the head's latitude/longitude grid. The synthetic camera uses the full
+  // grid; the kiosk's display may use a coarser one (the renderer is vertex-bound on
+  // software GL).
+  int headRows = 150, headCols = 180;
 };
 
 struct MeshPart {

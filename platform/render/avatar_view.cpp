@@ -12,7 +12,13 @@ AvatarView::AvatarView(const AvatarParams& params, int width, int height, int su
       renderer_(avatar_.mesh),
       rgba_(static_cast<size_t>(width) * height * 4) {}
 
-AvatarView::~AvatarView() { egl_.bind(); }
+AvatarView::~AvatarView() {
+  try {
+    egl_.bind();
+  } catch (const std::exception&) {
+    // The context is current in another thread: its GL objects go with the context.
+  }
+}
 
 void AvatarView::render(const FapFrame& frame, Vec3 translation) {
   deformer_.apply(frame, avatar_.fapu);

@@ -23,6 +23,9 @@ class AvatarView {
   // alpha 0 where the background shows). `translation` moves the head in model units.
   // No allocation.
   void render(const FapFrame& frame, Vec3 translation = {});
+  // Hands the GL context over: call in the thread that used the view last, before another
+  // thread renders (or destroys) it.
+  void release() { egl_.release(); }
   std::span<const uint8_t> rgba() const { return rgba_; }
   int width() const { return egl_.width(); }
   int height() const { return egl_.height(); }

@@ -85,10 +85,18 @@ HeadlessEgl::~HeadlessEgl() {
   }
 }
 
+void HeadlessEgl::release() {
+  if (eglGetCurrentContext() == context_) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+}
+
 void HeadlessEgl::bind() {
   // Several renderers may live in one thread (the synthetic camera and the avatar): each
   // owns a context, so make ours current before touching GL state.
-  if (eglGetCurrentContext() != context_) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_);
+  // A context is current in one thread at a time: one made in another thread must have been
+  // release()d there first.
+  if (eglGetCurrentContext() != context_ && !eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_))
+    throw RenderError("EGL: cannot make the headless context current in this thread (" + eglErr() +
+                      "); release() it in the thread that used it last");
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
   glViewport(0, 0, fbWidth(), fbHeight());
 }

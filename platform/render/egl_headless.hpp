@@ -31,6 +31,8 @@ class HeadlessEgl {
   int fbHeight() const { return height_ * ss_; }
   // Binds the offscreen framebuffer and sets the viewport.
   void bind();
+  // Un-binds the context from the calling thread, so that another thread can bind it.
+  void release();
   // Reads the framebuffer into `rgba` (width*height*4 bytes, top row first), downsampled.
   // Uses only buffers allocated at construction.
   void readRgba(std::span<uint8_t> rgba);

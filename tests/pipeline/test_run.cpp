@@ -16,6 +16,9 @@
 #include <string>
 #include <thread>
 
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
 #include "calibration_store.hpp"
 
 namespace fs = std::filesystem;
@@ -174,4 +177,28 @@ TEST(CalibrationStore, SurvivesSigkillAtAnyMoment) {
   }
   std::printf("120 kills: record A %d, record B %d, no file yet %d\n", seenA, seenB, absent);
   EXPECT_GT(seenA + seenB, 100);
+}
+
+// What the render thread draws reaches the recording: the avatar, lit, and moving.
+TEST(Run, RecordsTheAvatarFromTheRenderThread) {
+  const std::string dir = tmpDir("record");
+  ASSERT_EQ(waitExit(spawn({ERIFACE_BINARY, "run", "--source", "synth:seed=6", "--display", "headless", "--frames",
+                            "96", "--record", dir + "/avatar.avi", "--calibrate-from-start", "--state-dir", dir})),
+            0);
+  cv::VideoCapture cap(dir + "/avatar.avi");
+  ASSERT_TRUE(cap.isOpened());
+  std::vector<cv::Mat> frames;
+  cv::Mat f;
+  while (cap.read(f)) frames.push_back(f.clone());
+  ASSERT_GE(frames.size(), 90u);
+  cv::Mat grey, centre;
+  cv::cvtColor(frames[80], grey, cv::COLOR_BGR2GRAY);
+  centre = grey(cv::Rect(grey.cols / 3, grey.rows / 4, grey.cols / 3, grey.rows / 2));
+  cv::Scalar mean, sd;
+  cv::meanStdDev(centre, mean, sd);
+  EXPECT_GT(mean[0], 60.0) << "the face in the middle of the picture is lit";
+  EXPECT_GT(sd[0], 10.0) << "and has features";
+  double moved = 0;
+  for (size_t i = 30; i + 10 < frames.size(); i += 10) moved = std::max(moved, cv::norm(frames[i], frames[i + 10], cv::NORM_L1));
+  EXPECT_GT(moved, 1000.0) << "the avatar moves";
 }
