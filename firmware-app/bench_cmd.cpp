@@ -19,6 +19,7 @@
 #include "eri/model.hpp"
 #include "detect/cascade_file.hpp"
 #include "detect/face_aligner.hpp"
+#include "render/avatar_view.hpp"
 #include "synth/synth_camera.hpp"
 
 namespace eriface {
@@ -222,6 +223,21 @@ int runBench(const BenchOptions& o) {
   FaceAligner aligner(cascade, g, SynthCamera::kWidth, SynthCamera::kHeight);
   aligner.setReference(rec);
   const double alignUs = perFrameUs(frames, reps, [&](int i) { aligner.align(view(i)); });
+  // The render stage as `eriface run` configures it (640x480, supersampled 2x, the display's
+  // 100x120 head grid), drawing the synthetic truth's FAPs.
+  Config defaults;
+  AvatarParams look;
+  look.headRows = defaults.headRows;
+  look.headCols = defaults.headCols;
+  AvatarView avatar(look, defaults.width, defaults.height, 2);
+  std::vector<FapFrame> shown(static_cast<size_t>(frames));
+  {
+    SynthCamera again(1, frames);
+    cv::Mat scratch;
+    for (int i = 0; i < frames; ++i) shown[static_cast<size_t>(i)] = again.render(i, scratch).fap;
+  }
+  avatar.render(shown[0]);
+  const double renderUs = perFrameUs(frames, reps, [&](int i) { avatar.render(shown[static_cast<size_t>(i)]); });
   nlohmann::json j = {
       {"frame", "320x240 grey, canonical " + std::to_string(g.width) + "x" + std::to_string(g.height)},
       {"frames", frames},
@@ -250,7 +266,9 @@ int runBench(const BenchOptions& o) {
       {"detect_windows_full", windowsFull},
       {"detect_windows_tracking", windowsTrack},
       {"align_us", alignUs},
-      {"vision_us", alignUs + fixedTotal}};
+      {"vision_us", alignUs + fixedTotal},
+      {"render_us", renderUs},
+      {"end_to_end_us", alignUs + fixedTotal + renderUs}};
   if (o.json) {
     std::printf("%s\n", j.dump(1).c_str());
   } else {
@@ -269,6 +287,9 @@ int runBench(const BenchOptions& o) {
                 opencvThreads / detectTrack, opencvOne / detectFull);
     std::printf("aligner           %9.1f us per frame (tracker, eyes, registration); vision total %.1f us\n", alignUs,
                 alignUs + fixedTotal);
+    std::printf("render            %9.1f us per frame (640x480, llvmpipe); end to end %.1f us (vision + render, one core "
+                "each in the pipeline)\n",
+                renderUs, alignUs + fixedTotal + renderUs);
   }
   return sink == 12345.678 ? 1 : 0;
 }

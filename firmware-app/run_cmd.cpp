@@ -383,6 +383,13 @@ int runRun(const RunOptions& opt) {
   std::thread render([&] {
    try {
     auto watch = allocationWatch();
+    // The visitor's prompt, drawn under the avatar: redrawn only when it changes (a state
+    // change, not a frame), blended into each recorded frame.
+    cv::Mat caption(48, cfg.width, CV_8UC3, cv::Scalar(0, 0, 0));
+    int captionId = -1;
+    int64_t calibratedAt = 0, rejectedAt = 0;
+    CalibrationState lastState = CalibrationState::Uncalibrated;
+    CalibrationReject lastReject = CalibrationReject::None;
     while (true) {
       watch.poll();
       if (!fapBox.take()) {
@@ -397,6 +404,36 @@ int runRun(const RunOptions& opt) {
         if (writer.isOpened()) {
           cv::Mat rgba(cfg.height, cfg.width, CV_8UC4, const_cast<uint8_t*>(avatar->rgba().data()));
           cv::cvtColor(rgba, recordBgr, cv::COLOR_RGBA2BGR);
+          if (m.calibration == CalibrationState::Calibrated && lastState == CalibrationState::Collecting)
+            calibratedAt = m.captureNs;
+          if (m.reject != CalibrationReject::None && m.reject != lastReject) rejectedAt = m.captureNs;
+          lastState = m.calibration;
+          lastReject = m.reject;
+          // 0 none, 1 press to calibrate, 2 keep still, 3 calibrated (3 s), 4.. a rejection (4 s)
+          int want = 0;
+          if (m.calibration == CalibrationState::Collecting) want = 2;
+          else if (m.reject != CalibrationReject::None && m.captureNs - rejectedAt < 4000000000) want = 4 + static_cast<int>(m.reject);
+          else if (m.calibration == CalibrationState::Uncalibrated) want = 1;
+          else if (calibratedAt && m.captureNs - calibratedAt < 3000000000) want = 3;
+          if (want != captionId) {
+            captionId = want;
+            caption.setTo(cv::Scalar(0, 0, 0));
+            if (want) {
+              const std::string text = want == 3 ? std::string("calibrated")
+                                                 : calibrationPrompt(want == 2   ? CalibrationState::Collecting
+                                                                     : want == 1 ? CalibrationState::Uncalibrated
+                                                                                 : m.calibration,
+                                                                     want >= 4 ? m.reject : CalibrationReject::None);
+              int base = 0;
+              const cv::Size ts = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &base);
+              cv::putText(caption, text, {std::max(4, (cfg.width - ts.width) / 2), 31}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                          cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+            }
+          }
+          if (captionId) {
+            cv::Mat strip = recordBgr(cv::Rect(0, cfg.height - caption.rows, cfg.width, caption.rows));
+            cv::addWeighted(strip, 0.45, caption, 1.0, 0.0, strip);
+          }
           writer.write(recordBgr);
         }
       }

@@ -18,8 +18,8 @@ gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
 # The pipeline's lock-free hand-off (also the whole suite of the `tsan` preset).
 find_package(Threads REQUIRED)
-add_executable(pipeline_tests pipeline/test_primitives.cpp)
-target_link_libraries(pipeline_tests PRIVATE eriface_core Threads::Threads GTest::gtest_main)
+add_executable(pipeline_tests pipeline/test_primitives.cpp pipeline/test_calibration.cpp)
+target_link_libraries(pipeline_tests PRIVATE eriface_core eriface_test_support Threads::Threads GTest::gtest_main)
 gtest_discover_tests(pipeline_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline)
 
 # Mesa's driver is unloaded by eglTerminate(); LeakSanitizer then reports ~100 bytes the
@@ -32,7 +32,7 @@ endif()
 
 if(NOT ERIFACE_CORE_ONLY)
   add_executable(render_tests render/test_golden.cpp)
-  target_link_libraries(render_tests PRIVATE eriface_render eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
+  target_link_libraries(render_tests PRIVATE eriface_render eriface_test_support PkgConfig::OPENCV Threads::Threads GTest::gtest_main)
   target_compile_definitions(render_tests PRIVATE ERIFACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
   gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS render ENVIRONMENT "${EGL_TEST_ENV}")
 

@@ -7,6 +7,7 @@
 #include <GLES2/gl2ext.h>
 
 #include <cstring>
+#include <mutex>
 
 namespace eriface {
 namespace {
@@ -16,6 +17,12 @@ std::string eglErr() {
   std::snprintf(buf, sizeof buf, "0x%04x", eglGetError());
   return buf;
 }
+
+// EGL displays are not reference-counted: eglTerminate ends every context on the display.
+// Several renderers share the one surfaceless display (the synthetic camera and the
+// avatar), so the last one to go terminates it.
+std::mutex gDisplayMutex;
+int gDisplayUsers = 0;
 
 }  // namespace
 
@@ -32,8 +39,12 @@ HeadlessEgl::HeadlessEgl(int width, int height, int supersample)
         "EGL: no display on Mesa's surfaceless platform (EGL_MESA_platform_surfaceless); install "
         "libegl-mesa0 and libgl1-mesa-dri, or check EGL_PLATFORM / LIBGL_ALWAYS_SOFTWARE");
   EGLint major = 0, minor = 0;
-  if (!eglInitialize(dpy, &major, &minor))
-    throw RenderError("EGL: eglInitialize failed (" + eglErr() + "); is a Mesa driver (llvmpipe) installed?");
+  {
+    std::lock_guard<std::mutex> lock(gDisplayMutex);
+    if (!eglInitialize(dpy, &major, &minor))
+      throw RenderError("EGL: eglInitialize failed (" + eglErr() + "); is a Mesa driver (llvmpipe) installed?");
+    ++gDisplayUsers;
+  }
   display_ = dpy;
   if (!eglBindAPI(EGL_OPENGL_ES_API)) throw RenderError("EGL: OpenGL ES is not supported (" + eglErr() + ")");
   const EGLint cfgAttr[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_ES2_BIT,
@@ -81,7 +92,8 @@ HeadlessEgl::~HeadlessEgl() {
   if (display_) {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (context_) eglDestroyContext(display_, context_);
-    eglTerminate(display_);
+    std::lock_guard<std::mutex> lock(gDisplayMutex);
+    if (--gDisplayUsers == 0) eglTerminate(display_);
   }
 }
 

@@ -140,6 +140,8 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
 }  // namespace
 
 TEST(FaceAligner, EyesNeutralResidualAndRollOnSyntheticPeople) {
+  double pooled = 0;
+  int pooledN = 0;
   for (uint32_t seed : {61u, 62u, 63u}) {
     if (std::getenv("ALIGN_SEED") && std::atoi(std::getenv("ALIGN_SEED")) != static_cast<int>(seed)) continue;
     const SequenceFigures f = runSequence(seed, 240);
@@ -152,7 +154,12 @@ TEST(FaceAligner, EyesNeutralResidualAndRollOnSyntheticPeople) {
     EXPECT_LE(f.eyeRms, 2.5);
     EXPECT_LE(f.rollRmsDeg, 2.0);
     EXPECT_LE(f.neutralResidual, 0.01);
+    pooled += f.eyeRms * f.eyeRms * f.measured;
+    pooledN += f.measured;
   }
+  const double rms = std::sqrt(pooled / std::max(pooledN, 1));
+  std::printf("all three sequences: eye RMS %.2f px over %d frames\n", rms, pooledN);
+  EXPECT_LE(rms, 1.5);
 }
 
 namespace {

@@ -2,6 +2,9 @@
 // that do not depend on the stored pictures.
 #include <gtest/gtest.h>
 
+#include <memory>
+#include <thread>
+
 #include <cstdlib>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -137,4 +140,28 @@ TEST(Golden, TwoRenderersInOneThreadKeepTheirOwnContexts) {
   second.render(expressionFaps(Expression::Surprise, 63));
   cv::Mat again = renderBgr(FapFrame{});
   EXPECT_EQ(cv::norm(alone, again, cv::NORM_INF), 0.0);
+}
+
+TEST(Golden, ARendererOutlivesAnotherAndHandsItsContextToAnotherThread) {
+  // The synthetic source's renderer goes away while the avatar's lives on (the display is
+  // shared: the last one terminates it), and the avatar is drawn by another thread.
+  auto first = std::make_unique<AvatarView>(AvatarParams{}, 160, 120, 1);
+  first->render(FapFrame{});
+  cv::Mat before(120, 160, CV_8UC4, const_cast<uint8_t*>(first->rgba().data()));
+  before = before.clone();
+  {
+    AvatarView passing(AvatarParams{}, 80, 60, 1);
+    passing.render(FapFrame{});
+  }
+  first->release();
+  std::vector<uint8_t> fromThread;
+  std::thread t([&] {
+    first->render(FapFrame{});
+    fromThread.assign(first->rgba().begin(), first->rgba().end());
+    first->release();
+  });
+  t.join();
+  cv::Mat after(120, 160, CV_8UC4, fromThread.data());
+  EXPECT_EQ(cv::norm(before, after, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::mean(after)[0], 20.0);
 }
