@@ -313,7 +313,10 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
       int16_t* diff = diff_.data();
       for (size_t j = 0; j < F; ++j) diff[j] = static_cast<int16_t>(zg[j] - sv[j]);
       const int64_t d2 = dot(diff, diff, F);  // Q20
-      const int64_t t = g.gammaQ.apply(d2) >> 4;  // gamma * d^2 in Q16
+      // gamma * d^2 in Q16. The requantiser's multiplier is < 2^31, so d2 must stay below
+      // 2^32 for the product to fit 64 bits; a larger d2 (a face far from every support
+      // vector) loses its 8 low bits first, which a kernel argument that large never misses.
+      const int64_t t = d2 < (int64_t{1} << 32) ? g.gammaQ.apply(d2) >> 4 : g.gammaQ.apply(d2 >> 8) << 4;
       int32_t k = 0;
       if (t < (int64_t{16} << 16)) {
         const auto idx = static_cast<size_t>(t >> 10);

@@ -62,3 +62,25 @@ TEST(EngineEndToEnd, FixedPointFollowsTheFloatReference) {
     EXPECT_LE(worst[f], 0.02 * range) << "FAP " << faps[f];
   }
 }
+
+// Features far from every support vector (a badly aligned face, a stranger's lighting):
+// the kernel arithmetic must not overflow (UBSan checks it) and still follow the float path.
+TEST(EngineEndToEnd, ExtremeFeaturesStayInRangeAndFollowTheFloatReference) {
+  const EriModel m = readModelFile(ERIFACE_DEFAULT_MODEL);
+  EriEngine engine(m);
+  const size_t J = static_cast<size_t>(m.basis.count), F = m.faps().size();
+  std::vector<int16_t> z(J);
+  std::vector<float> zf(J), fixed(F), ref(F);
+  for (int sign : {1, -1}) {
+    for (size_t j = 0; j < J; ++j) {
+      z[j] = static_cast<int16_t>(sign * ((j % 2) ? 32767 : -32767));
+      zf[j] = z[j] / 4096.0f;  // features are Q12
+    }
+    engine.predict(z, fixed);
+    predictFloat(m, zf, ref);
+    for (size_t k = 0; k < F; ++k) {
+      ASSERT_TRUE(std::isfinite(fixed[k]));
+      EXPECT_NEAR(fixed[k], ref[k], 2.0 + 1e-3 * std::abs(ref[k])) << "FAP " << m.faps()[k];
+    }
+  }
+}
