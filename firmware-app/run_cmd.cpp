@@ -549,8 +549,8 @@ int runRun(const RunOptions& opt) {
   // ---- results ---------------------------------------------------------------------
   double rSum = 0;
   int rCount = 0;
-  for (const auto& a : accuracy)
-    if (a.rDefined()) rSum += a.r(), ++rCount;
+  for (size_t k = 0; k < accuracy.size(); ++k)  // expression FAPs; head pose is not an expression
+    if (accuracy[k].rDefined() && (faps[k] < 48 || faps[k] > 50)) rSum += accuracy[k].r(), ++rCount;
   if (!opt.fapOut.empty()) {
     ensureParent(opt.fapOut);
     writeFapFile(opt.fapOut, fapOut);
