@@ -1,5 +1,5 @@
-// Test helper: saves two different calibrations alternately, as fast as it can, until it is
-// killed. The kill test checks that whatever moment the SIGKILL lands, the file on disk is
+// Test helper: saves two different calibrations alternately (B first), as fast as it can,
+// until it is killed. The kill test checks that whatever moment the SIGKILL lands, the file on disk is
 // one of the two, intact.
 #include <cstdio>
 #include <cstdlib>
@@ -18,5 +18,8 @@ int main(int argc, char** argv) {
     r->meanQ8.assign(static_cast<size_t>(g.width * g.height), r == &a ? 100 * 256 : 150 * 256);
     r->meanLevel = r == &a ? 100.f : 150.f;
   }
-  for (unsigned i = 0;; ++i) saveCalibration(argv[1], (i & 1) ? b : a);
+  // Tell the test we are saving now (it kills us only after this byte).
+  std::fputc('!', stdout);
+  std::fflush(stdout);
+  for (unsigned i = 0;; ++i) saveCalibration(argv[1], (i & 1) ? a : b);
 }

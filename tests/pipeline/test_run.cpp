@@ -153,30 +153,46 @@ TEST(Run, CalibrateCommandSignalsTheRunningInstance) {
 }
 
 // SIGKILL at random moments while calibrations are being saved: afterwards the file is
-// always one of the two records, intact (or, before the first save finished, absent).
+// always the old record or the new one, intact.
 TEST(CalibrationStore, SurvivesSigkillAtAnyMoment) {
   const std::string dir = tmpDir("kill");
   const std::string path = dir + "/calibration.eric";
+  CanonicalGeometry g;
+  NeutralRecord old;
+  old.geometry = g;
+  old.frames = 24;
+  old.meanLevel = 100.f;
+  old.meanQ8.assign(static_cast<size_t>(g.width * g.height), 100 * 256);
   std::mt19937 rng(12345);
-  int seenA = 0, seenB = 0, absent = 0;
+  int seenA = 0, seenB = 0;
   for (int i = 0; i < 120; ++i) {
-    const pid_t pid = spawn({ERIFACE_CALIB_WRITER, path});
-    std::this_thread::sleep_for(std::chrono::microseconds(std::uniform_int_distribution<int>(200, 30000)(rng)));
+    saveCalibration(path, old);  // the old calibration (record A)
+    int fds[2];
+    ASSERT_EQ(pipe(fds), 0);
+    const pid_t pid = fork();
+    if (pid == 0) {
+      dup2(fds[1], 1);
+      close(fds[0]);
+      execl(ERIFACE_CALIB_WRITER, ERIFACE_CALIB_WRITER, path.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(fds[1]);
+    char ready = 0;
+    ASSERT_EQ(read(fds[0], &ready, 1), 1) << "the writer did not start";
+    close(fds[0]);
+    std::this_thread::sleep_for(std::chrono::microseconds(std::uniform_int_distribution<int>(0, 20000)(rng)));
     kill(pid, SIGKILL);
     waitExit(pid);
-    if (!fs::exists(path)) {
-      ++absent;
-      continue;
-    }
     NeutralRecord r;
-    ASSERT_NO_THROW(r = loadCalibration(path, CanonicalGeometry{})) << "after kill " << i;
+    ASSERT_NO_THROW(r = loadCalibration(path, g)) << "after kill " << i;
     ASSERT_TRUE(r.frames == 24 || r.frames == 30);
     const uint16_t want = r.frames == 24 ? 100 * 256 : 150 * 256;
     for (uint16_t v : r.meanQ8) ASSERT_EQ(v, want);
     (r.frames == 24 ? seenA : seenB)++;
   }
-  std::printf("120 kills: record A %d, record B %d, no file yet %d\n", seenA, seenB, absent);
-  EXPECT_GT(seenA + seenB, 100);
+  std::printf("120 kills while saving: then record A (old or re-saved) %d, record B %d, never damaged\n", seenA, seenB);
+  EXPECT_GT(seenB, 10);  // saves did complete between kills: the test exercised renames
+  EXPECT_GT(seenA, 10);
 }
 
 // What the render thread draws reaches the recording: the avatar, lit, and moving.
