@@ -65,7 +65,7 @@ int runModelInfo(const std::string& path);
 
 struct DetectOptions {
   std::string image, video;
-  std::string cascade = "/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml";
+  std::string cascade;  // empty: kDefaultFaceCascade
   bool opencv = false;
   bool json = false;
   int maxFrames = 0;

@@ -30,14 +30,15 @@ nlohmann::json opencvFaces(cv::CascadeClassifier& cc, const cv::Mat& grey) {
 
 int runDetect(const DetectOptions& o) {
   if (o.image.empty() == o.video.empty()) throw UsageError("detect: give exactly one of --image F or --video F");
+  const std::string cascadePath = o.cascade.empty() ? kDefaultFaceCascade : o.cascade;
   LbpCascade cascade;
   try {
-    cascade = loadLbpCascade(o.cascade);
+    cascade = loadLbpCascade(cascadePath);
   } catch (const CascadeError& e) {
     throw UsageError(std::string("detect: ") + e.what());
   }
   std::unique_ptr<cv::CascadeClassifier> cc;
-  if (o.opencv) cc = std::make_unique<cv::CascadeClassifier>(o.cascade);
+  if (o.opencv) cc = std::make_unique<cv::CascadeClassifier>(cascadePath);
   nlohmann::json out;
   if (!o.image.empty()) {
     const cv::Mat grey = cv::imread(o.image, cv::IMREAD_GRAYSCALE);

@@ -6,6 +6,7 @@
 
 #include "cli_error.hpp"
 #include "commands.hpp"
+#include "detect/cascade_file.hpp"
 #include "eri/model.hpp"
 #include "fap/fap_file.hpp"
 #include "render/egl_headless.hpp"
@@ -82,7 +83,8 @@ int main(int argc, char** argv) {
   auto* detect = app.add_subcommand("detect", "Find faces (box, eye centres, confidence) in an image or a video");
   detect->add_option("--image", dopt.image, "an image file");
   detect->add_option("--video", dopt.video, "a video file (the tracker runs over it)");
-  detect->add_option("--cascade", dopt.cascade, "an OpenCV LBP cascade")->capture_default_str();
+  detect->add_option("--cascade", dopt.cascade,
+                     std::string("an OpenCV LBP cascade (default ") + kDefaultFaceCascade + ")");
   detect->add_flag("--opencv", dopt.opencv, "also print what cv::CascadeClassifier finds (scale 1.1, minNeighbors 3)");
   detect->add_option("--frames", dopt.maxFrames, "video: stop after N frames");
   detect->add_flag("--json", dopt.json, "print JSON");

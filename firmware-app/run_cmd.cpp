@@ -209,7 +209,8 @@ int runRun(const RunOptions& opt) {
   FapSequence fapOut;
   fapOut.name = "eriface_run";
   fapOut.fps = source->fps();
-  fapOut.frames.reserve(static_cast<size_t>(maxFrames > 0 ? maxFrames : 100000));
+  // Room for an hour at 24 fps when the run has no end (frames beyond it are not written).
+  if (!opt.fapOut.empty()) fapOut.frames.reserve(static_cast<size_t>(maxFrames > 0 ? maxFrames : 86400));
   std::vector<FapAccuracy> accuracy(faps.size());
 
   Mailbox<GreyFrame> frameBox;

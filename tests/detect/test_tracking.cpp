@@ -3,8 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "detect/cascade_file.hpp"
@@ -33,25 +31,10 @@ TEST(EyeLocator, FindsSyntheticEyes) {
       const double dl = std::hypot(e.eyes.leftX - truth.eyeLeft[0], e.eyes.leftY - truth.eyeLeft[1]);
       const double dr = std::hypot(e.eyes.rightX - truth.eyeRight[0], e.eyes.rightY - truth.eyeRight[1]);
       se += dl * dl + dr * dr;
-      if (std::getenv("EYE_DEBUG") && n < 40) {
-        cv::Mat big;
-        cv::Rect r(faces[0].box.x, faces[0].box.y, faces[0].box.width, faces[0].box.height);
-        cv::resize(bgr(r & cv::Rect(0, 0, bgr.cols, bgr.rows)), big, {}, 4, 4, cv::INTER_NEAREST);
-        auto mark = [&](float x, float y, cv::Scalar col) {
-          cv::circle(big, {static_cast<int>((x - r.x) * 4), static_cast<int>((y - r.y) * 4)}, 3, col, -1);
-        };
-        mark(truth.eyeLeft[0], truth.eyeLeft[1], {0, 255, 0});
-        mark(truth.eyeRight[0], truth.eyeRight[1], {0, 255, 0});
-        mark(e.eyes.leftX, e.eyes.leftY, {0, 0, 255});
-        mark(e.eyes.rightX, e.eyes.rightY, {0, 0, 255});
-        cv::imwrite("/tmp/eyes_" + std::to_string(n / 2) + ".png", big);
-      }
-      if (std::getenv("EYE_DEBUG"))
-        std::printf("%d: L %+.1f %+.1f R %+.1f %+.1f  %.3f %.3f\n", n / 2, e.eyes.leftX - truth.eyeLeft[0], e.eyes.leftY - truth.eyeLeft[1],
-                    e.eyes.rightX - truth.eyeRight[0], e.eyes.rightY - truth.eyeRight[1], e.leftScore, e.rightScore);
       n += 2;
     }
   }
+  ASSERT_GT(n, 300);
   const double rms = std::sqrt(se / n);
   std::printf("eye locator alone: %d eyes, RMS error %.2f px\n", n, rms);
   EXPECT_LT(rms, 3.0);
@@ -94,10 +77,7 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
       if (i == 23) aligner.setReference(acc.finish(12, mask));
       continue;
     }
-    if (!r.ok) {
-      if (std::getenv("ALIGN_DEBUG")) std::printf("%d not ok: %s\n", i, faceProblemName(r.face->problem));
-      continue;
-    }
+    if (!r.ok) continue;
     ++f.measured;
     auto err = [&](const EyePair& e) {
       const double dl = std::hypot(e.leftX - truth.eyeLeft[0], e.leftY - truth.eyeLeft[1]);
@@ -106,11 +86,6 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
     };
     se += err(r.eyes);
     se0 += err(r.face->eyes);
-    if (std::getenv("ALIGN_DEBUG"))
-      std::printf("%d %s meas %d reg %+.1f L %+.1f %+.1f R %+.1f %+.1f box %d %d %d  yaw %.0f\n", i, truth.label.c_str(), r.face->eyesMeasured, std::sqrt(err(r.eyes) / 2),
-                  r.face->eyes.leftX - truth.eyeLeft[0], r.face->eyes.leftY - truth.eyeLeft[1],
-                  r.face->eyes.rightX - truth.eyeRight[0], r.face->eyes.rightY - truth.eyeRight[1], r.face->box.x,
-                  r.face->box.y, r.face->box.width, truth.fap.get(49) * 1e-5 * 57.3);
     // FAP 50 is positive for a counter-clockwise tilt on screen; image y points down, so
     // the image-plane angle has the opposite sign.
     const double rollTruth = -truth.fap.get(50) * 1e-5;
@@ -143,7 +118,6 @@ TEST(FaceAligner, EyesNeutralResidualAndRollOnSyntheticPeople) {
   double pooled = 0;
   int pooledN = 0;
   for (uint32_t seed : {61u, 62u, 63u}) {
-    if (std::getenv("ALIGN_SEED") && std::atoi(std::getenv("ALIGN_SEED")) != static_cast<int>(seed)) continue;
     const SequenceFigures f = runSequence(seed, 240);
     std::printf("seed %u: %d/%d frames aligned, eye RMS %.2f px (tracker alone %.2f), roll RMS %.2f deg, "
                 "neutral residual mean |ERI - 1| %.4f\n",
