@@ -67,6 +67,12 @@ if(NOT ERIFACE_CORE_ONLY)
   gtest_discover_tests(run_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline RUN_SERIAL TRUE TIMEOUT 900
     ENVIRONMENT "${EGL_TEST_ENV}")
 
+  # Device backends against fakes that behave like the kernel.
+  add_executable(device_tests camera/test_v4l2.cpp)
+  target_include_directories(device_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+  target_link_libraries(device_tests PRIVATE eriface_camera eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
+  gtest_discover_tests(device_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS device)
+
   # Command line: exit codes and messages on bad input.
   set(CLI ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
   set(DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)

@@ -35,6 +35,8 @@ class FrameSource {
   virtual std::string describe() const = 0;
   // Fills `out` (sized width x height); waits until the next frame is due.
   virtual ReadStatus read(GreyFrame& out) = 0;
+  // After Lost: why, in a few words (a string literal; no allocation).
+  virtual const char* lostReason() const { return ""; }
 };
 
 int64_t monotonicNs();
