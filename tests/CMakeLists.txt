@@ -68,9 +68,10 @@ if(NOT ERIFACE_CORE_ONLY)
     ENVIRONMENT "${EGL_TEST_ENV}")
 
   # Device backends against fakes that behave like the kernel.
-  add_executable(device_tests camera/test_v4l2.cpp)
+  add_executable(device_tests camera/test_v4l2.cpp gpio/test_button.cpp)
   target_include_directories(device_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(device_tests PRIVATE eriface_camera eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
+  target_link_libraries(device_tests PRIVATE eriface_camera eriface_gpio eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
+  target_compile_definitions(device_tests PRIVATE ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   gtest_discover_tests(device_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS device)
 
   # Command line: exit codes and messages on bad input.
