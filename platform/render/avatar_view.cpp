@@ -6,26 +6,33 @@
 namespace eriface {
 
 AvatarView::AvatarView(const AvatarParams& params, int width, int height, int supersample)
-    : egl_(width, height, supersample),
+    : AvatarView(params, std::make_unique<HeadlessEgl>(width, height, supersample)) {}
+
+AvatarView::AvatarView(const AvatarParams& params, std::unique_ptr<RenderTarget> target)
+    : target_(std::move(target)),
       avatar_(buildAvatar(params)),
       deformer_(avatar_.tables, avatar_.mesh),
       renderer_(avatar_.mesh),
-      rgba_(static_cast<size_t>(width) * height * 4) {}
+      rgba_(target_->readsBack() ? static_cast<size_t>(target_->width()) * static_cast<size_t>(target_->height()) * 4 : 0) {
+  overlay_ = std::make_unique<OverlayLayer>(target_->width(), target_->height());
+}
 
 AvatarView::~AvatarView() {
   try {
-    egl_.bind();
+    target_->bind();
   } catch (const std::exception&) {
     // The context is current in another thread: its GL objects go with the context.
   }
+  overlay_.reset();
 }
 
-void AvatarView::render(const FapFrame& frame, Vec3 translation) {
+int64_t AvatarView::render(const FapFrame& frame, Vec3 translation, const uint8_t* overlay) {
   deformer_.apply(frame, avatar_.fapu);
   model_ = AvatarRenderer::headModel(avatar_, headRotation(frame, avatar_.fapu), translation);
-  egl_.bind();
-  renderer_.draw(avatar_.mesh, model_, camera, lighting, egl_.fbWidth(), egl_.fbHeight(), background);
-  egl_.readRgba(rgba_);
+  target_->bind();
+  renderer_.draw(avatar_.mesh, model_, camera, lighting, target_->fbWidth(), target_->fbHeight(), background);
+  if (overlay) overlay_->draw(overlay, target_->fbWidth(), target_->fbHeight());
+  return target_->finish(rgba_);
 }
 
 bool AvatarView::project(Vec3 p, float& px, float& py) const {

@@ -1,4 +1,5 @@
-// An avatar with its deformer and a headless GLES2 renderer: FAP frame in, RGBA image out.
+// An avatar with its deformer and a GLES2 renderer on a target: FAP frame in, a picture
+// out (read back to RGBA when headless, on the screen with KMS).
 #pragma once
 
 #include <cstdint>
@@ -9,26 +10,33 @@
 #include "face/avatar.hpp"
 #include "render/avatar_renderer.hpp"
 #include "render/egl_headless.hpp"
+#include "render/overlay_layer.hpp"
 
 namespace eriface {
 
 class AvatarView {
  public:
+  // Headless, width x height.
   AvatarView(const AvatarParams& params, int width, int height, int supersample = 2);
+  // On `target` (its context current in this thread).
+  AvatarView(const AvatarParams& params, std::unique_ptr<RenderTarget> target);
   ~AvatarView();  // makes its context current so the renderer frees its own GL objects
   AvatarView(const AvatarView&) = delete;
   AvatarView& operator=(const AvatarView&) = delete;
 
-  // Deforms the avatar by `frame`, renders and reads back into rgba() (top row first;
-  // alpha 0 where the background shows). `translation` moves the head in model units.
-  // No allocation.
-  void render(const FapFrame& frame, Vec3 translation = {});
+  // Deforms the avatar by `frame`, renders, draws `overlay` (width*height RGBA, top row
+  // first, blended by its alpha) over it if given, and finishes the frame: headless reads it
+  // back into rgba() (top row first; alpha 0 where the background shows), a screen shows it.
+  // Returns when it appeared on a screen (CLOCK_MONOTONIC ns), else 0. `translation` moves
+  // the head in model units. No allocation.
+  int64_t render(const FapFrame& frame, Vec3 translation = {}, const uint8_t* overlay = nullptr);
   // Hands the GL context over: call in the thread that used the view last, before another
   // thread renders (or destroys) it.
-  void release() { egl_.release(); }
+  void release() { target_->release(); }
   std::span<const uint8_t> rgba() const { return rgba_; }
-  int width() const { return egl_.width(); }
-  int height() const { return egl_.height(); }
+  int width() const { return target_->width(); }
+  int height() const { return target_->height(); }
+  const RenderTarget& target() const { return *target_; }
 
   // Projects a model-space point of the current (deformed, rotated) head to pixels.
   bool project(Vec3 modelPoint, float& px, float& py) const;
@@ -40,10 +48,11 @@ class AvatarView {
   Rgb background{0.16f, 0.20f, 0.26f};
 
  private:
-  HeadlessEgl egl_;
+  std::unique_ptr<RenderTarget> target_;
   Avatar avatar_;
   Deformer deformer_;
   AvatarRenderer renderer_;
+  std::unique_ptr<OverlayLayer> overlay_;
   Mat4 model_;
   std::vector<uint8_t> rgba_;
 };

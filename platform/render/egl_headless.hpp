@@ -4,35 +4,35 @@
 
 #include <cstdint>
 #include <span>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "render/render_target.hpp"
+
 namespace eriface {
 
-// EGL or GL is not available or failed; what() says what and what to check.
-class RenderError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-class HeadlessEgl {
+class HeadlessEgl final : public RenderTarget {
  public:
   // width x height output; the framebuffer is `supersample` times larger in each direction
   // and box-filtered down on read-back (GLES2 has no multisampled offscreen buffers).
   HeadlessEgl(int width, int height, int supersample = 2);
-  ~HeadlessEgl();
+  ~HeadlessEgl() override;
   HeadlessEgl(const HeadlessEgl&) = delete;
   HeadlessEgl& operator=(const HeadlessEgl&) = delete;
 
-  int width() const { return width_; }
-  int height() const { return height_; }
-  int fbWidth() const { return width_ * ss_; }
-  int fbHeight() const { return height_ * ss_; }
+  int width() const override { return width_; }
+  int height() const override { return height_; }
+  int fbWidth() const override { return width_ * ss_; }
+  int fbHeight() const override { return height_ * ss_; }
   // Binds the offscreen framebuffer and sets the viewport.
-  void bind();
-  // Un-binds the context from the calling thread, so that another thread can bind it.
-  void release();
+  void bind() override;
+  void release() override;
+  int64_t finish(std::span<uint8_t> rgba) override {
+    readRgba(rgba);
+    return 0;
+  }
+  bool readsBack() const override { return true; }
+  std::string describe() const override { return "headless"; }
   // Reads the framebuffer into `rgba` (width*height*4 bytes, top row first), downsampled.
   // Uses only buffers allocated at construction.
   void readRgba(std::span<uint8_t> rgba);

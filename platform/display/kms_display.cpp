@@ -1,0 +1,311 @@
+// DRM/KMS + GBM + EGL: the kmscube sequence (legacy mode setting), with every failure named.
+#include "display/kms_display.hpp"
+
+#include <EGL/egl.h>
+#include <EGL/eglext.h>
+#include <GLES2/gl2.h>
+#include <fcntl.h>
+#include <gbm.h>
+#include <poll.h>
+#include <unistd.h>
+#include <xf86drm.h>
+#include <xf86drmMode.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+namespace eriface {
+namespace {
+
+std::string eglErr() {
+  char b[16];
+  std::snprintf(b, sizeof b, "0x%04x", eglGetError());
+  return b;
+}
+
+std::string connectorName(const drmModeConnector* c) {
+  const char* t = drmModeGetConnectorTypeName(c->connector_type);
+  return std::string(t ? t : "Unknown") + "-" + std::to_string(c->connector_type_id);
+}
+
+std::string modeName(const drmModeModeInfo& m) {
+  return std::to_string(m.hdisplay) + "x" + std::to_string(m.vdisplay) + "@" + std::to_string(m.vrefresh);
+}
+
+bool modeMatches(const drmModeModeInfo& m, const std::string& want) {
+  int w = 0, h = 0, hz = 0;
+  const int n = std::sscanf(want.c_str(), "%dx%d@%d", &w, &h, &hz);
+  return n >= 2 && m.hdisplay == w && m.vdisplay == h && (n < 3 || static_cast<int>(m.vrefresh) == hz);
+}
+
+struct FbHolder {
+  int fd;
+  uint32_t fb;
+};
+
+void destroyFb(gbm_bo*, void* data) {
+  auto* h = static_cast<FbHolder*>(data);
+  if (h->fb) drmModeRmFB(h->fd, h->fb);
+  delete h;
+}
+
+void onFlip(int, unsigned, unsigned sec, unsigned usec, void* user) {
+  // DRM timestamps are CLOCK_MONOTONIC (DRM_CAP_TIMESTAMP_MONOTONIC, the default since 3.x).
+  *static_cast<int64_t*>(user) = static_cast<int64_t>(sec) * 1000000000 + static_cast<int64_t>(usec) * 1000;
+}
+
+std::string openHint(const std::string& dev, int e) {
+  if (e == EACCES || e == EPERM)
+    return "display: " + dev + ": permission denied (the user needs the groups video and render; the service has them)";
+  return "display: " + dev + ": " + std::strerror(e) + " (ls /dev/dri; is a KMS driver loaded: vc4 on a Raspberry Pi, " +
+         "bochs-drm or virtio-gpu in a VM?)";
+}
+
+}  // namespace
+
+KmsDisplay::KmsDisplay(const KmsOptions& o) {
+  std::string dev = o.device;
+  drmModeRes* res = nullptr;
+  if (dev.empty()) {
+    drmDevicePtr devs[16];
+    const int n = drmGetDevices2(0, devs, 16);
+    for (int i = 0; i < n && fd_ < 0; ++i) {
+      if (!(devs[i]->available_nodes & (1 << DRM_NODE_PRIMARY))) continue;
+      const int fd = ::open(devs[i]->nodes[DRM_NODE_PRIMARY], O_RDWR | O_CLOEXEC);
+      if (fd < 0) continue;
+      if ((res = drmModeGetResources(fd))) {
+        fd_ = fd;
+        dev = devs[i]->nodes[DRM_NODE_PRIMARY];
+      } else {
+        ::close(fd);
+      }
+    }
+    if (n > 0) drmFreeDevices(devs, n);
+    if (fd_ < 0)
+      throw RenderError(
+          "display: no DRM/KMS device (no /dev/dri/card* with mode setting): is a display driver loaded (vc4-kms-v3d "
+          "on a Raspberry Pi, bochs-drm or virtio-gpu in a VM) and a screen connected? Set [display] device, or use "
+          "--display headless");
+  } else {
+    fd_ = ::open(dev.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd_ < 0) throw RenderError(openHint(dev, errno));
+    res = drmModeGetResources(fd_);
+    if (!res) {
+      ::close(fd_);
+      fd_ = -1;
+      throw RenderError("display: " + dev + ": not a KMS device (drmModeGetResources failed; a render node?)");
+    }
+  }
+  std::unique_ptr<drmModeRes, void (*)(drmModeRes*)> resources(res, drmModeFreeResources);
+  auto fail = [&](const std::string& m) {
+    teardown();
+    throw RenderError("display: " + dev + ": " + m);
+  };
+  if (!drmIsMaster(fd_) && drmSetMaster(fd_) != 0)
+    fail("not DRM master: another program holds the display (a desktop, a compositor, another eriface); stop it, "
+         "or run from a text console");
+
+  // Connector.
+  drmModeConnector* conn = nullptr;
+  std::string seen;
+  for (int i = 0; i < res->count_connectors && !conn; ++i) {
+    drmModeConnector* c = drmModeGetConnector(fd_, res->connectors[i]);
+    if (!c) continue;
+    const std::string name = connectorName(c);
+    seen += (seen.empty() ? "" : ", ") + name + (c->connection == DRM_MODE_CONNECTED ? " (connected)" : " (not connected)");
+    const bool wanted = o.connector.empty() ? c->connection == DRM_MODE_CONNECTED && c->count_modes > 0 : name == o.connector;
+    if (wanted) conn = c;
+    else drmModeFreeConnector(c);
+  }
+  if (!conn)
+    fail((o.connector.empty() ? std::string("no connected screen") : "no connector " + o.connector) + " (connectors: " +
+         (seen.empty() ? "none" : seen) + "; set [display] connector)");
+  std::unique_ptr<drmModeConnector, void (*)(drmModeConnector*)> connector(conn, drmModeFreeConnector);
+  if (conn->connection != DRM_MODE_CONNECTED || conn->count_modes == 0)
+    fail("connector " + connectorName(conn) + " has no screen connected");
+  connectorId_ = conn->connector_id;
+
+  // Mode.
+  const drmModeModeInfo* mode = nullptr;
+  std::string modes;
+  for (int i = 0; i < conn->count_modes; ++i) {
+    const drmModeModeInfo& m = conn->modes[i];
+    if (i < 12) modes += (modes.empty() ? "" : ", ") + modeName(m);
+    if (!o.mode.empty()) {
+      if (!mode && modeMatches(m, o.mode)) mode = &m;
+    } else if (m.type & DRM_MODE_TYPE_PREFERRED) {
+      mode = &m;
+      break;
+    } else if (!mode || m.hdisplay * m.vdisplay > mode->hdisplay * mode->vdisplay) {
+      mode = &m;
+    }
+  }
+  if (!mode) fail("connector " + connectorName(conn) + " has no mode " + o.mode + " (it has " + modes + ")");
+  mode_ = new drmModeModeInfo(*mode);
+  w_ = mode->hdisplay;
+  h_ = mode->vdisplay;
+
+  // CRTC: the encoder's, else the first one an encoder of this connector can drive.
+  if (conn->encoder_id)
+    if (drmModeEncoder* enc = drmModeGetEncoder(fd_, conn->encoder_id)) {
+      crtcId_ = enc->crtc_id;
+      drmModeFreeEncoder(enc);
+    }
+  for (int e = 0; e < conn->count_encoders && !crtcId_; ++e) {
+    drmModeEncoder* enc = drmModeGetEncoder(fd_, conn->encoders[e]);
+    if (!enc) continue;
+    for (int c = 0; c < res->count_crtcs; ++c)
+      if (enc->possible_crtcs & (1u << c)) {
+        crtcId_ = res->crtcs[c];
+        break;
+      }
+    drmModeFreeEncoder(enc);
+  }
+  if (!crtcId_) fail("no CRTC can drive connector " + connectorName(conn));
+  savedCrtc_ = drmModeGetCrtc(fd_, crtcId_);
+
+  // GBM surface and EGL on it.
+  gbm_ = gbm_create_device(fd_);
+  if (!gbm_) fail("gbm_create_device failed (Mesa's libgbm1 and a DRI driver are needed)");
+  surface_ = gbm_surface_create(static_cast<gbm_device*>(gbm_), static_cast<uint32_t>(w_), static_cast<uint32_t>(h_),
+                                GBM_FORMAT_XRGB8888, GBM_BO_USE_SCANOUT | GBM_BO_USE_RENDERING);
+  if (!surface_) fail("gbm_surface_create " + std::to_string(w_) + "x" + std::to_string(h_) + " XRGB8888 failed");
+  auto getPlatformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  EGLDisplay dpy = getPlatformDisplay ? getPlatformDisplay(EGL_PLATFORM_GBM_KHR, gbm_, nullptr) : EGL_NO_DISPLAY;
+  if (dpy == EGL_NO_DISPLAY) fail("EGL has no GBM platform (EGL_KHR_platform_gbm; install libegl-mesa0)");
+  if (!eglInitialize(dpy, nullptr, nullptr)) fail("eglInitialize on GBM failed (" + eglErr() + ")");
+  display_ = dpy;
+  eglBindAPI(EGL_OPENGL_ES_API);
+  const EGLint want[] = {EGL_SURFACE_TYPE, EGL_WINDOW_BIT, EGL_RED_SIZE, 8, EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8,
+                         EGL_DEPTH_SIZE, 16, EGL_RENDERABLE_TYPE, EGL_OPENGL_ES2_BIT, EGL_NONE};
+  EGLint count = 0;
+  eglChooseConfig(dpy, want, nullptr, 0, &count);
+  std::vector<EGLConfig> cfgs(static_cast<size_t>(count > 0 ? count : 1));
+  eglChooseConfig(dpy, want, cfgs.data(), count, &count);
+  EGLConfig cfg = nullptr;
+  for (EGLint i = 0; i < count && !cfg; ++i) {  // the config whose visual is the GBM format
+    EGLint id = 0;
+    if (eglGetConfigAttrib(dpy, cfgs[static_cast<size_t>(i)], EGL_NATIVE_VISUAL_ID, &id) && id == GBM_FORMAT_XRGB8888)
+      cfg = cfgs[static_cast<size_t>(i)];
+  }
+  if (!cfg) fail("no EGL config matches the GBM format XRGB8888");
+  const EGLint ctxAttr[] = {EGL_CONTEXT_CLIENT_VERSION, 2, EGL_NONE};
+  context_ = eglCreateContext(dpy, cfg, EGL_NO_CONTEXT, ctxAttr);
+  if (context_ == EGL_NO_CONTEXT) fail("cannot create a GLES2 context (" + eglErr() + ")");
+  eglSurface_ = eglCreateWindowSurface(dpy, cfg, reinterpret_cast<EGLNativeWindowType>(surface_), nullptr);
+  if (eglSurface_ == EGL_NO_SURFACE) fail("cannot create the EGL window surface (" + eglErr() + ")");
+  if (!eglMakeCurrent(dpy, eglSurface_, eglSurface_, context_)) fail("eglMakeCurrent failed (" + eglErr() + ")");
+
+  // A first frame, and the mode set with it: a failure here is a start-up error.
+  glClearColor(0, 0, 0, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  eglSwapBuffers(dpy, eglSurface_);
+  auto* bo = gbm_surface_lock_front_buffer(static_cast<gbm_surface*>(surface_));
+  const uint32_t fb = bo ? framebufferFor(bo) : 0;
+  if (!fb) fail("cannot make a DRM framebuffer for the first frame");
+  if (drmModeSetCrtc(fd_, crtcId_, fb, 0, 0, &connectorId_, 1, static_cast<drmModeModeInfo*>(mode_)) != 0)
+    fail(std::string("drmModeSetCrtc: ") + std::strerror(errno) +
+         (errno == EACCES || errno == EPERM ? " (not DRM master: another program holds the display)" : ""));
+  prevBo_ = bo;
+  describe_ = "kms:" + dev + " " + connectorName(conn) + " " + modeName(*mode);
+}
+
+KmsDisplay::~KmsDisplay() { teardown(); }
+
+void KmsDisplay::teardown() {
+  if (fd_ >= 0 && flipPending_) {  // let a flip in flight land before its buffer goes
+    pollfd p{fd_, POLLIN, 0};
+    drmEventContext ev{};
+    ev.version = 2;
+    ev.page_flip_handler = onFlip;
+    if (::poll(&p, 1, 100) == 1) drmHandleEvent(fd_, &ev);
+  }
+  if (savedCrtc_) {
+    auto* c = static_cast<drmModeCrtc*>(savedCrtc_);
+    if (c->buffer_id) drmModeSetCrtc(fd_, c->crtc_id, c->buffer_id, c->x, c->y, &connectorId_, 1, &c->mode);
+    drmModeFreeCrtc(c);
+    savedCrtc_ = nullptr;
+  }
+  if (display_) {
+    eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    if (eglSurface_) eglDestroySurface(display_, eglSurface_);
+    if (context_) eglDestroyContext(display_, context_);
+    eglTerminate(display_);
+    display_ = nullptr;
+  }
+  if (prevBo_ && surface_) gbm_surface_release_buffer(static_cast<gbm_surface*>(surface_), static_cast<gbm_bo*>(prevBo_));
+  prevBo_ = nullptr;
+  if (surface_) gbm_surface_destroy(static_cast<gbm_surface*>(surface_));
+  surface_ = nullptr;
+  if (gbm_) gbm_device_destroy(static_cast<gbm_device*>(gbm_));
+  gbm_ = nullptr;
+  delete static_cast<drmModeModeInfo*>(mode_);
+  mode_ = nullptr;
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+}
+
+void KmsDisplay::bind() {
+  if (eglGetCurrentContext() != context_ && !eglMakeCurrent(display_, eglSurface_, eglSurface_, context_))
+    throw RenderError("display: cannot make the KMS context current in this thread (" + eglErr() + ")");
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glViewport(0, 0, w_, h_);
+}
+
+void KmsDisplay::release() {
+  if (eglGetCurrentContext() == context_) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+}
+
+uint32_t KmsDisplay::framebufferFor(void* p) {
+  // The DRM framebuffer is made once per GBM buffer and kept on it (GBM recycles buffers).
+  auto* bo = static_cast<gbm_bo*>(p);
+  if (auto* h = static_cast<FbHolder*>(gbm_bo_get_user_data(bo))) return h->fb;
+  uint32_t fb = 0;
+  const uint32_t handles[4] = {gbm_bo_get_handle(bo).u32}, strides[4] = {gbm_bo_get_stride(bo)}, offsets[4] = {0};
+  if (drmModeAddFB2(fd_, gbm_bo_get_width(bo), gbm_bo_get_height(bo), gbm_bo_get_format(bo), handles, strides, offsets, &fb,
+                    0) != 0 &&
+      drmModeAddFB(fd_, gbm_bo_get_width(bo), gbm_bo_get_height(bo), 24, 32, gbm_bo_get_stride(bo), handles[0], &fb) != 0)
+    return 0;
+  gbm_bo_set_user_data(bo, new FbHolder{fd_, fb}, destroyFb);  // once per buffer, at the first frames
+  return fb;
+}
+
+int64_t KmsDisplay::flipAndWait(uint32_t fb) {
+  if (drmModePageFlip(fd_, crtcId_, fb, DRM_MODE_PAGE_FLIP_EVENT, &flipNs_) != 0)
+    throw RenderError(std::string("display: page flip failed: ") + std::strerror(errno));
+  flipPending_ = true;
+  drmEventContext ev{};
+  ev.version = 2;
+  ev.page_flip_handler = onFlip;
+  while (flipPending_) {
+    pollfd p{fd_, POLLIN, 0};
+    const int r = ::poll(&p, 1, 1000);
+    if (r < 0 && errno == EINTR) continue;  // a signal is not a failed flip
+    if (r <= 0) throw RenderError("display: no page-flip event within 1 s (the display stopped?)");
+    const int64_t before = flipNs_;
+    flipNs_ = 0;
+    drmHandleEvent(fd_, &ev);
+    if (flipNs_ != 0) flipPending_ = false;
+    else flipNs_ = before;
+  }
+  return flipNs_;
+}
+
+int64_t KmsDisplay::finish(std::span<uint8_t>) {
+  auto* surface = static_cast<gbm_surface*>(surface_);
+  if (!eglSwapBuffers(display_, eglSurface_)) throw RenderError("display: eglSwapBuffers failed (" + eglErr() + ")");
+  gbm_bo* bo = gbm_surface_lock_front_buffer(surface);
+  if (!bo) throw RenderError("display: no front buffer after the swap");
+  const uint32_t fb = framebufferFor(bo);
+  if (!fb) throw RenderError(std::string("display: drmModeAddFB failed: ") + std::strerror(errno));
+  const int64_t t = flipAndWait(fb);
+  if (prevBo_) gbm_surface_release_buffer(surface, static_cast<gbm_bo*>(prevBo_));
+  prevBo_ = bo;
+  ++flips_;
+  return t;
+}
+
+}  // namespace eriface

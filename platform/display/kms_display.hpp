@@ -1,0 +1,62 @@
+// The kiosk's screen: DRM/KMS + GBM + EGL (legacy mode setting with page flips), as a
+// RenderTarget. Device, connector and mode come from the config or are chosen as a kiosk
+// wants them (first card with KMS resources, first connected connector, preferred mode).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "render/render_target.hpp"
+
+namespace eriface {
+
+struct KmsOptions {
+  std::string device;     // /dev/dri/cardN; empty: the first primary node with KMS resources
+  std::string connector;  // e.g. HDMI-A-1, Virtual-1; empty: the first connected one
+  std::string mode;       // WxH or WxH@Hz; empty: the preferred mode, else the largest
+};
+
+class KmsDisplay final : public RenderTarget {
+ public:
+  // Opens the device, becomes DRM master, sets the mode and shows a first (cleared) frame.
+  // Throws RenderError naming the device and what to check. The context is left current.
+  explicit KmsDisplay(const KmsOptions& o);
+  ~KmsDisplay() override;  // restores the CRTC as it was
+  KmsDisplay(const KmsDisplay&) = delete;
+  KmsDisplay& operator=(const KmsDisplay&) = delete;
+
+  int width() const override { return w_; }
+  int height() const override { return h_; }
+  int fbWidth() const override { return w_; }
+  int fbHeight() const override { return h_; }
+  void bind() override;
+  void release() override;
+  // eglSwapBuffers, page flip, wait for its event; returns the flip's timestamp.
+  int64_t finish(std::span<uint8_t> rgba) override;
+  bool readsBack() const override { return false; }
+  std::string describe() const override { return describe_; }
+  uint64_t flips() const { return flips_; }
+
+ private:
+  void teardown();  // undoes what the constructor did, in reverse; safe to call twice
+  uint32_t framebufferFor(void* bo);
+  int64_t flipAndWait(uint32_t fb);
+
+  int fd_ = -1;
+  int w_ = 0, h_ = 0;
+  uint32_t connectorId_ = 0, crtcId_ = 0;
+  void* mode_ = nullptr;       // drmModeModeInfo (heap, kept for SetCrtc)
+  void* savedCrtc_ = nullptr;  // drmModeCrtc* to restore
+  void* gbm_ = nullptr;        // gbm_device*
+  void* surface_ = nullptr;    // gbm_surface*
+  void* prevBo_ = nullptr;     // the buffer on screen
+  void* display_ = nullptr;    // EGLDisplay
+  void* context_ = nullptr;
+  void* eglSurface_ = nullptr;
+  bool flipPending_ = false;
+  int64_t flipNs_ = 0;
+  uint64_t flips_ = 0;
+  std::string describe_;
+};
+
+}  // namespace eriface
