@@ -32,8 +32,10 @@ endif()
 
 if(NOT ERIFACE_CORE_ONLY)
   add_executable(render_tests render/test_golden.cpp)
-  target_link_libraries(render_tests PRIVATE eriface_render eriface_test_support PkgConfig::OPENCV Threads::Threads GTest::gtest_main)
-  target_compile_definitions(render_tests PRIVATE ERIFACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
+  target_link_libraries(render_tests PRIVATE eriface_render eriface_test_support PkgConfig::OPENCV nlohmann_json::nlohmann_json
+    Threads::Threads GTest::gtest_main)
+  target_compile_definitions(render_tests PRIVATE ERIFACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+    ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
   gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS render ENVIRONMENT "${EGL_TEST_ENV}")
 
   add_executable(synth_tests synth/test_synth.cpp)

@@ -6,13 +6,18 @@
 #include <thread>
 
 #include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "alloc_counter.hpp"
 #include "fap/expressions.hpp"
+#include "eri/eri.hpp"
+#include "eri/model.hpp"
 #include "render/avatar_view.hpp"
+#include "render/debug_overlay.hpp"
 
 using namespace eriface;
 
@@ -164,4 +169,146 @@ TEST(Golden, ARendererOutlivesAnotherAndHandsItsContextToAnotherThread) {
   cv::Mat after(120, 160, CV_8UC4, fromThread.data());
   EXPECT_EQ(cv::norm(before, after, cv::NORM_INF), 0.0);
   EXPECT_GT(cv::mean(after)[0], 20.0);
+}
+
+// ---- the installer's debug overlay -----------------------------------------------------
+
+namespace {
+
+struct OverlayScene {
+  EriModel model = readModelFile(ERIFACE_DEFAULT_MODEL);
+  cv::Mat camera;
+  Box box;
+  EyePair eyes;
+  std::vector<int16_t> eri;
+  FapFrame faps;
+  std::vector<int> list;
+};
+
+// A synthetic person (tests/data/overlay: `eriface synth --seed 5`, a neutral frame and one
+// of disgust) through the real canonical warp, ERI and engine.
+OverlayScene& overlayScene() {
+  static OverlayScene s = [] {
+    OverlayScene o;
+    const std::string dir = std::string(ERIFACE_TEST_DATA) + "/overlay/";
+    std::ifstream in(dir + "meta.json");
+    const nlohmann::json meta = nlohmann::json::parse(in);
+    auto eyesOf = [](const nlohmann::json& f) {
+      return EyePair{f["eye_left"][0], f["eye_left"][1], f["eye_right"][0], f["eye_right"][1]};
+    };
+    const CanonicalGeometry& g = o.model.geometry;
+    const cv::Mat neutral = cv::imread(dir + "neutral.png", cv::IMREAD_GRAYSCALE);
+    o.camera = cv::imread(dir + "expression.png", cv::IMREAD_GRAYSCALE);
+    std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
+    NeutralAccumulator acc(g);
+    const EyePair ne = eyesOf(meta["frames"]["neutral"]);
+    warpToCanonical({neutral.data, neutral.cols, neutral.rows, neutral.cols}, similarityFor(g, ne), g, canon);
+    for (int i = 0; i < 4; ++i) acc.add(canon);
+    const NeutralRecord rec = acc.finish(4, o.model.mask);
+    const nlohmann::json& ex = meta["frames"]["expression"];
+    o.eyes = eyesOf(ex);
+    o.box = {static_cast<int>(ex["face_box"][0]), static_cast<int>(ex["face_box"][1]), static_cast<int>(ex["face_box"][2]),
+             static_cast<int>(ex["face_box"][3])};
+    warpToCanonical({o.camera.data, o.camera.cols, o.camera.rows, o.camera.cols}, similarityFor(g, o.eyes), g, canon);
+    std::vector<uint16_t> smooth(canon.size());
+    o.eri.resize(o.model.mask.size());
+    computeEri(canon, rec, o.model.mask, smooth, o.eri);
+    EriEngine engine(o.model);
+    o.list = o.model.faps();
+    std::vector<float> est(o.list.size());
+    engine.estimate(o.eri, est);
+    for (size_t k = 0; k < o.list.size(); ++k) o.faps.set(o.list[k], std::round(est[k]));
+    return o;
+  }();
+  return s;
+}
+
+OverlayFrame overlayFrame(const OverlayScene& s) {
+  OverlayFrame f;
+  f.camera = s.camera.data;
+  f.cameraW = s.camera.cols;
+  f.cameraH = s.camera.rows;
+  f.face = true;
+  f.box = s.box;
+  f.eyes = s.eyes;
+  f.eri = s.eri.data();
+  f.faps = &s.faps;
+  f.fapList = s.list;
+  f.estimated = true;
+  f.fps = 24.0;
+  f.latencyP50Ms = 25;
+  f.latencyP99Ms = 36;
+  f.faceState = "tracking";
+  f.calibration = "calibrated";
+  return f;
+}
+
+AvatarView& bigView() {
+  static AvatarView v(AvatarParams{}, 640, 480, 2);
+  return v;
+}
+
+cv::Mat toBgr(const uint8_t* rgba, int w, int h) {
+  cv::Mat bgr;
+  cv::cvtColor(cv::Mat(h, w, CV_8UC4, const_cast<uint8_t*>(rgba)), bgr, cv::COLOR_RGBA2BGR);
+  return bgr;
+}
+
+}  // namespace
+
+TEST(Overlay, GoldenOverTheAvatar) {
+  OverlayScene& s = overlayScene();
+  DebugOverlay overlay(640, 480, s.model.geometry, s.model.mask);
+  overlay.paint(overlayFrame(s));
+  bigView().render(s.faps, {}, overlay.rgba());
+  compareGolden("overlay", toBgr(bigView().rgba().data(), 640, 480));
+}
+
+TEST(Overlay, ShowsWhatItIsGiven) {
+  OverlayScene& s = overlayScene();
+  DebugOverlay overlay(640, 480, s.model.geometry, s.model.mask);
+  OverlayFrame f = overlayFrame(s);
+  overlay.paint(f);
+  const cv::Mat layer(480, 640, CV_8UC4, const_cast<uint8_t*>(overlay.rgba()));
+  // The camera picture at the top left, scaled by 1 (320 x 240 into half of 640 x 480).
+  EXPECT_EQ(layer.at<cv::Vec4b>(100, 30)[0], s.camera.at<uint8_t>(100 - 6, 30 - 6));
+  // The face box's top edge in green.
+  const cv::Vec4b edge = layer.at<cv::Vec4b>(6 + s.box.y, 6 + s.box.x + s.box.width / 2);
+  EXPECT_GT(edge[1], 200);
+  EXPECT_LT(edge[0], 100);
+  // An eye centre in red.
+  const cv::Vec4b eye = layer.at<cv::Vec4b>(6 + static_cast<int>(std::lround(s.eyes.leftY)), 6 + static_cast<int>(std::lround(s.eyes.leftX)));
+  EXPECT_GT(eye[0], 200);
+  EXPECT_LT(eye[1], 100);
+  // Transparent where nothing is drawn (between the panels).
+  EXPECT_EQ(layer.at<cv::Vec4b>(440, 330)[3], 0);
+  // No camera: a red band, and no face box.
+  f.cameraLost = true;
+  overlay.paint(f);
+  const cv::Vec4b band = layer.at<cv::Vec4b>(6 + 120 - 8, 20);
+  EXPECT_GT(band[0], 100);
+  EXPECT_EQ(band[1], 0);
+  const cv::Vec4b noBox = layer.at<cv::Vec4b>(6 + s.box.y, 6 + s.box.x + s.box.width / 2);
+  EXPECT_LT(noBox[1] - noBox[0], 30) << "no face box while the camera is lost";
+}
+
+TEST(Overlay, PaintingAndDrawingAllocateNothing) {
+  OverlayScene& s = overlayScene();
+  DebugOverlay overlay(640, 480, s.model.geometry, s.model.mask);
+  const OverlayFrame f = overlayFrame(s);
+  // Warm-up: llvmpipe compiles a shader variant for each new combination of GL state.
+  for (int i = 0; i < 3; ++i) {
+    overlay.paint(f);
+    bigView().render(s.faps, {}, overlay.rgba());
+    bigView().render(s.faps, {}, nullptr);
+  }
+  test::AllocationScope scope;
+  for (int i = 0; i < 3; ++i) overlay.paint(f);
+  EXPECT_EQ(scope.count(), 0u) << "painting";
+  test::AllocationScope drawing;
+  for (int i = 0; i < 3; ++i) bigView().render(s.faps, {}, overlay.rgba());
+  EXPECT_EQ(drawing.count(), 0u) << "drawing the avatar and the layer";
+  test::AllocationScope plain;
+  for (int i = 0; i < 3; ++i) bigView().render(s.faps, {}, nullptr);
+  EXPECT_EQ(plain.count(), 0u) << "drawing the avatar alone";
 }
