@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "camera/libcamera_source.hpp"
 #include "camera/pixel_convert.hpp"
 #include "camera/v4l2_source.hpp"
 #include "alloc_counter.hpp"
@@ -269,6 +270,23 @@ TEST(V4l2, SilentCameraIsLostAndComesBack) {
   EXPECT_EQ(cam.counters().losses.load(), 1u);
   EXPECT_EQ(cam.counters().reopens.load(), 1u);
   EXPECT_EQ(frames, 39);
+}
+
+}  // namespace
+}  // namespace eriface
+
+namespace eriface {
+namespace {
+
+// This machine has no camera libcamera can drive: the error says so and what to try.
+TEST(Libcamera, NoCameraIsAClearError) {
+  try {
+    auto s = openLibcameraSource(LibcameraOptions{});
+    GTEST_SKIP() << "a camera is present: " << s->describe();
+  } catch (const SourceError& e) {
+    EXPECT_NE(std::string(e.what()).find("libcamera: no camera found"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("v4l2:/dev/video0"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
