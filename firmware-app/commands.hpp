@@ -27,6 +27,7 @@ struct RunOptions {
   std::string config;
   std::string source;
   std::string display;
+  bool overlay = false;
   std::string record;
   std::string fapOut;
   std::string statsJson;

@@ -12,12 +12,24 @@ struct Config {
   // [source]
   std::string source = "synth:seed=1";
   bool freeRun = false;
+  int captureWidth = 320, captureHeight = 240;  // cameras: wanted size (the nearest is taken)
+  double captureFps = 24;
   // [display]
   std::string display = "headless";
-  int width = 640, height = 480;
+  int width = 640, height = 480;  // headless; KMS uses the screen's mode
+  std::string kmsDevice, kmsConnector, kmsMode;
+  bool overlay = false;  // start with the debug overlay on (the long press toggles it)
   // The on-screen avatar's head grid: coarser than the synthetic camera's 150 x 180, which
   // looks the same at kiosk resolution and renders ~40 % faster on software GL.
   int headRows = 100, headCols = 120;
+  // [gpio] the calibration button
+  bool gpioEnabled = false;
+  std::string gpioChip = "gpiochip0";
+  int gpioLine = 17;
+  bool gpioActiveLow = true;
+  std::string gpioBias = "pull-up";
+  double longPress = 2.0;  // seconds: toggles the debug overlay
+  int debounceMs = 20;
   // [model]
   std::string model;  // empty: defaultModelPath()
   // [calibration]

@@ -33,8 +33,9 @@ int main(int argc, char** argv) {
   RunOptions rn;
   auto* run = app.add_subcommand("run", "Run the pipeline: camera -> face -> FAPs -> avatar -> display");
   run->add_option("--config", rn.config, "TOML config (default /etc/eriface/eriface.toml when it exists)");
-  run->add_option("--source", rn.source, "file:PATH or synth:seed=N (default synth:seed=1)");
-  run->add_option("--display", rn.display, "headless or none (default headless)");
+  run->add_option("--source", rn.source, "v4l2:/dev/videoN, libcamera[:ID], file:PATH or synth:seed=N (default synth:seed=1)");
+  run->add_option("--display", rn.display, "kms[:/dev/dri/cardN], headless or none (default headless)");
+  run->add_flag("--overlay", rn.overlay, "start with the debug overlay on (camera, face box, ERI, FAP bars)");
   run->add_option("--record", rn.record, "record the avatar to this .avi");
   run->add_option("--fap-out", rn.fapOut, "write the FAPs driving the avatar to this .fap");
   run->add_option("--stats-json", rn.statsJson, "write statistics to this JSON file at exit");

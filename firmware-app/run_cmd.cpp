@@ -29,6 +29,11 @@
 #include <thread>
 
 #include "accuracy.hpp"
+#include "camera/libcamera_source.hpp"
+#include "camera/v4l2_source.hpp"
+#include "display/kms_display.hpp"
+#include "gpio/gpio_button.hpp"
+#include "render/debug_overlay.hpp"
 #include "alloc_count.hpp"
 #include "calibration_store.hpp"
 #include "cli_error.hpp"
@@ -63,6 +68,18 @@ struct FapMessage {
   bool estimated = false;  // the FAPs are this frame's estimate (else idle or held)
   CalibrationState calibration = CalibrationState::Uncalibrated;
   CalibrationReject reject = CalibrationReject::None;
+  // For the debug overlay (filled only while it is on; the buffers are sized at start-up).
+  bool overlay = false, faceFound = false, hasEri = false;
+  Box box;
+  EyePair eyes;
+  std::vector<uint8_t> camera;
+  std::vector<int16_t> eri;
+};
+
+// Thrown when devices the config asks for are missing: one line per device.
+class DeviceError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
 };
 
 struct Stats {
@@ -123,24 +140,78 @@ int runRun(const RunOptions& opt) {
   if (!opt.stateDir.empty()) cfg.stateDir = opt.stateDir;
   if (opt.calibrateFromStart) cfg.calibrateFromStart = true;
   if (opt.freeRun) cfg.freeRun = true;
-  if (cfg.display == "kms" || cfg.display.rfind("kms:", 0) == 0)
-    throw UsageError("--display " + cfg.display + ": the KMS display is not built yet (headless or none)");
-  if (cfg.display != "headless" && cfg.display != "none")
-    throw UsageError("--display " + cfg.display + ": expected headless or none");
-  if (!opt.record.empty() && cfg.display == "none")
-    throw UsageError("--record needs --display headless (nothing is rendered with --display none)");
+  if (opt.overlay) cfg.overlay = true;
+  const bool isKms = cfg.display == "kms" || cfg.display.rfind("kms:", 0) == 0;
+  if (cfg.display.rfind("kms:", 0) == 0) cfg.kmsDevice = cfg.display.substr(4);
+  if (!isKms && cfg.display != "headless" && cfg.display != "none")
+    throw UsageError("--display " + cfg.display + ": expected kms, kms:/dev/dri/cardN, headless or none");
+  if (!opt.record.empty() && cfg.display != "headless")
+    throw UsageError("--record needs --display headless (the screen's picture is not read back)");
   const bool isSynth = cfg.source == "synth" || cfg.source.rfind("synth:", 0) == 0;
   const bool isFile = cfg.source.rfind("file:", 0) == 0;
-  if (!isSynth && !isFile) {
-    if (cfg.source.rfind("v4l2:", 0) == 0 || cfg.source.rfind("libcamera:", 0) == 0)
-      throw UsageError("--source " + cfg.source + ": camera backends are not built yet (file:PATH or synth:seed=N)");
-    throw UsageError("--source " + cfg.source + ": expected file:PATH or synth:seed=N");
-  }
+  const bool isV4l2 = cfg.source.rfind("v4l2:", 0) == 0;
+  const bool isLibcamera = cfg.source == "libcamera" || cfg.source.rfind("libcamera:", 0) == 0;
+  if (!isSynth && !isFile && !isV4l2 && !isLibcamera)
+    throw UsageError("--source " + cfg.source + ": expected v4l2:/dev/videoN, libcamera[:ID], file:PATH or synth:seed=N");
+  if (isV4l2 && cfg.source.size() == 5) throw UsageError("--source v4l2: needs the device, e.g. v4l2:/dev/video0");
   Service service;
 
   // ---- start-up: everything allocated here ------------------------------------------
   std::unique_ptr<FrameSource> source;
   SynthSource* synth = nullptr;
+  // The devices the config asks for: each missing one is named, all of them at once.
+  std::vector<std::string> missing;
+  if (isV4l2) {
+    V4l2Options vo;
+    vo.device = cfg.source.substr(5);
+    vo.width = cfg.captureWidth;
+    vo.height = cfg.captureHeight;
+    vo.fps = cfg.captureFps;
+    try {
+      source = std::make_unique<V4l2Source>(vo);
+    } catch (const SourceError& e) {
+      missing.push_back(std::string("camera: ") + e.what());
+    }
+  } else if (isLibcamera) {
+    LibcameraOptions lo;
+    if (cfg.source.size() > 10) lo.id = cfg.source.substr(10);
+    lo.width = cfg.captureWidth;
+    lo.height = cfg.captureHeight;
+    lo.fps = cfg.captureFps;
+    try {
+      source = openLibcameraSource(lo);
+    } catch (const SourceError& e) {
+      missing.push_back(std::string("camera: ") + e.what());
+    }
+  }
+  std::unique_ptr<KmsDisplay> screen;
+  if (isKms) {
+    try {
+      screen = std::make_unique<KmsDisplay>(KmsOptions{cfg.kmsDevice, cfg.kmsConnector, cfg.kmsMode});
+    } catch (const RenderError& e) {
+      missing.push_back(e.what());
+    }
+  }
+  std::unique_ptr<GpioButton> button;
+  if (cfg.gpioEnabled) {
+    GpioOptions go;
+    go.chip = cfg.gpioChip;
+    go.line = cfg.gpioLine;
+    go.activeLow = cfg.gpioActiveLow;
+    go.bias = cfg.gpioBias;
+    go.debounce.settleNs = static_cast<int64_t>(cfg.debounceMs) * 1000000;
+    go.debounce.longPressNs = static_cast<int64_t>(cfg.longPress * 1e9);
+    try {
+      button = std::make_unique<GpioButton>(go);
+    } catch (const GpioError& e) {
+      missing.push_back(e.what());
+    }
+  }
+  if (!missing.empty()) {
+    std::string all;
+    for (const std::string& m : missing) all += (all.empty() ? "" : "\neriface: ") + m;  // main prints it
+    throw DeviceError(all);
+  }
   if (isFile) {
     SourceOptions so;
     so.freeRun = cfg.freeRun;
@@ -190,20 +261,29 @@ int runRun(const RunOptions& opt) {
     }
   }
   std::unique_ptr<AvatarView> avatar;
-  if (cfg.display == "headless") {
+  if (cfg.display != "none") {
     AvatarParams look;
     look.headRows = cfg.headRows;
     look.headCols = cfg.headCols;
-    avatar = std::make_unique<AvatarView>(look, cfg.width, cfg.height, 2);
+    if (screen) {
+      screen->bind();
+      avatar = std::make_unique<AvatarView>(look, std::move(screen));
+    } else {
+      avatar = std::make_unique<AvatarView>(look, cfg.width, cfg.height, 2);
+    }
     avatar->release();  // the render thread binds it
   }
+  const int screenW = avatar ? avatar->width() : cfg.width, screenH = avatar ? avatar->height() : cfg.height;
+  // The layer over the avatar: the visitor's prompt, or the debug overlay.
+  DebugOverlay layer(screenW, screenH, g, model.mask);
+  std::atomic<bool> overlayOn{cfg.overlay};
   cv::VideoWriter writer;
   cv::Mat recordBgr;
   if (!opt.record.empty()) {
     ensureParent(opt.record);
-    writer.open(opt.record, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), source->fps(), cv::Size(cfg.width, cfg.height));
+    writer.open(opt.record, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), source->fps(), cv::Size(screenW, screenH));
     if (!writer.isOpened()) throw std::runtime_error(opt.record + ": cannot open for writing an MJPG video");
-    recordBgr.create(cfg.height, cfg.width, CV_8UC3);
+    recordBgr.create(screenH, screenW, CV_8UC3);
   }
   const int maxFrames = opt.frames;
   FapSequence fapOut;
@@ -218,6 +298,10 @@ int runRun(const RunOptions& opt) {
     f.pixels.assign(static_cast<size_t>(source->width()) * static_cast<size_t>(source->height()), 0);
   });
   Mailbox<FapMessage> fapBox;
+  fapBox.forEachSlot([&](FapMessage& m) {
+    m.camera.assign(static_cast<size_t>(source->width()) * static_cast<size_t>(source->height()), 0);
+    m.eri.assign(model.mask.size(), 0);
+  });
   SpscQueue<Command, 16> commands;
   Stats st;
   std::atomic<bool> stop{false}, captureDone{false};
@@ -225,6 +309,9 @@ int runRun(const RunOptions& opt) {
   std::atomic<bool> calibrationReady{false};           // vision -> supervisor: persist record()
   std::atomic<int> calibState{static_cast<int>(calibrator.state())};
   std::atomic<int> faceState{0};
+  std::atomic<bool> cameraLost{false};      // capture -> render, supervisor: the "no camera" state
+  std::atomic<uint64_t> captureAttempts{0};  // capture is alive (reads returned, frames or not)
+  std::atomic<uint64_t> cameraLosses{0}, cameraReturns{0};
   // Allocations of the frame threads (capture, vision, render) after warm-up: each thread
   // notes its own count when warm-up ends and adds what it allocated since at exit.
   std::atomic<bool> warm{false};
@@ -267,7 +354,20 @@ int runRun(const RunOptions& opt) {
         service.log(3, std::string("camera: ") + e.what());
         break;
       }
+      captureAttempts.fetch_add(1, std::memory_order_relaxed);
+      if (r == ReadStatus::Lost) {
+        // The source reconnects by itself (with back-off); meanwhile the screen says so.
+        if (!cameraLost.exchange(true, std::memory_order_acq_rel)) {
+          cameraLosses.fetch_add(1, std::memory_order_relaxed);
+          service.log(3, std::string("camera lost: ") + source->lostReason() + "; reconnecting");
+        }
+        continue;
+      }
       if (r != ReadStatus::Frame) break;
+      if (cameraLost.exchange(false, std::memory_order_acq_rel)) {
+        cameraReturns.fetch_add(1, std::memory_order_relaxed);
+        service.log(5, "camera back: " + source->describe());
+      }
       if (frameBox.publish()) st.captureDrops.add();
       st.captured.add();
       ++n;
@@ -347,12 +447,24 @@ int runRun(const RunOptions& opt) {
       m.calibration = calibrator.state();
       m.reject = calibrator.lastReject();
       m.estimated = false;
+      m.overlay = overlayOn.load(std::memory_order_relaxed);
+      m.faceFound = a.ok;
+      m.hasEri = false;
+      if (m.overlay) {
+        std::copy(f.pixels.begin(), f.pixels.end(), m.camera.begin());
+        m.box = face.box;
+        m.eyes = a.eyes;
+      }
       const double dt = lastNs ? static_cast<double>(f.captureNs - lastNs) * 1e-9 : dt0;
       lastNs = f.captureNs;
       const bool calibrated = calibrator.state() == CalibrationState::Calibrated && aligner.hasReference();
       if (calibrated && a.ok) {
         computeEri(canon, calibrator.record(), model.mask, smooth, eri);
         engine.estimate(eri, est);
+        if (m.overlay) {
+          std::copy(eri.begin(), eri.end(), m.eri.begin());
+          m.hasEri = true;
+        }
         held = FapFrame{};
         for (size_t k = 0; k < faps.size(); ++k) held.set(faps[k], std::round(filters[k].filter(est[k], static_cast<float>(dt))));
         held.set(50, std::round(-a.roll * 1e5f));  // FAP 50 counter-clockwise positive; image y is down
@@ -384,62 +496,102 @@ int runRun(const RunOptions& opt) {
   std::thread render([&] {
    try {
     auto watch = allocationWatch();
-    // The visitor's prompt, drawn under the avatar: redrawn only when it changes (a state
-    // change, not a frame), blended into each recorded frame.
-    cv::Mat caption(48, cfg.width, CV_8UC3, cv::Scalar(0, 0, 0));
+    // The layer over the avatar: the visitor's prompt (repainted only when it changes: a
+    // state change, not a frame) or, while it is on, the debug overlay (every frame).
+    enum Caption { kNone, kPress, kKeepStill, kCalibrated, kNoCamera, kRejected };
     int captionId = -1;
+    bool layerIsOverlay = false;
     int64_t calibratedAt = 0, rejectedAt = 0;
     CalibrationState lastState = CalibrationState::Uncalibrated;
-    CalibrationReject lastReject = CalibrationReject::None;
+    CalibrationReject lastReject = CalibrationReject::None, shownReject = CalibrationReject::None;
+    int64_t lastShownNs = 0, fpsWindowStart = 0;
+    uint64_t fpsWindowFrames = 0;
+    double fpsNow = 0;
+    FapMessage idle;  // what the screen shows while the camera is away
+    auto show = [&](const FapMessage& m, bool lost) {
+      const int64_t t0 = monotonicNs();
+      if (m.calibration == CalibrationState::Calibrated && lastState == CalibrationState::Collecting) calibratedAt = t0;
+      if (m.reject != CalibrationReject::None && m.reject != lastReject) rejectedAt = t0;
+      lastState = m.calibration;
+      lastReject = m.reject;
+      const bool overlay = overlayOn.load(std::memory_order_relaxed);
+      if (overlay) {
+        OverlayFrame of;
+        of.camera = m.overlay && !lost ? m.camera.data() : nullptr;
+        of.cameraW = source->width();
+        of.cameraH = source->height();
+        of.cameraLost = lost;
+        of.face = m.overlay && m.faceFound;
+        of.box = m.box;
+        of.eyes = m.eyes;
+        of.eri = m.overlay && m.hasEri ? m.eri.data() : nullptr;
+        of.faps = &m.faps;
+        of.fapList = faps;
+        of.estimated = m.estimated;
+        of.fps = fpsNow;
+        of.latencyP50Ms = st.latency.quantile(0.5) * 1e-3;
+        of.latencyP99Ms = st.latency.quantile(0.99) * 1e-3;
+        of.faceState = faceStateName(m.face);
+        of.calibration = calibrationStateName(m.calibration);
+        layer.paint(of);
+        layerIsOverlay = true;
+      } else {
+        int want = kNone;
+        if (lost) want = kNoCamera;
+        else if (m.calibration == CalibrationState::Collecting) want = kKeepStill;
+        else if (m.reject != CalibrationReject::None && t0 - rejectedAt < 4000000000) want = kRejected;
+        else if (m.calibration == CalibrationState::Uncalibrated) want = kPress;
+        else if (calibratedAt && t0 - calibratedAt < 3000000000) want = kCalibrated;
+        if (want != captionId || layerIsOverlay || (want == kRejected && m.reject != shownReject)) {
+          captionId = want;
+          shownReject = m.reject;
+          layerIsOverlay = false;
+          const char* text = want == kNone         ? ""
+                             : want == kCalibrated ? "calibrated"
+                             : want == kNoCamera   ? "camera unavailable"
+                             : want == kKeepStill  ? calibrationPrompt(CalibrationState::Collecting, CalibrationReject::None)
+                             : want == kPress      ? calibrationPrompt(CalibrationState::Uncalibrated, CalibrationReject::None)
+                                                   : calibrationPrompt(m.calibration, m.reject);
+          layer.paintCaption(text);
+        }
+      }
+      const bool withLayer = layerIsOverlay || captionId != kNone;
+      int64_t shown = 0;
+      if (avatar) {
+        shown = avatar->render(m.faps, {}, withLayer ? layer.rgba() : nullptr);
+        if (writer.isOpened()) {
+          cv::Mat rgba(screenH, screenW, CV_8UC4, const_cast<uint8_t*>(avatar->rgba().data()));
+          cv::cvtColor(rgba, recordBgr, cv::COLOR_RGBA2BGR);
+          writer.write(recordBgr);
+        }
+      }
+      const int64_t now = monotonicNs();
+      if (shown == 0) shown = now;  // headless: done now; a screen: when the flip happened
+      lastShownNs = now;
+      if (++fpsWindowFrames >= 24 || now - fpsWindowStart > 2000000000) {
+        if (fpsWindowStart) fpsNow = static_cast<double>(fpsWindowFrames) * 1e9 / static_cast<double>(now - fpsWindowStart);
+        fpsWindowStart = now;
+        fpsWindowFrames = 0;
+      }
+      st.renderCost.add(static_cast<double>(now - t0) * 1e-3);
+      return shown;
+    };
     while (true) {
       watch.poll();
       if (!fapBox.take()) {
         if (visionDone.load(std::memory_order_acquire) && !fapBox.take()) break;
+        // No camera: keep the screen alive (the idle avatar, 10 frames a second) and say so.
+        if (cameraLost.load(std::memory_order_acquire) && monotonicNs() - lastShownNs > 100000000) {
+          idleFaps(static_cast<double>(monotonicNs()) * 1e-9, idle.faps);
+          idle.calibration = static_cast<CalibrationState>(calibState.load(std::memory_order_relaxed));
+          show(idle, true);
+          continue;
+        }
         std::this_thread::sleep_for(std::chrono::microseconds(300));
         continue;
       }
       const FapMessage& m = fapBox.readSlot();
-      const int64_t t0 = monotonicNs();
-      if (avatar) {
-        avatar->render(m.faps);
-        if (writer.isOpened()) {
-          cv::Mat rgba(cfg.height, cfg.width, CV_8UC4, const_cast<uint8_t*>(avatar->rgba().data()));
-          cv::cvtColor(rgba, recordBgr, cv::COLOR_RGBA2BGR);
-          if (m.calibration == CalibrationState::Calibrated && lastState == CalibrationState::Collecting)
-            calibratedAt = m.captureNs;
-          if (m.reject != CalibrationReject::None && m.reject != lastReject) rejectedAt = m.captureNs;
-          lastState = m.calibration;
-          lastReject = m.reject;
-          // 0 none, 1 press to calibrate, 2 keep still, 3 calibrated (3 s), 4.. a rejection (4 s)
-          int want = 0;
-          if (m.calibration == CalibrationState::Collecting) want = 2;
-          else if (m.reject != CalibrationReject::None && m.captureNs - rejectedAt < 4000000000) want = 4 + static_cast<int>(m.reject);
-          else if (m.calibration == CalibrationState::Uncalibrated) want = 1;
-          else if (calibratedAt && m.captureNs - calibratedAt < 3000000000) want = 3;
-          if (want != captionId) {
-            captionId = want;
-            caption.setTo(cv::Scalar(0, 0, 0));
-            if (want) {
-              const std::string text = want == 3 ? std::string("calibrated")
-                                                 : calibrationPrompt(want == 2   ? CalibrationState::Collecting
-                                                                     : want == 1 ? CalibrationState::Uncalibrated
-                                                                                 : m.calibration,
-                                                                     want >= 4 ? m.reject : CalibrationReject::None);
-              int base = 0;
-              const cv::Size ts = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, 0.6, 1, &base);
-              cv::putText(caption, text, {std::max(4, (cfg.width - ts.width) / 2), 31}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                          cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-            }
-          }
-          if (captionId) {
-            cv::Mat strip = recordBgr(cv::Rect(0, cfg.height - caption.rows, cfg.width, caption.rows));
-            cv::addWeighted(strip, 0.45, caption, 1.0, 0.0, strip);
-          }
-          writer.write(recordBgr);
-        }
-      }
-      const int64_t shown = monotonicNs();
-      st.renderCost.add(static_cast<double>(shown - t0) * 1e-3);
+      const int64_t shown = show(m, false);
       st.latency.add(static_cast<double>(shown - m.captureNs) * 1e-3);
       st.rendered.add();
       renderSeen.store(st.rendered.get(), std::memory_order_release);
@@ -468,12 +620,14 @@ int runRun(const RunOptions& opt) {
     ensureParent(pidFile);
     std::ofstream(pidFile) << getpid() << '\n';
   }
-  service.log(6, "source " + source->describe() + ", display " + cfg.display + ", model " + cfg.model + " (" +
-                     std::to_string(faps.size()) + " FAPs); " + calibrationNote);
+  service.log(6, "source " + source->describe() + ", display " + (avatar ? avatar->target().describe() : cfg.display) +
+                     ", model " + cfg.model + " (" + std::to_string(faps.size()) + " FAPs)" +
+                     (button ? ", button " + button->describe() : std::string()) + "; " + calibrationNote);
   service.ready(std::string(calibrationPrompt(calibrator.state(), CalibrationReject::None)));
   const auto start = std::chrono::steady_clock::now();
   auto lastJournal = start;
-  uint64_t lastVision = 0, lastRendered = 0;
+  uint64_t lastVision = 0, lastRendered = 0, lastAttempts = 0;
+  bool wasLost = false;
   auto lastTick = start;
   const auto watchdogPeriod = std::chrono::microseconds(service.watchdogEnabled() ? service.watchdogUs() / 3 : 1000000);
   int lastCalib = -1;
@@ -488,6 +642,17 @@ int runRun(const RunOptions& opt) {
       service.log(6, "calibration requested (SIGUSR1): look at the camera and keep still");
       if (!commands.tryPush(Command::Calibrate)) service.log(4, "calibration request dropped: the queue is full");
     }
+    if (button)
+      for (ButtonEvent ev; (ev = button->poll(monotonicNs())) != ButtonEvent::None;) {
+        if (ev == ButtonEvent::Press) {
+          service.log(6, "calibration requested (button): look at the camera and keep still");
+          if (!commands.tryPush(Command::Calibrate)) service.log(4, "calibration request dropped: the queue is full");
+        } else {
+          const bool on = !overlayOn.load(std::memory_order_relaxed);
+          overlayOn.store(on, std::memory_order_relaxed);
+          service.log(6, std::string("debug overlay ") + (on ? "on" : "off") + " (button held)");
+        }
+      }
     if (calibrationReady.load(std::memory_order_acquire)) {
       try {
         saveCalibration(calibrationPath, calibrator.record());
@@ -499,14 +664,21 @@ int runRun(const RunOptions& opt) {
       calibrationReady.store(false, std::memory_order_release);
     }
     const int cs = calibState.load(std::memory_order_relaxed);
-    if (cs != lastCalib) {
-      service.status(calibrationPrompt(static_cast<CalibrationState>(cs), CalibrationReject::None));
+    const bool lostNow = cameraLost.load(std::memory_order_acquire);
+    if (cs != lastCalib || lostNow != wasLost) {
+      service.status(lostNow ? std::string("no camera: ") + source->lostReason() + "; reconnecting"
+                             : std::string(calibrationPrompt(static_cast<CalibrationState>(cs), CalibrationReject::None)));
       lastCalib = cs;
+      wasLost = lostNow;
     }
     const auto now = std::chrono::steady_clock::now();
     if (now - lastTick >= watchdogPeriod) {
       const uint64_t v = visionSeen.load(std::memory_order_relaxed);
-      if (v != lastVision) service.watchdog();  // only when frames advanced
+      const uint64_t attempts = captureAttempts.load(std::memory_order_relaxed);
+      // Only when frames advanced, or while the camera is away and capture keeps trying to
+      // get it back (a missing camera is not a hung program: restarting would not help).
+      if (v != lastVision || (lostNow && attempts != lastAttempts)) service.watchdog();
+      lastAttempts = attempts;
       const double secs = std::chrono::duration<double>(now - lastTick).count();
       const double fps = static_cast<double>(st.rendered.get() - lastRendered) / secs;
       lastVision = v;
@@ -516,19 +688,20 @@ int runRun(const RunOptions& opt) {
         lastJournal = now;
         JournalFields jf;
         jf.fps = fps;
-        jf.face = faceStateName(static_cast<FaceState>(faceState.load(std::memory_order_relaxed)));
+        jf.face = lostNow ? "none" : faceStateName(static_cast<FaceState>(faceState.load(std::memory_order_relaxed)));
+        jf.camera = lostNow ? "lost" : "ok";
         jf.calibrated = cs == static_cast<int>(CalibrationState::Calibrated);
         jf.latencyP50Ms = st.latency.quantile(0.5) * 1e-3;
         jf.latencyP99Ms = st.latency.quantile(0.99) * 1e-3;
         jf.drops = st.captureDrops.get() + st.visionDrops.get();
         char line[256];
-        std::snprintf(line, sizeof line, "%.1f fps, face %s, %s, latency p50 %.0f ms p99 %.0f ms, %llu drops", fps, jf.face,
+        std::snprintf(line, sizeof line, "%.1f fps, camera %s, face %s, %s, latency p50 %.0f ms p99 %.0f ms, %llu drops", fps, jf.camera, jf.face,
                       calibrationStateName(static_cast<CalibrationState>(cs)), jf.latencyP50Ms, jf.latencyP99Ms,
                       static_cast<unsigned long long>(jf.drops));
         service.logStats(line, jf);
       }
     }
-    if (captureDone.load(std::memory_order_acquire) && visionSeen.load(std::memory_order_relaxed) >= st.captured.get() -
+    if (captureDone.load(std::memory_order_acquire) && !cameraLost.load() && visionSeen.load(std::memory_order_relaxed) >= st.captured.get() -
                                                            st.captureDrops.get())
       break;
   }
@@ -577,6 +750,7 @@ int runRun(const RunOptions& opt) {
         {"render_ms", {{"p50", st.renderCost.quantile(0.5) * 1e-3}, {"p99", st.renderCost.quantile(0.99) * 1e-3}}},
         {"face_frames", {{"tracking", st.faceTracking.get()}, {"lost", st.faceLost.get()}, {"searching", st.faceSearching.get()}}},
         {"calibration", calibrationStateName(calibrator.state())},
+        {"camera", {{"lost", cameraLosses.load()}, {"back", cameraReturns.load()}}},
         {"allocations_after_warmup", allocAfterWarm},
         {"allocations_after_warmup_all_threads", allocAfterWarmAll},
         {"mean_r_vs_truth", rCount ? rSum / rCount : 0.0},

@@ -27,7 +27,7 @@ int64_t eventTime(int64_t stampNs, int64_t nowNs) {
 
 std::string chipHint(const std::string& chip) {
   return "gpio: " + chip + ": no such GPIO chip (ls /dev/gpiochip*; gpiodetect lists them; set [gpio] chip, or " +
-         "leave [gpio] out to run without the button)";
+         "[gpio] enabled = false to run without the button)";
 }
 
 }  // namespace

@@ -63,14 +63,14 @@ void DebugOverlay::frame(int x, int y, int w, int h, int t, Rgba c) {
   fill(x + w - t, y, t, h, c);
 }
 
-int DebugOverlay::text(int x, int y, const char* s, Rgba c) {
-  for (; *s; ++s, x += kCellW - 1) {
+int DebugOverlay::text(int x, int y, const char* s, Rgba c, int scale) {
+  for (; *s; ++s, x += (kCellW - 1) * scale) {
     const int k = static_cast<unsigned char>(*s) - kFirst;
     if (k <= 0 || k >= kGlyphs) continue;
     const uint8_t* gl = &glyphs_[static_cast<size_t>(k) * kCellW * kCellH];
-    for (int j = 0; j < kCellH; ++j)
-      for (int i = 0; i < kCellW; ++i) {
-        const int cov = gl[j * kCellW + i];
+    for (int j = 0; j < kCellH * scale; ++j)
+      for (int i = 0; i < kCellW * scale; ++i) {
+        const int cov = gl[(j / scale) * kCellW + i / scale];
         const int px = x + i, py = y + j;
         if (!cov || px < 0 || py < 0 || px >= w_ || py >= h_) continue;
         uint8_t* p = &rgba_[(static_cast<size_t>(py) * w_ + px) * 4];
@@ -82,6 +82,17 @@ int DebugOverlay::text(int x, int y, const char* s, Rgba c) {
       }
   }
   return x;
+}
+
+void DebugOverlay::paintCaption(const char* s) {
+  std::fill(rgba_.begin(), rgba_.end(), uint8_t{0});
+  if (!s || !*s) return;
+  const int len = static_cast<int>(std::strlen(s));
+  const int scale = std::max(1, std::min(h_ / 240, (w_ - 8) / std::max(1, len * (kCellW - 1))));  // large, but it fits
+  const int tw = len * (kCellW - 1) * scale, th = kCellH * scale;
+  const int y = h_ - th - 10 * scale;
+  fill(0, y - 4 * scale, w_, th + 8 * scale, {0, 0, 0, 115});
+  text(std::max(2, (w_ - tw) / 2), y, s, {255, 255, 255, 255}, scale);
 }
 
 void DebugOverlay::paint(const OverlayFrame& f) {

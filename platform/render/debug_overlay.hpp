@@ -38,6 +38,9 @@ class DebugOverlay {
   DebugOverlay(int width, int height, const CanonicalGeometry& g, std::span<const uint16_t> mask);
   // Paints `f` over a transparent layer. No allocation.
   void paint(const OverlayFrame& f);
+  // Only the visitor's prompt (large, centred in a strip at the bottom); empty: nothing.
+  // No allocation.
+  void paintCaption(const char* text);
   const uint8_t* rgba() const { return rgba_.data(); }
   int width() const { return w_; }
   int height() const { return h_; }
@@ -49,7 +52,7 @@ class DebugOverlay {
   void fill(int x, int y, int w, int h, Rgba c);
   void frame(int x, int y, int w, int h, int t, Rgba c);
   void put(int x, int y, Rgba c);
-  int text(int x, int y, const char* s, Rgba c);  // returns the x after the text
+  int text(int x, int y, const char* s, Rgba c, int scale = 1);  // returns the x after the text
 
   int w_, h_;
   CanonicalGeometry g_;

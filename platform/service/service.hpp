@@ -11,6 +11,7 @@ namespace eriface {
 struct JournalFields {
   double fps = 0;
   const char* face = "";
+  const char* camera = "ok";  // ok or lost
   bool calibrated = false;
   double latencyP50Ms = 0, latencyP99Ms = 0;
   uint64_t drops = 0;
