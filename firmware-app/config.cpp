@@ -127,7 +127,10 @@ Config loadConfig(const std::string& path) {
         {"beta", {real(c.beta, 0, 10)}},
         {"eyelid_beta", {real(c.eyelidBeta, 0, 10)}}}},
       {"stats", {{"journal_interval_s", {real(c.journalInterval, 1, 3600)}}}},
-      {"testing", {{"stall_vision_after_frames", {integer(c.stallVisionAfterFrames, 0, 100000000)}}}},
+      {"testing",
+       {{"stall_vision_after_frames", {integer(c.stallVisionAfterFrames, 0, 100000000)}},
+        {"camera_lost_after_frames", {integer(c.cameraLostAfterFrames, 0, 100000000)}},
+        {"camera_lost_for_s", {real(c.cameraLostForS, 0, 3600)}}}},
   };
   for (const auto& [section, node] : t) {
     const std::string s(section.str());

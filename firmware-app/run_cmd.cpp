@@ -121,6 +121,33 @@ void idleFaps(double t, FapFrame& f) {
   f.set(50, static_cast<float>(1500 * std::sin(t * 0.31 + 2.0)));
 }
 
+// Test-only fault injection ([testing] camera_lost_after_frames): the source reports Lost
+// for a while, as an unplugged camera does while the backend tries to reopen it.
+class UnpluggingSource final : public FrameSource {
+ public:
+  UnpluggingSource(std::unique_ptr<FrameSource> s, int afterFrames, double forSeconds)
+      : s_(std::move(s)), after_(afterFrames), forNs_(static_cast<int64_t>(forSeconds * 1e9)) {}
+  int width() const override { return s_->width(); }
+  int height() const override { return s_->height(); }
+  double fps() const override { return s_->fps(); }
+  std::string describe() const override { return s_->describe(); }
+  const char* lostReason() const override { return "device gone (test: [testing] camera_lost_after_frames)"; }
+  ReadStatus read(GreyFrame& out) override {
+    if (n_ == after_ && goneAt_ == 0) goneAt_ = monotonicNs();
+    if (goneAt_ && monotonicNs() - goneAt_ < forNs_) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));  // a reopen attempt
+      return ReadStatus::Lost;
+    }
+    ++n_;
+    return s_->read(out);
+  }
+
+ private:
+  std::unique_ptr<FrameSource> s_;
+  int after_, n_ = 0;
+  int64_t forNs_, goneAt_ = 0;
+};
+
 std::atomic<int> gSignal{0};
 extern "C" void onSignal(int s) { gSignal.store(s, std::memory_order_relaxed); }
 
@@ -238,6 +265,8 @@ int runRun(const RunOptions& opt) {
     synth = s.get();
     source = std::move(s);
   }
+  if (cfg.cameraLostAfterFrames > 0)
+    source = std::make_unique<UnpluggingSource>(std::move(source), cfg.cameraLostAfterFrames, cfg.cameraLostForS);
   LbpCascade cascade;
   try {
     cascade = loadLbpCascade(kDefaultFaceCascade);

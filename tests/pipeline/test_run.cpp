@@ -38,7 +38,7 @@ nlohmann::json readJson(const std::string& path) {
   return nlohmann::json::parse(in);
 }
 
-pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>& env = {}) {
+pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>& env = {}, const std::string& errFile = "") {
   const pid_t pid = fork();
   if (pid == 0) {
     for (const auto& e : env) putenv(strdup(e.c_str()));
@@ -48,6 +48,10 @@ pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>
     argv.push_back(nullptr);
     const int devnull = ::open("/dev/null", O_WRONLY);
     if (devnull >= 0 && !std::getenv("ERIFACE_TEST_VERBOSE")) dup2(devnull, 1);
+    if (!errFile.empty()) {
+      const int err = ::open(errFile.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (err >= 0) dup2(err, 2);
+    }
     execv(argv[0], argv.data());
     _exit(127);
   }
@@ -132,6 +136,65 @@ TEST(Run, NotifiesSystemdAndStopsPettingTheWatchdogWhenStalled) {
   EXPECT_GE(watchdogBefore, 2);
   EXPECT_EQ(watchdogAfter, 0);
   EXPECT_TRUE(alive);
+}
+
+// The camera goes away for three seconds and comes back: the journal says so, STATUS says
+// "no camera", the avatar stays on screen (idle), systemd's watchdog keeps being petted
+// (a missing camera is not a hung program) and frames resume.
+TEST(Run, CameraLostAndBackKeepsTheServiceAlive) {
+  const std::string dir = tmpDir("unplug");
+  const std::string sock = dir + "/notify.sock";
+  const int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", sock.c_str());
+  ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  timeval tv{0, 100000};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--config", std::string(ERIFACE_TEST_DATA) + "/config/unplug.toml",
+                           "--source", "synth:seed=4", "--display", "headless", "--frames", "144", "--state-dir", dir,
+                           "--stats-json", dir + "/stats.json", "--record", dir + "/avatar.avi"},
+                          {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=900000"}, dir + "/stderr.txt");
+  using Clock = std::chrono::steady_clock;
+  bool noCamera = false, back = false;
+  int watchdogWhileLost = 0;
+  const auto deadline = Clock::now() + std::chrono::seconds(120);
+  int status = -1;
+  while (Clock::now() < deadline) {
+    char buf[512];
+    const ssize_t n = recv(fd, buf, sizeof buf - 1, 0);
+    if (n > 0) {
+      buf[n] = 0;
+      const std::string m(buf);
+      if (m.find("STATUS=no camera") != std::string::npos) noCamera = true;
+      else if (noCamera && m.find("STATUS=") != std::string::npos) back = true;
+      if (noCamera && !back && m.find("WATCHDOG=1") != std::string::npos) ++watchdogWhileLost;
+    }
+    int st = 0;
+    if (waitpid(pid, &st, WNOHANG) == pid) {
+      status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+      break;
+    }
+  }
+  close(fd);
+  ASSERT_EQ(status, 0);
+  EXPECT_TRUE(noCamera) << "STATUS=no camera while it was away";
+  EXPECT_TRUE(back) << "STATUS changed back when it returned";
+  EXPECT_GE(watchdogWhileLost, 4) << "3 s without a camera, watchdog period 300 ms";
+  std::ifstream err(dir + "/stderr.txt");
+  const std::string log((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("camera lost: device gone"), std::string::npos) << log;
+  EXPECT_NE(log.find("camera back: synth"), std::string::npos) << log;
+  const auto s = readJson(dir + "/stats.json");
+  EXPECT_EQ(s["camera"]["lost"].get<int>(), 1);
+  EXPECT_EQ(s["camera"]["back"].get<int>(), 1);
+  EXPECT_EQ(s["frames_captured"].get<int>(), 144) << "frames resumed after the camera came back";
+  // The screen kept showing the avatar while the camera was away (idle frames, ~10 a second).
+  cv::VideoCapture rec(dir + "/avatar.avi");
+  int recorded = 0;
+  for (cv::Mat f; rec.read(f);) ++recorded;
+  EXPECT_GE(recorded, s["frames_displayed"].get<int>() + 20);
 }
 
 // `eriface calibrate` signals the running instance (SIGUSR1): the calibration is taken
