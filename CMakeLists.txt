@@ -12,6 +12,9 @@ option(ERIFACE_BUILD_TESTS "Build the tests and benchmarks" ON)
 option(ERIFACE_CORE_ONLY "Build only core/ (no OS libraries), e.g. for a bare cross build" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# No fused multiply-add contraction: float results (the few float steps of the device path,
+# the detector's scale tables) are then the same on x86_64 and on ARM, where FMA is native.
+add_compile_options(-ffp-contract=off)
 if(ERIFACE_WERROR)
   add_compile_options(-Werror)
 endif()

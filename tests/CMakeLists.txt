@@ -12,8 +12,10 @@ add_executable(core_tests
   unit/test_expressions.cpp
   unit/test_face_def.cpp
   unit/test_avatar.cpp
-  unit/test_eri_engine.cpp)
+  unit/test_eri_engine.cpp
+  unit/test_digest.cpp)
 target_link_libraries(core_tests PRIVATE eriface_core eriface_test_support GTest::gtest_main)
+target_compile_definitions(core_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
 # The pipeline's lock-free hand-off (also the whole suite of the `tsan` preset).
