@@ -1,6 +1,7 @@
 # eriface: camera-driven MPEG-4 facial expression avatar for kiosk devices.
 cmake_minimum_required(VERSION 3.25)
 project(eriface VERSION 0.1.0 LANGUAGES C CXX)
+include(GNUInstallDirs)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -29,6 +30,7 @@ add_subdirectory(core)
 if(NOT ERIFACE_CORE_ONLY)
   add_subdirectory(platform)
   add_subdirectory(firmware-app)
+  include(cmake/Packaging.cmake)
 endif()
 if(ERIFACE_BUILD_TESTS)
   enable_testing()

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Builds the Debian package(s): build/eriface_<version>_<arch>.deb, then checks each with
+# lintian (errors fail the build).
+#
+#   scripts/build-deb.sh                # amd64 and arm64
+#   scripts/build-deb.sh amd64          # one architecture
+#   ERIFACE_PACKAGE_VERSION=0.1.1 scripts/build-deb.sh amd64   # another version (upgrade tests)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+arches=("$@")
+[ ${#arches[@]} -gt 0 ] || arches=(amd64 arm64)
+version=${ERIFACE_PACKAGE_VERSION:-}
+./scripts/install-deps.sh
+if ! command -v lintian >/dev/null; then
+  if [ "$(id -u)" -eq 0 ]; then SUDO=""; else SUDO="sudo"; fi
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends lintian
+fi
+for arch in "${arches[@]}"; do
+  case "$arch" in
+    amd64) preset=package-amd64 ;;
+    arm64) preset=package-arm64; ./scripts/install-cross-deps.sh --full arm64 ;;
+    *) echo "build-deb: unknown architecture '$arch' (amd64, arm64)" >&2; exit 2 ;;
+  esac
+  cmake --preset "$preset" "-DERIFACE_PACKAGE_VERSION=$version" >/dev/null
+  cmake --build --preset "$preset"
+  (cd "build/$preset" && cpack -G DEB >/dev/null)
+  deb=$(ls -t build/$preset/eriface_*_"$arch".deb | head -1)
+  cp "$deb" build/
+  echo "build-deb: $(basename "$deb"): $(du -h "$deb" | cut -f1)"
+  # Errors fail; warnings are shown.
+  lintian --fail-on error --suppress-tags no-manual-page "build/$(basename "$deb")"
+done
