@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Builds the Debian package(s): build/eriface_<version>_<arch>.deb, then checks each with
-# lintian (errors fail the build).
+# lintian (errors fail the build). amd64 is built here; arm64 is cross-built in a
+# throwaway Debian 12 root (mmdebstrap, cached in build/deb-build-cache/) that has the
+# cross compiler and the -dev:arm64 packages: Debian 12's libopencv-dev:arm64 cannot be
+# installed next to libopencv-dev:amd64, so they never touch this machine. arm64 needs root.
 #
 #   scripts/build-deb.sh                # amd64 and arm64
 #   scripts/build-deb.sh amd64          # one architecture
@@ -17,13 +20,23 @@ if ! command -v lintian >/dev/null; then
 fi
 for arch in "${arches[@]}"; do
   case "$arch" in
-    amd64) preset=package-amd64 ;;
-    arm64) preset=package-arm64; ./scripts/install-cross-deps.sh --full arm64 ;;
+    amd64)
+      preset=package-amd64
+      cmake --preset "$preset" "-DERIFACE_PACKAGE_VERSION=$version" >/dev/null
+      cmake --build --preset "$preset"
+      (cd "build/$preset" && cpack -G DEB >/dev/null)
+      ;;
+    arm64)
+      preset=package-arm64
+      # Configured in the build root (source at /src): a tree configured elsewhere is dropped.
+      if [ -f build/$preset/CMakeCache.txt ] && ! grep -q '^CMAKE_HOME_DIRECTORY:INTERNAL=/src$' build/$preset/CMakeCache.txt; then
+        rm -rf "build/$preset"
+      fi
+      ./scripts/cross-root.sh arm64 sh -c "cmake --preset $preset -DERIFACE_PACKAGE_VERSION=$version >/dev/null &&
+        cmake --build --preset $preset && cd build/$preset && cpack -G DEB >/dev/null"
+      ;;
     *) echo "build-deb: unknown architecture '$arch' (amd64, arm64)" >&2; exit 2 ;;
   esac
-  cmake --preset "$preset" "-DERIFACE_PACKAGE_VERSION=$version" >/dev/null
-  cmake --build --preset "$preset"
-  (cd "build/$preset" && cpack -G DEB >/dev/null)
   deb=$(ls -t build/$preset/eriface_*_"$arch".deb | head -1)
   cp "$deb" build/
   echo "build-deb: $(basename "$deb"): $(du -h "$deb" | cut -f1)"

@@ -21,9 +21,13 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 
+# Installed for this machine's architecture (or arch: all): a foreign-architecture copy
+# (e.g. libopencv-dev:arm64 from a cross build) does not count.
+native=$(dpkg --print-architecture)
 missing=()
 for p in "${PKGS[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  dpkg-query -W -f='${Status} ${Architecture}\n' "$p" 2>/dev/null |
+    grep -Eq "^install ok installed ($native|all)$" || missing+=("$p:$native")
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#PKGS[@]} packages already installed"

@@ -35,14 +35,24 @@ void heat(int q12, uint8_t& r, uint8_t& g, uint8_t& b) {
 
 DebugOverlay::DebugOverlay(int width, int height, const CanonicalGeometry& g, std::span<const uint16_t> mask)
     : w_(width), h_(height), g_(g), mask_(mask.begin(), mask.end()), rgba_(static_cast<size_t>(width) * height * 4, 0),
-      glyphs_(static_cast<size_t>(kGlyphs) * kCellW * kCellH, 0) {
-  cv::Mat cell(kCellH, kCellW, CV_8UC1);
+      small_(makeFont(1)), large_(makeFont(std::max(1, height / 240))) {}
+
+DebugOverlay::Font DebugOverlay::makeFont(int scale) {
+  // Rendered at the size it is shown, not magnified: large text stays smooth.
+  Font f;
+  f.cellW = kCellW * scale;
+  f.cellH = kCellH * scale;
+  f.glyphs.assign(static_cast<size_t>(kGlyphs) * static_cast<size_t>(f.cellW * f.cellH), 0);
+  cv::Mat cell(f.cellH, f.cellW, CV_8UC1);
   for (int c = 0; c < kGlyphs; ++c) {
     cell.setTo(0);
     const char s[2] = {static_cast<char>(kFirst + c), 0};
-    cv::putText(cell, s, {0, kCellH - 3}, cv::FONT_HERSHEY_PLAIN, 0.8, cv::Scalar(255), 1, cv::LINE_AA);
-    std::memcpy(&glyphs_[static_cast<size_t>(c) * kCellW * kCellH], cell.data, static_cast<size_t>(kCellW) * kCellH);
+    cv::putText(cell, s, {0, f.cellH - 3 * scale}, cv::FONT_HERSHEY_PLAIN, 0.8 * scale, cv::Scalar(255),
+                std::max(1, (scale + 1) / 2), cv::LINE_AA);
+    std::memcpy(&f.glyphs[static_cast<size_t>(c) * static_cast<size_t>(f.cellW * f.cellH)], cell.data,
+                static_cast<size_t>(f.cellW * f.cellH));
   }
+  return f;
 }
 
 void DebugOverlay::put(int x, int y, Rgba c) {
@@ -63,14 +73,15 @@ void DebugOverlay::frame(int x, int y, int w, int h, int t, Rgba c) {
   fill(x + w - t, y, t, h, c);
 }
 
-int DebugOverlay::text(int x, int y, const char* s, Rgba c, int scale) {
-  for (; *s; ++s, x += (kCellW - 1) * scale) {
+int DebugOverlay::text(int x, int y, const char* s, Rgba c, const Font& font) {
+  const int step = font.cellW - font.cellW / kCellW;  // 7 of 8 columns: the glyphs' advance
+  for (; *s; ++s, x += step) {
     const int k = static_cast<unsigned char>(*s) - kFirst;
     if (k <= 0 || k >= kGlyphs) continue;
-    const uint8_t* gl = &glyphs_[static_cast<size_t>(k) * kCellW * kCellH];
-    for (int j = 0; j < kCellH * scale; ++j)
-      for (int i = 0; i < kCellW * scale; ++i) {
-        const int cov = gl[(j / scale) * kCellW + i / scale];
+    const uint8_t* gl = &font.glyphs[static_cast<size_t>(k) * static_cast<size_t>(font.cellW * font.cellH)];
+    for (int j = 0; j < font.cellH; ++j)
+      for (int i = 0; i < font.cellW; ++i) {
+        const int cov = gl[j * font.cellW + i];
         const int px = x + i, py = y + j;
         if (!cov || px < 0 || py < 0 || px >= w_ || py >= h_) continue;
         uint8_t* p = &rgba_[(static_cast<size_t>(py) * w_ + px) * 4];
@@ -88,11 +99,13 @@ void DebugOverlay::paintCaption(const char* s) {
   std::fill(rgba_.begin(), rgba_.end(), uint8_t{0});
   if (!s || !*s) return;
   const int len = static_cast<int>(std::strlen(s));
-  const int scale = std::max(1, std::min(h_ / 240, (w_ - 8) / std::max(1, len * (kCellW - 1))));  // large, but it fits
-  const int tw = len * (kCellW - 1) * scale, th = kCellH * scale;
+  // Large, if the line fits the width; else the small font.
+  const Font& f = len * (large_.cellW - large_.cellW / kCellW) <= w_ - 8 ? large_ : small_;
+  const int scale = f.cellW / kCellW;
+  const int tw = len * (f.cellW - scale), th = f.cellH;
   const int y = h_ - th - 10 * scale;
   fill(0, y - 4 * scale, w_, th + 8 * scale, {0, 0, 0, 115});
-  text(std::max(2, (w_ - tw) / 2), y, s, {255, 255, 255, 255}, scale);
+  text(std::max(2, (w_ - tw) / 2), y, s, {255, 255, 255, 255}, f);
 }
 
 void DebugOverlay::paint(const OverlayFrame& f) {

@@ -52,13 +52,20 @@ class DebugOverlay {
   void fill(int x, int y, int w, int h, Rgba c);
   void frame(int x, int y, int w, int h, int t, Rgba c);
   void put(int x, int y, Rgba c);
-  int text(int x, int y, const char* s, Rgba c, int scale = 1);  // returns the x after the text
+  struct Font {
+    int cellW = 0, cellH = 0;
+    std::vector<uint8_t> glyphs;  // 95 glyphs (' '..'~') x cellW x cellH coverage
+  };
+  static Font makeFont(int scale);
+  int text(int x, int y, const char* s, Rgba c, const Font& font);  // returns the x after the text
+  int text(int x, int y, const char* s, Rgba c) { return text(x, y, s, c, small_); }
 
   int w_, h_;
   CanonicalGeometry g_;
   std::vector<uint16_t> mask_;
   std::vector<uint8_t> rgba_;
-  std::vector<uint8_t> glyphs_;  // 95 glyphs (' '..'~') x kCellW x kCellH coverage
+  Font small_;  // the overlay's text
+  Font large_;  // the visitor's prompt: about 1/20 of the screen's height
 };
 
 }  // namespace eriface
