@@ -43,12 +43,17 @@ DebugOverlay::Font DebugOverlay::makeFont(int scale) {
   f.cellW = kCellW * scale;
   f.cellH = kCellH * scale;
   f.glyphs.assign(static_cast<size_t>(kGlyphs) * static_cast<size_t>(f.cellW * f.cellH), 0);
+  f.advance.assign(kGlyphs, 0);
   cv::Mat cell(f.cellH, f.cellW, CV_8UC1);
+  const int thickness = std::max(1, (scale + 1) / 2);
   for (int c = 0; c < kGlyphs; ++c) {
     cell.setTo(0);
     const char s[2] = {static_cast<char>(kFirst + c), 0};
-    cv::putText(cell, s, {0, f.cellH - 3 * scale}, cv::FONT_HERSHEY_PLAIN, 0.8 * scale, cv::Scalar(255),
-                std::max(1, (scale + 1) / 2), cv::LINE_AA);
+    cv::putText(cell, s, {0, f.cellH - 3 * scale}, cv::FONT_HERSHEY_PLAIN, 0.8 * scale, cv::Scalar(255), thickness,
+                cv::LINE_AA);
+    int base = 0;
+    const int w = cv::getTextSize(s, cv::FONT_HERSHEY_PLAIN, 0.8 * scale, thickness, &base).width;
+    f.advance[static_cast<size_t>(c)] = static_cast<uint8_t>(std::clamp(w + scale, 2 * scale, f.cellW));
     std::memcpy(&f.glyphs[static_cast<size_t>(c) * static_cast<size_t>(f.cellW * f.cellH)], cell.data,
                 static_cast<size_t>(f.cellW * f.cellH));
   }
@@ -73,16 +78,30 @@ void DebugOverlay::frame(int x, int y, int w, int h, int t, Rgba c) {
   fill(x + w - t, y, t, h, c);
 }
 
-int DebugOverlay::text(int x, int y, const char* s, Rgba c, const Font& font) {
-  const int step = font.cellW - font.cellW / kCellW;  // 7 of 8 columns: the glyphs' advance
-  for (; *s; ++s, x += step) {
+int DebugOverlay::Font::width(const char* s) const {
+  int w = 0;
+  for (; *s; ++s) {
     const int k = static_cast<unsigned char>(*s) - kFirst;
-    if (k <= 0 || k >= kGlyphs) continue;
+    w += k >= 0 && k < kGlyphs ? advance[static_cast<size_t>(k)] : advance[0];
+  }
+  return w;
+}
+
+int DebugOverlay::text(int x, int y, const char* s, Rgba c, const Font& font) {
+  for (; *s; ++s) {
+    const int k = static_cast<unsigned char>(*s) - kFirst;
+    if (k < 0 || k >= kGlyphs) {
+      x += font.advance[0];
+      continue;
+    }
+    const int px0 = x;
+    x += font.advance[static_cast<size_t>(k)];
+    if (k == 0) continue;  // space
     const uint8_t* gl = &font.glyphs[static_cast<size_t>(k) * static_cast<size_t>(font.cellW * font.cellH)];
     for (int j = 0; j < font.cellH; ++j)
       for (int i = 0; i < font.cellW; ++i) {
         const int cov = gl[j * font.cellW + i];
-        const int px = x + i, py = y + j;
+        const int px = px0 + i, py = y + j;
         if (!cov || px < 0 || py < 0 || px >= w_ || py >= h_) continue;
         uint8_t* p = &rgba_[(static_cast<size_t>(py) * w_ + px) * 4];
         // Over the panel's dark backing: blend the colour in by the glyph's coverage.
@@ -98,11 +117,10 @@ int DebugOverlay::text(int x, int y, const char* s, Rgba c, const Font& font) {
 void DebugOverlay::paintCaption(const char* s) {
   std::fill(rgba_.begin(), rgba_.end(), uint8_t{0});
   if (!s || !*s) return;
-  const int len = static_cast<int>(std::strlen(s));
   // Large, if the line fits the width; else the small font.
-  const Font& f = len * (large_.cellW - large_.cellW / kCellW) <= w_ - 8 ? large_ : small_;
+  const Font& f = large_.width(s) <= w_ - 8 ? large_ : small_;
   const int scale = f.cellW / kCellW;
-  const int tw = len * (f.cellW - scale), th = f.cellH;
+  const int tw = f.width(s), th = f.cellH;
   const int y = h_ - th - 10 * scale;
   fill(0, y - 4 * scale, w_, th + 8 * scale, {0, 0, 0, 115});
   text(std::max(2, (w_ - tw) / 2), y, s, {255, 255, 255, 255}, f);

@@ -55,6 +55,8 @@ class DebugOverlay {
   struct Font {
     int cellW = 0, cellH = 0;
     std::vector<uint8_t> glyphs;  // 95 glyphs (' '..'~') x cellW x cellH coverage
+    std::vector<uint8_t> advance;  // per glyph: the pen's step to the next one (proportional)
+    int width(const char* s) const;
   };
   static Font makeFont(int scale);
   int text(int x, int y, const char* s, Rgba c, const Font& font);  // returns the x after the text
