@@ -14,17 +14,15 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+
+#include "render/gl_util.hpp"
 #include <memory>
 #include <vector>
 
 namespace eriface {
 namespace {
 
-std::string eglErr() {
-  char b[16];
-  std::snprintf(b, sizeof b, "0x%04x", eglGetError());
-  return b;
-}
+std::string eglErr() { return eglErrorString(); }
 
 std::string connectorName(const drmModeConnector* c) {
   const char* t = drmModeGetConnectorTypeName(c->connector_type);

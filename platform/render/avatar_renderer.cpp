@@ -1,5 +1,6 @@
 // GLES2 avatar drawing: shaders, buffers, per-frame upload of the deformed vertices.
 #include "render/avatar_renderer.hpp"
+#include "render/gl_util.hpp"
 
 #include <GLES2/gl2.h>
 
@@ -65,33 +66,10 @@ void main() {
 }
 )";
 
-unsigned compile(unsigned type, const char* src) {
-  unsigned s = glCreateShader(type);
-  glShaderSource(s, 1, &src, nullptr);
-  glCompileShader(s);
-  GLint ok = 0;
-  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[1024];
-    glGetShaderInfoLog(s, sizeof log, nullptr, log);
-    throw RenderError(std::string("GLES2: shader compile failed: ") + log);
-  }
-  return s;
-}
-
 }  // namespace
 
 AvatarRenderer::AvatarRenderer(const Mesh& mesh) {
-  unsigned vs = compile(GL_VERTEX_SHADER, kVertex), fs = compile(GL_FRAGMENT_SHADER, kFragment);
-  program_ = glCreateProgram();
-  glAttachShader(program_, vs);
-  glAttachShader(program_, fs);
-  glLinkProgram(program_);
-  glDeleteShader(vs);
-  glDeleteShader(fs);
-  GLint ok = 0;
-  glGetProgramiv(program_, GL_LINK_STATUS, &ok);
-  if (!ok) throw RenderError("GLES2: shader link failed");
+  program_ = buildGlProgram(kVertex, kFragment, "avatar");
   aPos_ = glGetAttribLocation(program_, "a_pos");
   aNrm_ = glGetAttribLocation(program_, "a_nrm");
   aCol_ = glGetAttribLocation(program_, "a_col");

@@ -7,16 +7,14 @@
 #include <GLES2/gl2ext.h>
 
 #include <cstring>
+
+#include "render/gl_util.hpp"
 #include <mutex>
 
 namespace eriface {
 namespace {
 
-std::string eglErr() {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "0x%04x", eglGetError());
-  return buf;
-}
+std::string eglErr() { return eglErrorString(); }
 
 // EGL displays are not reference-counted: eglTerminate ends every context on the display.
 // Several renderers share the one surfaceless display (the synthetic camera and the

@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "render/render_target.hpp"
+#include "render/gl_util.hpp"
 
 namespace eriface {
 namespace {
@@ -22,33 +22,10 @@ varying vec2 vUv;
 uniform sampler2D uTex;
 void main() { gl_FragColor = texture2D(uTex, vUv); })";
 
-unsigned shader(unsigned type, const char* src) {
-  const unsigned s = glCreateShader(type);
-  glShaderSource(s, 1, &src, nullptr);
-  glCompileShader(s);
-  GLint ok = 0;
-  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[512] = {};
-    glGetShaderInfoLog(s, sizeof log, nullptr, log);
-    throw RenderError(std::string("GLES2: overlay shader: ") + log);
-  }
-  return s;
-}
-
 }  // namespace
 
 OverlayLayer::OverlayLayer(int width, int height) : w_(width), h_(height) {
-  const unsigned vs = shader(GL_VERTEX_SHADER, kVs), fs = shader(GL_FRAGMENT_SHADER, kFs);
-  program_ = glCreateProgram();
-  glAttachShader(program_, vs);
-  glAttachShader(program_, fs);
-  glLinkProgram(program_);
-  glDeleteShader(vs);
-  glDeleteShader(fs);
-  GLint ok = 0;
-  glGetProgramiv(program_, GL_LINK_STATUS, &ok);
-  if (!ok) throw RenderError("GLES2: overlay program does not link");
+  program_ = buildGlProgram(kVs, kFs, "overlay");
   aPos_ = glGetAttribLocation(program_, "aPos");
   uTex_ = glGetUniformLocation(program_, "uTex");
   const float quad[] = {-1, -1, 1, -1, -1, 1, 1, 1};

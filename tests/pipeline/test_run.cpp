@@ -58,6 +58,23 @@ pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>
   return pid;
 }
 
+// A NOTIFY_SOCKET of the test's own (what systemd listens on): a datagram socket with a
+// 100 ms receive timeout; -1 on failure.
+int notifySocket(const std::string& path) {
+  const int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return -1;
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", path.c_str());
+  if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    close(fd);
+    return -1;
+  }
+  timeval tv{0, 100000};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  return fd;
+}
+
 int waitExit(pid_t pid) {
   int status = 0;
   waitpid(pid, &status, 0);
@@ -96,14 +113,8 @@ TEST(Run, RealTimeFixedMemoryAndStatistics) {
 TEST(Run, NotifiesSystemdAndStopsPettingTheWatchdogWhenStalled) {
   const std::string dir = tmpDir("notify");
   const std::string sock = dir + "/notify.sock";
-  const int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  const int fd = notifySocket(sock);
   ASSERT_GE(fd, 0);
-  sockaddr_un addr{};
-  addr.sun_family = AF_UNIX;
-  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", sock.c_str());
-  ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-  timeval tv{0, 100000};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   const pid_t pid = spawn({ERIFACE_BINARY, "run", "--config", std::string(ERIFACE_TEST_DATA) + "/config/stall.toml",
                            "--source", "synth:seed=4", "--display", "none", "--frames", "240", "--state-dir", dir},
                           {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=600000"});
@@ -144,14 +155,8 @@ TEST(Run, NotifiesSystemdAndStopsPettingTheWatchdogWhenStalled) {
 TEST(Run, CameraLostAndBackKeepsTheServiceAlive) {
   const std::string dir = tmpDir("unplug");
   const std::string sock = dir + "/notify.sock";
-  const int fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  const int fd = notifySocket(sock);
   ASSERT_GE(fd, 0);
-  sockaddr_un addr{};
-  addr.sun_family = AF_UNIX;
-  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", sock.c_str());
-  ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-  timeval tv{0, 100000};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   const pid_t pid = spawn({ERIFACE_BINARY, "run", "--config", std::string(ERIFACE_TEST_DATA) + "/config/unplug.toml",
                            "--source", "synth:seed=4", "--display", "headless", "--frames", "144", "--state-dir", dir,
                            "--stats-json", dir + "/stats.json", "--record", dir + "/avatar.avi"},
