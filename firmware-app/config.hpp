@@ -14,6 +14,7 @@ struct Config {
   bool freeRun = false;
   int captureWidth = 320, captureHeight = 240;  // cameras: wanted size (the nearest is taken)
   double captureFps = 24;
+  int captureInput = -1;  // V4L2 input (VIDIOC_S_INPUT); -1: as the driver has it
   // [display]
   std::string display = "headless";
   int width = 640, height = 480;  // headless; KMS uses the screen's mode

@@ -194,6 +194,7 @@ int runRun(const RunOptions& opt) {
     vo.width = cfg.captureWidth;
     vo.height = cfg.captureHeight;
     vo.fps = cfg.captureFps;
+    vo.input = cfg.captureInput;
     try {
       source = std::make_unique<V4l2Source>(vo);
     } catch (const SourceError& e) {

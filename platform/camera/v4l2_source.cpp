@@ -82,6 +82,11 @@ std::string V4l2Source::start() {
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE))
     return fail("'" + card_ + "' is not a video capture node (an output or metadata node? try the next /dev/video*)");
   if (!(caps & V4L2_CAP_STREAMING)) return fail("'" + card_ + "' does not support streaming I/O");
+  if (opt_.input >= 0) {
+    int in = opt_.input;
+    if (xioctlRetry(VIDIOC_S_INPUT, &in) < 0)
+      return fail("'" + card_ + "' has no input " + std::to_string(opt_.input) + " (v4l2-ctl --list-inputs)");
+  }
 
   // The formats on offer; ours in order of preference (luma first, MJPEG only if nothing else).
   std::vector<uint32_t> offered;

@@ -22,6 +22,7 @@ struct V4l2Options {
   std::string device = "/dev/video0";
   int width = 320, height = 240;  // wanted; the driver may offer the nearest size
   double fps = 24;
+  int input = -1;  // VIDIOC_S_INPUT (capture cards, vivid's HDMI input); -1: the driver's current
   int buffers = 4;
   int pollTimeoutMs = 1000;  // one silent poll is counted; `silentPolls` in a row = lost
   int silentPolls = 2;

@@ -257,6 +257,23 @@ TEST(V4l2, ClearErrorsForMissingOrWrongDevices) {
   EXPECT_NE(message(d, "/dev/video0").find("streaming"), std::string::npos);
 }
 
+TEST(V4l2, SelectsTheConfiguredInput) {
+  FakeV4l2 drv;
+  drv.inputs = 4;
+  V4l2Options o;
+  o.input = 3;
+  V4l2Source cam(o, drv);
+  EXPECT_EQ(drv.input, 3);
+  FakeV4l2 one;
+  o.input = 2;
+  try {
+    V4l2Source bad(o, one);
+    ADD_FAILURE() << "opened a camera without input 2";
+  } catch (const SourceError& e) {
+    EXPECT_NE(std::string(e.what()).find("has no input 2"), std::string::npos) << e.what();
+  }
+}
+
 TEST(V4l2, SilentCameraIsLostAndComesBack) {
   FakeV4l2 drv;
   drv.faults[10] = Fault::Silent;

@@ -39,6 +39,7 @@ class FakeV4l2 final : public V4l2Io {
   std::vector<uint32_t> formats{V4L2_PIX_FMT_YUYV};
   std::vector<std::pair<int, int>> sizes{{320, 240}, {640, 480}};
   int padding = 0;  // extra bytes per row (bytesperline > the row)
+  int inputs = 1, input = 0;  // VIDIOC_S_INPUT
   std::map<uint64_t, Fault> faults;
   int failedOpensAfterUnplug = 3;  // opens that fail with ENOENT before the camera is back
   std::vector<std::vector<uint8_t>> jpegs;  // MJPEG: frame n is jpegs[n % size]
@@ -128,6 +129,12 @@ class FakeV4l2 final : public V4l2Io {
         std::strncpy(reinterpret_cast<char*>(c->card), card.c_str(), sizeof c->card - 1);
         c->device_caps = caps;
         c->capabilities = caps | V4L2_CAP_DEVICE_CAPS;
+        return 0;
+      }
+      case VIDIOC_S_INPUT: {
+        const int in = *static_cast<int*>(arg);
+        if (in < 0 || in >= inputs) return errno = EINVAL, -1;
+        input = in;
         return 0;
       }
       case VIDIOC_ENUM_FMT: {
