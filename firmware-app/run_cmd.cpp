@@ -545,6 +545,7 @@ int runRun(const RunOptions& opt) {
       lastState = m.calibration;
       lastReject = m.reject;
       const bool overlay = overlayOn.load(std::memory_order_relaxed);
+      bool layerChanged = false;  // repainted this frame: the texture needs the new picture
       if (overlay) {
         OverlayFrame of;
         of.camera = m.overlay && !lost ? m.camera.data() : nullptr;
@@ -565,6 +566,7 @@ int runRun(const RunOptions& opt) {
         of.calibration = calibrationStateName(m.calibration);
         layer.paint(of);
         layerIsOverlay = true;
+        layerChanged = true;
       } else {
         int want = kNone;
         if (lost) want = kNoCamera;
@@ -583,12 +585,13 @@ int runRun(const RunOptions& opt) {
                              : want == kPress      ? calibrationPrompt(CalibrationState::Uncalibrated, CalibrationReject::None)
                                                    : calibrationPrompt(m.calibration, m.reject);
           layer.paintCaption(text);
+          layerChanged = true;
         }
       }
       const bool withLayer = layerIsOverlay || captionId != kNone;
       int64_t shown = 0;
       if (avatar) {
-        shown = avatar->render(m.faps, {}, withLayer ? layer.rgba() : nullptr);
+        shown = avatar->render(m.faps, {}, withLayer ? layer.rgba() : nullptr, layerChanged);
         if (writer.isOpened()) {
           cv::Mat rgba(screenH, screenW, CV_8UC4, const_cast<uint8_t*>(avatar->rgba().data()));
           cv::cvtColor(rgba, recordBgr, cv::COLOR_RGBA2BGR);

@@ -26,12 +26,12 @@ AvatarView::~AvatarView() {
   overlay_.reset();
 }
 
-int64_t AvatarView::render(const FapFrame& frame, Vec3 translation, const uint8_t* overlay) {
+int64_t AvatarView::render(const FapFrame& frame, Vec3 translation, const uint8_t* overlay, bool overlayChanged) {
   deformer_.apply(frame, avatar_.fapu);
   model_ = AvatarRenderer::headModel(avatar_, headRotation(frame, avatar_.fapu), translation);
   target_->bind();
   renderer_.draw(avatar_.mesh, model_, camera, lighting, target_->fbWidth(), target_->fbHeight(), background);
-  if (overlay) overlay_->draw(overlay, target_->fbWidth(), target_->fbHeight());
+  if (overlay) overlay_->draw(overlay, target_->fbWidth(), target_->fbHeight(), overlayChanged);
   return target_->finish(rgba_);
 }
 

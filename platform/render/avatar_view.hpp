@@ -29,7 +29,9 @@ class AvatarView {
   // back into rgba() (top row first; alpha 0 where the background shows), a screen shows it.
   // Returns when it appeared on a screen (CLOCK_MONOTONIC ns), else 0. `translation` moves
   // the head in model units. No allocation.
-  int64_t render(const FapFrame& frame, Vec3 translation = {}, const uint8_t* overlay = nullptr);
+  // `overlayChanged` false: the layer is the one of the last call (not uploaded again).
+  int64_t render(const FapFrame& frame, Vec3 translation = {}, const uint8_t* overlay = nullptr,
+                 bool overlayChanged = true);
   // Hands the GL context over: call in the thread that used the view last, before another
   // thread renders (or destroys) it.
   void release() { target_->release(); }

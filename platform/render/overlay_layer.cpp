@@ -48,7 +48,7 @@ OverlayLayer::~OverlayLayer() {
   if (program_) glDeleteProgram(program_);
 }
 
-void OverlayLayer::draw(const uint8_t* rgba, int fbW, int fbH) {
+void OverlayLayer::draw(const uint8_t* rgba, int fbW, int fbH, bool changed) {
   glViewport(0, 0, fbW, fbH);
   glDisable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE);
@@ -56,8 +56,11 @@ void OverlayLayer::draw(const uint8_t* rgba, int fbW, int fbH) {
   glBlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, tex_);
-  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w_, h_, GL_RGBA, GL_UNSIGNED_BYTE, rgba);
+  if (changed || !uploaded_) {
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w_, h_, GL_RGBA, GL_UNSIGNED_BYTE, rgba);
+    uploaded_ = true;
+  }
   glUseProgram(program_);
   glUniform1i(uTex_, 0);
   for (GLuint a = 0; a < 8; ++a) glDisableVertexAttribArray(a);

@@ -312,3 +312,16 @@ TEST(Overlay, PaintingAndDrawingAllocateNothing) {
   for (int i = 0; i < 3; ++i) bigView().render(s.faps, {}, nullptr);
   EXPECT_EQ(plain.count(), 0u) << "drawing the avatar alone";
 }
+
+TEST(Overlay, AnUnchangedLayerIsNotUploadedAgain) {
+  OverlayScene& s = overlayScene();
+  DebugOverlay layer(640, 480, s.model.geometry, s.model.mask);
+  layer.paintCaption("calibrated");
+  bigView().render(FapFrame{}, {}, layer.rgba(), true);
+  const cv::Mat first = toBgr(bigView().rgba().data(), 640, 480).clone();
+  layer.paintCaption("look at the camera and keep still");
+  bigView().render(FapFrame{}, {}, layer.rgba(), false);  // the texture keeps "calibrated"
+  EXPECT_EQ(cv::norm(first, toBgr(bigView().rgba().data(), 640, 480), cv::NORM_INF), 0.0);
+  bigView().render(FapFrame{}, {}, layer.rgba(), true);
+  EXPECT_GT(cv::norm(first, toBgr(bigView().rgba().data(), 640, 480), cv::NORM_INF), 100.0);
+}
