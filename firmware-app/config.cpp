@@ -130,6 +130,7 @@ Config loadConfig(const std::string& path) {
       {"stats", {{"journal_interval_s", {real(c.journalInterval, 1, 3600)}}}},
       {"testing",
        {{"stall_vision_after_frames", {integer(c.stallVisionAfterFrames, 0, 100000000)}},
+        {"stall_file", {str(c.stallFile)}},
         {"camera_lost_after_frames", {integer(c.cameraLostAfterFrames, 0, 100000000)}},
         {"camera_lost_for_s", {real(c.cameraLostForS, 0, 3600)}}}},
   };

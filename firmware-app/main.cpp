@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   run->add_option("--display", rn.display, "kms[:/dev/dri/cardN], headless or none (default headless)");
   run->add_flag("--overlay", rn.overlay, "start with the debug overlay on (camera, face box, ERI, FAP bars)");
   run->add_option("--record", rn.record, "record the avatar to this .avi");
-  run->add_option("--fap-out", rn.fapOut, "write the FAPs driving the avatar to this .fap");
+  run->add_option("--fap-out", rn.fapOut, "write the FAPs driving the avatar to this .fap (or .csv: with capture times)");
   run->add_option("--stats-json", rn.statsJson, "write statistics to this JSON file at exit");
   run->add_option("--model", rn.model, "ERI -> FAP model (.erim; default models/default.erim)");
   run->add_option("--state-dir", rn.stateDir, "where the calibration lives (default /var/lib/eriface)");

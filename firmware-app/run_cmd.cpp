@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <bitset>
 #include <cerrno>
 #include <cstring>
 #include <chrono>
@@ -91,6 +92,25 @@ struct Stats {
 void ensureParent(const std::string& path) {
   auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);
+}
+
+// capture_ns,fap3,fap4,...: one row per displayed frame, a column for each FAP any frame set.
+void writeFapCsv(const std::string& path, const FapSequence& seq, const std::vector<int64_t>& times) {
+  std::bitset<kNumFaps + 1> used;
+  for (const FapFrame& f : seq.frames) used |= f.mask;
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot open for writing");
+  out << "capture_ns";
+  for (int n = 1; n <= kNumFaps; ++n)
+    if (used.test(static_cast<size_t>(n))) out << ",fap" << n;
+  out << '\n';
+  for (size_t i = 0; i < seq.frames.size(); ++i) {
+    out << times[i];
+    for (int n = 1; n <= kNumFaps; ++n)
+      if (used.test(static_cast<size_t>(n))) out << ',' << seq.frames[i].get(n);
+    out << '\n';
+  }
+  if (!out.flush()) throw std::runtime_error(path + ": write failed");
 }
 
 uint32_t parseSeed(const std::string& s) {
@@ -320,7 +340,14 @@ int runRun(const RunOptions& opt) {
   fapOut.name = "eriface_run";
   fapOut.fps = source->fps();
   // Room for an hour at 24 fps when the run has no end (frames beyond it are not written).
-  if (!opt.fapOut.empty()) fapOut.frames.reserve(static_cast<size_t>(maxFrames > 0 ? maxFrames : 86400));
+  // A .csv keeps each frame's capture time (CLOCK_MONOTONIC) beside its FAPs, so a test can
+  // line the estimates up with what the camera was shown; a .fap is the MPEG-4 text format.
+  std::vector<int64_t> fapTimes;
+  const bool fapCsv = opt.fapOut.size() > 4 && opt.fapOut.compare(opt.fapOut.size() - 4, 4, ".csv") == 0;
+  if (!opt.fapOut.empty()) {
+    fapOut.frames.reserve(static_cast<size_t>(maxFrames > 0 ? maxFrames : 86400));
+    fapTimes.reserve(fapOut.frames.capacity());
+  }
   std::vector<FapAccuracy> accuracy(faps.size());
 
   Mailbox<GreyFrame> frameBox;
@@ -340,6 +367,7 @@ int runRun(const RunOptions& opt) {
   std::atomic<int> calibState{static_cast<int>(calibrator.state())};
   std::atomic<int> faceState{0};
   std::atomic<bool> cameraLost{false};      // capture -> render, supervisor: the "no camera" state
+  std::atomic<bool> stallNow{false};        // supervisor -> vision: test-only [testing] stall_file
   std::atomic<uint64_t> captureAttempts{0};  // capture is alive (reads returned, frames or not)
   std::atomic<uint64_t> cameraLosses{0}, cameraReturns{0};
   // Allocations of the frame threads (capture, vision, render) after warm-up: each thread
@@ -442,8 +470,9 @@ int runRun(const RunOptions& opt) {
         std::this_thread::sleep_for(std::chrono::microseconds(300));
         continue;
       }
-      if (cfg.stallVisionAfterFrames > 0 && frames >= static_cast<uint64_t>(cfg.stallVisionAfterFrames)) {
-        // Test-only fault injection ([testing] stall_vision_after_frames): a hung stage.
+      if ((cfg.stallVisionAfterFrames > 0 && frames >= static_cast<uint64_t>(cfg.stallVisionAfterFrames)) ||
+          stallNow.load(std::memory_order_relaxed)) {
+        // Test-only fault injection ([testing] stall_vision_after_frames, stall_file): a hung stage.
         while (!stop.load(std::memory_order_relaxed)) std::this_thread::sleep_for(std::chrono::milliseconds(50));
         break;
       }
@@ -628,7 +657,10 @@ int runRun(const RunOptions& opt) {
       st.latency.add(static_cast<double>(shown - m.captureNs) * 1e-3);
       st.rendered.add();
       renderSeen.store(st.rendered.get(), std::memory_order_release);
-      if (!opt.fapOut.empty() && fapOut.frames.size() < fapOut.frames.capacity()) fapOut.frames.push_back(m.faps);
+      if (!opt.fapOut.empty() && fapOut.frames.size() < fapOut.frames.capacity()) {
+        fapOut.frames.push_back(m.faps);
+        fapTimes.push_back(m.captureNs);
+      }
       // Warm-up: the first second of frames (lazy initialisation in libraries, first calibration).
       if (!warm.load(std::memory_order_relaxed) && st.rendered.get() >= 48) {
         warmTotal.store(heapAllocations(), std::memory_order_relaxed);
@@ -666,6 +698,11 @@ int runRun(const RunOptions& opt) {
   int lastCalib = -1;
   while (!stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    // Test-only ([testing] stall_file): the vision stage hangs once this file exists.
+    if (!cfg.stallFile.empty() && !stallNow.load(std::memory_order_relaxed) && access(cfg.stallFile.c_str(), F_OK) == 0) {
+      service.log(4, "test fault: " + cfg.stallFile + " exists, the vision stage stalls now ([testing] stall_file)");
+      stallNow.store(true, std::memory_order_relaxed);
+    }
     const int sig = gSignal.exchange(0, std::memory_order_relaxed);
     if (sig == SIGINT || sig == SIGTERM) {
       service.log(6, std::string("stopping on ") + (sig == SIGINT ? "SIGINT" : "SIGTERM"));
@@ -760,7 +797,10 @@ int runRun(const RunOptions& opt) {
     if (accuracy[k].rDefined() && (faps[k] < 48 || faps[k] > 50)) rSum += accuracy[k].r(), ++rCount;
   if (!opt.fapOut.empty()) {
     ensureParent(opt.fapOut);
-    writeFapFile(opt.fapOut, fapOut);
+    if (fapCsv)
+      writeFapCsv(opt.fapOut, fapOut, fapTimes);
+    else
+      writeFapFile(opt.fapOut, fapOut);
   }
   const double fps = static_cast<double>(st.rendered.get()) / secs;
   if (!opt.statsJson.empty()) {

@@ -78,6 +78,10 @@ if(NOT ERIFACE_CORE_ONLY)
   target_compile_definitions(device_tests PRIVATE ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   gtest_discover_tests(device_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS device)
 
+  # The kiosk VM test's frame feeder (tests/vm): runs inside the VM, next to the package.
+  add_executable(eriface-vm-feeder vm/feeder.cpp)
+  target_link_libraries(eriface-vm-feeder PRIVATE PkgConfig::OPENCV)
+
   # Command line: exit codes and messages on bad input.
   set(CLI ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
   set(DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)

@@ -1,5 +1,7 @@
 #include "service/service.hpp"
 
+#include <sys/stat.h>
+
 #include <cstdio>
 #include <cstdlib>
 
@@ -10,8 +12,27 @@
 
 namespace eriface {
 
+namespace {
+
+// systemd's documented test: stderr is the journal when its device and inode are the ones
+// JOURNAL_STREAM names. Then a line goes to the journal once (structured), not also as text.
+bool stderrIsJournal() {
+  const char* js = std::getenv("JOURNAL_STREAM");
+  if (!js) return false;
+  unsigned long long dev = 0, ino = 0;
+  if (std::sscanf(js, "%llu:%llu", &dev, &ino) != 2) return false;
+  struct stat st {};
+  if (fstat(2, &st) != 0) return false;
+  return static_cast<unsigned long long>(st.st_dev) == dev && static_cast<unsigned long long>(st.st_ino) == ino;
+}
+
+}  // namespace
+
 Service::Service() {
+  const bool journalStderr = stderrIsJournal();
+  toStderr_ = !journalStderr;
 #ifdef ERIFACE_HAVE_SYSTEMD
+  toJournal_ = journalStderr || std::getenv("INVOCATION_ID") != nullptr;
   uint64_t us = 0;
   if (sd_watchdog_enabled(0, &us) > 0) watchdogUs_ = us;
 #endif
@@ -46,9 +67,9 @@ void Service::stopping() {
 }
 
 void Service::log(int priority, const std::string& m) {
-  std::fprintf(stderr, "eriface: %s\n", m.c_str());
+  if (toStderr_) std::fprintf(stderr, "eriface: %s\n", m.c_str());
 #ifdef ERIFACE_HAVE_SYSTEMD
-  if (std::getenv("JOURNAL_STREAM") || std::getenv("INVOCATION_ID"))
+  if (toJournal_)
     sd_journal_send("MESSAGE=%s", m.c_str(), "PRIORITY=%i", priority, "SYSLOG_IDENTIFIER=eriface", nullptr);
 #else
   (void)priority;
@@ -56,9 +77,9 @@ void Service::log(int priority, const std::string& m) {
 }
 
 void Service::logStats(const std::string& m, const JournalFields& f) {
-  std::fprintf(stderr, "eriface: %s\n", m.c_str());
+  if (toStderr_) std::fprintf(stderr, "eriface: %s\n", m.c_str());
 #ifdef ERIFACE_HAVE_SYSTEMD
-  if (std::getenv("JOURNAL_STREAM") || std::getenv("INVOCATION_ID"))
+  if (toJournal_)
     sd_journal_send("MESSAGE=%s", m.c_str(), "PRIORITY=6", "SYSLOG_IDENTIFIER=eriface", "ERIFACE_FPS=%.1f", f.fps,
                     "ERIFACE_FACE=%s", f.face, "ERIFACE_CAMERA=%s", f.camera, "ERIFACE_CALIBRATED=%d", f.calibrated ? 1 : 0,
                     "ERIFACE_LATENCY_P50_MS=%.1f", f.latencyP50Ms, "ERIFACE_LATENCY_P99_MS=%.1f", f.latencyP99Ms,

@@ -32,6 +32,8 @@ class Service {
 
  private:
   uint64_t watchdogUs_ = 0;
+  bool toStderr_ = true;    // not when stderr is the journal itself (JOURNAL_STREAM)
+  bool toJournal_ = false;  // under systemd: structured entries through sd_journal_send
 };
 
 }  // namespace eriface

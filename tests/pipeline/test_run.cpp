@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -287,4 +288,76 @@ TEST(Run, RecordsTheAvatarFromTheRenderThread) {
   double moved = 0;
   for (size_t i = 24; i + 10 < frames.size(); i += 10) moved = std::max(moved, cv::norm(frames[i], frames[i + 10], cv::NORM_L1));
   EXPECT_GT(moved, 1000.0) << "the avatar moves";
+}
+
+// [testing] stall_file: the vision stage hangs when the file appears (the VM test's watchdog
+// fault), not before: WATCHDOG=1 keeps coming until then, and stops after.
+TEST(Run, StallFileHangsTheVisionStageWhenItAppears) {
+  const std::string dir = tmpDir("stallfile");
+  const std::string sock = dir + "/notify.sock", stall = dir + "/stall", config = dir + "/stall.toml";
+  std::ofstream(config) << "[testing]\nstall_file = \"" << stall << "\"\n";
+  const int fd = notifySocket(sock);
+  ASSERT_GE(fd, 0);
+  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--config", config, "--source", "synth:seed=4", "--display", "none",
+                           "--state-dir", dir},
+                          {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=600000"});
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point readyAt{}, stalledAt{};
+  bool ready = false, stalled = false;
+  int before = 0, after = 0;
+  const auto deadline = Clock::now() + std::chrono::seconds(120);
+  while (Clock::now() < deadline) {
+    char buf[512];
+    const ssize_t n = recv(fd, buf, sizeof buf - 1, 0);
+    if (ready && !stalled && Clock::now() - readyAt > std::chrono::seconds(3)) {
+      std::ofstream(stall) << "stall\n";
+      stalled = true;
+      stalledAt = Clock::now();
+    }
+    if (stalled && Clock::now() - stalledAt > std::chrono::seconds(5)) break;
+    if (n <= 0) continue;
+    buf[n] = 0;
+    const std::string m(buf);
+    if (m.find("READY=1") != std::string::npos) ready = true, readyAt = Clock::now();
+    if (m.find("WATCHDOG=1") != std::string::npos) {
+      if (!stalled) ++before;
+      // The file is seen within 50 ms; one period (200 ms) of pets may already be under way.
+      else if (Clock::now() - stalledAt > std::chrono::milliseconds(1500)) ++after;
+    }
+  }
+  const bool alive = kill(pid, 0) == 0;
+  kill(pid, SIGTERM);
+  waitExit(pid);
+  close(fd);
+  EXPECT_TRUE(ready);
+  EXPECT_GE(before, 4) << "petted while the file was absent";
+  EXPECT_EQ(after, 0) << "not petted once it appeared";
+  EXPECT_TRUE(alive);
+}
+
+// --fap-out X.csv: a row per displayed frame, its capture time (CLOCK_MONOTONIC, rising)
+// and a column for each estimated FAP.
+TEST(Run, FapCsvKeepsTheCaptureTimeOfEachFrame) {
+  const std::string dir = tmpDir("fapcsv");
+  ASSERT_EQ(waitExit(spawn({ERIFACE_BINARY, "run", "--source", "synth:seed=6", "--display", "none", "--frames", "72",
+                            "--fap-out", dir + "/faps.csv", "--calibrate-from-start", "--state-dir", dir,
+                            "--stats-json", dir + "/stats.json"})),
+            0);
+  std::ifstream in(dir + "/faps.csv");
+  std::string header;
+  ASSERT_TRUE(std::getline(in, header));
+  EXPECT_EQ(header.rfind("capture_ns,", 0), 0u) << header;
+  EXPECT_NE(header.find(",fap3,"), std::string::npos) << header;
+  EXPECT_NE(header.find(",fap12,"), std::string::npos) << header;
+  const size_t columns = static_cast<size_t>(std::count(header.begin(), header.end(), ',')) + 1;
+  long long last = 0;
+  size_t rows = 0;
+  for (std::string line; std::getline(in, line); ++rows) {
+    EXPECT_EQ(static_cast<size_t>(std::count(line.begin(), line.end(), ',')) + 1, columns) << line;
+    const long long t = std::stoll(line.substr(0, line.find(',')));
+    EXPECT_GT(t, last) << "row " << rows;
+    last = t;
+  }
+  EXPECT_EQ(rows, readJson(dir + "/stats.json")["frames_displayed"].get<size_t>());
+  EXPECT_GE(rows, 48u);
 }

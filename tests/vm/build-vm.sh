@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds the kiosk VM's parts from Debian packages, cached in build/vm-cache/:
+# Builds the kiosk VM's parts from Debian packages, cached in ${ERIFACE_VM_CACHE:-~/.cache/eriface-vm}:
 #   kernel/   Debian's kernel image and modules (dpkg -x), and its headers
 #   gpio-sim.ko, built out of tree (Debian's kernel has neither GPIO_SIM nor IRQ_SIM)
 #   rootfs.ext4  a Debian 12 root (mmdebstrap) with systemd, Mesa and the project's .deb
@@ -12,7 +12,7 @@ set -euo pipefail
 deb=$(realpath "$1")
 here=$(cd "$(dirname "$0")" && pwd)
 cd "$here/../.."
-cache=build/vm-cache
+cache=${ERIFACE_VM_CACHE:-$HOME/.cache/eriface-vm}
 mkdir -p "$cache"
 cache=$(realpath "$cache")
 
@@ -60,7 +60,9 @@ if [ ! -f "$sim/gpio-sim.ko" ]; then
 fi
 
 # ---- root file system -----------------------------------------------------------------------
-key=$(cat "$deb" "$here/rootfs-overlay.sh" "$here"/files/* 2>/dev/null | sha256sum | cut -c1-12)
+# Keyed by what the package holds (its control files, with the md5sums of every file), not
+# by its bytes: rebuilding the same package changes only its time stamps.
+key=$( (dpkg-deb --ctrl-tarfile "$deb" | tar -xO; cat "$here/rootfs-overlay.sh" "$here"/files/*) | sha256sum | cut -c1-12)
 rootfs="$cache/rootfs-$key.ext4"
 if [ ! -f "$rootfs" ]; then
   echo "build-vm: root file system (mmdebstrap, about a minute)"
@@ -72,7 +74,7 @@ if [ ! -f "$rootfs" ]; then
     bookworm "$tree" http://deb.debian.org/debian
   rm -f "$tree.deb"
   rm -f "$cache"/rootfs-*.ext4
-  mke2fs -q -t ext4 -d "$tree" "$rootfs" 3G
+  mke2fs -q -t ext4 -d "$tree" "$rootfs" 3G >/dev/null
   rm -rf "$tree"
 fi
 ln -sf "$(basename "$rootfs")" "$cache/rootfs.ext4"

@@ -1,6 +1,6 @@
 #!/bin/sh
 # mmdebstrap customize hook: the kernel's modules (with gpio-sim), the VM's devices, the
-# service's test config, and a unit that reports to the serial console.
+# service's VM config, and the unit that runs the scenario from the host's folder.
 #   rootfs-overlay.sh ROOT K KERNEL_TREE GPIO_SIM_DIR
 set -eu
 root=$1; K=$2; kroot=$3; sim=$4
@@ -13,14 +13,23 @@ depmod -b "$root" "$K"
 install -m 0644 "$files/eriface-vm.toml" "$root/etc/eriface/eriface.toml"
 install -m 0755 "$files/kiosk-devices.sh" "$root/usr/local/sbin/kiosk-devices"
 install -m 0644 "$files/kiosk-devices.service" "$root/etc/systemd/system/kiosk-devices.service"
-install -m 0755 "$files/vm-report.sh" "$root/usr/local/sbin/vm-report"
-install -m 0644 "$files/vm-report.service" "$root/etc/systemd/system/vm-report.service"
+install -m 0644 "$files/vm-scenario.service" "$root/etc/systemd/system/vm-scenario.service"
 mkdir -p "$root/etc/systemd/system/multi-user.target.wants" "$root/etc/systemd/system/eriface.service.d"
 ln -sf ../kiosk-devices.service "$root/etc/systemd/system/multi-user.target.wants/kiosk-devices.service"
-ln -sf ../vm-report.service "$root/etc/systemd/system/multi-user.target.wants/vm-report.service"
-# The service starts after the VM's devices exist.
-printf '[Unit]\nAfter=kiosk-devices.service\nWants=kiosk-devices.service\n' > "$root/etc/systemd/system/eriface.service.d/vm.conf"
+ln -sf ../vm-scenario.service "$root/etc/systemd/system/multi-user.target.wants/vm-scenario.service"
+# The packaged unit, after the VM's devices exist, also writing the FAPs it shows (with
+# their capture times) so the test can compare them with the synthetic truth.
+cat > "$root/etc/systemd/system/eriface.service.d/vm.conf" <<'UNIT'
+[Unit]
+After=kiosk-devices.service
+Wants=kiosk-devices.service
+
+[Service]
+ExecStart=
+ExecStart=/usr/bin/eriface run --config /etc/eriface/eriface.toml --fap-out /var/lib/eriface/vmtest-faps.csv
+UNIT
 echo kiosk > "$root/etc/hostname"
-# The journal on the serial console too, so the host can follow it.
-mkdir -p "$root/etc/systemd/journald.conf.d"
-printf '[Journal]\nForwardToConsole=yes\nMaxLevelConsole=info\nTTYPath=/dev/ttyS0\n' > "$root/etc/systemd/journald.conf.d/console.conf"
+# A persistent journal (the scenario reads the boot before a reboot), also on the serial
+# console so that the host's log shows what happened.
+mkdir -p "$root/var/log/journal" "$root/etc/systemd/journald.conf.d"
+printf '[Journal]\nStorage=persistent\nForwardToConsole=yes\nMaxLevelConsole=info\nTTYPath=/dev/ttyS0\n' > "$root/etc/systemd/journald.conf.d/console.conf"

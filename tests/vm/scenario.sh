@@ -1,0 +1,187 @@
+#!/bin/bash
+# The kiosk VM test's scenario. It runs inside the VM (vm-scenario.service, as root) from the
+# host's folder /mnt/vmtest, and reports every step on the serial console ("VMTEST: step
+# NAME ok|FAIL ...") and in /mnt/vmtest/results/steps.txt; tests/vm/check.py judges them.
+# Boot 1: READY and "not calibrated" -> frames fed -> button -> calibration saved ->
+# expressions (screendumps at neutral and at a smile) -> camera unplugged and back ->
+# restart -> watchdog restart -> reboot. Boot 2: the calibration is still there.
+set -u
+S=/mnt/vmtest
+R=$S/results
+mkdir -p "$R" /var/lib/vmtest /run/vmtest
+phase=$(cat /var/lib/vmtest/phase 2>/dev/null || echo 1)
+PULL=/sys/devices/platform/gpio-sim.0/gpiochip0/sim_gpio3/pull
+CAL=/var/lib/eriface/calibration.eric
+UNCALIBRATED="press the button"   # the service's prompt while nobody is calibrated
+feeder=
+
+say() { echo "VMTEST: $*" > /dev/ttyS0; echo "$*" >> "$R/steps.txt"; }
+value() { say "value $1 $2"; }
+ok() { say "step $1 ok ${*:2}"; }
+fail() {
+  say "step $1 FAIL ${*:2}"
+  finish
+}
+finish() {
+  journalctl -b -o json --no-pager > "$R/journal-boot$phase.json" 2>/dev/null
+  journalctl -b -u eriface -o short-monotonic --no-pager > "$R/eriface-boot$phase.log" 2>/dev/null
+  say "done boot $phase"
+  sync
+  systemctl poweroff
+  exit 0
+}
+prop() { systemctl show -p "$1" --value eriface; }
+cursor() { journalctl -u eriface -n 0 --show-cursor --no-pager | sed -n 's/^-- cursor: //p'; }
+since() { journalctl -u eriface --after-cursor="$1" -o cat --no-pager; }
+# wait_for SECONDS COMMAND...: true once COMMAND is, false after SECONDS.
+wait_for() {
+  local end=$((SECONDS + $1)); shift
+  until "$@"; do
+    [ $SECONDS -ge $end ] && return 1
+    sleep 1
+  done
+}
+logged() { since "$1" | grep -q -- "$2"; }
+field() { journalctl -u eriface --after-cursor="$1" -o export --no-pager | grep -q "^$2\$"; }
+active() { [ "$(prop ActiveState)" = active ]; }
+
+start_feeder() {
+  rm -f /run/vmtest/cmd
+  mkfifo /run/vmtest/cmd
+  "$S/bin/eriface-vm-feeder" play /dev/video0 /dev/video1 "$S/synth/video.avi" /run/vmtest/cmd "$R/feed.log" \
+    2>> "$R/feeder.err" &
+  feeder=$!
+  exec 3> /run/vmtest/cmd
+}
+show() { echo "show $1 $2" >&3; }
+
+systemctl is-system-running --wait > /dev/null 2>&1
+value "boot${phase}_s" "$(awk "BEGIN{printf \"%.1f\", $(systemctl show -p ActiveEnterTimestampMonotonic --value multi-user.target) / 1e6}")"
+
+if [ "$phase" = 2 ]; then
+  # ---- after the reboot ----------------------------------------------------------------
+  wait_for 120 active || fail reboot "eriface is $(prop ActiveState) after the reboot"
+  journalctl -b -u eriface -o cat --no-pager | grep -q "calibration loaded from $CAL" ||
+    fail reboot "the service did not load $CAL at start after the reboot"
+  [ "$(sha256sum < $CAL)" = "$(cat /var/lib/vmtest/calibration.sha)" ] ||
+    fail reboot "$CAL changed across the reboot"
+  st=$(prop StatusText)
+  case $st in *"$UNCALIBRATED"*) fail reboot "status after the reboot: '$st'" ;; esac
+  ok reboot "calibration loaded at boot, file unchanged, status '$st'"
+  finish
+fi
+
+# ---- boot 1: the service is up and says it is not calibrated ------------------------------
+wait_for 120 active || fail ready "eriface is $(prop ActiveState)/$(prop SubState), not active (READY=1 never came)"
+start_us=$(prop ExecMainStartTimestampMonotonic)
+ready_us=$(prop ActiveEnterTimestampMonotonic)
+value ready_s "$(awk "BEGIN{printf \"%.1f\", ($ready_us - $start_us) / 1e6}")"
+value ready_since_boot_s "$(awk "BEGIN{printf \"%.1f\", $ready_us / 1e6}")"
+journalctl -b -u eriface -o cat --no-pager | grep -q "^Started eriface.service" || fail ready "no 'Started eriface.service' in the journal"
+ok ready "$(journalctl -b -u eriface -o cat --no-pager | grep -m1 '^source ')"
+
+c0=$(journalctl -b -u eriface -o export --no-pager | sed -n 's/^__CURSOR=//p' | head -1)
+st=$(prop StatusText)
+case $st in *"$UNCALIBRATED"*) ;; *) fail not_calibrated "status '$st' does not ask for a calibration" ;; esac
+wait_for 60 field "$c0" "ERIFACE_CALIBRATED=0" || fail not_calibrated "no journal line with ERIFACE_CALIBRATED=0"
+field "$c0" "ERIFACE_FACE=tracking" && fail not_calibrated "a face was reported before any was shown"
+ok not_calibrated "status '$st'; journal ERIFACE_CALIBRATED=0, no face"
+
+# ---- a synthetic person in front of the camera ----------------------------------------------
+c=$(cursor)
+start_feeder
+show 0 neutral
+wait_for 120 field "$c" "ERIFACE_FACE=tracking" || fail face "the service never reported ERIFACE_FACE=tracking on the fed frames ($(tail -1 "$R/feeder.err" 2>/dev/null))"
+ok face "ERIFACE_FACE=tracking"
+
+# ---- the button ------------------------------------------------------------------------------
+c=$(cursor)
+if [ ! -e "$S/break-button" ]; then
+  echo pull-up > $PULL
+  sleep 0.3
+  echo pull-down > $PULL
+fi
+wait_for 20 logged "$c" "calibration requested (button)" || fail button "no 'calibration requested (button)' after the press"
+wait_for 120 logged "$c" "calibration accepted" || fail button "no 'calibration accepted': $(since "$c" | grep -m1 'calibration rejected')"
+perm=$(stat -c '%U:%G %a' $CAL 2>/dev/null)
+[ "$perm" = "eriface:eriface 640" ] || fail button "$CAL is '$perm', expected eriface:eriface 640"
+ok button "$(since "$c" | grep -m1 'calibration accepted'); $CAL $perm"
+value calibration "$(since "$c" | grep -m1 -o 'calibration accepted ([0-9]* neutral frames)')"
+
+sleep 6
+say "screen neutral"
+sleep 8
+
+# ---- expressions -------------------------------------------------------------------------------
+c_expr=$(cursor)
+while read -r n hold label; do
+  show "$n" "$label"
+  sleep "$hold"
+done < "$S/schedule.txt"
+smile=$(cat "$S/smile.txt")
+show "$smile" smile
+sleep 6
+say "screen smile"
+sleep 8
+field "$c_expr" "ERIFACE_CALIBRATED=1" || fail expressions "no journal line with ERIFACE_CALIBRATED=1 during the expressions"
+field "$c_expr" "ERIFACE_FACE=tracking" || fail expressions "no journal line with ERIFACE_FACE=tracking during the expressions"
+ok expressions "$(wc -l < "$S/schedule.txt") frames shown"
+show 0 neutral
+
+# ---- the camera goes away and comes back ----------------------------------------------------------
+pid=$(prop MainPID)
+restarts=$(prop NRestarts)
+c=$(cursor)
+echo vivid.0 > /sys/bus/platform/drivers/vivid/unbind || fail camera "cannot unbind vivid"
+wait_for 30 logged "$c" "camera lost" || fail camera "no 'camera lost' in the journal after vivid was unbound"
+st=$(prop StatusText)
+case $st in "no camera"*) ;; *) fail camera "status while unplugged: '$st'" ;; esac
+sleep 5
+exec 3>&-   # the feeder reads its end of file and lets go of the dead device
+wait "$feeder" 2>/dev/null
+echo vivid.0 > /sys/bus/platform/drivers/vivid/bind || fail camera "cannot bind vivid again"
+udevadm settle
+"$S/bin/eriface-vm-feeder" setup /dev/video0 /dev/video1 2>> "$R/feeder.err" || fail camera "vivid set-up after the replug failed"
+wait_for 60 logged "$c" "camera back" || fail camera "no 'camera back' in the journal after vivid came back"
+start_feeder
+show 0 neutral
+[ "$(prop MainPID)" = "$pid" ] && [ "$(prop NRestarts)" = "$restarts" ] ||
+  fail camera "the service restarted (pid $pid -> $(prop MainPID))"
+ok camera "$(since "$c" | grep -m1 'camera lost') / $(since "$c" | grep -m1 'camera back'); same pid $pid"
+sleep 5
+
+# ---- a clean restart: the FAPs it wrote, and the calibration loaded again ------------------------
+c=$(cursor)
+systemctl stop eriface
+cp /var/lib/eriface/vmtest-faps.csv "$R/faps.csv" 2>/dev/null || fail restart "the service wrote no /var/lib/eriface/vmtest-faps.csv"
+systemctl start eriface || fail restart "systemctl start eriface failed"
+logged "$c" "calibration loaded from $CAL" || fail restart "the restarted service did not load $CAL"
+ok restart "$(wc -l < "$R/faps.csv") FAP rows written; calibration loaded again"
+
+# ---- a hung service: systemd's watchdog restarts it -------------------------------------------
+sleep 10
+pid=$(prop MainPID)
+restarts=$(prop NRestarts)
+c=$(cursor)
+if [ ! -e "$S/break-stall" ]; then touch /run/eriface/stall; fi
+t0=$SECONDS
+restarted() { [ "$(prop NRestarts)" -gt "$restarts" ] && active && [ "$(prop MainPID)" != "$pid" ]; }
+wait_for 150 restarted || fail watchdog "no watchdog restart within 150 s (NRestarts $(prop NRestarts))"
+value watchdog_restart_s $((SECONDS - t0))
+logged "$c" "Watchdog timeout" || fail watchdog "systemd did not log a watchdog timeout"
+logged "$c" "calibration loaded from $CAL" || fail watchdog "the service restarted by the watchdog did not load $CAL"
+st=$(prop StatusText)
+case $st in *"$UNCALIBRATED"*) fail watchdog "status after the watchdog restart: '$st'" ;; esac
+ok watchdog "$(since "$c" | grep -m1 'Watchdog timeout'); new pid $(prop MainPID), calibration loaded"
+
+# ---- reboot ------------------------------------------------------------------------------------
+sha256sum < $CAL > /var/lib/vmtest/calibration.sha
+echo 2 > /var/lib/vmtest/phase
+echo quit >&3
+exec 3>&-
+wait "$feeder" 2>/dev/null
+journalctl -b -o json --no-pager > "$R/journal-boot1.json"
+journalctl -b -u eriface -o short-monotonic --no-pager > "$R/eriface-boot1.log"
+say "rebooting"
+sync
+systemctl reboot

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# The kiosk VM system test, end to end: builds the project and its .deb, builds the VM from
+# Debian packages (cached in ${ERIFACE_VM_CACHE:-~/.cache/eriface-vm}), boots it, runs the
+# scenario (tests/vm/scenario.sh) and prints the summary; exits 1 naming the step that did
+# not happen.
+#   tests/vm/vm-test.sh [OUT]          (default build/vm-test)
+#   ERIFACE_VM_BREAK=button|stall ...  leave one step out on purpose: the test must fail
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+cd "$here/../.."
+out=${1:-build/vm-test}
+t0=$(date +%s)
+cmake --preset default >/dev/null
+cmake --build --preset default --target eriface eriface-vm-feeder >/dev/null
+./scripts/build-deb.sh amd64 >/dev/null
+deb=$(ls -t build/eriface_*_amd64.deb | head -1)
+"$here/build-vm.sh" "$deb"
+rm -rf "$out"; mkdir -p "$out/share/bin" "$out/share/results"
+out=$(realpath "$out")
+cp build/default/tests/eriface-vm-feeder "$out/share/bin/"
+cp "$here/scenario.sh" "$out/share/"
+# The person in front of the camera: seed 201, one of the identities the default model's
+# evaluation keeps out of its training (scripts/train-default-model.sh).
+build/default/firmware-app/eriface synth --seed 201 --frames 360 --out "$out/share/synth" >/dev/null
+python3 "$here/vmtest.py" prepare "$out/share/synth" "$out/share"
+case ${ERIFACE_VM_BREAK:-} in
+  "") ;;
+  button|stall) touch "$out/share/break-${ERIFACE_VM_BREAK}"; echo "vm-test: leaving out the ${ERIFACE_VM_BREAK} on purpose" ;;
+  *) echo "vm-test: ERIFACE_VM_BREAK must be button or stall" >&2; exit 2 ;;
+esac
+echo "vm-test: booting the kiosk VM (software emulation; the scenario takes about 10 minutes)"
+"$here/run-vm.sh" "$out"
+python3 "$here/vmtest.py" check "$out" && rc=0 || rc=$?
+echo "vm-test: $(( $(date +%s) - t0 )) s in all; serial log $out/serial.log, results $out/share/results"
+exit $rc
