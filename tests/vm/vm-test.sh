@@ -28,7 +28,7 @@ case ${ERIFACE_VM_BREAK:-} in
   button|stall) touch "$out/share/break-${ERIFACE_VM_BREAK}"; echo "vm-test: leaving out the ${ERIFACE_VM_BREAK} on purpose" ;;
   *) echo "vm-test: ERIFACE_VM_BREAK must be button or stall" >&2; exit 2 ;;
 esac
-echo "vm-test: booting the kiosk VM (software emulation; the scenario takes about 10 minutes)"
+echo "vm-test: booting the kiosk VM (software emulation; the scenario takes about 4 minutes)"
 "$here/run-vm.sh" "$out"
 python3 "$here/vmtest.py" check "$out" && rc=0 || rc=$?
 echo "vm-test: $(( $(date +%s) - t0 )) s in all; serial log $out/serial.log, results $out/share/results"
