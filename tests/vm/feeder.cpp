@@ -89,8 +89,11 @@ int findPort(int fd, bool output, const char* name) {
 
 void setup(const std::string& capPath, const std::string& outPath) {
   const int cap = openDevice(capPath), out = openDevice(outPath);
-  int in = findPort(cap, false, "HDMI"), o = findPort(out, true, "HDMI");
-  if (xioctl(cap, VIDIOC_S_INPUT, &in) < 0) fail(capPath + ": VIDIOC_S_INPUT");
+  int in = findPort(cap, false, "HDMI"), o = findPort(out, true, "HDMI"), current = -1;
+  // After a replug the service may have reopened (and selected the input) first: then the
+  // input may not change while it streams, and need not.
+  if (xioctl(cap, VIDIOC_G_INPUT, &current) < 0 || current != in)
+    if (xioctl(cap, VIDIOC_S_INPUT, &in) < 0) fail(capPath + ": VIDIOC_S_INPUT");
   if (xioctl(out, VIDIOC_S_OUTPUT, &o) < 0) fail(outPath + ": VIDIOC_S_OUTPUT");
   // 24 frames a second, the product's rate, instead of vivid's default 720p60: under
   // software emulation every captured frame costs the guest a 1280x720 copy.

@@ -2,7 +2,7 @@
 # Boots the kiosk VM (qemu, software emulation) on the parts build-vm.sh made, with OUT/share
 # as the guest's /mnt/vmtest; follows the serial console, takes a screendump of the display
 # whenever the guest asks ("VMTEST: screen NAME"), lets the guest reboot itself, and returns
-# when the guest powers off (or after ERIFACE_VM_TIMEOUT seconds, default 1500).
+# when the guest powers off (or after ERIFACE_VM_TIMEOUT seconds, default 900).
 #   tests/vm/run-vm.sh OUT
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -28,10 +28,10 @@ s = socket.socket(socket.AF_UNIX); s.connect(sys.argv[1]); s.recv(4096)
 s.sendall((sys.argv[2] + "\n").encode()); time.sleep(1); s.close()
 PY
 }
-deadline=$((start + ${ERIFACE_VM_TIMEOUT:-1500}))
+deadline=$((start + ${ERIFACE_VM_TIMEOUT:-900}))
 seen=""
 while kill -0 $qemu 2>/dev/null; do
-  if [ "$(date +%s)" -ge $deadline ]; then echo "vm: timed out after ${ERIFACE_VM_TIMEOUT:-1500} s"; break; fi
+  if [ "$(date +%s)" -ge $deadline ]; then echo "vm: timed out after ${ERIFACE_VM_TIMEOUT:-900} s"; break; fi
   sleep 1
   [ -f "$log" ] || continue
   for name in $(sed -n 's/^VMTEST: screen \([a-z0-9_-]*\).*/\1/p' "$log" | tr -d '\r'); do

@@ -23,6 +23,7 @@ fail() {
   finish
 }
 finish() {
+  finished=1
   journalctl -b -o json --no-pager > "$R/journal-boot$phase.json" 2>/dev/null
   journalctl -b -u eriface -o short-monotonic --no-pager > "$R/eriface-boot$phase.log" 2>/dev/null
   say "done boot $phase"
@@ -30,6 +31,10 @@ finish() {
   systemctl poweroff
   exit 0
 }
+# Whatever stops the script early still reports and powers the VM off (the host would
+# otherwise wait for its time-out).
+finished=0
+trap '[ $finished = 1 ] || { say "step script FAIL the scenario stopped early (exit status $?)"; finish; }' EXIT
 prop() { systemctl show -p "$1" --value eriface; }
 cursor() { journalctl -u eriface -n 0 --show-cursor --no-pager | sed -n 's/^-- cursor: //p'; }
 since() { journalctl -u eriface --after-cursor="$1" -o cat --no-pager; }
@@ -183,5 +188,6 @@ wait "$feeder" 2>/dev/null
 journalctl -b -o json --no-pager > "$R/journal-boot1.json"
 journalctl -b -u eriface -o short-monotonic --no-pager > "$R/eriface-boot1.log"
 say "rebooting"
+finished=1
 sync
 systemctl reboot

@@ -105,6 +105,9 @@ def check(out):
             break
         last = name
 
+    if "script" in steps:
+        problems.insert(0, steps["script"][1])
+
     def v(key, unit=""):
         return values[key] + unit if key in values else "-"
     summary.append(f"boot to multi-user: {v('boot1_s', ' s')} (after the reboot {v('boot2_s', ' s')}); "
