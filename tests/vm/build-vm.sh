@@ -62,7 +62,7 @@ fi
 # ---- root file system -----------------------------------------------------------------------
 # Keyed by what the package holds (its control files, with the md5sums of every file), not
 # by its bytes: rebuilding the same package changes only its time stamps.
-key=$( (dpkg-deb --ctrl-tarfile "$deb" | tar -xO; cat "$here/rootfs-overlay.sh" "$here"/files/*) | sha256sum | cut -c1-12)
+key=$( (dpkg-deb --ctrl-tarfile "$deb" | tar -xO; cat "$here/rootfs-overlay.sh" "$here/edit-config.py" "$here"/files/*) | sha256sum | cut -c1-12)
 rootfs="$cache/rootfs-$key.ext4"
 if [ ! -f "$rootfs" ]; then
   echo "build-vm: root file system (mmdebstrap, about a minute)"

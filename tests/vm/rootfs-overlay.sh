@@ -1,6 +1,6 @@
 #!/bin/sh
 # mmdebstrap customize hook: the kernel's modules (with gpio-sim), the VM's devices, the
-# service's VM config, and the unit that runs the scenario from the host's folder.
+# service's config edited for the VM, and the unit that runs the scenario from the host's folder.
 #   rootfs-overlay.sh ROOT K KERNEL_TREE GPIO_SIM_DIR
 set -eu
 root=$1; K=$2; kroot=$3; sim=$4
@@ -10,7 +10,17 @@ cp -a "$kroot/lib/modules/$K" "$root/lib/modules/"
 mkdir -p "$root/lib/modules/$K/extra"
 cp "$sim/gpio-sim.ko" "$root/lib/modules/$K/extra/"
 depmod -b "$root" "$K"
-install -m 0644 "$files/eriface-vm.toml" "$root/etc/eriface/eriface.toml"
+# The package's own kiosk config (/etc/eriface/eriface.toml, already v4l2:/dev/video0 and
+# kms), edited as an installer would for this VM: vivid's "HDMI 0" input (the loopback of
+# its output) with a quarter of its 1280x720; gpio-sim's line 3, active high (pull-up =
+# pressed); and for a CPU emulated in software a 640x480 mode and 12 calibration frames
+# over up to 30 s. The one test-only switch: the stall file the watchdog step creates
+# (/run/eriface is emptied at every start, so the restarted service runs normally).
+"$(dirname "$0")/edit-config.py" "$root/etc/eriface/eriface.toml" \
+  'source.input=3' 'source.width=320' 'source.height=180' 'display.mode="640x480"' \
+  'gpio.line=3' 'gpio.active_low=false' 'gpio.bias="as-is"' \
+  'calibration.frames=12' 'calibration.timeout_s=30.0' 'stats.journal_interval_s=5.0' \
+  'testing.stall_file="/run/eriface/stall"'
 install -m 0755 "$files/kiosk-devices.sh" "$root/usr/local/sbin/kiosk-devices"
 install -m 0644 "$files/kiosk-devices.service" "$root/etc/systemd/system/kiosk-devices.service"
 install -m 0644 "$files/vm-scenario.service" "$root/etc/systemd/system/vm-scenario.service"
