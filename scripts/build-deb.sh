@@ -14,10 +14,7 @@ arches=("$@")
 [ ${#arches[@]} -gt 0 ] || arches=(amd64 arm64)
 version=${ERIFACE_PACKAGE_VERSION:-}
 ./scripts/install-deps.sh
-if ! command -v lintian >/dev/null; then
-  if [ "$(id -u)" -eq 0 ]; then SUDO=""; else SUDO="sudo"; fi
-  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends lintian
-fi
+./scripts/install-missing.sh build-deb lintian >/dev/null
 for arch in "${arches[@]}"; do
   case "$arch" in
     amd64)

@@ -11,7 +11,7 @@ arch=$1; shift
 cd "$(dirname "$0")/.."
 src=$(pwd)
 [ "$(id -u)" -eq 0 ] || { echo "cross-root: needs root (mount, chroot)"; exit 2; }
-command -v mmdebstrap >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends mmdebstrap
+./scripts/install-missing.sh cross-root mmdebstrap >/dev/null
 # The program's libraries for ARCH, and the host's tools; arch-independent headers too.
 dev=(libopencv-dev libegl-dev libgles-dev libgbm-dev libdrm-dev libcamera-dev libgpiod-dev libsystemd-dev
      libturbojpeg0-dev libsvm-dev libtomlplusplus-dev libgtest-dev)

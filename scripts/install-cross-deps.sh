@@ -32,15 +32,4 @@ for a in "${arches[@]}"; do
   fi
 done
 
-missing=()
-for p in "${pkgs[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
-done
-if [ ${#missing[@]} -eq 0 ]; then
-  echo "install-cross-deps: all ${#pkgs[@]} packages already installed"
-  exit 0
-fi
-echo "install-cross-deps: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -q
-$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+exec "$(dirname "$0")/install-missing.sh" install-cross-deps "${pkgs[@]}"

@@ -10,7 +10,7 @@ set -euo pipefail
 old=$(realpath "$1"); new=$(realpath "$2")
 cd "$(dirname "$0")/../.."
 [ "$(id -u)" -eq 0 ] || { echo "test-package: needs root (chroot)"; exit 2; }
-command -v mmdebstrap >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends mmdebstrap
+./scripts/install-missing.sh test-package mmdebstrap >/dev/null
 
 step=""
 fail() { echo "test-package: FAILED at step '$step': $*" >&2; exit 1; }

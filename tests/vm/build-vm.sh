@@ -17,12 +17,7 @@ mkdir -p "$cache"
 cache=$(realpath "$cache")
 
 need=(qemu-system-x86 busybox-static build-essential bc flex bison libelf-dev libssl-dev cpio kmod e2fsprogs mmdebstrap)
-missing=()
-for p in "${need[@]}"; do dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p"); done
-if [ ${#missing[@]} -gt 0 ]; then
-  echo "build-vm: installing ${missing[*]}"
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}" >/dev/null
-fi
+"$here/../../scripts/install-missing.sh" build-vm "${need[@]}" >/dev/null
 
 # ---- kernel: the newest 6.1 ABI that has headers ---------------------------------------
 K=$(apt-cache search --names-only '^linux-headers-6\.1\.0-[0-9]+-amd64$' | cut -d' ' -f1 | sed 's/linux-headers-//' | sort -V | tail -1)
