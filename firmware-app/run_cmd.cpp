@@ -346,7 +346,7 @@ int runRun(const RunOptions& opt) {
   const bool fapCsv = opt.fapOut.size() > 4 && opt.fapOut.compare(opt.fapOut.size() - 4, 4, ".csv") == 0;
   if (!opt.fapOut.empty()) {
     fapOut.frames.reserve(static_cast<size_t>(maxFrames > 0 ? maxFrames : 86400));
-    fapTimes.reserve(fapOut.frames.capacity());
+    if (fapCsv) fapTimes.reserve(fapOut.frames.capacity());
   }
   std::vector<FapAccuracy> accuracy(faps.size());
 
@@ -659,7 +659,7 @@ int runRun(const RunOptions& opt) {
       renderSeen.store(st.rendered.get(), std::memory_order_release);
       if (!opt.fapOut.empty() && fapOut.frames.size() < fapOut.frames.capacity()) {
         fapOut.frames.push_back(m.faps);
-        fapTimes.push_back(m.captureNs);
+        if (fapCsv) fapTimes.push_back(m.captureNs);
       }
       // Warm-up: the first second of frames (lazy initialisation in libraries, first calibration).
       if (!warm.load(std::memory_order_relaxed) && st.rendered.get() >= 48) {
