@@ -49,9 +49,12 @@ struct TrainOptions {
   std::string out;
   std::string reportDir;
   std::string svr = "epsilon";
-  float theta = 0.96f;
+  std::vector<float> theta = {0.96f};  // one for every face region, or upper, lower
   int maxJ = 80;
   int svrSamples = 2400;
+  int gridSamples = 900;
+  std::vector<int> faps;  // empty: the engine's default FAPs and head pitch / yaw
+  bool mirror = true;     // also train on every frame mirrored
 };
 int runTrain(const TrainOptions& o);
 

@@ -58,10 +58,19 @@ int main(int argc, char** argv) {
   train->add_option("--out", to.out, "the model file to write (.erim)")->required();
   train->add_option("--report", to.reportDir, "write an HTML report with plots to this folder");
   train->add_option("--svr", to.svr, "epsilon or nu (the paper's two SVR types)");
-  train->add_option("--theta", to.theta, "variance the eigen-ERIs keep (eq. 7)")->check(CLI::Range(0.5, 0.9999));
+  train->add_option("--theta", to.theta,
+                    "variance the eigen-ERIs keep (eq. 7): one value, or two for the upper and the lower face")
+      ->delimiter(',')
+      ->check(CLI::Range(0.5, 0.9999));
   train->add_option("--max-j", to.maxJ, "at most this many eigen-ERIs")->check(CLI::Range(1, 400));
   train->add_option("--svr-samples", to.svrSamples, "each SVR trains on at most this many frames (spread evenly)")
       ->check(CLI::Range(100, 100000));
+  train->add_option("--grid-samples", to.gridSamples,
+                    "the cross-validated grid search over C, gamma and epsilon (or nu) uses at most this many frames")
+      ->check(CLI::Range(30, 100000));
+  train->add_option("--faps", to.faps, "train only these FAPs (default: the engine's 21 and head pitch, yaw 48-49)")
+      ->delimiter(',');
+  train->add_flag("!--no-mirror", to.mirror, "do not also train on each frame mirrored (left and right FAPs swapped)");
 
   EvalOptions eo;
   auto* eval = app.add_subcommand("eval", "Per-FAP RMSE, MAE and Pearson r of a model on labelled sequences");

@@ -130,19 +130,45 @@ int runTrain(const TrainOptions& o) {
   std::vector<TrainSample> samples;
   std::vector<int> faps = defaultEngineFaps();
   faps.insert(faps.end(), enginePoseFaps().begin(), enginePoseFaps().end());
+  if (!o.faps.empty()) {
+    for (int f : o.faps)
+      if (std::find(faps.begin(), faps.end(), f) == faps.end())
+        throw UsageError("train: --faps: FAP " + std::to_string(f) + " is not one the engine estimates");
+    faps = o.faps;
+  }
+  // Mirror augmentation: each frame also enters training mirrored (the canonical frame and
+  // its mask are symmetric about the face's midline), with left and right FAPs swapped. A
+  // mirrored person is another face with the light from the other side; held-out lip-corner
+  // r rose with it (measured in the commit that added it). The mirror copy keeps its
+  // sequence number, so cross-validation never sees a face's mirror image in another fold.
+  std::vector<size_t> mirrorOf(mask.size());
+  {
+    std::vector<int> pos(static_cast<size_t>(g.width * g.height), -1);
+    for (size_t k = 0; k < mask.size(); ++k) pos[mask[k]] = static_cast<int>(k);
+    for (size_t k = 0; k < mask.size(); ++k) {
+      const int y = mask[k] / g.width, x = mask[k] % g.width;
+      const int m = pos[static_cast<size_t>(y * g.width + (g.width - 1 - x))];
+      if (m < 0) throw std::logic_error("train: the canonical mask is not symmetric");
+      mirrorOf[k] = static_cast<size_t>(m);
+    }
+  }
   nlohmann::json sequences = nlohmann::json::array();
   for (size_t d = 0; d < o.dataDirs.size(); ++d) {
     LoadedSequence s = loadSequence(o.dataDirs[d], g, mask);
     std::fprintf(stderr, "train: [%zu/%zu] %s: %zu frames, neutral residual %.4f\n", d + 1, o.dataDirs.size(),
                  o.dataDirs[d].c_str(), s.eriQ12.size(), s.neutralResidual);
-    for (size_t i = 0; i < s.eriQ12.size(); ++i) {
-      TrainSample t;
-      t.sequence = static_cast<int>(d);
-      t.eri.resize(mask.size());
-      for (size_t k = 0; k < mask.size(); ++k) t.eri[k] = s.eriQ12[i][k] / 4096.0f;
-      for (int f : faps) t.target.push_back(s.labels.frames[i].get(f));
-      samples.push_back(std::move(t));
-    }
+    for (int copy = 0; copy < (o.mirror ? 2 : 1); ++copy)
+      for (size_t i = 0; i < s.eriQ12.size(); ++i) {
+        TrainSample t;
+        t.sequence = static_cast<int>(d);
+        t.eri.resize(mask.size());
+        for (size_t k = 0; k < mask.size(); ++k) t.eri[k] = s.eriQ12[i][copy ? mirrorOf[k] : k] / 4096.0f;
+        for (int f : faps) {
+          const MirroredFap mf = copy ? mirrorFap(f) : MirroredFap{f, 1};
+          t.target.push_back(static_cast<float>(mf.sign) * s.labels.frames[i].get(mf.number));
+        }
+        samples.push_back(std::move(t));
+      }
     sequences.push_back({{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()},
                          {"frames", s.eriQ12.size()}});
   }
@@ -155,15 +181,23 @@ int runTrain(const TrainOptions& o) {
   // and so do head pitch and yaw.
   cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
                  {"lower face", 38, g.height, {3, 4, 5, 6, 7, 12, 13, 41, 42, 48, 49}, true}};
-  cfg.theta = o.theta;
+  if (o.theta.empty() || o.theta.size() > cfg.regions.size())
+    throw UsageError("train: --theta takes one value or " + std::to_string(cfg.regions.size()) +
+                     " (upper face, lower face), not " + std::to_string(o.theta.size()));
+  cfg.theta = *std::max_element(o.theta.begin(), o.theta.end());
+  if (o.theta.size() > 1)
+    for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];
   cfg.maxJ = o.maxJ;
   cfg.svrSamples = o.svrSamples;
+  cfg.gridSamples = o.gridSamples;
   cfg.svr = o.svr;
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
   EriModel m = trainModel(g, mask, samples, cfg, report);
   m.summary = nlohmann::json({{"sequences", sequences}, {"samples", samples.size()}, {"svr", o.svr},
-                              {"theta", o.theta}, {"alignment", "meta.json eye centres (oracle)"}})
+                              {"theta", o.theta}, {"max_j", o.maxJ}, {"svr_samples", o.svrSamples},
+                              {"grid_samples", o.gridSamples},
+                              {"mirrored", o.mirror}, {"alignment", "meta.json eye centres (oracle)"}})
                   .dump();
   auto parent = std::filesystem::path(o.out).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);

@@ -46,6 +46,10 @@ if(NOT ERIFACE_CORE_ONLY)
     ERIFACE_CASCADE="/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml")
   gtest_discover_tests(synth_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS synth TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
+  add_executable(train_tests eri/test_trainer.cpp)
+  target_link_libraries(train_tests PRIVATE eriface_train GTest::gtest_main)
+  gtest_discover_tests(train_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine)
+
   add_executable(engine_tests eri/test_engine_e2e.cpp)
   target_link_libraries(engine_tests PRIVATE eriface_synth GTest::gtest_main)
   target_compile_definitions(engine_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")

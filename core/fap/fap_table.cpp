@@ -119,6 +119,26 @@ int fapByName(std::string_view name) {
   return 0;
 }
 
+MirroredFap mirrorFap(int number) {
+  const FapInfo& f = fapInfo(number);
+  std::string partner(f.name);
+  // "_l_" <-> "_r_" inside the name.
+  size_t at = partner.find("_l_");
+  if (at != std::string::npos) {
+    partner[at + 1] = 'r';
+  } else if ((at = partner.find("_r_")) != std::string::npos) {
+    partner[at + 1] = 'l';
+  }
+  const int p = partner == f.name ? number : fapByName(partner);
+  if (p == 0) throw std::logic_error("mirrorFap: no partner for " + std::string(f.name));
+  const FapDir mine = f.plusDir, theirs = fapInfo(p).plusDir;
+  const auto horizontal = [](FapDir d) { return d == FapDir::Left || d == FapDir::Right; };
+  // The mirror turns the partner's +Left into +Right: the value carries over when this
+  // FAP's positive direction is the mirror image of the partner's, and flips otherwise.
+  const int sign = horizontal(mine) && mine == theirs ? -1 : 1;
+  return {p, sign};
+}
+
 std::span<const FdpId> allFdps() { return kFdps; }
 
 int fdpGroupSize(int group) {

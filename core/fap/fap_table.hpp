@@ -25,6 +25,16 @@ std::span<const FapInfo> allFaps();
 // Looks a FAP up by name; returns 0 when unknown.
 int fapByName(std::string_view name);
 
+// The face seen in a mirror (left and right swapped): the FAP whose value a mirrored face
+// has in place of `number` ("raise_l_cornerlip" <-> "raise_r_cornerlip"; a FAP without a
+// side is its own partner), and the sign to give that value: -1 where the mirror reverses
+// the motion (head yaw and roll, shift_jaw, both eyeballs' yaw), +1 otherwise.
+struct MirroredFap {
+  int number;
+  int sign;
+};
+MirroredFap mirrorFap(int number);
+
 // The MPEG-4 feature points (groups 2..11), in order.
 std::span<const FdpId> allFdps();
 // Number of points in an FDP group (0 for an unknown group).

@@ -9,6 +9,11 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <atomic>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <thread>
 #include <stdexcept>
 
 namespace eriface {
@@ -120,7 +125,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     while (Jr < static_cast<int>(ev.size()) && Jr < cfg.maxJ) {
       cum += std::max(0.0, ev[Jr]);
       ++Jr;
-      if (cum / total > cfg.theta) break;
+      if (cum / total > (cfg.regions[r].theta > 0 ? cfg.regions[r].theta : cfg.theta)) break;
     }
     for (int j = 0; j < Jr; ++j) {
       Eigen::VectorXd u = A * V.col(j);
@@ -211,35 +216,86 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     int region = 0;
   };
   std::vector<Trained> trained(cfg.faps.size());
+  // Grid search: every FAP's cross-validated RMSE at every grid point.
+  struct Candidate {
+    FapReport rep;
+    int gammaIndex = 0;
+  };
+  std::vector<std::vector<Candidate>> grid(cfg.faps.size());
+  std::vector<double> fapSd(cfg.faps.size());
+  // Gamma relative to the mean squared distance between two samples (2 x total variance;
+  // whitened features have unit variance each).
+  const std::vector<double> gammaSteps = {0.5, 1.0, 2.0, 4.0};
+  const size_t nGammas = gammaSteps.size();
+  // FAPs whose targets are the same in every sample (left and right of a symmetric motion,
+  // as in synthetic data) get one SVR, trained once.
+  std::vector<int> sameAs(cfg.faps.size(), -1);
   for (size_t f = 0; f < cfg.faps.size(); ++f) {
+    const int region = regionOf(cfg.faps[f]);
+    if (region < 0) throw std::invalid_argument("train: FAP " + std::to_string(cfg.faps[f]) + " is in no face region");
+    trained[f].region = region;
+    for (size_t e = 0; e < f && sameAs[f] < 0; ++e) {
+      if (sameAs[e] >= 0 || trained[e].region != region) continue;
+      bool same = true;
+      for (int k = 0; k < M && same; ++k) same = samples[static_cast<size_t>(k)].target[f] == samples[static_cast<size_t>(k)].target[e];
+      if (same) sameAs[f] = static_cast<int>(e);
+    }
+  }
+  // The FAPs' SVRs are independent: they are trained on several threads (libsvm keeps no
+  // shared state in svm_train / svm_predict), each FAP's result the same in any order.
+  std::mutex sayMutex;
+  auto sayLocked = [&](const std::string& m) {
+    std::lock_guard<std::mutex> lock(sayMutex);
+    say(m);
+  };
+  auto parallelFaps = [&](const std::function<void(size_t)>& work) {
+    std::atomic<size_t> next{0};
+    std::exception_ptr error;
+    std::mutex errorMutex;
+    auto worker = [&] {
+      for (size_t f = next++; f < cfg.faps.size(); f = next++) {
+        if (sameAs[f] >= 0) continue;
+        try {
+          work(f);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(errorMutex);
+          if (!error) error = std::current_exception();
+        }
+      }
+    };
+    const unsigned n = std::clamp(std::thread::hardware_concurrency(), 1u, 8u);
+    std::vector<std::thread> pool;
+    for (unsigned i = 1; i < n; ++i) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+    if (error) std::rethrow_exception(error);
+  };
+  parallelFaps([&](size_t f) {
     const int fap = cfg.faps[f];
-    const int region = regionOf(fap);
-    if (region < 0) throw std::invalid_argument("train: FAP " + std::to_string(fap) + " is in no face region");
+    const int region = trained[f].region;
     const bool all = cfg.regions[static_cast<size_t>(region)].allFeatures;
     const int fb = all ? 0 : regionBegin[static_cast<size_t>(region)];
     const int fc = all ? J : regionCount[static_cast<size_t>(region)];
-    // Gamma relative to the mean squared distance between two samples (2 x total variance;
-    // whitened features have unit variance each).
     const double meanD2 = 2.0 * fc;
-    const std::vector<double> gammas = {0.5 / meanD2, 1.0 / meanD2, 2.0 / meanD2, 4.0 / meanD2};
+    std::vector<double> gammas;
+    for (double g : gammaSteps) gammas.push_back(g / meanD2);
     double mean = 0, var = 0;
     for (const auto& s : samples) mean += s.target[f];
     mean /= M;
     for (const auto& s : samples) var += (s.target[f] - mean) * (s.target[f] - mean);
     const double sd = std::max(std::sqrt(var / M), 1.0);
+    fapSd[f] = sd;
     // Grid: C relative to the target's spread, gamma relative to the mean squared distance,
     // epsilon (or nu). The wider grid (C up to 32 sd, gamma up to 4 / mean d^2) kept the mean r
     // at 0.843 with 40 % fewer support vectors than C up to 16 sd.
     const std::vector<double> Cs = {sd * 2.0, sd * 8.0, sd * 32.0};
     const std::vector<double> eps = cfg.svr == "nu" ? std::vector<double>{0.0} : std::vector<double>{0.05 * sd, 0.2 * sd};
     const std::vector<double> nus = cfg.svr == "nu" ? std::vector<double>{0.3, 0.6} : std::vector<double>{0.5};
-    double best = 1e300;
-    FapReport rep;
-    rep.fap = fap;
     for (double C : Cs)
-      for (double gm : gammas)
+      for (size_t gi = 0; gi < gammas.size(); ++gi)
         for (double e : eps)
           for (double nu : nus) {
+            const double gm = gammas[gi];
             // k-fold over the grid subsample; folds by sequence so identities stay apart.
             double se = 0;
             int n = 0;
@@ -270,20 +326,59 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
               }
               svm_free_and_destroy_model(&sm);
             }
-            const double rmse = n ? std::sqrt(se / n) : 1e300;
-            if (rmse < best) {
-              best = rmse;
-              rep.C = C;
-              rep.gamma = gm;
-              rep.epsilon = e;
-              rep.nu = nu;
-              rep.cvRmse = rmse;
-              rep.cvTrue = tr;
-              rep.cvPred = pr;
-            }
+            Candidate c;
+            c.rep.fap = fap;
+            c.rep.C = C;
+            c.rep.gamma = gm;
+            c.rep.epsilon = e;
+            c.rep.nu = nu;
+            c.rep.cvRmse = n ? std::sqrt(se / n) : 1e300;
+            c.rep.cvTrue = std::move(tr);
+            c.rep.cvPred = std::move(pr);
+            c.gammaIndex = static_cast<int>(gi);
+            grid[f].push_back(std::move(c));
           }
-    // Final model on the larger subsample.
+    sayLocked("SVR FAP " + std::to_string(fap) + ": grid searched (" + std::to_string(grid[f].size()) + " points, " +
+              std::to_string(cfg.folds) + " folds)");
+  });
+  for (size_t f = 0; f < cfg.faps.size(); ++f)
+    if (sameAs[f] >= 0) {
+      grid[f] = grid[static_cast<size_t>(sameAs[f])];
+      fapSd[f] = fapSd[static_cast<size_t>(sameAs[f])];
+      for (auto& c : grid[f]) c.rep.fap = cfg.faps[f];
+    }
+  // One gamma per face region when sharing: the FAPs of a region then share one set of
+  // kernel evaluations on the device (a group), which halves the SVR's cost against a
+  // gamma per FAP; the gamma is the one with the least summed CV RMSE / sd over them.
+  std::vector<int> regionGamma(cfg.regions.size(), -1);
+  if (cfg.shareGamma)
+    for (size_t r = 0; r < cfg.regions.size(); ++r) {
+      double bestScore = 1e300;
+      for (size_t gi = 0; gi < nGammas; ++gi) {
+        double score = 0;
+        bool any = false;
+        for (size_t f = 0; f < cfg.faps.size(); ++f) {
+          if (trained[f].region != static_cast<int>(r)) continue;
+          double b = 1e300;
+          for (const auto& c : grid[f])
+            if (c.gammaIndex == static_cast<int>(gi)) b = std::min(b, c.rep.cvRmse);
+          score += b / fapSd[f];
+          any = true;
+        }
+        if (any && score < bestScore) bestScore = score, regionGamma[r] = static_cast<int>(gi);
+      }
+    }
+  parallelFaps([&](size_t f) {
     Trained& t = trained[f];
+    const int want = regionGamma[static_cast<size_t>(t.region)];
+    const Candidate* best = nullptr;
+    for (const auto& c : grid[f])
+      if ((want < 0 || c.gammaIndex == want) && (!best || c.rep.cvRmse < best->rep.cvRmse)) best = &c;
+    const FapReport& rep = best->rep;
+    const bool all = cfg.regions[static_cast<size_t>(t.region)].allFeatures;
+    const int fb = all ? 0 : regionBegin[static_cast<size_t>(t.region)];
+    const int fc = all ? J : regionCount[static_cast<size_t>(t.region)];
+    // Final model on the larger subsample.
     for (int k : svrIdx) {
       t.data.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J + fb], fc));
       t.data.y.push_back(samples[static_cast<size_t>(k)].target[f]);
@@ -292,11 +387,20 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     svm_parameter par = baseParam(cfg.svr, rep.C, rep.gamma, rep.epsilon, rep.nu);
     t.model = svm_train(&prob, &par);
     t.rep = rep;
-    t.region = region;
-    say("SVR FAP " + std::to_string(fap) + ": C " + std::to_string(rep.C) + ", gamma " + std::to_string(rep.gamma) +
-        ", CV RMSE " + std::to_string(rep.cvRmse) + " FAPU, " + std::to_string(svm_get_nr_sv(t.model)) +
-        " support vectors");
-    report.faps.push_back(rep);
+    sayLocked("SVR FAP " + std::to_string(t.rep.fap) + ": C " + std::to_string(rep.C) + ", gamma " +
+              std::to_string(rep.gamma) + ", CV RMSE " + std::to_string(rep.cvRmse) + " FAPU, " +
+              std::to_string(svm_get_nr_sv(t.model)) + " support vectors");
+  });
+  for (size_t f = 0; f < cfg.faps.size(); ++f) {
+    if (sameAs[f] >= 0) {
+      const Trained& twin = trained[static_cast<size_t>(sameAs[f])];
+      trained[f].model = twin.model;  // shared, freed once
+      trained[f].rep = twin.rep;
+      trained[f].rep.fap = cfg.faps[f];
+      say("SVR FAP " + std::to_string(cfg.faps[f]) + ": the same targets as FAP " +
+          std::to_string(twin.rep.fap) + ", its SVR");
+    }
+    report.faps.push_back(trained[f].rep);
   }
 
   // ---- quantise: group FAPs by gamma, union of support vectors per group ------------------
@@ -357,7 +461,8 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     }
     m.groups.push_back(std::move(gr));
   }
-  for (auto& t : trained) svm_free_and_destroy_model(&t.model);
+  for (size_t f = 0; f < trained.size(); ++f)
+    if (sameAs[f] < 0) svm_free_and_destroy_model(&trained[f].model);
   m.svrType = cfg.svr;
   return m;
 }

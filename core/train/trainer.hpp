@@ -23,6 +23,7 @@ struct FaceRegion {
   int rowBegin = 0, rowEnd = 0;
   std::vector<int> faps;
   bool allFeatures = false;  // its FAPs see every region's features, not only its own
+  float theta = 0;           // variance its eigen-ERIs keep; 0: TrainConfig::theta
 };
 
 struct TrainConfig {
@@ -35,6 +36,7 @@ struct TrainConfig {
   int pcaSamples = 2000;      // the basis is computed from at most this many ERIs
   int svrSamples = 2400;      // each SVR is trained on at most this many samples
   int gridSamples = 900;      // the grid search uses at most this many
+  bool shareGamma = true;     // one gamma per face region (its FAPs share kernel evaluations)
   std::function<void(const std::string&)> progress;
 };
 
