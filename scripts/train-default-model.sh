@@ -1,9 +1,15 @@
 #!/usr/bin/env bash
 # Trains models/default.erim from synthetic people, deterministically:
-#   training identities: synth seeds 101-180 (480 frames each, 24 fps)
-#   evaluation identities: synth seeds 201-205 (never used for training)
-# Data is cached in build/data-v2 (v2: pupils as eye truth, outer lips following the inner
-# ones); the report goes to build/model-report/index.html. Takes about 30 minutes on 2 cores.
+#   training identities: synth seeds 101-180 and 301-420 (200 people, 480 frames each, 24 fps),
+#     each frame also mirrored (the trainer's default)
+#   evaluation identities: synth seeds 201-225 (never used for training; the README's table
+#     is on 201-205)
+# The lower face's eigen-ERIs keep 98.5 % of its variance (at most 160): the lip corners'
+# cues are in the smaller components; the upper face's keep 96 % (more did not help the
+# brows and lids behind the product's own face tracker). Each SVR trains on 6000 frames; more would exceed the
+# device's per-frame budget (eriface bench). Data is cached in build/data-v2 (v2: pupils as
+# eye truth, outer lips following the inner ones); the report goes to
+# build/model-report/index.html. Takes about 25 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=./build/default/firmware-app/eriface
@@ -14,12 +20,13 @@ synth() {
   if [ ! -f "$data/seed$1/meta.json" ]; then "$bin" synth --out "$data/seed$1" --frames 480 --seed "$1" >/dev/null; fi
 }
 export -f synth; export bin data
-seq 101 180 | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
-seq 201 205 | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
+train_seeds="$(seq 101 180) $(seq 301 420)"
+eval_seeds="$(seq 201 225)"
+echo $train_seeds $eval_seeds | tr ' ' '\n' | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
 args=()
-for s in $(seq 101 180); do args+=(--data "$data/seed$s"); done
-"$bin" train "${args[@]}" --svr-samples 4000 --out models/default.erim --report build/model-report
+for s in $train_seeds; do args+=(--data "$data/seed$s"); done
+"$bin" train "${args[@]}" --theta 0.96,0.985 --max-j 160 --svr-samples 6000 --out models/default.erim --report build/model-report
 eval_args=()
-for s in $(seq 201 205); do eval_args+=(--data "$data/seed$s"); done
+for s in $eval_seeds; do eval_args+=(--data "$data/seed$s"); done
 "$bin" eval --model models/default.erim "${eval_args[@]}"
 "$bin" eval --model models/default.erim "${eval_args[@]}" --json > build/model-report/eval.json
