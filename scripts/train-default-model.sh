@@ -9,7 +9,8 @@
 # brows and lids behind the product's own face tracker). Each SVR trains on 6000 frames; more would exceed the
 # device's per-frame budget (eriface bench). Data is cached in build/data-v2 (v2: pupils as
 # eye truth, outer lips following the inner ones); the report goes to
-# build/model-report/index.html. Takes about 25 minutes on 2 cores.
+# build/model-report/index.html. On 2 cores: about 30 minutes the first time (20 of them
+# rendering the people), 7 with the data cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=./build/default/firmware-app/eriface
