@@ -136,10 +136,26 @@ int runTrain(const TrainOptions& o) {
         throw UsageError("train: --faps: FAP " + std::to_string(f) + " is not one the engine estimates");
     faps = o.faps;
   }
+  TrainConfig cfg;
+  cfg.faps = faps;
+  // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
+  // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
+  // brows regress on the upper face alone (measured: lids r 0.85 -> 0.92 on held-out
+  // identities); the mouth and cheeks on both regions, whose co-occurring cues they use,
+  // and so do head pitch and yaw.
+  cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
+                 {"lower face", 38, g.height, {3, 4, 5, 6, 7, 12, 13, 41, 42, 48, 49}, true}};
+  if (o.theta.size() != 1 && o.theta.size() != cfg.regions.size())
+    throw UsageError("train: --theta takes one value or " + std::to_string(cfg.regions.size()) +
+                     " (upper face, lower face), not " + std::to_string(o.theta.size()));
+  cfg.theta = *std::max_element(o.theta.begin(), o.theta.end());
+  if (o.theta.size() > 1)
+    for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];
   // Mirror augmentation: each frame also enters training mirrored (the canonical frame and
   // its mask are symmetric about the face's midline), with left and right FAPs swapped. A
-  // mirrored person is another face with the light from the other side; held-out lip-corner
-  // r rose with it (measured in the commit that added it). The mirror copy keeps its
+  // mirrored person is another face with the light from the other side: on 25 held-out
+  // identities the lip corners' r rose from 0.69 / 0.71 to 0.69 / 0.74 with it alone (80
+  // training identities, FAPs 12 and 13). The mirror copy keeps its
   // sequence number, so cross-validation never sees a face's mirror image in another fold.
   std::vector<size_t> mirrorOf(mask.size());
   {
@@ -172,21 +188,6 @@ int runTrain(const TrainOptions& o) {
     sequences.push_back({{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()},
                          {"frames", s.eriQ12.size()}});
   }
-  TrainConfig cfg;
-  cfg.faps = faps;
-  // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
-  // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
-  // brows regress on the upper face alone (measured: lids r 0.85 -> 0.92 on held-out
-  // identities); the mouth and cheeks on both regions, whose co-occurring cues they use,
-  // and so do head pitch and yaw.
-  cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
-                 {"lower face", 38, g.height, {3, 4, 5, 6, 7, 12, 13, 41, 42, 48, 49}, true}};
-  if (o.theta.empty() || o.theta.size() > cfg.regions.size())
-    throw UsageError("train: --theta takes one value or " + std::to_string(cfg.regions.size()) +
-                     " (upper face, lower face), not " + std::to_string(o.theta.size()));
-  cfg.theta = *std::max_element(o.theta.begin(), o.theta.end());
-  if (o.theta.size() > 1)
-    for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];
   cfg.maxJ = o.maxJ;
   cfg.svrSamples = o.svrSamples;
   cfg.gridSamples = o.gridSamples;

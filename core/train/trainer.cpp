@@ -6,15 +6,15 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <map>
-#include <numeric>
-#include <set>
 #include <atomic>
 #include <exception>
 #include <functional>
+#include <map>
 #include <mutex>
-#include <thread>
+#include <numeric>
+#include <set>
 #include <stdexcept>
+#include <thread>
 
 namespace eriface {
 namespace {
@@ -348,8 +348,9 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
       for (auto& c : grid[f]) c.rep.fap = cfg.faps[f];
     }
   // One gamma per face region when sharing: the FAPs of a region then share one set of
-  // kernel evaluations on the device (a group), which halves the SVR's cost against a
-  // gamma per FAP; the gamma is the one with the least summed CV RMSE / sd over them.
+  // kernel evaluations on the device (one group per region instead of one per gamma the
+  // FAPs happen to pick: 2 groups instead of 4 in the default model); the gamma is the one
+  // with the least summed CV RMSE / sd over the region's FAPs.
   std::vector<int> regionGamma(cfg.regions.size(), -1);
   if (cfg.shareGamma)
     for (size_t r = 0; r < cfg.regions.size(); ++r) {

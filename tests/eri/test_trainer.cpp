@@ -4,6 +4,7 @@
 // give the same model bytes however its threads are scheduled.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
