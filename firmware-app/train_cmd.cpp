@@ -141,13 +141,19 @@ int runTrain(const TrainOptions& o) {
   // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
   // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
   // brows regress on the upper face alone (measured: lids r 0.85 -> 0.92 on held-out
-  // identities); the mouth and cheeks on both regions, whose co-occurring cues they use,
-  // and so do head pitch and yaw.
+  // identities); the jaw, mid lips, stretch and cheeks on both, whose co-occurring cues
+  // they use, and so do head pitch and yaw. The lip corners regress on a box around the mouth alone
+  // (rows 44-59, columns 18-45, symmetric about the midline for the mirror): without the
+  // face's outline, chin and cheeks, whose ratio changes with pose and light drown a corner's
+  // pixel of motion. Measured on 25 held-out identities (80 training identities): FAP 12 / 13
+  // r 0.67 / 0.73 on the lower face against 0.75 / 0.76 on this box; a box 2 px wider each
+  // way gave 0.72 / 0.74, 2 px narrower 0.67 / 0.68.
   cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
-                 {"lower face", 38, g.height, {3, 4, 5, 6, 7, 12, 13, 41, 42, 48, 49}, true}};
+                 {"lower face", 38, g.height, {3, 4, 5, 6, 7, 41, 42, 48, 49}, true},
+                 {"mouth", 44, 60, {12, 13}, false, 0, 18, 46}};
   if (o.theta.size() != 1 && o.theta.size() != cfg.regions.size())
     throw UsageError("train: --theta takes one value or " + std::to_string(cfg.regions.size()) +
-                     " (upper face, lower face), not " + std::to_string(o.theta.size()));
+                     " (upper face, lower face, mouth), not " + std::to_string(o.theta.size()));
   cfg.theta = *std::max_element(o.theta.begin(), o.theta.end());
   if (o.theta.size() > 1)
     for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];

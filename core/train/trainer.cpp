@@ -105,8 +105,10 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   for (size_t r = 0; r < cfg.regions.size(); ++r) {
     std::vector<int> px;
     for (int i = 0; i < P; ++i) {
-      const int y = mask[static_cast<size_t>(i)] / g.width;
-      if (y >= cfg.regions[r].rowBegin && y < cfg.regions[r].rowEnd) px.push_back(i);
+      const int y = mask[static_cast<size_t>(i)] / g.width, x = mask[static_cast<size_t>(i)] % g.width;
+      const FaceRegion& reg = cfg.regions[r];
+      if (y >= reg.rowBegin && y < reg.rowEnd && x >= reg.colBegin && (reg.colEnd <= 0 || x < reg.colEnd))
+        px.push_back(i);
     }
     const int Pr = static_cast<int>(px.size());
     Eigen::MatrixXd A(Pr, Mp);
@@ -187,7 +189,13 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
         report.eigenEris.emplace_back(u.data(), u.data() + P);
     }
   }
-
+  // The slice of the features a region's FAPs see: its own eigen-ERIs, or with allFeatures
+  // those of every region up to and including its own (regions are laid out in order).
+  auto featureSlice = [&](int region) {
+    const auto r = static_cast<size_t>(region);
+    return cfg.regions[r].allFeatures ? std::pair<int, int>{0, regionBegin[r] + regionCount[r]}
+                                      : std::pair<int, int>{regionBegin[r], regionCount[r]};
+  };
 
   // ---- features of every sample, as the fixed-point device will see them -----------------
   // Features are computed from the quantised basis so that the SVR is trained on what the
@@ -273,9 +281,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   parallelFaps([&](size_t f) {
     const int fap = cfg.faps[f];
     const int region = trained[f].region;
-    const bool all = cfg.regions[static_cast<size_t>(region)].allFeatures;
-    const int fb = all ? 0 : regionBegin[static_cast<size_t>(region)];
-    const int fc = all ? J : regionCount[static_cast<size_t>(region)];
+    const auto [fb, fc] = featureSlice(region);
     const double meanD2 = 2.0 * fc;
     std::vector<double> gammas;
     for (double g : gammaSteps) gammas.push_back(g / meanD2);
@@ -376,9 +382,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     for (const auto& c : grid[f])
       if ((want < 0 || c.gammaIndex == want) && (!best || c.rep.cvRmse < best->rep.cvRmse)) best = &c;
     const FapReport& rep = best->rep;
-    const bool all = cfg.regions[static_cast<size_t>(t.region)].allFeatures;
-    const int fb = all ? 0 : regionBegin[static_cast<size_t>(t.region)];
-    const int fc = all ? J : regionCount[static_cast<size_t>(t.region)];
+    const auto [fb, fc] = featureSlice(t.region);
     // Final model on the larger subsample.
     for (int k : svrIdx) {
       t.data.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J + fb], fc));
@@ -409,9 +413,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   for (size_t f = 0; f < trained.size(); ++f) byGamma[{trained[f].region, trained[f].rep.gamma}].push_back(f);
   for (auto& [key, members] : byGamma) {
     const auto [region, gamma] = key;
-    const bool all = cfg.regions[static_cast<size_t>(region)].allFeatures;
-    const int fb = all ? 0 : regionBegin[static_cast<size_t>(region)];
-    const int fc = all ? J : regionCount[static_cast<size_t>(region)];
+    const auto [fb, fc] = featureSlice(region);
     SvrGroup gr;
     gr.gamma = static_cast<float>(gamma);
     gr.featureBegin = fb;

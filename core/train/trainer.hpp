@@ -17,13 +17,15 @@ struct TrainSample {
   int sequence = 0;           // which sequence it came from (folds keep sequences apart)
 };
 
-// A band of canonical rows with its own eigen-ERI space, and the FAPs regressed from it.
+// A band of canonical rows (or a box) with its own eigen-ERI space, and the FAPs regressed
+// from it.
 struct FaceRegion {
   std::string name;
   int rowBegin = 0, rowEnd = 0;
   std::vector<int> faps;
-  bool allFeatures = false;  // its FAPs see every region's features, not only its own
+  bool allFeatures = false;  // its FAPs also see the features of the regions before it
   float theta = 0;           // variance its eigen-ERIs keep; 0: TrainConfig::theta
+  int colBegin = 0, colEnd = 0;  // a column range (colEnd 0: all columns)
 };
 
 struct TrainConfig {

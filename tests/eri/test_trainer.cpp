@@ -1,7 +1,7 @@
 // The trainer on a small synthetic problem: ERIs made of known patterns whose weights are
 // the FAP values. It must learn them, give the FAPs of one face region one gamma (one group
 // of shared kernel evaluations on the device), train FAPs with the same targets once, and
-// give the same model bytes however its threads are scheduled.
+// give the same model bytes however its threads are scheduled; a region can be a box.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -112,4 +112,60 @@ TEST(Trainer, GivesTheSameModelEveryTime) {
   const EriModel a = trainModel(p.g, p.mask, p.samples, p.cfg, r1);
   const EriModel b = trainModel(p.g, p.mask, p.samples, p.cfg, r2);
   EXPECT_EQ(bytesOf(a, "eriface-trainer-a.erim"), bytesOf(b, "eriface-trainer-b.erim"));
+}
+
+TEST(Trainer, ABoxRegionSeesOnlyItsOwnPixels) {
+  Problem p = makeProblem();
+  p.cfg.regions = {{"upper face", 0, 42, {31}, false},
+                   {"lower face", 38, p.g.height, {3}, true},
+                   {"mouth", 50, 60, {12, 13}, false, 0, 20, 44}};
+  TrainReport report;
+  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report);
+  ASSERT_EQ(report.regionJ.size(), 3u);
+  const int begin = report.regionJ[0] + report.regionJ[1], count = report.regionJ[2];
+  ASSERT_GT(count, 0);
+  // The box's eigen-ERIs are zero outside rows 50-59, columns 20-43, and not inside.
+  const int P = m.basis.dims;
+  for (int j = begin; j < begin + count; ++j) {
+    int inside = 0;
+    for (int i = 0; i < P; ++i) {
+      const int y = m.mask[static_cast<size_t>(i)] / m.geometry.width, x = m.mask[static_cast<size_t>(i)] % m.geometry.width;
+      const int16_t q = m.basis.basisQ14[static_cast<size_t>(j) * P + i];
+      if (y >= 50 && y < 60 && x >= 20 && x < 44)
+        inside += q != 0;
+      else
+        ASSERT_EQ(q, 0) << "eigen-ERI " << j << " reaches pixel (" << x << ", " << y << ") outside the box";
+    }
+    EXPECT_GT(inside, 0);
+  }
+  // The corners' group uses the box's features alone; the jaw's sees the regions before it.
+  bool sawCorner = false, sawJaw = false;
+  for (const auto& g : m.groups)
+    for (const auto& f : g.faps) {
+      if (f.fap == 12) {
+        sawCorner = true;
+        EXPECT_EQ(g.featureBegin, begin);
+        EXPECT_EQ(g.featureCount, count);
+      }
+      if (f.fap == 3) {
+        sawJaw = true;
+        EXPECT_EQ(g.featureBegin, 0);
+        EXPECT_EQ(g.featureCount, begin);
+      }
+    }
+  EXPECT_TRUE(sawCorner && sawJaw);
+  // And the corner is still learned from the box (fixed-point engine, training ERIs).
+  EriEngine engine(m);
+  const auto faps = m.faps();
+  const size_t at = static_cast<size_t>(std::find(faps.begin(), faps.end(), 12) - faps.begin());
+  std::vector<float> out(faps.size());
+  std::vector<int16_t> eri(p.mask.size());
+  double se = 0, var = 0;
+  for (const auto& s : p.samples) {
+    for (size_t k = 0; k < eri.size(); ++k) eri[k] = static_cast<int16_t>(std::lround(s.eri[k] * 4096));
+    engine.estimate(eri, out);
+    se += (out[at] - s.target[1]) * (out[at] - s.target[1]);
+    var += s.target[1] * s.target[1];  // the corner's targets have mean ~0
+  }
+  EXPECT_LT(se, 0.1 * var);
 }
