@@ -26,7 +26,6 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
     cv::Mat img(300, 500, CV_8UC3, cv::Scalar(255, 255, 255));
     const cv::Scalar colours[] = {cv::Scalar(180, 60, 20), cv::Scalar(20, 120, 200), cv::Scalar(40, 160, 40)};
     const int n = 160;
-    std::string legend = "cumulative variance vs J:";
     for (size_t reg = 0; reg < r.regionEigenvalues.size(); ++reg) {
       const auto& ev = r.regionEigenvalues[reg];
       double total = 0;
@@ -42,11 +41,13 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
       }
       const int xJ = 40 + r.regionJ[reg] * 440 / n;
       cv::line(img, {xJ, 40}, {xJ, 260}, c, 1);
-      legend += " " + r.regionNames[reg] + " J=" + std::to_string(r.regionJ[reg]);
+      // One legend line per region in its colour, low on the right where the curves are flat.
+      cv::putText(img, r.regionNames[reg] + ": J = " + std::to_string(r.regionJ[reg]),
+                  {300, 200 + 18 * static_cast<int>(reg)}, cv::FONT_HERSHEY_SIMPLEX, 0.42, c, 1, cv::LINE_AA);
     }
     const int yTheta = 260 - static_cast<int>(220 * m.basis.theta);
     cv::line(img, {40, yTheta}, {480, yTheta}, cv::Scalar(0, 0, 200), 1);
-    cv::putText(img, legend, {40, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, "cumulative variance against J, per face region", {40, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     cv::putText(img, "0", {34, 278}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0));
     cv::putText(img, std::to_string(n), {466, 278}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0));
     cv::rectangle(img, {40, 40}, {480, 260}, cv::Scalar(0, 0, 0));
