@@ -69,7 +69,7 @@ int runModelInfo(const std::string& path) {
   std::printf("canonical face %dx%d, eyes at (%.0f, %.0f) and (%.0f, %.0f), %zu masked pixels\n", m.geometry.width,
               m.geometry.height, m.geometry.eyeRightX, m.geometry.eyeY, m.geometry.eyeLeftX, m.geometry.eyeY,
               m.mask.size());
-  std::printf("eigen-ERIs: J = %d, variance kept %.1f %% (threshold %.1f %%)\n", m.basis.count,
+  std::printf("eigen-ERIs: J = %d, variance kept %.1f %% (per-region thresholds up to %.1f %%)\n", m.basis.count,
               100 * m.basis.varianceKept, 100 * m.basis.theta);
   std::printf("SVR (%s, RBF): %zu groups, %zu support vectors in all\n", m.svrType.c_str(), m.groups.size(),
               m.totalSupportVectors());

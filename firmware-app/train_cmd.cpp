@@ -112,7 +112,7 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
   html << "<!doctype html><html><head><meta charset=\"utf-8\"><title>eriface training report</title>"
           "<style>body{font-family:sans-serif}td{padding:2px 8px}</style></head><body>\n"
        << "<h1>eriface training report</h1>\n<p>J = " << r.J << " eigen-ERIs keep " << 100 * r.varianceKept
-       << " % of the variance (threshold " << 100 * m.basis.theta << " %); " << m.totalSupportVectors()
+       << " % of the variance (per-region thresholds up to " << 100 * m.basis.theta << " %); " << m.totalSupportVectors()
        << " support vectors; SVR type " << m.svrType << ".</p>\n"
        << "<h2>Eigenvalues</h2><img src=\"eigenvalues.png\">\n<h2>First eigen-ERIs</h2><img src=\"eigen-eris.png\">\n"
        << "<h2>Cross-validation error</h2><img src=\"cv-error.png\">\n"
