@@ -175,6 +175,10 @@ int runTrain(const TrainOptions& o) {
       mirrorOf[k] = static_cast<size_t>(m);
     }
   }
+  // A box region must be symmetric too, or a mirrored frame would move pixels in or out of it.
+  for (const FaceRegion& r : cfg.regions)
+    if (r.colEnd > 0 && r.colBegin + r.colEnd != g.width)
+      throw std::logic_error("train: face region '" + r.name + "' is not symmetric about the midline");
   nlohmann::json sequences = nlohmann::json::array();
   for (size_t d = 0; d < o.dataDirs.size(); ++d) {
     LoadedSequence s = loadSequence(o.dataDirs[d], g, mask);

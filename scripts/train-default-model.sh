@@ -6,8 +6,9 @@
 #     is on 201-205)
 # The lower face's eigen-ERIs keep 98.5 % of its variance (at most 160), so does the mouth
 # box the lip corners regress on: their cues are in the smaller components; the upper face's
-# keep 96 % (more did not help the brows and lids behind the product's own face tracker). Each SVR trains on 6000 frames; more would exceed the
-# device's per-frame budget (eriface bench). Data is cached in build/data-v2 (v2: pupils as
+# keep 96 % (more did not help the brows and lids behind the product's own face tracker).
+# Each SVR trains on 6000 frames; more would exceed the device's per-frame budget (eriface
+# bench). Data is cached in build/data-v2 (v2: pupils as
 # eye truth, outer lips following the inner ones); the report goes to
 # build/model-report/index.html. On 2 cores: about 30 minutes the first time (20 of them
 # rendering the people), 7 with the data cached.

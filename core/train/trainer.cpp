@@ -355,8 +355,8 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     }
   // One gamma per face region when sharing: the FAPs of a region then share one set of
   // kernel evaluations on the device (one group per region instead of one per gamma the
-  // FAPs happen to pick: 2 groups instead of 4 in the default model); the gamma is the one
-  // with the least summed CV RMSE / sd over the region's FAPs.
+  // FAPs happen to pick: 2 groups instead of 4 when the default model had two regions); the
+  // gamma is the one with the least summed CV RMSE / sd over the region's FAPs.
   std::vector<int> regionGamma(cfg.regions.size(), -1);
   if (cfg.shareGamma)
     for (size_t r = 0; r < cfg.regions.size(); ++r) {
