@@ -11,11 +11,13 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "config.hpp"
 #include "eri/eri.hpp"
+#include "eri/frame_input.hpp"
 #include "eri/model.hpp"
 #include "detect/cascade_file.hpp"
 #include "detect/face_aligner.hpp"
@@ -111,7 +113,8 @@ int runBench(const BenchOptions& o) {
     eyes[static_cast<size_t>(i)] = {f.eyeLeft[0], f.eyeLeft[1], f.eyeRight[0], f.eyeRight[1]};
   }
   // Neutral from the opening frames, both paths.
-  NeutralAccumulator acc(g);
+  FrameInput input(m);
+  NeutralAccumulator acc(g, input.patchPixels());
   std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
   std::vector<float> canonF(canon.size()), neutralF(canon.size(), 0.0f);
   auto view = [&](int i) {
@@ -119,13 +122,15 @@ int runBench(const BenchOptions& o) {
     return GreyView{im.data, im.cols, im.rows, static_cast<int>(im.step)};
   };
   for (int i = 0; i < 24; ++i) {
-    warpToCanonical(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), g, canon);
-    acc.add(canon);
+    input.warp(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]));
+    acc.add(input.canonical(), input.patch());
     warpToCanonicalFloat(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), g, canonF);
     for (size_t k = 0; k < canonF.size(); ++k) neutralF[k] += canonF[k] / 24.0f;
   }
   const NeutralRecord rec = acc.finish(24, m.mask);
-  const size_t P = m.mask.size(), J = static_cast<size_t>(m.basis.count), F = m.faps().size();
+  input.setNeutral(rec);
+  // P: the projection's input (mask pixels, then the flow features); E: the ERI's part.
+  const size_t P = m.inputSize(), E = m.mask.size(), J = static_cast<size_t>(m.basis.count), F = m.faps().size();
   std::vector<uint16_t> smooth(canon.size());
   std::vector<std::vector<int16_t>> eri(frames, std::vector<int16_t>(P));
   std::vector<std::vector<float>> eriF(frames, std::vector<float>(P));
@@ -136,12 +141,41 @@ int runBench(const BenchOptions& o) {
 
   const double warpEriFixed = perFrameUs(frames, reps, [&](int i) {
     warpToCanonical(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), g, canon);
-    computeEri(canon, rec, m.mask, smooth, eri[static_cast<size_t>(i)]);
+    computeEri(canon, rec, m.mask, smooth, std::span<int16_t>(eri[static_cast<size_t>(i)]).first(E));
   });
   const double warpEriFloat = perFrameUs(frames, reps, [&](int i) {
     warpToCanonicalFloat(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), g, canonF);
-    computeEriFloat(canonF, neutralF, g, m.mask, eriF[static_cast<size_t>(i)]);
+    computeEriFloat(canonF, neutralF, g, m.mask, std::span<float>(eriF[static_cast<size_t>(i)]).first(E));
   });
+  // The mouth's flow (a float kernel on both paths): the patch warp, our allocation-free
+  // polynomial-expansion flow and the pooled features, against OpenCV's
+  // calcOpticalFlowFarneback with the same parameters on the same patches.
+  double flowUs = 0, flowOpencvUs = 0;
+  if (m.hasFlow()) {
+    const FlowPatch& fp = m.flow;
+    std::vector<int16_t> whole(P);
+    flowUs = perFrameUs(frames, reps, [&](int i) {
+      input.compute(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), whole);
+      std::copy(whole.begin() + static_cast<std::ptrdiff_t>(E), whole.end(), eri[static_cast<size_t>(i)].begin() + static_cast<std::ptrdiff_t>(E));
+    });
+    for (int i = 0; i < frames; ++i)
+      for (size_t k = E; k < P; ++k) eriF[static_cast<size_t>(i)][k] = eri[static_cast<size_t>(i)][k] / static_cast<float>(kFlowOne);
+    const cv::Mat ref(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(rec.flowReference.data()));
+    std::vector<cv::Mat> patches(frames);
+    for (int i = 0; i < frames; ++i) {
+      input.warp(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]));
+      cv::Mat(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(input.patch().data())).copyTo(patches[static_cast<size_t>(i)]);
+    }
+    cv::Mat ocvFlow;
+    const int threadsBefore = cv::getNumThreads();
+    cv::setNumThreads(1);
+    flowOpencvUs = perFrameUs(frames, reps, [&](int i) {
+      cv::calcOpticalFlowFarneback(ref, patches[static_cast<size_t>(i)], ocvFlow, 0.5, fp.params.levels,
+                                   fp.params.window, fp.params.iterations, 2 * fp.params.polyRadius + 1,
+                                   fp.params.polySigma, 0);
+    });
+    cv::setNumThreads(threadsBefore);
+  }
   const double projFixed = perFrameUs(frames, reps, [&](int i) { engine.project(eri[static_cast<size_t>(i)], z[static_cast<size_t>(i)]); });
   // Eigen: dense float J x P basis times the centred ERI.
   Eigen::MatrixXf B(J, P);
@@ -150,7 +184,7 @@ int runBench(const BenchOptions& o) {
     for (size_t k = 0; k < P; ++k) B(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(k)) = m.basis.basisQ14[j * P + k] * m.basis.basisScale[j];
     invSigma[static_cast<Eigen::Index>(j)] = 1.0f / m.basis.sigma[j];
   }
-  for (size_t k = 0; k < P; ++k) psi[static_cast<Eigen::Index>(k)] = m.basis.psiQ12[k] / 4096.0f;
+  for (size_t k = 0; k < P; ++k) psi[static_cast<Eigen::Index>(k)] = m.basis.psiQ12[k] / (k < E ? 4096.0f : static_cast<float>(kFlowOne));
   Eigen::VectorXf zf(J);
   const double projEigen = perFrameUs(frames, reps, [&](int i) {
     Eigen::Map<const Eigen::VectorXf> e(eriF[static_cast<size_t>(i)].data(), static_cast<Eigen::Index>(P));
@@ -242,7 +276,11 @@ int runBench(const BenchOptions& o) {
       {"frame", "320x240 grey, canonical " + std::to_string(g.width) + "x" + std::to_string(g.height)},
       {"frames", frames},
       {"repetitions", reps},
-      {"masked_pixels", P},
+      {"masked_pixels", E},
+      {"flow_features", P - E},
+      {"flow_us", flowUs},
+      {"flow_opencv_us", flowOpencvUs},
+      {"flow_opencv_over_ours", flowUs > 0 ? flowOpencvUs / flowUs : 0.0},
       {"eigen_eris", J},
       {"faps", F},
       {"support_vectors", m.totalSupportVectors()},
@@ -266,9 +304,9 @@ int runBench(const BenchOptions& o) {
       {"detect_windows_full", windowsFull},
       {"detect_windows_tracking", windowsTrack},
       {"align_us", alignUs},
-      {"vision_us", alignUs + fixedTotal},
+      {"vision_us", alignUs + fixedTotal + flowUs},
       {"render_us", renderUs},
-      {"end_to_end_us", alignUs + fixedTotal + renderUs}};
+      {"end_to_end_us", alignUs + fixedTotal + flowUs + renderUs}};
   if (o.json) {
     std::printf("%s\n", j.dump(1).c_str());
   } else {
@@ -277,8 +315,11 @@ int runBench(const BenchOptions& o) {
     std::printf("projection        %9.1f  %9.1f   %6.2f  (Eigen)\n", projFixed, projEigen, projEigen / projFixed);
     std::printf("SVR               %9.1f  %9.1f   %6.2f  (libsvm svm_predict)\n", svrFixed, svrLibsvm, svrLibsvm / svrFixed);
     std::printf("engine            %9.1f  %9.1f   %6.2f\n", fixedTotal, floatTotal, floatTotal / fixedTotal);
-    std::printf("%zu masked pixels, J = %zu, %zu FAPs, %zu support vectors; SVR paths agree within %.3f FAPU\n", P, J,
-                F, m.totalSupportVectors(), worst);
+    if (m.hasFlow())
+      std::printf("mouth flow        %9.1f us (patch warp, flow, features); OpenCV Farneback (1 thread) %.1f us, %.2fx\n",
+                  flowUs, flowOpencvUs, flowOpencvUs / flowUs);
+    std::printf("%zu masked pixels, %zu flow features, J = %zu, %zu FAPs, %zu support vectors; SVR paths agree within %.3f FAPU\n",
+                E, P - E, J, F, m.totalSupportVectors(), worst);
     std::printf("face detection    %9.1f us full search (%ld windows), %.1f us tracking (%ld windows)\n", detectFull,
                 windowsFull, detectTrack, windowsTrack);
     std::printf("OpenCV            %9.1f us detectMultiScale (%d threads), %.1f us on one thread\n", opencvThreads,
@@ -286,10 +327,10 @@ int runBench(const BenchOptions& o) {
     std::printf("                  OpenCV / tracking %.1fx; OpenCV (1 thread) / full search %.2fx\n",
                 opencvThreads / detectTrack, opencvOne / detectFull);
     std::printf("aligner           %9.1f us per frame (tracker, eyes, registration); vision total %.1f us\n", alignUs,
-                alignUs + fixedTotal);
+                alignUs + fixedTotal + flowUs);
     std::printf("render            %9.1f us per frame (640x480, llvmpipe); end to end %.1f us (vision + render, one core "
                 "each in the pipeline)\n",
-                renderUs, alignUs + fixedTotal + renderUs);
+                renderUs, alignUs + fixedTotal + flowUs + renderUs);
   }
   return sink == 12345.678 ? 1 : 0;
 }

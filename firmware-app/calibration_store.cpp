@@ -16,7 +16,7 @@ namespace eriface {
 namespace {
 
 constexpr char kMagic[4] = {'E', 'R', 'I', 'C'};
-constexpr uint32_t kVersion = 1;
+constexpr uint32_t kVersion = 2;  // 1: no mouth patch (still read)
 
 template <class T>
 void put(std::string& b, T v) {
@@ -56,6 +56,8 @@ void saveCalibration(const std::string& path, const NeutralRecord& r) {
   put<uint32_t>(b, static_cast<uint32_t>(r.frames));
   put<float>(b, r.meanLevel);
   for (uint16_t v : r.meanQ8) put<uint16_t>(b, v);
+  put<uint32_t>(b, static_cast<uint32_t>(r.flowReference.size()));
+  b.append(reinterpret_cast<const char*>(r.flowReference.data()), r.flowReference.size());
   put<uint32_t>(b, crc32(b));
 
   const std::filesystem::path p(path);
@@ -95,12 +97,21 @@ NeutralRecord loadCalibration(const std::string& path, const CanonicalGeometry& 
   if (std::memcmp(b.data(), kMagic, 4) != 0) fail(path, "wrong magic: not an eriface calibration file");
   size_t off = 4;
   const uint32_t version = get<uint32_t>(b, off);
-  if (version != kVersion)
-    fail(path, "format version " + std::to_string(version) + ", this build reads version " + std::to_string(kVersion));
+  if (version != kVersion && version != 1)
+    fail(path, "format version " + std::to_string(version) + ", this build reads versions 1 and " + std::to_string(kVersion) +
+                   "; calibrate again");
   const uint32_t w = get<uint32_t>(b, off), h = get<uint32_t>(b, off), frames = get<uint32_t>(b, off);
   const float level = get<float>(b, off);
   if (w > 1024 || h > 1024) fail(path, "implausible size " + std::to_string(w) + "x" + std::to_string(h));
-  const size_t need = kHeader + static_cast<size_t>(w) * h * 2 + 4;
+  size_t patch = 0;
+  const size_t patchAt = kHeader + static_cast<size_t>(w) * h * 2;
+  if (version >= 2) {
+    if (b.size() < patchAt + 8) fail(path, "truncated (" + std::to_string(b.size()) + " bytes)");
+    size_t o = patchAt;
+    patch = get<uint32_t>(b, o);
+    if (patch > 1u << 20) fail(path, "implausible mouth patch of " + std::to_string(patch) + " bytes");
+  }
+  const size_t need = patchAt + (version >= 2 ? 4 + patch : 0) + 4;
   if (b.size() != need)
     fail(path, "truncated or padded: " + std::to_string(b.size()) + " bytes, expected " + std::to_string(need));
   size_t crcOff = need - 4;
@@ -116,6 +127,10 @@ NeutralRecord loadCalibration(const std::string& path, const CanonicalGeometry& 
   r.meanLevel = level;
   r.meanQ8.resize(static_cast<size_t>(w) * h);
   for (auto& v : r.meanQ8) v = get<uint16_t>(b, off);
+  if (version >= 2) {
+    off += 4;
+    r.flowReference.assign(b.begin() + static_cast<std::ptrdiff_t>(off), b.begin() + static_cast<std::ptrdiff_t>(off + patch));
+  }
   return r;
 }
 

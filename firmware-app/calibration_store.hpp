@@ -1,6 +1,8 @@
 // The calibration record on disk (the state directory): the averaged neutral face in the
-// canonical frame. Format "ERIC" v1, little-endian: magic, version, width, height, frames,
-// mean level (float), width*height Q8.8 grey values (uint16), CRC-32 of all before it.
+// canonical frame, and the neutral mouth patch when the model measures flow. Format "ERIC"
+// v2, little-endian: magic, version, width, height, frames, mean level (float),
+// width*height Q8.8 grey values (uint16), the patch's byte count (uint32, 0: none) and its
+// bytes, CRC-32 of all before it. Version 1 (no patch field) is still read.
 // Saved atomically: a temporary file in the same folder, fsync, rename over the old one,
 // fsync of the folder; a crash at any moment leaves the old record or the new one.
 #pragma once

@@ -14,6 +14,7 @@
 #include "cli_error.hpp"
 #include "detect/cascade_file.hpp"
 #include "detect/face_aligner.hpp"
+#include "eri/frame_input.hpp"
 #include "fap/fap_file.hpp"
 
 namespace eriface {
@@ -29,7 +30,7 @@ const std::vector<int>& enginePoseFaps() {
 }
 
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                            Alignment alignment, int neutralFrames) {
+                            Alignment alignment, int neutralFrames, const FlowPatch* flow) {
   namespace fs = std::filesystem;
   const bool oracle = alignment == Alignment::Oracle;
   const std::string video = (fs::path(dir) / "video.avi").string(), labels = (fs::path(dir) / "labels.fap").string(),
@@ -99,16 +100,16 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
     const cv::Mat& m = greys[static_cast<size_t>(i)];
     return GreyView{m.data, m.cols, m.rows, static_cast<int>(m.step)};
   };
-  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
-  NeutralAccumulator acc(g);
+  FrameInput input(g, mask, flow);
+  NeutralAccumulator acc(g, input.patchPixels());
   for (int i = 0; i < neutralFrames; ++i) {
     if (aligner) {
       const AlignResult r = aligner->align(view(i));
       if (r.ok) where[static_cast<size_t>(i)] = r.transform;
     }
     if (!where[static_cast<size_t>(i)]) continue;
-    warpToCanonical(view(i), *where[static_cast<size_t>(i)], g, canon);
-    acc.add(canon);
+    input.warp(view(i), *where[static_cast<size_t>(i)]);
+    acc.add(input.canonical(), input.patch());
   }
   try {
     s.neutral = acc.finish(neutralFrames / 2, mask);
@@ -124,17 +125,16 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
       where[static_cast<size_t>(i)] = r.ok ? std::optional<Affine>(r.transform) : std::nullopt;
     }
   }
-  std::vector<uint16_t> smooth(static_cast<size_t>(g.width * g.height));
+  input.setNeutral(s.neutral);
   double resid = 0;
   int residFrames = 0;
   for (int i = 0; i < n; ++i) {
     std::vector<int16_t> eri;
     if (where[static_cast<size_t>(i)]) {
-      eri.resize(mask.size());
-      warpToCanonical(view(i), *where[static_cast<size_t>(i)], g, canon);
-      computeEri(canon, s.neutral, mask, smooth, eri);
+      eri.resize(input.inputSize());
+      input.compute(view(i), *where[static_cast<size_t>(i)], eri);
       if (i < neutralFrames) {
-        for (int16_t v : eri) resid += std::fabs(v / 4096.0 - 1.0);
+        for (size_t k = 0; k < mask.size(); ++k) resid += std::fabs(eri[k] / 4096.0 - 1.0);
         ++residFrames;
       }
     }

@@ -6,13 +6,16 @@
 #include <vector>
 
 #include "eri/eri.hpp"
+#include "eri/flow.hpp"
 #include "fap/fap_frame.hpp"
 
 namespace eriface {
 
 struct LoadedSequence {
   std::string dir;
-  std::vector<std::vector<int16_t>> eriQ12;  // per frame, masked; empty where no face was found
+  // Per frame, the engine's input: the masked ERI (Q12), then the mouth's flow features (Q9)
+  // when a flow patch was given; empty where no face was found.
+  std::vector<std::vector<int16_t>> eriQ12;
   FapSequence labels;
   NeutralRecord neutral;
   double neutralResidual = 0;  // mean |ERI - 1| inside the mask over the neutral frames
@@ -23,11 +26,13 @@ enum class Alignment {
   Detector,  // the product's: LBP face tracker, eye locator, registration to the neutral
 };
 
-// Aligns every frame and takes the first `neutralFrames` frames as the neutral face.
+// Aligns every frame and takes the first `neutralFrames` frames as the neutral face;
+// `flow` (nullptr: none) also measures the mouth's flow from the neutral patch.
 // Frames where the detector found no usable face get an empty ERI. Throws UsageError
 // naming the file when something is missing or the frame counts disagree.
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                            Alignment alignment = Alignment::Oracle, int neutralFrames = 24);
+                            Alignment alignment = Alignment::Oracle, int neutralFrames = 24,
+                            const FlowPatch* flow = nullptr);
 
 // The FAPs the engine estimates by default.
 const std::vector<int>& defaultEngineFaps();

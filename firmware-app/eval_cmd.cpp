@@ -22,7 +22,7 @@ int runEval(const EvalOptions& o) {
   long frames = 0, noFace = 0;
   const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
   for (const auto& dir : o.dataDirs) {
-    LoadedSequence s = loadSequence(dir, m.geometry, m.mask, align);
+    LoadedSequence s = loadSequence(dir, m.geometry, m.mask, align, 24, m.hasFlow() ? &m.flow : nullptr);
     for (size_t i = 0; i < s.eriQ12.size(); ++i) {
       if (s.eriQ12[i].empty()) {  // no face: nothing estimated, nothing scored
         ++noFace;
@@ -69,8 +69,15 @@ int runModelInfo(const std::string& path) {
   std::printf("canonical face %dx%d, eyes at (%.0f, %.0f) and (%.0f, %.0f), %zu masked pixels\n", m.geometry.width,
               m.geometry.height, m.geometry.eyeRightX, m.geometry.eyeY, m.geometry.eyeLeftX, m.geometry.eyeY,
               m.mask.size());
-  std::printf("eigen-ERIs: J = %d, variance kept %.1f %% (per-region thresholds up to %.1f %%)\n", m.basis.count,
-              100 * m.basis.varianceKept, 100 * m.basis.theta);
+  if (m.hasFlow()) {
+    const FlowPatch& f = m.flow;
+    std::printf("mouth flow: %dx%d patch at %.2f canonical px per pixel from (%.0f, %.0f); %d features (%dx%d cells of "
+                "%d px, x and y); %d levels, window %d, %d iterations\n",
+                f.width, f.height, f.step, f.u0, f.v0, f.dims(), f.cellsX(), f.cellsY(), f.pool, f.params.levels,
+                f.params.window, f.params.iterations);
+  }
+  std::printf("eigen-ERIs: J = %d (over the ERI%s), variance kept %.1f %% (per-region thresholds up to %.1f %%)\n",
+              m.basis.count, m.hasFlow() ? " and the mouth flow" : "", 100 * m.basis.varianceKept, 100 * m.basis.theta);
   std::printf("SVR (%s, RBF): %zu groups, %zu support vectors in all\n", m.svrType.c_str(), m.groups.size(),
               m.totalSupportVectors());
   for (const auto& g : m.groups) {

@@ -59,7 +59,8 @@ int main(int argc, char** argv) {
   train->add_option("--report", to.reportDir, "write an HTML report with plots to this folder");
   train->add_option("--svr", to.svr, "epsilon or nu (the paper's two SVR types)");
   train->add_option("--theta", to.theta,
-                    "variance the eigen-ERIs keep (eq. 7): one value, or three: the upper face, the lower face, the mouth box")
+                    "variance the eigen-ERIs keep (eq. 7): one value, or four: the upper face, the lower face, the mouth box, "
+                    "the mouth's flow")
       ->delimiter(',')
       ->check(CLI::Range(0.5, 0.9999));
   train->add_option("--max-j", to.maxJ, "at most this many eigen-ERIs")->check(CLI::Range(1, 400));

@@ -42,6 +42,7 @@
 #include "config.hpp"
 #include "detect/cascade_file.hpp"
 #include "detect/face_aligner.hpp"
+#include "eri/frame_input.hpp"
 #include "eri/model.hpp"
 #include "fap/fap_file.hpp"
 #include "pipeline/calibration.hpp"
@@ -298,16 +299,20 @@ int runRun(const RunOptions& opt) {
   CalibrationParams cp;
   cp.frames = cfg.calibrationFrames;
   cp.timeoutFrames = static_cast<int>(cfg.calibrationTimeout * source->fps());
-  Calibrator calibrator(g, model.mask, cp);
+  FrameInput input(model);  // the vision thread's alone once it starts
+  Calibrator calibrator(g, model.mask, cp, input.patchPixels());
   const std::string calibrationPath = (std::filesystem::path(cfg.stateDir) / kCalibrationFileName).string();
   std::string calibrationNote = "calibrating from the start of the source";
   if (!cfg.calibrateFromStart) {
     try {
       calibrator.adopt(loadCalibration(calibrationPath, g));
       aligner.setReference(calibrator.record());
+      input.setNeutral(calibrator.record());
       calibrationNote = "calibration loaded from " + calibrationPath;
     } catch (const CalibrationFileError& e) {
       calibrationNote = std::string(e.what()) + "; waiting for a calibration";
+    } catch (const CalibrationError& e) {
+      calibrationNote = calibrationPath + ": " + e.what() + "; waiting for a calibration";
     }
   }
   std::unique_ptr<AvatarView> avatar;
@@ -445,9 +450,7 @@ int runRun(const RunOptions& opt) {
   std::thread vision([&] {
    try {
     auto watch = allocationWatch();
-    std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
-    std::vector<uint16_t> smooth(canon.size());
-    std::vector<int16_t> eri(model.mask.size());
+    std::vector<int16_t> eri(input.inputSize());
     std::vector<float> est(faps.size());
     std::vector<OneEuroFilter> filters;
     for (int f : faps) {
@@ -480,14 +483,15 @@ int runRun(const RunOptions& opt) {
       const GreyFrame& f = frameBox.readSlot();
       const GreyView view{f.pixels.data(), f.width, f.height, f.width};
       const AlignResult a = aligner.align(view);
-      if (a.ok) warpToCanonical(view, a.transform, g, canon);
+      if (a.ok) input.warp(view, a.transform);
       const FaceObservation& face = *a.face;
       (face.state == FaceState::Tracking ? st.faceTracking : face.state == FaceState::Lost ? st.faceLost : st.faceSearching).add();
       faceState.store(static_cast<int>(face.state), std::memory_order_relaxed);
       if (calibrator.state() == CalibrationState::Collecting) {
-        const auto ev = calibrator.feed(face, a.eyes, canon);
+        const auto ev = calibrator.feed(face, a.eyes, input.canonical(), input.patch());
         if (ev == Calibrator::Event::Accepted) {
           aligner.setReference(calibrator.record());
+          input.setNeutral(calibrator.record());
           for (auto& fl : filters) fl.reset();
           // release: the record's contents are complete before the supervisor reads them.
           calibrationReady.store(true, std::memory_order_release);
@@ -518,10 +522,10 @@ int runRun(const RunOptions& opt) {
       lastNs = f.captureNs;
       const bool calibrated = calibrator.state() == CalibrationState::Calibrated && aligner.hasReference();
       if (calibrated && a.ok) {
-        computeEri(canon, calibrator.record(), model.mask, smooth, eri);
+        input.computeWarped(eri);
         engine.estimate(eri, est);
         if (m.overlay) {
-          std::copy(eri.begin(), eri.end(), m.eri.begin());
+          std::copy_n(eri.begin(), m.eri.size(), m.eri.begin());  // the ERI part
           m.hasEri = true;
         }
         held = FapFrame{};

@@ -143,18 +143,26 @@ int runTrain(const TrainOptions& o) {
   // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
   // brows regress on the upper face alone (measured: lids r 0.85 -> 0.92 on held-out
   // identities); the jaw, mid lips, stretch and cheeks on both, whose co-occurring cues
-  // they use, and so do head pitch and yaw. The lip corners regress on a box around the mouth alone
-  // (rows 44-59, columns 18-45, symmetric about the midline for the mirror): without the
-  // face's outline, chin and cheeks, whose ratio changes with pose and light drown a corner's
-  // pixel of motion. Measured on 25 held-out identities (80 training identities): FAP 12 / 13
-  // r 0.67 / 0.73 on the lower face against 0.75 / 0.76 on this box; a box 2 px wider each
-  // way gave 0.72 / 0.74, 2 px narrower 0.67 / 0.68.
+  // they use, and so do head pitch and yaw. The lip corners regress on a box around the
+  // mouth (rows 44-59, columns 18-45, symmetric about the midline for the mirror) and on the
+  // mouth's flow from the neutral face: without the face's outline, chin and cheeks, whose
+  // ratio changes with pose and light drown a corner's pixel of motion, and with the motion
+  // itself, which does not depend on the lips' and skin's brightness the way the ratio does.
+  // Measured on 25 held-out identities (80 training identities), FAP 12 / 13 r: the lower
+  // face 0.67 / 0.73; the box 0.75 / 0.76 (2 px wider each way 0.72 / 0.74, 2 px narrower
+  // 0.67 / 0.68); the flow alone 0.80 / 0.80 (95 % variance) or 0.81 / 0.82 (98.5 %); the
+  // box and the flow together 0.86 / 0.86.
+  const FlowPatch flowPatch;
+  const FlowPatch* flow = &flowPatch;
   cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
                  {"lower face", 38, g.height, {3, 4, 5, 6, 7, 41, 42, 48, 49}, true},
-                 {"mouth", 44, 60, {12, 13}, false, 0, 18, 46}};
+                 {"mouth", 44, 60, {}, false, 0, 18, 46},
+                 {"mouth flow", 0, 0, {12, 13}, false}};
+  cfg.regions[3].flow = true;
+  cfg.regions[3].withPrevious = true;  // the mouth box's eigen-ERIs and the flow's
   if (o.theta.size() != 1 && o.theta.size() != cfg.regions.size())
     throw UsageError("train: --theta takes one value or " + std::to_string(cfg.regions.size()) +
-                     " (upper face, lower face, mouth), not " + std::to_string(o.theta.size()));
+                     " (upper face, lower face, mouth, mouth flow), not " + std::to_string(o.theta.size()));
   cfg.theta = *std::max_element(o.theta.begin(), o.theta.end());
   if (o.theta.size() > 1)
     for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];
@@ -175,21 +183,37 @@ int runTrain(const TrainOptions& o) {
       mirrorOf[k] = static_cast<size_t>(m);
     }
   }
+  // The flow features mirror too: cell (i, j) trades with (cellsX - 1 - i, j) and the x
+  // component changes sign (the patch's feature window is centred on the midline).
+  const size_t E = mask.size();
+  std::vector<size_t> flowMirror;
+  if (flow) {
+    if (flow->colBegin + flow->colEnd != flow->width || 2 * (flow->u0 + flow->step * flow->width / 2) != static_cast<float>(g.width))
+      throw std::logic_error("train: the flow patch's feature window is not centred on the midline");
+    const int cx = flow->cellsX(), cy = flow->cellsY();
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < cy; ++j)
+        for (int i = 0; i < cx; ++i) flowMirror.push_back(static_cast<size_t>((c * cy + j) * cx + (cx - 1 - i)));
+  }
   // A box region must be symmetric too, or a mirrored frame would move pixels in or out of it.
   for (const FaceRegion& r : cfg.regions)
     if (r.colEnd > 0 && r.colBegin + r.colEnd != g.width)
       throw std::logic_error("train: face region '" + r.name + "' is not symmetric about the midline");
   nlohmann::json sequences = nlohmann::json::array();
   for (size_t d = 0; d < o.dataDirs.size(); ++d) {
-    LoadedSequence s = loadSequence(o.dataDirs[d], g, mask);
+    LoadedSequence s = loadSequence(o.dataDirs[d], g, mask, Alignment::Oracle, 24, flow);
     std::fprintf(stderr, "train: [%zu/%zu] %s: %zu frames, neutral residual %.4f\n", d + 1, o.dataDirs.size(),
                  o.dataDirs[d].c_str(), s.eriQ12.size(), s.neutralResidual);
     for (int copy = 0; copy < (o.mirror ? 2 : 1); ++copy)
       for (size_t i = 0; i < s.eriQ12.size(); ++i) {
         TrainSample t;
         t.sequence = static_cast<int>(d);
-        t.eri.resize(mask.size());
-        for (size_t k = 0; k < mask.size(); ++k) t.eri[k] = s.eriQ12[i][copy ? mirrorOf[k] : k] / 4096.0f;
+        t.eri.resize(E + flowMirror.size());
+        for (size_t k = 0; k < E; ++k) t.eri[k] = s.eriQ12[i][copy ? mirrorOf[k] : k] / 4096.0f;
+        const size_t half = flowMirror.size() / 2;
+        for (size_t k = 0; k < flowMirror.size(); ++k)
+          t.eri[E + k] = static_cast<float>(copy && k < half ? -1 : 1) * s.eriQ12[i][E + (copy ? flowMirror[k] : k)] /
+                         static_cast<float>(kFlowOne);
         for (int f : faps) {
           const MirroredFap mf = copy ? mirrorFap(f) : MirroredFap{f, 1};
           t.target.push_back(static_cast<float>(mf.sign) * s.labels.frames[i].get(mf.number));
@@ -205,7 +229,7 @@ int runTrain(const TrainOptions& o) {
   cfg.svr = o.svr;
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
-  EriModel m = trainModel(g, mask, samples, cfg, report);
+  EriModel m = trainModel(g, mask, samples, cfg, report, flow);
   m.summary = nlohmann::json({{"sequences", sequences}, {"samples", samples.size()}, {"svr", o.svr},
                               {"theta", o.theta}, {"max_j", o.maxJ}, {"svr_samples", o.svrSamples},
                               {"grid_samples", o.gridSamples},

@@ -7,16 +7,23 @@
 
 namespace eriface {
 
-NeutralAccumulator::NeutralAccumulator(const CanonicalGeometry& g)
-    : g_(g), sum_(static_cast<size_t>(g.width * g.height), 0) {}
+NeutralAccumulator::NeutralAccumulator(const CanonicalGeometry& g, int patchPixels)
+    : g_(g), sum_(static_cast<size_t>(g.width * g.height), 0), patchSum_(static_cast<size_t>(std::max(patchPixels, 0)), 0) {}
 
 void NeutralAccumulator::reset() {
   std::fill(sum_.begin(), sum_.end(), 0u);
+  std::fill(patchSum_.begin(), patchSum_.end(), 0u);
   count_ = 0;
 }
 
-void NeutralAccumulator::add(std::span<const uint8_t> aligned) {
+void NeutralAccumulator::add(std::span<const uint8_t> aligned, std::span<const uint8_t> patch) {
   for (size_t i = 0; i < sum_.size(); ++i) sum_[i] += aligned[i];
+  if (!patchSum_.empty()) {
+    if (patch.size() != patchSum_.size())
+      throw CalibrationError("calibration: a mouth patch of " + std::to_string(patch.size()) + " bytes, expected " +
+                             std::to_string(patchSum_.size()));
+    for (size_t i = 0; i < patchSum_.size(); ++i) patchSum_[i] += patch[i];
+  }
   ++count_;
 }
 
@@ -51,6 +58,7 @@ NeutralRecord NeutralAccumulator::finish(int minFrames, std::span<const uint16_t
   NeutralRecord r;
   r.meanQ8.resize(sum_.size());
   r.recipQ20.resize(sum_.size());
+  r.flowReference.resize(patchSum_.size());
   finishInto(minFrames, mask, r);
   return r;
 }
@@ -64,6 +72,9 @@ void NeutralAccumulator::finishInto(int minFrames, std::span<const uint16_t> mas
   r.frames = count_;
   r.meanQ8.resize(sum_.size());  // no-ops when the record was sized before
   r.recipQ20.resize(sum_.size());
+  r.flowReference.resize(patchSum_.size());
+  for (size_t i = 0; i < patchSum_.size(); ++i)
+    r.flowReference[i] = static_cast<uint8_t>((patchSum_[i] + static_cast<uint32_t>(count_) / 2) / static_cast<uint32_t>(count_));
   // Mean in Q8.8, then the 3x3 box average in Q8.8 (the mean goes through recipQ20 as scratch).
   uint32_t* mean = r.recipQ20.data();
   for (size_t i = 0; i < sum_.size(); ++i)

@@ -34,14 +34,18 @@ struct NeutralRecord {
   std::vector<uint16_t> meanQ8;   // Ave(F), 3x3 box-averaged, Q8.8, width*height
   std::vector<uint32_t> recipQ20; // 2^20 / max(Ave(F), floor): the ERI is one multiply
   float meanLevel = 0;            // mean grey level inside the mask (too dark => reject)
+  // The neutral mouth patch (FlowPatch; width*height bytes, the rounded mean), the flow's
+  // reference; empty when the model measures no flow.
+  std::vector<uint8_t> flowReference;
 };
 
-// Accumulates aligned neutral frames (no allocation after construction).
+// Accumulates aligned neutral frames, and the mouth patches when `patchPixels` > 0 (no
+// allocation after construction).
 class NeutralAccumulator {
  public:
-  explicit NeutralAccumulator(const CanonicalGeometry& g);
+  explicit NeutralAccumulator(const CanonicalGeometry& g, int patchPixels = 0);
   void reset();
-  void add(std::span<const uint8_t> aligned);
+  void add(std::span<const uint8_t> aligned, std::span<const uint8_t> patch = {});
   int count() const { return count_; }
   // Throws CalibrationError when fewer than `minFrames` frames were added.
   NeutralRecord finish(int minFrames, std::span<const uint16_t> mask) const;
@@ -50,7 +54,7 @@ class NeutralAccumulator {
 
  private:
   CanonicalGeometry g_;
-  std::vector<uint32_t> sum_;
+  std::vector<uint32_t> sum_, patchSum_;
   int count_ = 0;
 };
 

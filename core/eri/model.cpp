@@ -122,6 +122,16 @@ void writeModel(std::ostream& os, const EriModel& m) {
   o.put<int32_t>(g.height);
   for (float f : {g.eyeLeftX, g.eyeRightX, g.eyeY, g.maskCx, g.maskCy, g.maskRx, g.maskRy}) o.put<float>(f);
   o.vec(m.mask);
+  o.put<int32_t>(m.flowDims);
+  if (m.flowDims > 0) {
+    const FlowPatch& f = m.flow;
+    for (float v : {f.u0, f.v0, f.step}) o.put<float>(v);
+    for (int v : {f.width, f.height, f.rowBegin, f.rowEnd, f.colBegin, f.colEnd, f.pool, f.params.levels,
+                  f.params.window, f.params.iterations, f.params.polyRadius})
+      o.put<int32_t>(v);
+    o.put<float>(f.params.polySigma);
+    o.put<float>(f.params.regulariser);
+  }
   const auto& b = m.basis;
   o.put<int32_t>(b.dims);
   o.put<int32_t>(b.count);
@@ -203,10 +213,23 @@ EriModel readModel(std::istream& is, const std::string& source) {
   m.mask = in.vec<uint16_t>(SIZE_MAX, "mask");
   for (uint16_t i : m.mask)
     if (i >= g.width * g.height) in.fail("mask index outside the canonical image");
+  m.flowDims = in.get<int32_t>();
+  if (m.flowDims < 0 || m.flowDims > 65536) in.fail("flow feature count out of range");
+  if (m.flowDims > 0) {
+    FlowPatch& f = m.flow;
+    for (float* v : {&f.u0, &f.v0, &f.step}) *v = in.get<float>();
+    for (int* v : {&f.width, &f.height, &f.rowBegin, &f.rowEnd, &f.colBegin, &f.colEnd, &f.pool, &f.params.levels,
+                   &f.params.window, &f.params.iterations, &f.params.polyRadius})
+      *v = in.get<int32_t>();
+    f.params.polySigma = in.get<float>();
+    f.params.regulariser = in.get<float>();
+    if (const std::string why = f.check(); !why.empty()) in.fail("mouth flow patch: " + why);
+    if (f.dims() != m.flowDims) in.fail("flow feature count differs from the patch's");
+  }
   auto& b = m.basis;
   b.dims = in.get<int32_t>();
   b.count = in.get<int32_t>();
-  if (b.dims != static_cast<int>(m.mask.size())) in.fail("basis dimension differs from the mask size");
+  if (b.dims != static_cast<int>(m.inputSize())) in.fail("basis dimension differs from the mask size plus the flow features");
   if (b.count < 1 || b.count > 1024) in.fail("eigen-ERI count out of range");
   b.theta = in.get<float>();
   b.varianceKept = in.get<float>();
@@ -231,7 +254,7 @@ EriModel readModel(std::istream& is, const std::string& source) {
     gr.gammaQ.shift = in.get<int32_t>();
     gr.featureBegin = in.get<int32_t>();
     gr.featureCount = in.get<int32_t>();
-    if (gr.featureBegin < 0 || gr.featureCount < 1 || gr.featureBegin + gr.featureCount > b.count)
+    if (gr.featureBegin < 0 || gr.featureCount < 1 || gr.featureCount > b.count || gr.featureBegin > b.count - gr.featureCount)
       in.fail("SVR group features " + std::to_string(gr.featureBegin) + "+" + std::to_string(gr.featureCount) +
               " outside the " + std::to_string(b.count) + " eigen-ERIs");
     gr.count = in.get<int32_t>();
@@ -276,18 +299,33 @@ EriEngine::EriEngine(const EriModel& m)
   int maxCount = 0;
   for (const auto& g : m.groups) maxCount = std::max(maxCount, g.count);
   kernel_.resize(static_cast<size_t>(maxCount));
+  // A region's basis vectors are zero outside it: the dot products only need the span
+  // between the first and the last non-zero entry (the upper face's vectors stop half-way
+  // down the mask, the flow's start after it).
+  const size_t P = static_cast<size_t>(m.basis.dims);
+  for (int j = 0; j < m.basis.count; ++j) {
+    const int16_t* row = m.basis.basisQ14.data() + static_cast<size_t>(j) * P;
+    size_t a = 0, e = P;
+    while (a < P && row[a] == 0) ++a;
+    while (e > a && row[e - 1] == 0) --e;
+    rowBegin_.push_back(static_cast<int>(a));
+    rowEnd_.push_back(static_cast<int>(e));
+  }
 }
 
-void EriEngine::project(std::span<const int16_t> eri, std::span<int16_t> z) {
+void EriEngine::project(std::span<const int16_t> in, std::span<int16_t> z) {
   const auto& b = m_.basis;
   const size_t P = static_cast<size_t>(b.dims);
-  // Centre once: |eri - psi| <= 2^14 (both in [0, 4] as Q12) fits int16.
+  // Centre once: |eri - psi| <= 2^14 (both in [0, 4] as Q12) fits int16, and so does
+  // |flow - psi| (both within +-12 patch pixels as Q9: < 12289).
   int16_t* d = centred_.data();
-  for (size_t i = 0; i < P; ++i) d[i] = static_cast<int16_t>(eri[i] - b.psiQ12[i]);
+  for (size_t i = 0; i < P; ++i) d[i] = static_cast<int16_t>(in[i] - b.psiQ12[i]);
   for (int j = 0; j < b.count; ++j) {
+    const auto a = static_cast<size_t>(rowBegin_[static_cast<size_t>(j)]);
+    const auto e = static_cast<size_t>(rowEnd_[static_cast<size_t>(j)]);
     const int16_t* row = b.basisQ14.data() + static_cast<size_t>(j) * P;
     // |d| <= 2^14 and |basis| < 2^14: the preconditions of dot().
-    const int64_t acc = dot(d, row, P);
+    const int64_t acc = dot(d + a, row + a, e - a);
     // Rounded arithmetic shift (>> of a negative value is arithmetic in C++20).
     const int64_t shifted = (acc + (int64_t{1} << 15)) >> 16;
     const int64_t v = b.toFeature[static_cast<size_t>(j)].apply(shifted);
@@ -339,13 +377,14 @@ void EriEngine::estimate(std::span<const int16_t> eriQ12, std::span<float> faps)
   predict(features_, faps);
 }
 
-void projectFloat(const EriModel& m, std::span<const float> eri, std::span<float> z) {
+void projectFloat(const EriModel& m, std::span<const float> in, std::span<float> z) {
   const auto& b = m.basis;
-  const size_t P = static_cast<size_t>(b.dims);
+  const size_t P = static_cast<size_t>(b.dims), E = m.mask.size();
   for (int j = 0; j < b.count; ++j) {
     double acc = 0;
     for (size_t i = 0; i < P; ++i)
-      acc += (eri[i] - b.psiQ12[i] / 4096.0) * (b.basisQ14[static_cast<size_t>(j) * P + i] * static_cast<double>(b.basisScale[static_cast<size_t>(j)]));
+      acc += (in[i] - b.psiQ12[i] / (i < E ? 4096.0 : double{kFlowOne})) *
+             (b.basisQ14[static_cast<size_t>(j) * P + i] * static_cast<double>(b.basisScale[static_cast<size_t>(j)]));
     z[static_cast<size_t>(j)] = static_cast<float>(acc / b.sigma[static_cast<size_t>(j)]);
   }
 }

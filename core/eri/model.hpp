@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "eri/canonical.hpp"
+#include "eri/flow.hpp"
 
 namespace eriface {
 
@@ -34,10 +35,13 @@ struct Requant {
   }
 };
 
+// The projection's input is the masked ERI (Q12), followed, when the model measures the
+// mouth's flow, by the pooled flow features (Q9 patch pixels, FlowPatch). A basis vector
+// belongs to one face region and is zero outside it.
 struct EigenBasis {
-  int dims = 0;                   // P: masked pixels
+  int dims = 0;                   // P: masked pixels, plus the flow features
   int count = 0;                  // J
-  std::vector<int16_t> psiQ12;    // mean ERI (eq. 4), Q3.12, in [0, 4]
+  std::vector<int16_t> psiQ12;    // mean input (eq. 4): ERI Q3.12 in [0, 4], flow Q9
   std::vector<int16_t> basisQ14;  // J x P, |q| < 2^14, row j scaled by basisScale[j]
   std::vector<float> basisScale;  // real = q * scale
   std::vector<float> sigma;       // feature j is divided by sigma[j] (sqrt eigenvalue)
@@ -66,14 +70,19 @@ struct SvrGroup {
 };
 
 struct EriModel {
-  static constexpr uint32_t kVersion = 4;
+  static constexpr uint32_t kVersion = 5;
   CanonicalGeometry geometry;
   std::vector<uint16_t> mask;
+  int flowDims = 0;                 // 0: no flow; else flow.dims()
+  FlowPatch flow;                   // where the mouth's flow is measured (when flowDims > 0)
   EigenBasis basis;
   std::vector<SvrGroup> groups;
   std::string svrType = "epsilon";  // or "nu"
   std::string summary;              // JSON: training data summary
 
+  bool hasFlow() const { return flowDims > 0; }
+  // Entries of the projection's input: mask pixels, then the flow features.
+  size_t inputSize() const { return mask.size() + static_cast<size_t>(flowDims); }
   std::vector<int> faps() const;
   size_t totalSupportVectors() const;
 };
@@ -93,14 +102,16 @@ const std::array<uint16_t, kExpTableSize>& expTable();
 class EriEngine {
  public:
   explicit EriEngine(const EriModel& m);
-  // Eigen-ERI features (Q12) of an ERI vector (Q12), eq. 5-7.
-  void project(std::span<const int16_t> eriQ12, std::span<int16_t> featuresQ12);
+  // Eigen-ERI features (Q12) of an input vector (model.inputSize(): the ERI, Q12, then
+  // the flow features, Q9), eq. 5-7.
+  void project(std::span<const int16_t> inputQ, std::span<int16_t> featuresQ12);
   // One value per model FAP (FAPU), eq. 12.
   void predict(std::span<const int16_t> featuresQ12, std::span<float> faps);
   const EriModel& model() const { return m_; }
-  void estimate(std::span<const int16_t> eriQ12, std::span<float> faps);
+  void estimate(std::span<const int16_t> inputQ, std::span<float> faps);
 
  private:
+  std::vector<int> rowBegin_, rowEnd_;  // the non-zero span of each basis vector
   const EriModel& m_;
   std::vector<int16_t> features_;
   std::vector<int32_t> kernel_;  // per support vector of the largest group, Q15
@@ -108,7 +119,8 @@ class EriEngine {
   std::vector<int16_t> centred_;  // eri - psi
 };
 
-// Float references of the projection and the SVR, computed from the same model.
+// Float references of the projection and the SVR, computed from the same model; the
+// projection's input is the ERI (ratio) then the flow features (patch pixels).
 void projectFloat(const EriModel& m, std::span<const float> eri, std::span<float> features);
 void predictFloat(const EriModel& m, std::span<const float> features, std::span<float> faps);
 

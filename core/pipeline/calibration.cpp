@@ -33,11 +33,13 @@ const char* calibrationPrompt(CalibrationState s, CalibrationReject r) {
   return "press the button with a neutral face to calibrate";
 }
 
-Calibrator::Calibrator(const CanonicalGeometry& g, std::span<const uint16_t> mask, const CalibrationParams& p)
-    : p_(p), mask_(mask), acc_(g) {
+Calibrator::Calibrator(const CanonicalGeometry& g, std::span<const uint16_t> mask, const CalibrationParams& p,
+                       int patchPixels)
+    : p_(p), mask_(mask), acc_(g, patchPixels) {
   const size_t n = static_cast<size_t>(g.width * g.height);
   record_.geometry = g;
   record_.meanQ8.assign(n, 0);
+  record_.flowReference.assign(static_cast<size_t>(std::max(patchPixels, 0)), 0);
   record_.recipQ20.assign(n, 0);
 }
 
@@ -51,6 +53,10 @@ Calibrator::Event Calibrator::start() {
 }
 
 void Calibrator::adopt(const NeutralRecord& r) {
+  if (r.flowReference.size() != record_.flowReference.size())
+    throw CalibrationError(r.flowReference.empty() ? "the calibration has no neutral mouth patch, which this model's flow needs"
+                                                    : "the calibration's mouth patch is not the size this model uses");
+  std::copy(r.flowReference.begin(), r.flowReference.end(), record_.flowReference.begin());
   record_.geometry = r.geometry;
   record_.frames = r.frames;
   std::copy(r.meanQ8.begin(), r.meanQ8.end(), record_.meanQ8.begin());
@@ -59,7 +65,8 @@ void Calibrator::adopt(const NeutralRecord& r) {
   state_ = CalibrationState::Calibrated;
 }
 
-Calibrator::Event Calibrator::feed(const FaceObservation& face, const EyePair& eyes, std::span<const uint8_t> canonical) {
+Calibrator::Event Calibrator::feed(const FaceObservation& face, const EyePair& eyes, std::span<const uint8_t> canonical,
+                                   std::span<const uint8_t> patch) {
   if (state_ != CalibrationState::Collecting) return Event::None;
   ++seen_;
   bool ok = true;
@@ -82,7 +89,7 @@ Calibrator::Event Calibrator::feed(const FaceObservation& face, const EyePair& e
     lastY_ = my;
     haveLast_ = true;
   }
-  if (ok) acc_.add(canonical);
+  if (ok) acc_.add(canonical, patch);
   if (acc_.count() >= p_.frames) {
     acc_.finishInto(p_.frames, mask_, record_);
     haveRecord_ = true;

@@ -30,18 +30,23 @@ class Calibrator {
  public:
   enum class Event : uint8_t { None, Started, Accepted, Rejected };
 
-  Calibrator(const CanonicalGeometry& g, std::span<const uint16_t> mask, const CalibrationParams& p = {});
+  // `patchPixels` > 0: the model measures the mouth's flow, and the record keeps the
+  // neutral mouth patch (FrameInput::patch()) as well.
+  Calibrator(const CanonicalGeometry& g, std::span<const uint16_t> mask, const CalibrationParams& p = {},
+             int patchPixels = 0);
   // A trigger: (re)starts a collection.
   Event start();
   // One frame while collecting: the tracker's view of it and the aligned canonical face.
-  Event feed(const FaceObservation& face, const EyePair& eyes, std::span<const uint8_t> canonical);
+  Event feed(const FaceObservation& face, const EyePair& eyes, std::span<const uint8_t> canonical,
+             std::span<const uint8_t> patch = {});
   CalibrationState state() const { return state_; }
   CalibrationReject lastReject() const { return reject_; }
   int collected() const { return acc_.count(); }
   // The last accepted record (valid while state() == Calibrated). Buffers are sized at
   // construction: accepting a calibration allocates nothing.
   const NeutralRecord& record() const { return record_; }
-  // A record loaded from the state directory at start-up.
+  // A record loaded from the state directory at start-up. Throws CalibrationError when it
+  // lacks the mouth patch this calibrator keeps.
   void adopt(const NeutralRecord& r);
 
  private:

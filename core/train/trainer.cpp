@@ -73,11 +73,20 @@ std::vector<int> spread(int n, int k) {
 }  // namespace
 
 EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                    const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report) {
+                    const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report,
+                    const FlowPatch* flow) {
   svm_set_print_string_function(quietPrint);
   const int M = static_cast<int>(samples.size());
-  const int P = static_cast<int>(mask.size());
+  const int E = static_cast<int>(mask.size());       // ERI pixels
+  const int D = flow ? flow->dims() : 0;             // flow features after them
+  const int P = E + D;
   if (M < 50) throw std::invalid_argument("train: " + std::to_string(M) + " samples is too few (need at least 50)");
+  for (const auto& s : samples)
+    if (static_cast<int>(s.eri.size()) != P)
+      throw std::invalid_argument("train: a sample has " + std::to_string(s.eri.size()) + " inputs, expected " +
+                                  std::to_string(P) + " (mask pixels plus flow features)");
+  for (const auto& r : cfg.regions)
+    if (r.flow && D == 0) throw std::invalid_argument("train: region " + r.name + " is the flow, but no flow was measured");
   auto say = [&](const std::string& s) {
     if (cfg.progress) cfg.progress(s);
   };
@@ -104,11 +113,15 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   double keptSum = 0, totalSum = 0;
   for (size_t r = 0; r < cfg.regions.size(); ++r) {
     std::vector<int> px;
-    for (int i = 0; i < P; ++i) {
-      const int y = mask[static_cast<size_t>(i)] / g.width, x = mask[static_cast<size_t>(i)] % g.width;
-      const FaceRegion& reg = cfg.regions[r];
-      if (y >= reg.rowBegin && y < reg.rowEnd && x >= reg.colBegin && (reg.colEnd <= 0 || x < reg.colEnd))
-        px.push_back(i);
+    const FaceRegion& reg = cfg.regions[r];
+    if (reg.flow) {
+      for (int i = E; i < P; ++i) px.push_back(i);
+    } else {
+      for (int i = 0; i < E; ++i) {
+        const int y = mask[static_cast<size_t>(i)] / g.width, x = mask[static_cast<size_t>(i)] % g.width;
+        if (y >= reg.rowBegin && y < reg.rowEnd && x >= reg.colBegin && (reg.colEnd <= 0 || x < reg.colEnd))
+          px.push_back(i);
+      }
     }
     const int Pr = static_cast<int>(px.size());
     Eigen::MatrixXd A(Pr, Mp);
@@ -145,8 +158,8 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     keptSum += cum;
     totalSum += total;
     J += Jr;
-    say("PCA " + cfg.regions[r].name + ": " + std::to_string(Mp) + " ERIs of " + std::to_string(Pr) +
-        " pixels (M x M trick): J = " + std::to_string(Jr) + " keep " + std::to_string(100 * cum / total) +
+    say("PCA " + cfg.regions[r].name + ": " + std::to_string(Mp) + (reg.flow ? " flow fields of " : " ERIs of ") +
+        std::to_string(Pr) + (reg.flow ? " features" : " pixels") + " (M x M trick): J = " + std::to_string(Jr) + " keep " + std::to_string(100 * cum / total) +
         " % of the variance");
   }
   report.J = J;
@@ -156,6 +169,8 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   EriModel m;
   m.geometry = g;
   m.mask = mask;
+  m.flowDims = D;
+  if (flow) m.flow = *flow;
   auto& b = m.basis;
   b.dims = P;
   b.count = J;
@@ -163,14 +178,19 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   b.varianceKept = static_cast<float>(report.varianceKept);
   b.eigenvalues.assign(report.eigenvalues.begin(), report.eigenvalues.end());
   b.psiQ12.resize(static_cast<size_t>(P));
-  for (int i = 0; i < P; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi[i], 0.0, 4.0) * 4096));
+  for (int i = 0; i < E; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi[i], 0.0, 4.0) * 4096));
+  for (int i = E; i < P; ++i)
+    b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp<double>(psi[i], -kFlowClamp, kFlowClamp) * kFlowOne));
   b.basisQ14.resize(static_cast<size_t>(P) * J);
   b.basisScale.resize(static_cast<size_t>(J));
   b.sigma.resize(static_cast<size_t>(J));
   b.toFeature.resize(static_cast<size_t>(J));
   std::vector<int> regionBegin, regionCount;
   int j = 0;
-  for (const auto& reg : rb) {
+  for (size_t r = 0; r < rb.size(); ++r) {
+    const RegionBasis& reg = rb[r];
+    // The input's fixed-point unit: 4096 per ERI ratio, kFlowOne per patch pixel of flow.
+    const double inputOne = cfg.regions[r].flow ? kFlowOne : 4096.0;
     regionBegin.push_back(j);
     regionCount.push_back(static_cast<int>(reg.u.size()));
     for (size_t k = 0; k < reg.u.size(); ++k, ++j) {
@@ -182,19 +202,21 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
       // Whitened: each feature has unit variance over the training ERIs (measured better on
       // held-out identities than a common scale, mean r 0.79 against 0.78).
       b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(reg.ev[k], 1e-12)));
-      // acc = sum(d_q12 * B_q14) = 4096 / scale * y; feature_q12 = 4096 y / sigma
-      //     = acc * scale / sigma; with acc pre-shifted by 16: * 65536 * scale / sigma.
-      b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale / b.sigma[static_cast<size_t>(j)]);
-      if (report.eigenEris.size() < 8 && k < 4)
-        report.eigenEris.emplace_back(u.data(), u.data() + P);
+      // acc = sum(d_q * B_q14) = one / scale * y (one: the input's unit); feature_q12 =
+      //     4096 y / sigma = acc * scale * 4096 / (one * sigma); acc pre-shifted by 16.
+      b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale * (4096.0 / inputOne) / b.sigma[static_cast<size_t>(j)]);
+      if (report.eigenEris.size() < 8 && k < 4 && !cfg.regions[r].flow)
+        report.eigenEris.emplace_back(u.data(), u.data() + E);
     }
   }
   // The slice of the features a region's FAPs see: its own eigen-ERIs, or with allFeatures
   // those of every region up to and including its own (regions are laid out in order).
   auto featureSlice = [&](int region) {
     const auto r = static_cast<size_t>(region);
-    return cfg.regions[r].allFeatures ? std::pair<int, int>{0, regionBegin[r] + regionCount[r]}
-                                      : std::pair<int, int>{regionBegin[r], regionCount[r]};
+    if (cfg.regions[r].allFeatures) return std::pair<int, int>{0, regionBegin[r] + regionCount[r]};
+    if (cfg.regions[r].withPrevious && r > 0)
+      return std::pair<int, int>{regionBegin[r - 1], regionCount[r - 1] + regionCount[r]};
+    return std::pair<int, int>{regionBegin[r], regionCount[r]};
   };
 
   // ---- features of every sample, as the fixed-point device will see them -----------------

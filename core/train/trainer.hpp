@@ -12,7 +12,7 @@
 namespace eriface {
 
 struct TrainSample {
-  std::vector<float> eri;     // masked ERI (ratio, 1 = neutral)
+  std::vector<float> eri;     // masked ERI (ratio, 1 = neutral), then the flow features if any (patch px)
   std::vector<float> target;  // one value per trained FAP (FAPU)
   int sequence = 0;           // which sequence it came from (folds keep sequences apart)
 };
@@ -26,6 +26,8 @@ struct FaceRegion {
   bool allFeatures = false;  // its FAPs also see the features of the regions before it
   float theta = 0;           // variance its eigen-ERIs keep; 0: TrainConfig::theta
   int colBegin = 0, colEnd = 0;  // a column range (colEnd 0: all columns)
+  bool flow = false;         // the region is the mouth's flow features, not ERI pixels
+  bool withPrevious = false;  // its FAPs also see the features of the region just before it
 };
 
 struct TrainConfig {
@@ -60,7 +62,10 @@ struct TrainReport {
   std::vector<FapReport> faps;
 };
 
+// `flow` (nullptr: none) is where the samples' flow features were measured; each sample
+// then holds mask.size() + flow->dims() values.
 EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                    const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report);
+                    const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report,
+                    const FlowPatch* flow = nullptr);
 
 }  // namespace eriface

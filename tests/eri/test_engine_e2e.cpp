@@ -1,6 +1,7 @@
 // The whole fixed-point ERI engine (warp, ERI, projection, SVR) against its float twin on
 // synthetic frames with the default model: the largest FAP difference must stay within 2 %
-// of that FAP's range over the evaluation frames.
+// of that FAP's range over the evaluation frames. The mouth's flow is a float kernel on
+// both paths; the fixed path quantises its features to Q9, the float path does not.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "eri/eri.hpp"
+#include "eri/frame_input.hpp"
 #include "eri/model.hpp"
 #include "synth/synth_camera.hpp"
 
@@ -20,11 +22,10 @@ TEST(EngineEndToEnd, FixedPointFollowsTheFloatReference) {
   EriEngine engine(m);
   const int frames = 192;
   SynthCamera cam(203, frames);  // an evaluation identity, never used for training
-  NeutralAccumulator acc(g);
-  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
-  std::vector<float> canonF(canon.size()), neutralF(canon.size(), 0.0f);
-  std::vector<uint16_t> smooth(canon.size());
-  const size_t P = m.mask.size(), J = static_cast<size_t>(m.basis.count);
+  FrameInput input(m);
+  NeutralAccumulator acc(g, input.patchPixels());
+  std::vector<float> canonF(static_cast<size_t>(g.width * g.height)), neutralF(canonF.size(), 0.0f);
+  const size_t P = m.inputSize(), E = m.mask.size(), J = static_cast<size_t>(m.basis.count);
   std::vector<int16_t> eri(P);
   std::vector<float> eriF(P), zF(J), fixedOut(faps.size()), floatOut(faps.size());
   std::vector<double> worst(faps.size(), 0), lo(faps.size(), 1e9), hi(faps.size(), -1e9);
@@ -35,17 +36,21 @@ TEST(EngineEndToEnd, FixedPointFollowsTheFloatReference) {
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
     GreyView v{grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
     const Similarity s = similarityFor(g, {truth.eyeLeft[0], truth.eyeLeft[1], truth.eyeRight[0], truth.eyeRight[1]});
-    warpToCanonical(v, s, g, canon);
+    input.warp(v, s);
     warpToCanonicalFloat(v, s, g, canonF);
     if (i < 24) {
-      acc.add(canon);
+      acc.add(input.canonical(), input.patch());
       for (size_t k = 0; k < canonF.size(); ++k) neutralF[k] += canonF[k] / 24.0f;
-      if (i == 23) rec = acc.finish(24, m.mask);
+      if (i == 23) {
+        rec = acc.finish(24, m.mask);
+        input.setNeutral(rec);
+      }
       continue;
     }
-    computeEri(canon, rec, m.mask, smooth, eri);
+    input.computeWarped(eri);
     engine.estimate(eri, fixedOut);
-    computeEriFloat(canonF, neutralF, g, m.mask, eriF);
+    computeEriFloat(canonF, neutralF, g, m.mask, std::span<float>(eriF).first(E));
+    if (m.hasFlow()) flowFeaturesFloat(m.flow, input.flowField(), std::span<float>(eriF).subspan(E));
     projectFloat(m, eriF, zF);
     for (auto& z : zF) z = std::clamp(z, -7.99f, 7.99f);
     predictFloat(m, zF, floatOut);

@@ -169,3 +169,68 @@ TEST(Trainer, ABoxRegionSeesOnlyItsOwnPixels) {
   }
   EXPECT_LT(se, 0.1 * var);
 }
+
+// The mouth's flow as a region: its eigenvectors read the flow features only, the corner's
+// group sees the box's features and the flow's, and a corner carried by the flow alone
+// (the box's pixels are noise here) is learned through the fixed-point engine.
+TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
+  Problem p = makeProblem();
+  const FlowPatch fp;
+  const int D = fp.dims(), E = static_cast<int>(p.mask.size());
+  Rng r(11);
+  for (auto& s : p.samples) {
+    for (size_t k = 0; k < p.mask.size(); ++k)  // no corner in the ERI
+      if (p.mask[k] / p.g.width >= 52 && p.mask[k] / p.g.width < 58) s.eri[k] = 1.0f + 0.01f * static_cast<float>(r.uniform(-1, 1));
+    const float corner = s.target[1] / 200.0f;
+    for (int k = 0; k < D; ++k) {
+      const bool yCornerCell = k >= D / 2 && (k - D / 2) % fp.cellsX() < 4;  // y motion at the image-left end
+      s.eri.push_back((yCornerCell ? -2.0f * corner : 0.0f) + 0.05f * static_cast<float>(r.normal()));
+    }
+  }
+  p.cfg.regions = {{"upper face", 0, 42, {31}, false},
+                   {"lower face", 38, p.g.height, {3}, true},
+                   {"mouth", 50, 60, {}, false, 0, 20, 44},
+                   {"mouth flow", 0, 0, {12, 13}, false}};
+  p.cfg.regions[3].flow = true;
+  p.cfg.regions[3].withPrevious = true;
+  TrainReport report;
+  EXPECT_THROW(trainModel(p.g, p.mask, p.samples, p.cfg, report), std::invalid_argument);  // inputs != mask size
+  report = {};
+  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report, &fp);
+  ASSERT_EQ(report.regionJ.size(), 4u);
+  ASSERT_EQ(m.flowDims, D);
+  ASSERT_EQ(m.basis.dims, E + D);
+  const int boxBegin = report.regionJ[0] + report.regionJ[1];
+  const int flowBegin = boxBegin + report.regionJ[2], flowCount = report.regionJ[3];
+  ASSERT_GT(flowCount, 0);
+  for (int j = 0; j < m.basis.count; ++j)
+    for (int i = 0; i < E + D; ++i) {
+      const bool flowRow = j >= flowBegin, flowInput = i >= E;
+      if (flowRow != flowInput) {
+        ASSERT_EQ(m.basis.basisQ14[static_cast<size_t>(j) * (E + D) + i], 0) << j << ", " << i;
+      }
+    }
+  bool sawCorner = false;
+  for (const auto& g : m.groups)
+    for (const auto& f : g.faps)
+      if (f.fap == 12) {
+        sawCorner = true;
+        EXPECT_EQ(g.featureBegin, boxBegin);
+        EXPECT_EQ(g.featureCount, report.regionJ[2] + flowCount);
+      }
+  EXPECT_TRUE(sawCorner);
+  EriEngine engine(m);
+  const auto faps = m.faps();
+  const size_t at = static_cast<size_t>(std::find(faps.begin(), faps.end(), 12) - faps.begin());
+  std::vector<float> out(faps.size());
+  std::vector<int16_t> in(static_cast<size_t>(E + D));
+  double se = 0, var = 0;
+  for (const auto& s : p.samples) {
+    for (int k = 0; k < E + D; ++k)
+      in[static_cast<size_t>(k)] = static_cast<int16_t>(std::lround(s.eri[static_cast<size_t>(k)] * (k < E ? 4096 : kFlowOne)));
+    engine.estimate(in, out);
+    se += (out[at] - s.target[1]) * (out[at] - s.target[1]);
+    var += s.target[1] * s.target[1];
+  }
+  EXPECT_LT(se, 0.1 * var);
+}

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
     r->frames = r == &a ? 24 : 30;
     r->meanQ8.assign(static_cast<size_t>(g.width * g.height), r == &a ? 100 * 256 : 150 * 256);
     r->meanLevel = r == &a ? 100.f : 150.f;
+    r->flowReference.assign(72 * 52, r == &a ? 100 : 150);  // the neutral mouth patch
   }
   // Tell the test we are saving now (it kills us only after this byte).
   std::fputc('!', stdout);

@@ -51,6 +51,35 @@ TEST(Calibrator, AcceptsAStillFaceWithoutAllocating) {
   EXPECT_NEAR(c.record().meanLevel, 120.0f, 0.5f);
 }
 
+// A flow model's calibrator also averages the mouth patch (still without allocating), and
+// refuses a stored record that has none.
+TEST(Calibrator, KeepsTheMouthPatchForTheFlow) {
+  Feed f;
+  const int patch = 72 * 52;
+  Calibrator c(f.g, f.mask, params(), patch);
+  c.start();
+  const EyePair eyes{190, 100, 130, 100};
+  std::vector<uint8_t> p(static_cast<size_t>(patch));
+  test::AllocationScope scope;
+  Calibrator::Event ev = Calibrator::Event::None;
+  for (int n = 0; ev == Calibrator::Event::None && n < 100; ++n) {
+    std::fill(p.begin(), p.end(), static_cast<uint8_t>(n % 2 ? 90 : 110));  // mean 100
+    ev = c.feed(f.face(), eyes, f.canon, p);
+  }
+  EXPECT_EQ(scope.count(), 0u);
+  ASSERT_EQ(ev, Calibrator::Event::Accepted);
+  ASSERT_EQ(c.record().flowReference.size(), static_cast<size_t>(patch));
+  EXPECT_EQ(c.record().flowReference[0], 100);
+  NeutralRecord old = c.record();
+  old.flowReference.clear();
+  try {
+    c.adopt(old);
+    FAIL() << "a record without the mouth patch was adopted";
+  } catch (const CalibrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("mouth patch"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Calibrator, NoFaceIsRejectedWithItsReason) {
   Feed f;
   Calibrator c(f.g, f.mask, params());

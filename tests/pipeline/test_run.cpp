@@ -21,6 +21,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "calibration_store.hpp"
+#include "util/crc32.hpp"
 
 namespace fs = std::filesystem;
 using namespace eriface;
@@ -233,6 +234,7 @@ TEST(CalibrationStore, SurvivesSigkillAtAnyMoment) {
   old.frames = 24;
   old.meanLevel = 100.f;
   old.meanQ8.assign(static_cast<size_t>(g.width * g.height), 100 * 256);
+  old.flowReference.assign(72 * 52, 100);
   std::mt19937 rng(12345);
   int seenA = 0, seenB = 0;
   for (int i = 0; i < 120; ++i) {
@@ -258,11 +260,55 @@ TEST(CalibrationStore, SurvivesSigkillAtAnyMoment) {
     ASSERT_TRUE(r.frames == 24 || r.frames == 30);
     const uint16_t want = r.frames == 24 ? 100 * 256 : 150 * 256;
     for (uint16_t v : r.meanQ8) ASSERT_EQ(v, want);
+    ASSERT_EQ(r.flowReference.size(), 72u * 52u);
+    for (uint8_t v : r.flowReference) ASSERT_EQ(v, want >> 8);
     (r.frames == 24 ? seenA : seenB)++;
   }
   std::printf("120 kills while saving: then record A (old or re-saved) %d, record B %d, never damaged\n", seenA, seenB);
   EXPECT_GT(seenB, 10);  // saves did complete between kills: the test exercised renames
   EXPECT_GT(seenA, 10);
+}
+
+// Version 2 keeps the neutral mouth patch; a version-1 file (none) is still read, and a
+// cut or padded file is refused by name.
+TEST(CalibrationStore, KeepsTheMouthPatchAndReadsVersionOne) {
+  const std::string dir = tmpDir("patch");
+  const std::string path = dir + "/calibration.eric";
+  CanonicalGeometry g;
+  NeutralRecord r;
+  r.geometry = g;
+  r.frames = 24;
+  r.meanLevel = 90.f;
+  r.meanQ8.assign(static_cast<size_t>(g.width * g.height), 90 * 256);
+  for (int i = 0; i < 72 * 52; ++i) r.flowReference.push_back(static_cast<uint8_t>(i * 7));
+  saveCalibration(path, r);
+  const NeutralRecord back = loadCalibration(path, g);
+  EXPECT_EQ(back.flowReference, r.flowReference);
+  EXPECT_EQ(back.meanQ8, r.meanQ8);
+  // Version 1: the same without the patch field, CRC over what precedes it.
+  std::string v1;
+  {
+    std::ifstream in(path, std::ios::binary);
+    v1.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const size_t meanEnd = 4 + 4 * 4 + 4 + r.meanQ8.size() * 2;
+  v1.resize(meanEnd);
+  v1[4] = 1;
+  const uint32_t crc = crc32(v1);
+  v1.append(reinterpret_cast<const char*>(&crc), 4);
+  std::ofstream(path, std::ios::binary).write(v1.data(), static_cast<std::streamsize>(v1.size()));
+  const NeutralRecord old = loadCalibration(path, g);
+  EXPECT_TRUE(old.flowReference.empty());
+  EXPECT_EQ(old.meanQ8, r.meanQ8);
+  // Cut inside the patch.
+  saveCalibration(path, r);
+  fs::resize_file(path, fs::file_size(path) - 100);
+  try {
+    (void)loadCalibration(path, g);
+    FAIL() << "a truncated calibration was read";
+  } catch (const CalibrationFileError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
 }
 
 // What the render thread draws reaches the recording: the avatar, lit, and moving.

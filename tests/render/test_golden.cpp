@@ -15,6 +15,7 @@
 #include "alloc_counter.hpp"
 #include "fap/expressions.hpp"
 #include "eri/eri.hpp"
+#include "eri/frame_input.hpp"
 #include "eri/model.hpp"
 #include "render/avatar_view.hpp"
 #include "render/debug_overlay.hpp"
@@ -199,24 +200,24 @@ OverlayScene& overlayScene() {
     const CanonicalGeometry& g = o.model.geometry;
     const cv::Mat neutral = cv::imread(dir + "neutral.png", cv::IMREAD_GRAYSCALE);
     o.camera = cv::imread(dir + "expression.png", cv::IMREAD_GRAYSCALE);
-    std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
-    NeutralAccumulator acc(g);
+    FrameInput input(o.model);
+    NeutralAccumulator acc(g, input.patchPixels());
     const EyePair ne = eyesOf(meta["frames"]["neutral"]);
-    warpToCanonical({neutral.data, neutral.cols, neutral.rows, neutral.cols}, similarityFor(g, ne), g, canon);
-    for (int i = 0; i < 4; ++i) acc.add(canon);
+    input.warp({neutral.data, neutral.cols, neutral.rows, neutral.cols}, similarityFor(g, ne));
+    for (int i = 0; i < 4; ++i) acc.add(input.canonical(), input.patch());
     const NeutralRecord rec = acc.finish(4, o.model.mask);
+    input.setNeutral(rec);
     const nlohmann::json& ex = meta["frames"]["expression"];
     o.eyes = eyesOf(ex);
     o.box = {static_cast<int>(ex["face_box"][0]), static_cast<int>(ex["face_box"][1]), static_cast<int>(ex["face_box"][2]),
              static_cast<int>(ex["face_box"][3])};
-    warpToCanonical({o.camera.data, o.camera.cols, o.camera.rows, o.camera.cols}, similarityFor(g, o.eyes), g, canon);
-    std::vector<uint16_t> smooth(canon.size());
-    o.eri.resize(o.model.mask.size());
-    computeEri(canon, rec, o.model.mask, smooth, o.eri);
+    std::vector<int16_t> input0(o.model.inputSize());
+    input.compute({o.camera.data, o.camera.cols, o.camera.rows, o.camera.cols}, similarityFor(g, o.eyes), input0);
+    o.eri.assign(input0.begin(), input0.begin() + static_cast<std::ptrdiff_t>(o.model.mask.size()));  // the overlay shows the ERI
     EriEngine engine(o.model);
     o.list = o.model.faps();
     std::vector<float> est(o.list.size());
-    engine.estimate(o.eri, est);
+    engine.estimate(input0, est);
     for (size_t k = 0; k < o.list.size(); ++k) o.faps.set(o.list[k], std::round(est[k]));
     return o;
   }();

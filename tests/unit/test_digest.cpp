@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "eri/eri.hpp"
+#include "eri/frame_input.hpp"
 #include "eri/model.hpp"
 #include "util/rng.hpp"
 
@@ -53,8 +54,8 @@ TEST(Digest, FixedPointInferenceIsBitIdenticalAcrossArchitectures) {
   const EriModel model = readModelFile(ERIFACE_DEFAULT_MODEL);
   const CanonicalGeometry& g = model.geometry;
   EriEngine engine(model);
-  std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
-  NeutralAccumulator acc(g);
+  FrameInput input(model);
+  NeutralAccumulator acc(g, input.patchPixels());
   const auto eyesAt = [](int shift, int k) {
     // Quarter-pixel offsets: exact in float.
     const float o = static_cast<float>(k % 5) * 0.25f;
@@ -62,24 +63,26 @@ TEST(Digest, FixedPointInferenceIsBitIdenticalAcrossArchitectures) {
   };
   for (int k = 0; k < 8; ++k) {
     const std::vector<uint8_t> f = frame(100 + static_cast<uint32_t>(k), 0, 0);
-    warpToCanonical({f.data(), 320, 240, 320}, similarityFor(g, eyesAt(0, 0)), g, canon);
-    acc.add(canon);
+    input.warp({f.data(), 320, 240, 320}, similarityFor(g, eyesAt(0, 0)));
+    acc.add(input.canonical(), input.patch());
   }
   const NeutralRecord neutral = acc.finish(8, model.mask);
-  std::vector<uint16_t> smooth(canon.size());
-  std::vector<int16_t> eri(model.mask.size()), features(static_cast<size_t>(model.basis.count));
+  input.setNeutral(neutral);
+  std::vector<int16_t> eri(model.inputSize()), features(static_cast<size_t>(model.basis.count));
   std::vector<float> faps(model.faps().size());
   Fnv all;
   all.add(neutral.meanQ8.data(), neutral.meanQ8.size() * 2);
   all.add(neutral.recipQ20.data(), neutral.recipQ20.size() * 4);
+  all.add(neutral.flowReference.data(), neutral.flowReference.size());
   for (int k = 0; k < 24; ++k) {
     const int shift = k % 3 - 1;
     const std::vector<uint8_t> f = frame(500 + static_cast<uint32_t>(k), k % 6, shift);
-    warpToCanonical({f.data(), 320, 240, 320}, similarityFor(g, eyesAt(shift, k)), g, canon);
-    computeEri(canon, neutral, model.mask, smooth, eri);
+    // The mouth's flow is float arithmetic: with -ffp-contract=off and no reassociation it
+    // rounds the same on every target, and so its Q9 features go into the digest too.
+    input.compute({f.data(), 320, 240, 320}, similarityFor(g, eyesAt(shift, k)), eri);
     engine.project(eri, features);
     engine.predict(features, faps);
-    all.add(canon.data(), canon.size());
+    all.add(input.canonical().data(), input.canonical().size());
     all.add(eri.data(), eri.size() * 2);
     all.add(features.data(), features.size() * 2);
     for (float v : faps) {
@@ -90,7 +93,7 @@ TEST(Digest, FixedPointInferenceIsBitIdenticalAcrossArchitectures) {
   }
   // Measured on x86_64 (SSE2), and the same on arm64 (NEON) and armhf (scalar) under qemu.
   // A change of the model, the kernels or their rounding changes it: look at why first.
-  constexpr uint64_t kDigest = 0x68134ee91e87200bull;
+  constexpr uint64_t kDigest = 0xe03fdc8f3d311180ull;
   char hex[32];
   std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(all.h));
   EXPECT_EQ(all.h, kDigest) << "digest " << hex;
