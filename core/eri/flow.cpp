@@ -116,8 +116,9 @@ void flowFeaturesFloat(const FlowPatch& p, std::span<const float> flowXY, std::s
 }
 
 DenseFlow::DenseFlow(int width, int height, const FlowParams& p) : p_(p) {
-  if (p.levels < 1 || p.levels > 8 || p.window < 1 || p.iterations < 1 || p.polyRadius < 1 || p.polySigma <= 0)
-    throw std::invalid_argument("flow: bad parameters (levels 1-8, window, iterations, radius >= 1, sigma > 0)");
+  if (p.levels < 1 || p.levels > 8 || p.window < 1 || p.iterations < 1 || p.polyRadius < 1 || p.polyRadius > 5 ||
+      p.polySigma <= 0)
+    throw std::invalid_argument("flow: bad parameters (levels 1-8, window, iterations >= 1, radius 1-5, sigma > 0)");
   const int minSide = 2 * p.polyRadius + 1;
   if ((width >> (p.levels - 1)) < minSide || (height >> (p.levels - 1)) < minSide)
     throw std::invalid_argument("flow: " + std::to_string(width) + "x" + std::to_string(height) +
@@ -161,6 +162,14 @@ DenseFlow::DenseFlow(int width, int height, const FlowParams& p) : p_(p) {
         for (int c = 0; c < 6; ++c) gram[a][c] += w * b[a] * b[c];
     }
   invert6(gram, gi_);
+  // The structure expand() relies on: no coupling outside {1, x^2, y^2} and the diagonal.
+  for (int a = 0; a < 6; ++a)
+    for (int c = 0; c < 6; ++c) {
+      const bool block = (a == 0 || a == 3 || a == 4) && (c == 0 || c == 3 || c == 4);
+      if (a != c && !block && std::abs(gi_[a][c]) > 1e-9 * std::abs(gi_[a][a]))
+        throw std::logic_error("flow: the polynomial basis's Gram matrix is not block-diagonal");
+    }
+  colSum_.assign(static_cast<size_t>(width), 0.0);
 }
 
 void DenseFlow::pyramid(std::span<const uint8_t> img) {
@@ -205,27 +214,46 @@ void DenseFlow::expand(const Level& lv, std::vector<float>& out) {
       h2[o] = s2;
     }
   }
-  for (int y = 0; y < h; ++y)
+  // Odd moments of a symmetric applicability vanish, so the inverse Gram matrix only couples
+  // (1, x^2, y^2); x, y and xy stand alone (checked at construction).
+  const auto g11 = static_cast<float>(gi_[1][1]), g22 = static_cast<float>(gi_[2][2]), g55 = static_cast<float>(gi_[5][5]);
+  const auto g30 = static_cast<float>(gi_[3][0]), g33 = static_cast<float>(gi_[3][3]), g34 = static_cast<float>(gi_[3][4]);
+  const auto g40 = static_cast<float>(gi_[4][0]), g43 = static_cast<float>(gi_[4][3]), g44 = static_cast<float>(gi_[4][4]);
+  float* ob1 = out.data();
+  float* ob2 = ob1 + n;
+  float* oa11 = ob2 + n;
+  float* oa22 = oa11 + n;
+  float* oa12 = oa22 + n;
+  for (int y = 0; y < h; ++y) {
+    const float* v0[11];
+    const float* v1[11];
+    const float* v2[11];
+    for (int j = -r; j <= r; ++j) {
+      const size_t o = static_cast<size_t>(clampi(y + j, 0, h - 1)) * w;
+      v0[j + r] = h0 + o;
+      v1[j + r] = h1 + o;
+      v2[j + r] = h2 + o;
+    }
     for (int x = 0; x < w; ++x) {
-      double m[6] = {};
-      for (int j = -r; j <= r; ++j) {
-        const size_t o = static_cast<size_t>(clampi(y + j, 0, h - 1)) * w + x;
-        const double g0 = k0_[static_cast<size_t>(j + r)], g1 = k1_[static_cast<size_t>(j + r)],
-                     g2 = k2_[static_cast<size_t>(j + r)];
-        m[0] += g0 * h0[o];  // 1
-        m[1] += g0 * h1[o];  // x
-        m[2] += g1 * h0[o];  // y
-        m[3] += g0 * h2[o];  // x^2
-        m[4] += g2 * h0[o];  // y^2
-        m[5] += g1 * h1[o];  // xy
+      float m0 = 0, m1 = 0, m2 = 0, m3 = 0, m4 = 0, m5 = 0;
+      for (int j = 0; j <= 2 * r; ++j) {
+        const float c0 = k0_[static_cast<size_t>(j)], c1 = k1_[static_cast<size_t>(j)], c2 = k2_[static_cast<size_t>(j)];
+        const float a = v0[j][x], b = v1[j][x], c = v2[j][x];
+        m0 += c0 * a;  // 1
+        m1 += c0 * b;  // x
+        m2 += c1 * a;  // y
+        m3 += c0 * c;  // x^2
+        m4 += c2 * a;  // y^2
+        m5 += c1 * b;  // xy
       }
       const size_t o = static_cast<size_t>(y) * w + x;
-      for (int k = 0; k < 5; ++k) {
-        double v = 0;
-        for (int c = 0; c < 6; ++c) v += gi_[k + 1][c] * m[c];
-        out[static_cast<size_t>(k) * n + o] = static_cast<float>(v);
-      }
+      ob1[o] = g11 * m1;
+      ob2[o] = g22 * m2;
+      oa11[o] = g30 * m0 + g33 * m3 + g34 * m4;
+      oa22[o] = g40 * m0 + g43 * m3 + g44 * m4;
+      oa12[o] = g55 * m5;
     }
+  }
 }
 
 void DenseFlow::setReference(std::span<const uint8_t> img) {
@@ -259,26 +287,38 @@ void DenseFlow::update(Level& lv) {
       M[3 * n + o] = a11 * db1 + a12 * db2;
       M[4 * n + o] = a12 * db1 + a22 * db2;
     }
-  // Box average of the five planes over the window, the edge repeated (separable).
+  // Box average of the five planes over the window, the edge repeated: separable running
+  // sums (in double, so adding and dropping a pixel at each step does not drift).
   const int r = p_.window / 2;
-  const float norm = 1.0f / static_cast<float>((2 * r + 1) * (2 * r + 1));
+  const double norm = 1.0 / static_cast<double>((2 * r + 1) * (2 * r + 1));
+  double* col = colSum_.data();
   for (int k = 0; k < 5; ++k) {
     float* P = M + static_cast<size_t>(k) * n;
     for (int y = 0; y < h; ++y) {
       const float* row = P + static_cast<size_t>(y) * w;
       float* t = tmp_.data() + static_cast<size_t>(y) * w;
-      for (int x = 0; x < w; ++x) {
-        float s = 0;
-        for (int i = -r; i <= r; ++i) s += row[clampi(x + i, 0, w - 1)];
-        t[x] = s;
+      double s = 0;
+      for (int i = -r; i <= r; ++i) s += row[clampi(i, 0, w - 1)];
+      t[0] = static_cast<float>(s);
+      for (int x = 1; x < w; ++x) {
+        s += static_cast<double>(row[clampi(x + r, 0, w - 1)]) - row[clampi(x - 1 - r, 0, w - 1)];
+        t[x] = static_cast<float>(s);
       }
     }
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) {
-        float s = 0;
-        for (int j = -r; j <= r; ++j) s += tmp_[static_cast<size_t>(clampi(y + j, 0, h - 1)) * w + x];
-        P[static_cast<size_t>(y) * w + x] = s * norm;
+    for (int x = 0; x < w; ++x) col[x] = 0;
+    for (int j = -r; j <= r; ++j) {
+      const float* t = tmp_.data() + static_cast<size_t>(clampi(j, 0, h - 1)) * w;
+      for (int x = 0; x < w; ++x) col[x] += t[x];
+    }
+    for (int y = 0; y < h; ++y) {
+      if (y > 0) {
+        const float* add = tmp_.data() + static_cast<size_t>(clampi(y + r, 0, h - 1)) * w;
+        const float* drop = tmp_.data() + static_cast<size_t>(clampi(y - 1 - r, 0, h - 1)) * w;
+        for (int x = 0; x < w; ++x) col[x] += static_cast<double>(add[x]) - drop[x];
       }
+      float* out = P + static_cast<size_t>(y) * w;
+      for (int x = 0; x < w; ++x) out[x] = static_cast<float>(col[x] * norm);
+    }
   }
   const float lam = p_.regulariser;
   for (size_t o = 0; o < n; ++o) {

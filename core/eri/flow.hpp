@@ -91,6 +91,7 @@ class DenseFlow {
   std::vector<float> rows_;  // 3 horizontally filtered planes
   std::vector<float> mats_;  // 5 planes: G11, G12, G22, h1, h2
   std::vector<float> tmp_;   // one plane (box filter)
+  std::vector<double> colSum_;  // one row of column sums (box filter)
 };
 
 }  // namespace eriface
