@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "alloc_counter.hpp"
@@ -58,7 +59,7 @@ TEST(Flow, RecoversTranslations) {
   for (auto [dx, dy] : {std::pair{0.4f, -0.3f}, std::pair{-1.3f, 0.8f}, std::pair{2.6f, -1.9f}, std::pair{0.0f, 0.0f}}) {
     auto field = [&](float, float) { return std::pair{dx, dy}; };
     flow.compute(texture(W, H, field), f);
-    // Bound: 0.1 px mean end-point error inside a 10-pixel margin (measured 0.01-0.05).
+    // Bound: 0.1 px mean end-point error inside a 10-pixel margin (measured 0.015-0.018).
     EXPECT_LT(interiorError(f, W, H, 10, field), 0.1) << dx << ", " << dy;
   }
 }
@@ -73,7 +74,7 @@ TEST(Flow, RecoversASmoothDeformation) {
   flow.compute(texture(W, H, field), f);
   // Bound: 0.15 px mean (the window averages across the kink at x = 36; measured ~0.06).
   EXPECT_LT(interiorError(f, W, H, 10, field), 0.15);
-  // And it is the motion, not noise: zero motion gives far less than this one's 0.5 px mean.
+  // And it is the motion itself: the rising side moves (-1.08 measured), the still side not.
   const size_t n = static_cast<size_t>(W * H);
   EXPECT_LT(f[n + 26 * W + 60], -0.9f);  // at x = 60 the truth is -1.2
   EXPECT_NEAR(f[n + 26 * W + 15], 0.0f, 0.15f);
@@ -214,7 +215,8 @@ TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
     projectFloat(m, inF, zf);
     for (int j = 0; j < 12; ++j) worst = std::max(worst, std::fabs(z[static_cast<size_t>(j)] / 4096.0 - zf[static_cast<size_t>(j)]));
   }
-  // Bound: the requantisation's rounding, 2^-12 per feature plus the >> 16 (measured ~3e-4).
+  std::printf("largest fixed-float feature difference %.2e\n", worst);
+  // Bound: the requantisation's rounding, 2^-12 per feature plus the >> 16 (measured 4.3e-4).
   EXPECT_LT(worst, 2e-3);
 
   std::stringstream ss;
