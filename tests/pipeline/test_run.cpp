@@ -21,6 +21,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "calibration_store.hpp"
+#include "eri/flow.hpp"
 #include "util/crc32.hpp"
 
 namespace fs = std::filesystem;
@@ -223,18 +224,25 @@ TEST(Run, CalibrateCommandSignalsTheRunningInstance) {
   EXPECT_NO_THROW(loadCalibration(dir + "/calibration.eric", CanonicalGeometry{}));
 }
 
+// A calibration record of one grey level, with a mouth patch of the default flow's size.
+static NeutralRecord uniformRecord(int level) {
+  NeutralRecord r;
+  r.geometry = CanonicalGeometry{};
+  r.frames = 24;
+  r.meanLevel = static_cast<float>(level);
+  r.meanQ8.assign(static_cast<size_t>(r.geometry.width * r.geometry.height), static_cast<uint16_t>(level * 256));
+  const FlowPatch p;
+  r.flowReference.assign(static_cast<size_t>(p.width * p.height), static_cast<uint8_t>(level));
+  return r;
+}
+
 // SIGKILL at random moments while calibrations are being saved: afterwards the file is
 // always the old record or the new one, intact.
 TEST(CalibrationStore, SurvivesSigkillAtAnyMoment) {
   const std::string dir = tmpDir("kill");
   const std::string path = dir + "/calibration.eric";
   CanonicalGeometry g;
-  NeutralRecord old;
-  old.geometry = g;
-  old.frames = 24;
-  old.meanLevel = 100.f;
-  old.meanQ8.assign(static_cast<size_t>(g.width * g.height), 100 * 256);
-  old.flowReference.assign(72 * 52, 100);
+  const NeutralRecord old = uniformRecord(100);
   std::mt19937 rng(12345);
   int seenA = 0, seenB = 0;
   for (int i = 0; i < 120; ++i) {
@@ -275,12 +283,8 @@ TEST(CalibrationStore, KeepsTheMouthPatchAndReadsVersionOne) {
   const std::string dir = tmpDir("patch");
   const std::string path = dir + "/calibration.eric";
   CanonicalGeometry g;
-  NeutralRecord r;
-  r.geometry = g;
-  r.frames = 24;
-  r.meanLevel = 90.f;
-  r.meanQ8.assign(static_cast<size_t>(g.width * g.height), 90 * 256);
-  for (int i = 0; i < 72 * 52; ++i) r.flowReference.push_back(static_cast<uint8_t>(i * 7));
+  NeutralRecord r = uniformRecord(90);
+  for (size_t i = 0; i < r.flowReference.size(); ++i) r.flowReference[i] = static_cast<uint8_t>(i * 7);
   saveCalibration(path, r);
   const NeutralRecord back = loadCalibration(path, g);
   EXPECT_EQ(back.flowReference, r.flowReference);
