@@ -158,6 +158,9 @@ int runBench(const BenchOptions& o) {
       input.compute(view(i), similarityFor(g, eyes[static_cast<size_t>(i)]), whole);
       std::copy(whole.begin() + static_cast<std::ptrdiff_t>(E), whole.end(), eri[static_cast<size_t>(i)].begin() + static_cast<std::ptrdiff_t>(E));
     });
+    // FrameInput also warps the canonical face and computes its ERI (timed above): the
+    // flow's own share is the rest.
+    flowUs = std::max(0.0, flowUs - warpEriFixed);
     for (int i = 0; i < frames; ++i)
       for (size_t k = E; k < P; ++k) eriF[static_cast<size_t>(i)][k] = eri[static_cast<size_t>(i)][k] / static_cast<float>(kFlowOne);
     const cv::Mat ref(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(rec.flowReference.data()));
