@@ -294,11 +294,20 @@ EriEngine::EriEngine(const EriModel& m)
     : m_(m),
       features_(static_cast<size_t>(m.basis.count)),
       featuresQ10_(static_cast<size_t>(m.basis.count)),
-      diff_(static_cast<size_t>(m.basis.count)),
       centred_(static_cast<size_t>(m.basis.dims)) {
   int maxCount = 0;
   for (const auto& g : m.groups) maxCount = std::max(maxCount, g.count);
   kernel_.resize(static_cast<size_t>(maxCount));
+  // |sv|^2 of every support vector (Q20), for the kernel's distance below.
+  for (const auto& g : m.groups) {
+    const auto F = static_cast<size_t>(g.featureCount);
+    std::vector<int64_t> norms(static_cast<size_t>(g.count));
+    for (int s = 0; s < g.count; ++s) {
+      const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * F;
+      norms[static_cast<size_t>(s)] = dot(sv, sv, F);
+    }
+    svNorm_.push_back(std::move(norms));
+  }
   // A region's basis vectors are zero outside it: the dot products only need the span
   // between the first and the last non-zero entry (the upper face's vectors stop half-way
   // down the mask, the flow's start after it).
@@ -336,21 +345,24 @@ void EriEngine::project(std::span<const int16_t> in, std::span<int16_t> z) {
 void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
   const auto& exp = expTable();
   const size_t J = static_cast<size_t>(m_.basis.count);
-  // Features to Q10 (|q| <= 2^13): differences fit int16 and their squares (< 2^28) sum in
-  // blocks of 8 within int32.
+  // Features to Q10 (|q| <= 2^13): products with a support vector (< 2^26) sum in blocks
+  // of 8 within int32.
   int16_t* zq = featuresQ10_.data();
   for (size_t j = 0; j < J; ++j) zq[j] = static_cast<int16_t>((z[j] + 2) >> 2);
   size_t out = 0;
-  for (const SvrGroup& g : m_.groups) {
+  for (size_t gi = 0; gi < m_.groups.size(); ++gi) {
+    const SvrGroup& g = m_.groups[gi];
     // Kernel values shared by every FAP of the group.
     const size_t F = static_cast<size_t>(g.featureCount);
     const int16_t* zg = zq + g.featureBegin;
+    // |z - sv|^2 = |z|^2 + |sv|^2 - 2 z.sv, exactly in integers (the same d2 as summing the
+    // squared differences, in one pass over each support vector instead of two; |z|, |sv|
+    // <= 2^13 in Q10, both clamp at +-8: the preconditions of dot()).
+    const int64_t zz = dot(zg, zg, F);
+    const int64_t* norms = svNorm_[gi].data();
     for (int s = 0; s < g.count; ++s) {
       const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * F;
-      // |z - sv| <= 2^14 in Q10 (both clamp at +-8): the preconditions of dot().
-      int16_t* diff = diff_.data();
-      for (size_t j = 0; j < F; ++j) diff[j] = static_cast<int16_t>(zg[j] - sv[j]);
-      const int64_t d2 = dot(diff, diff, F);  // Q20
+      const int64_t d2 = zz + norms[s] - 2 * dot(zg, sv, F);  // Q20
       // gamma * d^2 in Q16. The requantiser's multiplier is < 2^31, so d2 must stay below
       // 2^32 for the product to fit 64 bits; a larger d2 (a face far from every support
       // vector) loses its 8 low bits first, which a kernel argument that large never misses.

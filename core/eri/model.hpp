@@ -115,7 +115,8 @@ class EriEngine {
   const EriModel& m_;
   std::vector<int16_t> features_;
   std::vector<int32_t> kernel_;  // per support vector of the largest group, Q15
-  std::vector<int16_t> featuresQ10_, diff_;
+  std::vector<int16_t> featuresQ10_;
+  std::vector<std::vector<int64_t>> svNorm_;  // per group, |sv|^2 of each support vector (Q20)
   std::vector<int16_t> centred_;  // eri - psi
 };
 

@@ -230,7 +230,7 @@ TEST(ExpTable, ErrorWithinTheStatedBound) {
 
 TEST(Dot, SimdEqualsScalarAtTheLimits) {
   Rng r(21);
-  for (size_t n : {1u, 7u, 8u, 31u, 32u, 33u, 80u, 3024u}) {
+  for (size_t n : {1u, 3u, 4u, 5u, 7u, 8u, 9u, 12u, 31u, 32u, 33u, 40u, 80u, 99u, 190u, 3024u}) {
     std::vector<int16_t> a(n), b(n);
     for (size_t i = 0; i < n; ++i) {
       a[i] = static_cast<int16_t>(r.uniformInt(-16383, 16383));
