@@ -64,7 +64,10 @@ int main(int argc, char** argv) {
       ->delimiter(',')
       ->check(CLI::Range(0.5, 0.9999));
   train->add_option("--max-j", to.maxJ, "at most this many eigen-ERIs")->check(CLI::Range(1, 400));
-  train->add_option("--svr-samples", to.svrSamples, "each SVR trains on at most this many frames (spread evenly)")
+  train->add_option("--svr-samples", to.svrSamples,
+                    "each SVR trains on at most this many frames (spread evenly): one value, or three: the upper face's, "
+                    "the lower face's, the lip corners' SVRs")
+      ->delimiter(',')
       ->check(CLI::Range(100, 100000));
   train->add_option("--grid-samples", to.gridSamples,
                     "the cross-validated grid search over C, gamma and epsilon (or nu) uses at most this many frames")

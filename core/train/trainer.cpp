@@ -230,7 +230,9 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
   }
 
   // ---- one SVR per FAP, eq. 9-12 -----------------------------------------------------------
-  const std::vector<int> svrIdx = spread(M, cfg.svrSamples);
+  // The samples each region's SVRs train on (support vectors are indices into these).
+  std::vector<std::vector<int>> svrIdx;
+  for (const FaceRegion& r : cfg.regions) svrIdx.push_back(spread(M, r.svrSamples > 0 ? r.svrSamples : cfg.svrSamples));
   const std::vector<int> gridIdx = spread(M, cfg.gridSamples);
   // The region whose features each FAP's SVR sees.
   auto regionOf = [&](int fap) {
@@ -406,7 +408,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     const FapReport& rep = best->rep;
     const auto [fb, fc] = featureSlice(t.region);
     // Final model on the larger subsample.
-    for (int k : svrIdx) {
+    for (int k : svrIdx[static_cast<size_t>(t.region)]) {
       t.data.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J + fb], fc));
       t.data.y.push_back(samples[static_cast<size_t>(k)].target[f]);
     }
@@ -455,7 +457,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     gr.count = n;
     gr.svQ10.resize(static_cast<size_t>(n) * fc);
     for (auto& [i, s] : slot) {
-      const int k = svrIdx[static_cast<size_t>(i)];
+      const int k = svrIdx[static_cast<size_t>(region)][static_cast<size_t>(i)];
       for (int jj = 0; jj < fc; ++jj)
         gr.svQ10[static_cast<size_t>(s) * fc + jj] = static_cast<int16_t>(std::lround(Z[static_cast<size_t>(k) * J + fb + jj] * 1024));
     }

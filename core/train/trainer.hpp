@@ -28,6 +28,7 @@ struct FaceRegion {
   int colBegin = 0, colEnd = 0;  // a column range (colEnd 0: all columns)
   bool flow = false;         // the region is the mouth's flow features, not ERI pixels
   bool withPrevious = false;  // its FAPs also see the features of the region just before it
+  int svrSamples = 0;        // its SVRs train on at most this many samples; 0: TrainConfig::svrSamples
 };
 
 struct TrainConfig {
@@ -38,7 +39,7 @@ struct TrainConfig {
   std::string svr = "epsilon";  // or "nu"
   int folds = 3;
   int pcaSamples = 2000;      // the basis is computed from at most this many ERIs
-  int svrSamples = 2400;      // each SVR is trained on at most this many samples
+  int svrSamples = 2400;      // each SVR is trained on at most this many samples (unless its region says)
   int gridSamples = 900;      // the grid search uses at most this many
   bool shareGamma = true;     // one gamma per face region (its FAPs share kernel evaluations)
   std::function<void(const std::string&)> progress;

@@ -234,3 +234,51 @@ TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
   }
   EXPECT_LT(se, 0.1 * var);
 }
+
+TEST(Trainer, ARegionTrainsItsSvrsOnItsOwnNumberOfSamples) {
+  // The upper face's SVR on 60 of the 240 samples, the lower face's on all: the first can
+  // have at most 60 support vectors, and its support vectors must still be the features of
+  // the samples it was trained on (they are looked up through that region's own subsample).
+  Problem p = makeProblem();
+  p.cfg.regions[0].svrSamples = 60;
+  TrainReport report;
+  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report);
+  ASSERT_EQ(m.groups.size(), 2u);
+  const SvrGroup* upper = nullptr;
+  const SvrGroup* lower = nullptr;
+  for (const auto& g : m.groups) (g.faps[0].fap == 31 ? upper : lower) = &g;
+  ASSERT_TRUE(upper && lower);
+  EXPECT_LE(upper->count, 60);
+  EXPECT_GT(lower->count, 60) << "the lower face keeps the whole subsample";
+  // Each of the upper group's support vectors is one of the 60 samples' features.
+  std::vector<float> z(static_cast<size_t>(m.basis.count));
+  int found = 0;
+  for (int s = 0; s < upper->count; ++s) {
+    for (int k = 0; k < 240; k += 4) {  // spread(240, 60): every 4th sample
+      projectFloat(m, p.samples[static_cast<size_t>(k)].eri, z);
+      bool same = true;
+      for (int j = 0; j < upper->featureCount && same; ++j)
+        same = std::abs(std::lround(std::clamp(z[static_cast<size_t>(upper->featureBegin + j)], -7.99f, 7.99f) * 1024) -
+                        upper->svQ10[static_cast<size_t>(s * upper->featureCount + j)]) <= 1;
+      if (same) {
+        ++found;
+        break;
+      }
+    }
+  }
+  EXPECT_EQ(found, upper->count);
+  // And the model still learns the brow from its quarter of the data (fixed-point engine).
+  EriEngine engine(m);
+  std::vector<float> out(m.faps().size());
+  std::vector<int16_t> eri(p.mask.size());
+  const auto faps = m.faps();
+  const size_t at = static_cast<size_t>(std::find(faps.begin(), faps.end(), 31) - faps.begin());
+  double se = 0, var = 0;
+  for (const auto& s : p.samples) {
+    for (size_t k = 0; k < eri.size(); ++k) eri[k] = static_cast<int16_t>(std::lround(s.eri[k] * 4096));
+    engine.estimate(eri, out);
+    se += (out[at] - s.target[3]) * (out[at] - s.target[3]);
+    var += s.target[3] * s.target[3];
+  }
+  EXPECT_LT(se, 0.1 * var);
+}
