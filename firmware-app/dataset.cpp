@@ -2,7 +2,13 @@
 // fixed-point ERIs.
 #include "dataset.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -142,6 +148,78 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
   }
   s.neutralResidual = residFrames ? resid / (static_cast<double>(residFrames) * static_cast<double>(mask.size())) : 1.0;
   return s;
+}
+
+void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
+                     Alignment alignment, const FlowPatch* flow,
+                     const std::function<void(size_t, LoadedSequence&)>& use, unsigned threads) {
+  const size_t n = dirs.size();
+  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  threads = static_cast<unsigned>(std::min<size_t>(threads, std::max<size_t>(n, 1)));
+  struct Slot {
+    std::optional<LoadedSequence> seq;
+    std::exception_ptr error;
+    bool done = false;
+  };
+  std::vector<Slot> slots(n);
+  std::mutex mu;
+  std::condition_variable cv;
+  std::atomic<size_t> next{0};
+  std::atomic<bool> stop{false};
+  // A worker stays at most `threads` sequences ahead of the one being used, so memory holds
+  // a few loaded sequences, not the whole set.
+  size_t using_ = 0;
+  auto worker = [&] {
+    for (;;) {
+      size_t i;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        cv.wait(lock, [&] { return stop || next.load() < using_ + 2 * threads || next.load() >= n; });
+        if (stop || next.load() >= n) return;
+        i = next++;
+      }
+      Slot r;
+      try {
+        r.seq = loadSequence(dirs[i], g, mask, alignment, 24, flow);
+      } catch (...) {
+        r.error = std::current_exception();
+      }
+      r.done = true;
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        slots[i] = std::move(r);
+      }
+      cv.notify_all();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
+  auto finish = [&] {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      stop = true;
+    }
+    cv.notify_all();
+    for (auto& t : pool) t.join();
+  };
+  try {
+    for (size_t i = 0; i < n; ++i) {
+      Slot r;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        cv.wait(lock, [&] { return slots[i].done; });
+        r = std::move(slots[i]);
+        using_ = i + 1;
+      }
+      cv.notify_all();
+      if (r.error) std::rethrow_exception(r.error);
+      use(i, *r.seq);
+    }
+  } catch (...) {
+    finish();
+    throw;
+  }
+  finish();
 }
 
 }  // namespace eriface

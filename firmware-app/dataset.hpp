@@ -2,6 +2,7 @@
 // into aligned canonical faces and ERIs against each sequence's neutral opening.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,16 @@ enum class Alignment {
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                             Alignment alignment = Alignment::Oracle, int neutralFrames = 24,
                             const FlowPatch* flow = nullptr);
+
+// Loads every folder of `dirs` (as loadSequence does) on up to `threads` threads (0: one
+// per core) and hands each to `use` on the calling thread, in the order of `dirs`, as soon
+// as it and those before it are loaded; a sequence is freed once used. The first folder
+// (in that order) that fails to load throws its error here, after the others stopped.
+// Decoding and aligning a sequence is independent of the others, so a two-core machine
+// loads a training set in about half the time.
+void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
+                     Alignment alignment, const FlowPatch* flow,
+                     const std::function<void(size_t index, LoadedSequence& s)>& use, unsigned threads = 0);
 
 // The FAPs the engine estimates by default.
 const std::vector<int>& defaultEngineFaps();

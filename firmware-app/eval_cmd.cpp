@@ -21,8 +21,7 @@ int runEval(const EvalOptions& o) {
   std::vector<float> est(faps.size());
   long frames = 0, noFace = 0;
   const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
-  for (const auto& dir : o.dataDirs) {
-    LoadedSequence s = loadSequence(dir, m.geometry, m.mask, align, 24, m.hasFlow() ? &m.flow : nullptr);
+  forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.hasFlow() ? &m.flow : nullptr, [&](size_t, LoadedSequence& s) {
     for (size_t i = 0; i < s.eriQ12.size(); ++i) {
       if (s.eriQ12[i].empty()) {  // no face: nothing estimated, nothing scored
         ++noFace;
@@ -32,7 +31,7 @@ int runEval(const EvalOptions& o) {
       for (size_t f = 0; f < faps.size(); ++f) acc[f].add(s.labels.frames[i].get(faps[f]), est[f]);
       ++frames;
     }
-  }
+  });
   nlohmann::json out;
   out["frames"] = frames;
   out["frames_without_face"] = noFace;

@@ -208,8 +208,7 @@ int runTrain(const TrainOptions& o) {
     if (r.colEnd > 0 && r.colBegin + r.colEnd != g.width)
       throw std::logic_error("train: face region '" + r.name + "' is not symmetric about the midline");
   nlohmann::json sequences = nlohmann::json::array();
-  for (size_t d = 0; d < o.dataDirs.size(); ++d) {
-    LoadedSequence s = loadSequence(o.dataDirs[d], g, mask, Alignment::Oracle, 24, flow);
+  forEachSequence(o.dataDirs, g, mask, Alignment::Oracle, flow, [&](size_t d, LoadedSequence& s) {
     std::fprintf(stderr, "train: [%zu/%zu] %s: %zu frames, neutral residual %.4f\n", d + 1, o.dataDirs.size(),
                  o.dataDirs[d].c_str(), s.eriQ12.size(), s.neutralResidual);
     for (int copy = 0; copy < (o.mirror ? 2 : 1); ++copy)
@@ -230,7 +229,7 @@ int runTrain(const TrainOptions& o) {
       }
     sequences.push_back({{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()},
                          {"frames", s.eriQ12.size()}});
-  }
+  });
   cfg.maxJ = o.maxJ;
   cfg.svrSamples = o.svrSamples[0];
   cfg.gridSamples = o.gridSamples;

@@ -155,7 +155,10 @@ if(NOT ERIFACE_CORE_ONLY)
   cli_test(dataset_missing_labels 2 "labels.fap: missing" eval --model ${MODEL} --data ${DATA}/dataset-missing-labels)
   add_test(NAME cli.dataset_frame_count COMMAND ${CLI} 2 "labels.fap: 29 frames, but .*video.avi has 30" bash -c
            "rm -rf ${TMP}/ds ${TMP}/ds29 && ${BIN} synth --out ${TMP}/ds --frames 30 --seed 3 >/dev/null && ${BIN} synth --out ${TMP}/ds29 --frames 29 --seed 3 >/dev/null && cp ${TMP}/ds29/labels.fap ${TMP}/ds/ && ${BIN} eval --model ${MODEL} --data ${TMP}/ds")
-  set_tests_properties(cli.dataset_frame_count PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+  # Sequences load in parallel, but the error is the first bad folder's in the order given.
+  add_test(NAME cli.dataset_first_error_in_order COMMAND ${CLI} 2 "dataset-missing-labels/labels.fap: missing" bash -c
+           "rm -rf ${TMP}/ds-ok && ${BIN} synth --out ${TMP}/ds-ok --frames 30 --seed 3 >/dev/null && ${BIN} eval --model ${MODEL} --data ${TMP}/ds-ok --data ${DATA}/dataset-missing-labels --data ${DATA}/nope --data ${TMP}/ds-ok")
+  set_tests_properties(cli.dataset_frame_count cli.dataset_first_error_in_order PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   # Train, report and evaluate end to end on two short synthetic sequences.
   add_test(NAME cli.train_eval COMMAND ${CLI} 0 "\"mean_r\"" bash -c
            "rm -rf ${TMP}/tr && for s in 31 32; do ${BIN} synth --out ${TMP}/tr/s$s --frames 96 --seed $s >/dev/null || exit 3; done && ${BIN} train --data ${TMP}/tr/s31 --data ${TMP}/tr/s32 --out ${TMP}/tr/m.erim --report ${TMP}/tr/report --svr-samples 150 && test -s ${TMP}/tr/report/index.html && test -s ${TMP}/tr/report/eigenvalues.png && ${BIN} model info ${TMP}/tr/m.erim && ${BIN} eval --model ${TMP}/tr/m.erim --data ${TMP}/tr/s31 --json")
