@@ -29,13 +29,24 @@ Requant Requant::of(double m) {
   return r;
 }
 
-const std::array<uint16_t, kExpTableSize>& expTable() {
-  static const std::array<uint16_t, kExpTableSize> t = [] {
-    std::array<uint16_t, kExpTableSize> a{};
-    for (int k = 0; k < kExpTableSize; ++k) a[static_cast<size_t>(k)] = static_cast<uint16_t>(std::lround(std::exp(-k / 64.0) * 32768.0));
+const std::array<uint32_t, kExpTableSize>& expTable() {
+  static const std::array<uint32_t, kExpTableSize> t = [] {
+    std::array<uint32_t, kExpTableSize> a{};
+    for (int k = 0; k < kExpTableSize; ++k)
+      a[static_cast<size_t>(k)] = static_cast<uint32_t>(std::llround(std::exp(-k / 256.0) * 1073741824.0));
     return a;
   }();
   return t;
+}
+
+int32_t expQ22(int64_t tQ20) {
+  if (tQ20 >= (int64_t{16} << 20)) return 0;
+  const auto& exp = expTable();
+  const auto idx = static_cast<size_t>(tQ20 >> 12);
+  const int64_t frac = tQ20 & 4095;
+  const int64_t a = exp[idx], c = exp[idx + 1];
+  const int64_t q30 = a + (((c - a) * frac) >> 12);  // c - a <= 0: the arithmetic shift floors
+  return static_cast<int32_t>((q30 + 128) >> 8);
 }
 
 std::vector<int> EriModel::faps() const {
@@ -258,8 +269,12 @@ EriModel readModel(std::istream& is, const std::string& source) {
       in.fail("SVR group features " + std::to_string(gr.featureBegin) + "+" + std::to_string(gr.featureCount) +
               " outside the " + std::to_string(b.count) + " eigen-ERIs");
     gr.count = in.get<int32_t>();
-    if (gr.count < 0 || gr.count > 1000000) in.fail("support vector count out of range");
+    // At most 2^17 support vectors: a coefficient (|q| <= 2^23) times a kernel value (Q22)
+    // is below 2^45, and their sum below 2^62.
+    if (gr.count < 0 || gr.count > (1 << 17)) in.fail("support vector count out of range");
     gr.svQ10 = in.vec<int16_t>(static_cast<size_t>(gr.count) * static_cast<size_t>(gr.featureCount), "support vectors");
+    for (int16_t v : gr.svQ10)
+      if (v < -8191 || v > 8191) in.fail("a support vector outside +-8 (Q10)");
     const uint32_t nf = in.get<uint32_t>();
     if (nf > 68) in.fail("too many FAPs in a group");
     for (uint32_t i = 0; i < nf; ++i) {
@@ -268,6 +283,8 @@ EriModel readModel(std::istream& is, const std::string& source) {
       if (f.fap < 1 || f.fap > 68) in.fail("FAP number " + std::to_string(f.fap) + " outside 1-68");
       f.supportVectors = in.get<int32_t>();
       f.coefQ = in.vec<int32_t>(static_cast<size_t>(gr.count), "coefficients");
+      for (int32_t q : f.coefQ)
+        if (q < -(1 << 23) || q > (1 << 23)) in.fail("FAP " + std::to_string(f.fap) + ": a coefficient outside +-2^23");
       f.coefScale = in.get<float>();
       f.bias = in.get<float>();
       f.C = in.get<double>();
@@ -343,7 +360,6 @@ void EriEngine::project(std::span<const int16_t> in, std::span<int16_t> z) {
 }
 
 void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
-  const auto& exp = expTable();
   const size_t J = static_cast<size_t>(m_.basis.count);
   // Features to Q10 (|q| <= 2^13): products with a support vector (< 2^26) sum in blocks
   // of 8 within int32.
@@ -363,23 +379,16 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
     for (int s = 0; s < g.count; ++s) {
       const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * F;
       const int64_t d2 = zz + norms[s] - 2 * dot(zg, sv, F);  // Q20
-      // gamma * d^2 in Q16. The requantiser's multiplier is < 2^31, so d2 must stay below
+      // gamma * d^2 in Q20. The requantiser's multiplier is < 2^31, so d2 must stay below
       // 2^32 for the product to fit 64 bits; a larger d2 (a face far from every support
       // vector) loses its 8 low bits first, which a kernel argument that large never misses.
-      const int64_t t = d2 < (int64_t{1} << 32) ? g.gammaQ.apply(d2) >> 4 : g.gammaQ.apply(d2 >> 8) << 4;
-      int32_t k = 0;
-      if (t < (int64_t{16} << 16)) {
-        const auto idx = static_cast<size_t>(t >> 10);
-        const int32_t frac = static_cast<int32_t>(t & 1023);
-        const int32_t a = exp[idx], c = exp[idx + 1];
-        k = a + (((c - a) * frac) >> 10);  // c - a <= 0: the arithmetic shift floors
-      }
-      kernel_[static_cast<size_t>(s)] = k;
+      const int64_t t = d2 < (int64_t{1} << 32) ? g.gammaQ.apply(d2) : g.gammaQ.apply(d2 >> 8) << 8;
+      kernel_[static_cast<size_t>(s)] = expQ22(t);
     }
     for (const SvrFap& f : g.faps) {
       int64_t acc = 0;
       for (int s = 0; s < g.count; ++s) acc += static_cast<int64_t>(f.coefQ[static_cast<size_t>(s)]) * kernel_[static_cast<size_t>(s)];
-      faps[out++] = static_cast<float>(static_cast<double>(acc) * f.coefScale / 32768.0) + f.bias;
+      faps[out++] = static_cast<float>(static_cast<double>(acc) * f.coefScale / 4194304.0) + f.bias;  // kernel Q22
     }
   }
 }

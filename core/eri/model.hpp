@@ -50,7 +50,7 @@ struct EigenBasis {
   float theta = 0.96f, varianceKept = 0;
 };
 
-constexpr int kExpTableSize = 1025;  // exp(-t) for t in [0, 16], step 1/64
+constexpr int kExpTableSize = 4097;  // exp(-t) for t in [0, 16], step 1/256
 struct SvrFap {
   int fap = 0;
   int supportVectors = 0;          // non-zero coefficients
@@ -62,7 +62,7 @@ struct SvrFap {
 };
 struct SvrGroup {
   float gamma = 0;
-  Requant gammaQ;                  // d2 (Q20) -> gamma * d2 (Q20); >> 4 gives Q16
+  Requant gammaQ;                  // d2 (Q20) -> gamma * d2 (Q20)
   int featureBegin = 0, featureCount = 0;  // the slice of the features the group uses
   int count = 0;                   // support vectors in the group (union over its FAPs)
   std::vector<int16_t> svQ10;      // count x featureCount, Q10 (features clamp at +-8)
@@ -93,9 +93,14 @@ EriModel readModelFile(const std::string& path);
 void writeModel(std::ostream& out, const EriModel& m);
 void writeModelFile(const std::string& path, const EriModel& m);
 
-// The exponential table of the RBF kernel: T[k] = round(exp(-k/64) * 32768). Linear
-// interpolation between entries: absolute error <= 3.1e-5 (h^2/8) plus 1.5e-5 rounding.
-const std::array<uint16_t, kExpTableSize>& expTable();
+// The exponential table of the RBF kernel: T[k] = round(exp(-k/256) * 2^30). Linear
+// interpolation between entries at t in Q20 (12 fraction bits between entries): absolute
+// error <= 1.9e-6 (h^2/8) plus 1e-9 (the table's rounding) and 1.2e-7 (the Q22 result's). (A table of 1/64 steps in Q15 with t in Q16,
+// 6e-5 in all, summed over the 9,000 support vectors of the lip corners' group with
+// coefficients up to C ~ 4,000, moved FAP 12 by 7 FAPU, 4 % of its range.)
+const std::array<uint32_t, kExpTableSize>& expTable();
+// One kernel value exp(-t), t in Q20, from the table: Q22 (what EriEngine::predict sums).
+int32_t expQ22(int64_t tQ20);
 
 // Fixed-point inference state: every buffer sized at construction from the model;
 // estimate() allocates nothing.
@@ -114,7 +119,7 @@ class EriEngine {
   std::vector<int> rowBegin_, rowEnd_;  // the non-zero span of each basis vector
   const EriModel& m_;
   std::vector<int16_t> features_;
-  std::vector<int32_t> kernel_;  // per support vector of the largest group, Q15
+  std::vector<int32_t> kernel_;  // per support vector of the largest group, Q22
   std::vector<int16_t> featuresQ10_;
   std::vector<std::vector<int64_t>> svNorm_;  // per group, |sv|^2 of each support vector (Q20)
   std::vector<int16_t> centred_;  // eri - psi

@@ -442,7 +442,7 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     gr.gamma = static_cast<float>(gamma);
     gr.featureBegin = fb;
     gr.featureCount = fc;
-    // t_q16 = (d2_q20 * gamma) >> 4.
+    // t_q20 = d2_q20 * gamma.
     gr.gammaQ = Requant::of(gamma);
     // Union of support vectors, identified by their training index.
     std::map<int, int> slot;

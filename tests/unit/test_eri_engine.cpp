@@ -213,19 +213,33 @@ TEST(EriModel, RoundTripAndCorruptFiles) {
   EXPECT_NE(errorOf(flipped).find("CRC mismatch"), std::string::npos);
   EXPECT_NE(errorOf(bytes.substr(0, bytes.size() / 3)).find("bad.erim"), std::string::npos);
   EXPECT_NE(errorOf(bytes.substr(0, 6)).find("not an eriface model"), std::string::npos);
+  // Values the fixed-point kernels' bounds rest on, in a file whose CRC is right.
+  auto written = [](const EriModel& bad) {
+    std::stringstream o;
+    writeModel(o, bad);
+    return o.str();
+  };
+  EriModel farSv = m;
+  farSv.groups[0].svQ10[3] = 9000;
+  EXPECT_NE(errorOf(written(farSv)).find("a support vector outside +-8"), std::string::npos);
+  EriModel bigCoef = m;
+  bigCoef.groups[1].faps[0].coefQ[2] = (1 << 23) + 1;
+  EXPECT_NE(errorOf(written(bigCoef)).find("a coefficient outside +-2^23"), std::string::npos);
 }
 
 TEST(ExpTable, ErrorWithinTheStatedBound) {
-  const auto& t = expTable();
+  // Every t in Q20 from 0 to 16 in steps of 2^-20 * 37 (all fractions between entries),
+  // through the kernel the engine uses.
   double worst = 0;
-  for (int k = 0; k < 16 * 64 * 16; ++k) {
-    const int64_t tq = static_cast<int64_t>(k) << 6;  // t in Q16, step 1/1024
-    const size_t idx = static_cast<size_t>(tq >> 10);
-    const int32_t frac = static_cast<int32_t>(tq & 1023);
-    const int32_t v = t[idx] + (((t[idx + 1] - t[idx]) * frac) >> 10);
-    worst = std::max(worst, std::fabs(v / 32768.0 - std::exp(-tq / 65536.0)));
-  }
-  EXPECT_LE(worst, 6e-5);  // stated: <= 3.1e-5 interpolation + 1.5e-5 rounding + 1 LSB
+  for (int64_t tq = 0; tq < (int64_t{16} << 20); tq += 37)
+    worst = std::max(worst, std::fabs(expQ22(tq) / 4194304.0 - std::exp(-static_cast<double>(tq) / 1048576.0)));
+  std::printf("exp table: largest error %.3g\n", worst);
+  // Stated: <= 1.9e-6 interpolation + 1e-9 table rounding + 1.2e-7 (Q22 rounding).
+  EXPECT_LE(worst, 2.1e-6);
+  EXPECT_EQ(expQ22(0), 1 << 22);
+  EXPECT_EQ(expQ22(int64_t{16} << 20), 0);
+  EXPECT_EQ(expQ22(int64_t{40} << 20), 0);
+  EXPECT_EQ(expTable().size(), 4097u);
 }
 
 TEST(Dot, SimdEqualsScalarAtTheLimits) {
