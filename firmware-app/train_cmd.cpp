@@ -151,7 +151,8 @@ int runTrain(const TrainOptions& o) {
   // Measured on 25 held-out identities (80 training identities), FAP 12 / 13 r: the lower
   // face 0.67 / 0.73; the box 0.75 / 0.76 (2 px wider each way 0.72 / 0.74, 2 px narrower
   // 0.67 / 0.68); the flow alone 0.80 / 0.80 (95 % variance) or 0.81 / 0.82 (98.5 %); the
-  // box and the flow together 0.86 / 0.86.
+  // box and the flow together 0.86 / 0.86. With 200 training identities, the corners' SVRs
+  // on 6000 frames 0.89 / 0.91, on 12000 (--svr-samples U,L,12000) 0.91 / 0.92.
   const FlowPatch flowPatch;
   const FlowPatch* flow = &flowPatch;
   cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},

@@ -95,9 +95,10 @@ void writeModelFile(const std::string& path, const EriModel& m);
 
 // The exponential table of the RBF kernel: T[k] = round(exp(-k/256) * 2^30). Linear
 // interpolation between entries at t in Q20 (12 fraction bits between entries): absolute
-// error <= 1.9e-6 (h^2/8) plus 1e-9 (the table's rounding) and 1.2e-7 (the Q22 result's). (A table of 1/64 steps in Q15 with t in Q16,
-// 6e-5 in all, summed over the 9,000 support vectors of the lip corners' group with
-// coefficients up to C ~ 4,000, moved FAP 12 by 7 FAPU, 4 % of its range.)
+// error <= 1.9e-6 (h^2/8) plus 1e-9 (the table's rounding) and 1.2e-7 (the Q22 result's),
+// 2.1e-6 in all. (A table of 1/64 steps in Q15 with t in Q16, 6e-5 in all, summed over
+// the 9,400 support vectors of the lip corners' group with coefficients up to C ~ 4,000,
+// moved FAP 12 by 7 FAPU, 4 % of its range.)
 const std::array<uint32_t, kExpTableSize>& expTable();
 // One kernel value exp(-t), t in Q20, from the table: Q22 (what EriEngine::predict sums).
 int32_t expQ22(int64_t tQ20);

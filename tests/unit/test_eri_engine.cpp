@@ -152,9 +152,11 @@ TEST(EriModel, ProjectionAndSvrMatchFloat) {
   }
   // Projection: <= 1 LSB of Q12 from rounding, plus the Q15 basis rounding: 0.002.
   EXPECT_LE(worstZ, 0.002) << worstZ;
-  // SVR: exp table error 4.6e-5 per kernel value times sum |coef| (~300 * 160) plus
-  // coefficient rounding: <= 2 FAPU here.
-  EXPECT_LE(worstF, 2.0) << worstF;
+  // SVR: the kernel's 2.1e-6 per value times sum |coef| (~300 * 160): 0.1 FAPU, plus the
+  // features' rounding from Q12 (what the float path sees) to Q10 and the coefficients'.
+  // Measured 0.35 FAPU (2 FAPU was the bound with the old 6e-5 table).
+  std::printf("SVR: largest fixed-float difference %.4f FAPU\n", worstF);
+  EXPECT_LE(worstF, 0.6) << worstF;
 }
 
 TEST(EriModel, InferenceAllocatesNothing) {
