@@ -13,8 +13,8 @@
 # 6000, 0.912 / 0.923 with 12000); more would exceed the device's per-frame budget (eriface
 # bench: the lower face's group is the costliest). Data is cached in build/data-v2 (v2: pupils as
 # eye truth, outer lips following the inner ones); the report goes to
-# build/model-report/index.html. On 2 cores: about 30 minutes the first time (20 of them
-# rendering the people), 15 with the data cached.
+# build/model-report/index.html. On 2 cores: 35-50 minutes the first time (20-38 of them
+# rendering the people), 13 with the data cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=./build/default/firmware-app/eriface
