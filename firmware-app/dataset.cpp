@@ -7,11 +7,11 @@
 #include <cmath>
 #include <condition_variable>
 #include <exception>
-#include <mutex>
-#include <thread>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <optional>
+#include <thread>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -166,8 +166,8 @@ void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeomet
   std::condition_variable cv;
   std::atomic<size_t> next{0};
   std::atomic<bool> stop{false};
-  // A worker stays at most `threads` sequences ahead of the one being used, so memory holds
-  // a few loaded sequences, not the whole set.
+  // The workers start a sequence only while fewer than 2 x `threads` are loaded ahead of the
+  // one being used, so memory holds a few loaded sequences, not the whole set.
   size_t using_ = 0;
   auto worker = [&] {
     for (;;) {
