@@ -3,7 +3,6 @@
 #include "dataset.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <condition_variable>
 #include <exception>
@@ -164,8 +163,9 @@ void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeomet
   std::vector<Slot> slots(n);
   std::mutex mu;
   std::condition_variable cv;
-  std::atomic<size_t> next{0};
-  std::atomic<bool> stop{false};
+  // next, stop, using_ and the slots are only touched under mu.
+  size_t next = 0;
+  bool stop = false;
   // The workers start a sequence only while fewer than 2 x `threads` are loaded ahead of the
   // one being used, so memory holds a few loaded sequences, not the whole set.
   size_t using_ = 0;
@@ -174,8 +174,8 @@ void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeomet
       size_t i;
       {
         std::unique_lock<std::mutex> lock(mu);
-        cv.wait(lock, [&] { return stop || next.load() < using_ + 2 * threads || next.load() >= n; });
-        if (stop || next.load() >= n) return;
+        cv.wait(lock, [&] { return stop || next < using_ + 2 * threads || next >= n; });
+        if (stop || next >= n) return;
         i = next++;
       }
       Slot r;

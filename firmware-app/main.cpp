@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
   train->add_option("--max-j", to.maxJ, "at most this many eigen-ERIs")->check(CLI::Range(1, 400));
   train->add_option("--svr-samples", to.svrSamples,
                     "each SVR trains on at most this many frames (spread evenly): one value, or three: the upper face's, "
-                    "the lower face's, the lip corners' SVRs")
+                    "the lower face's, the mouth flow's (lip corners') SVRs")
       ->delimiter(',')
       ->check(CLI::Range(100, 100000));
   train->add_option("--grid-samples", to.gridSamples,

@@ -164,14 +164,19 @@ int runTrain(const TrainOptions& o) {
   if (o.theta.size() != 1 && o.theta.size() != cfg.regions.size())
     throw UsageError("train: --theta takes one value or " + std::to_string(cfg.regions.size()) +
                      " (upper face, lower face, mouth, mouth flow), not " + std::to_string(o.theta.size()));
-  if (o.svrSamples.size() != 1 && o.svrSamples.size() != 3)
-    throw UsageError("train: --svr-samples takes one value or 3 (upper face, lower face, lip corners), not " +
-                     std::to_string(o.svrSamples.size()));
-  if (o.svrSamples.size() == 3) {
-    cfg.regions[0].svrSamples = o.svrSamples[0];
-    cfg.regions[1].svrSamples = o.svrSamples[1];
-    cfg.regions[3].svrSamples = o.svrSamples[2];
-  }
+  // --svr-samples: one value, or one per region with FAPs (those with SVRs), in order.
+  std::vector<FaceRegion*> withSvrs;
+  std::string svrNames;
+  for (FaceRegion& r : cfg.regions)
+    if (!r.faps.empty()) {
+      svrNames += (withSvrs.empty() ? "" : ", ") + r.name;
+      withSvrs.push_back(&r);
+    }
+  if (o.svrSamples.size() != 1 && o.svrSamples.size() != withSvrs.size())
+    throw UsageError("train: --svr-samples takes one value or " + std::to_string(withSvrs.size()) + " (" + svrNames +
+                     "), not " + std::to_string(o.svrSamples.size()));
+  if (o.svrSamples.size() > 1)
+    for (size_t r = 0; r < withSvrs.size(); ++r) withSvrs[r]->svrSamples = o.svrSamples[r];
   cfg.theta = *std::max_element(o.theta.begin(), o.theta.end());
   if (o.theta.size() > 1)
     for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];

@@ -151,7 +151,7 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.model_corrupt COMMAND ${CLI} 2 "corrupt.erim: CRC mismatch" bash -c
            "mkdir -p ${TMP} && cp ${MODEL} ${TMP}/corrupt.erim && printf 'XXXX' | dd of=${TMP}/corrupt.erim bs=1 seek=5000 conv=notrunc 2>/dev/null && ${BIN} model info ${TMP}/corrupt.erim")
   cli_test(train_theta_count 2 "--theta takes one value or 4 .upper face, lower face, mouth, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --theta 0.9,0.9)
-  cli_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face, lower face, lip corners., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
+  cli_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face, lower face, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
   cli_test(dataset_missing_labels 2 "labels.fap: missing" eval --model ${MODEL} --data ${DATA}/dataset-missing-labels)
   add_test(NAME cli.dataset_frame_count COMMAND ${CLI} 2 "labels.fap: 29 frames, but .*video.avi has 30" bash -c
            "rm -rf ${TMP}/ds ${TMP}/ds29 && ${BIN} synth --out ${TMP}/ds --frames 30 --seed 3 >/dev/null && ${BIN} synth --out ${TMP}/ds29 --frames 29 --seed 3 >/dev/null && cp ${TMP}/ds29/labels.fap ${TMP}/ds/ && ${BIN} eval --model ${MODEL} --data ${TMP}/ds")
