@@ -11,6 +11,8 @@ add_library(eriface_core STATIC
   eri/canonical.cpp
   eri/eri.cpp
   eri/model.cpp
+  eri/engine.cpp
+  eri/calibration_file.cpp
   eri/flow.cpp
   eri/frame_input.cpp
   detect/lbp_detector.cpp
@@ -19,12 +21,14 @@ add_library(eriface_core STATIC
   detect/registration.cpp
   detect/face_aligner.cpp
   pipeline/calibration.cpp
+  pipeline/vision_stage.cpp
+  pipeline/prompt.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 if(NOT ERIFACE_CORE_ONLY)
   add_subdirectory(train)
 endif()
 # The fixed-point kernels are written to auto-vectorise; -O3 turns the vectoriser fully on.
-set_source_files_properties(eri/model.cpp eri/eri.cpp eri/canonical.cpp eri/flow.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+set_source_files_properties(eri/engine.cpp eri/eri.cpp eri/canonical.cpp eri/flow.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 # Bit-exact with OpenCV's resize tables: no fused multiply-add in the coefficient maths.
 set_source_files_properties(detect/lbp_detector.cpp PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=off")

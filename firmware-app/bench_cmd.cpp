@@ -18,8 +18,9 @@
 #include "config.hpp"
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/model.hpp"
-#include "detect/cascade_file.hpp"
+#include "eri/engine.hpp"
+#include "pipeline/vision_stage.hpp"
+#include "cascade/cascade_file.hpp"
 #include "detect/face_aligner.hpp"
 #include "render/avatar_view.hpp"
 #include "synth/synth_camera.hpp"
@@ -260,6 +261,19 @@ int runBench(const BenchOptions& o) {
   FaceAligner aligner(cascade, g, SynthCamera::kWidth, SynthCamera::kHeight);
   aligner.setReference(rec);
   const double alignUs = perFrameUs(frames, reps, [&](int i) { aligner.align(view(i)); });
+  // The whole vision stage as `eriface run`'s vision thread calls it, calibrated: alignment,
+  // warp, ERI, flow, projection, SVR, smoothing. The sum of the parts above, measured as one.
+  VisionStage stage(m, cascade, SynthCamera::kWidth, SynthCamera::kHeight);
+  stage.adoptCalibration(rec);
+  FapMessage message;
+  stage.sizeMessage(message);
+  int64_t frameNs = 0;
+  const double stageUs = perFrameUs(frames, reps, [&](int i) {
+    VisionFrame f;
+    f.image = view(i);
+    f.timeNs = frameNs += 41666667;
+    stage.process(f, false, message);
+  });
   // The render stage as `eriface run` configures it (640x480, supersampled 2x, the display's
   // 100x120 head grid), drawing the synthetic truth's FAPs.
   Config defaults;
@@ -308,6 +322,7 @@ int runBench(const BenchOptions& o) {
       {"detect_windows_tracking", windowsTrack},
       {"align_us", alignUs},
       {"vision_us", alignUs + fixedTotal + flowUs},
+      {"vision_stage_us", stageUs},
       {"render_us", renderUs},
       {"end_to_end_us", alignUs + fixedTotal + flowUs + renderUs}};
   if (o.json) {
@@ -331,6 +346,7 @@ int runBench(const BenchOptions& o) {
                 opencvThreads / detectTrack, opencvOne / detectFull);
     std::printf("aligner           %9.1f us per frame (tracker, eyes, registration); vision total %.1f us\n", alignUs,
                 alignUs + fixedTotal + flowUs);
+    std::printf("vision stage      %9.1f us per frame (VisionStage::process, as the vision thread runs it)\n", stageUs);
     std::printf("render            %9.1f us per frame (640x480, llvmpipe); end to end %.1f us (vision + render, one core "
                 "each in the pipeline)\n",
                 renderUs, alignUs + fixedTotal + flowUs + renderUs);

@@ -17,22 +17,11 @@
 #include <opencv2/videoio.hpp>
 
 #include "cli_error.hpp"
-#include "detect/cascade_file.hpp"
-#include "detect/face_aligner.hpp"
-#include "eri/frame_input.hpp"
+#include "cascade/cascade_file.hpp"
+#include "pipeline/vision_stage.hpp"
 #include "fap/fap_file.hpp"
 
 namespace eriface {
-
-const std::vector<int>& defaultEngineFaps() {
-  static const std::vector<int> f = {3, 4, 5, 6, 7, 12, 13, 19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38, 41, 42};
-  return f;
-}
-
-const std::vector<int>& enginePoseFaps() {
-  static const std::vector<int> f = {48, 49};
-  return f;
-}
 
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                             Alignment alignment, int neutralFrames, const FlowPatch* flow) {
@@ -84,10 +73,9 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
                          " = " + std::to_string(s.labels.frames[static_cast<size_t>(i)].get(fap)) +
                          "); sequences must open with " + std::to_string(neutralFrames) + " neutral frames");
 
-  // Alignment of every frame: the oracle's eye centres, or the detector (tracker and eyes
-  // for the neutral opening, then registration to the neutral face it gave).
-  std::vector<std::optional<Affine>> where(static_cast<size_t>(n));
-  std::unique_ptr<FaceAligner> aligner;
+  // Alignment of every frame: the oracle's eye centres, or the detector (the face aligner
+  // for the neutral opening, then again from the start, registered to the neutral face it gave).
+  std::vector<Affine> oracleWhere;
   if (oracle) {
     for (int i = 0; i < n; ++i) {
       const auto& fm = meta["frames"][static_cast<size_t>(i)];
@@ -95,49 +83,39 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
         throw UsageError(metaPath + ": frame " + std::to_string(i) + " has no eye_left / eye_right");
       const EyePair eyes{fm["eye_left"][0].get<float>(), fm["eye_left"][1].get<float>(),
                          fm["eye_right"][0].get<float>(), fm["eye_right"][1].get<float>()};
-      where[static_cast<size_t>(i)] = Affine(similarityFor(g, eyes));
+      oracleWhere.emplace_back(similarityFor(g, eyes));
     }
-  } else {
-    static const LbpCascade cascade = loadLbpCascade(kDefaultFaceCascade);
-    aligner = std::make_unique<FaceAligner>(cascade, g, greys[0].cols, greys[0].rows);
+  }
+  const LbpCascade* cascade = nullptr;
+  if (!oracle) {
+    static const LbpCascade loaded = loadLbpCascade(kDefaultFaceCascade);
+    cascade = &loaded;
   }
   auto view = [&](int i) {
     const cv::Mat& m = greys[static_cast<size_t>(i)];
     return GreyView{m.data, m.cols, m.rows, static_cast<int>(m.step)};
   };
-  FrameInput input(g, mask, flow);
-  NeutralAccumulator acc(g, input.patchPixels());
-  for (int i = 0; i < neutralFrames; ++i) {
-    if (aligner) {
-      const AlignResult r = aligner->align(view(i));
-      if (r.ok) where[static_cast<size_t>(i)] = r.transform;
-    }
-    if (!where[static_cast<size_t>(i)]) continue;
-    input.warp(view(i), *where[static_cast<size_t>(i)]);
-    acc.add(input.canonical(), input.patch());
-  }
+  // The same vision stage as the device's: its alignment, warp and features.
+  VisionStage stage(g, mask, flow, oracle ? nullptr : cascade, greys[0].cols, greys[0].rows);
+  auto given = [&](int i) { return oracle ? &oracleWhere[static_cast<size_t>(i)] : nullptr; };
+  NeutralAccumulator acc(g, stage.patchPixels());
+  for (int i = 0; i < neutralFrames; ++i)
+    if (stage.warp(view(i), given(i))) acc.add(stage.canonical(), stage.patch());
   try {
     s.neutral = acc.finish(neutralFrames / 2, mask);
   } catch (const CalibrationError& e) {
     throw UsageError(video + ": no neutral face: " + e.what() + " (the face was found in " +
                      std::to_string(acc.count()) + " of the first " + std::to_string(neutralFrames) + " frames)");
   }
-  if (aligner) {
-    aligner->setReference(s.neutral);
-    aligner->tracker().reset();
-    for (int i = 0; i < n; ++i) {
-      const AlignResult r = aligner->align(view(i));
-      where[static_cast<size_t>(i)] = r.ok ? std::optional<Affine>(r.transform) : std::nullopt;
-    }
-  }
-  input.setNeutral(s.neutral);
+  stage.applyNeutral(s.neutral);
+  stage.restartTracking();
   double resid = 0;
   int residFrames = 0;
   for (int i = 0; i < n; ++i) {
     std::vector<int16_t> eri;
-    if (where[static_cast<size_t>(i)]) {
-      eri.resize(input.inputSize());
-      input.compute(view(i), *where[static_cast<size_t>(i)], eri);
+    if (stage.warp(view(i), given(i))) {
+      eri.resize(stage.featureSize());
+      stage.features(eri);
       if (i < neutralFrames) {
         for (size_t k = 0; k < mask.size(); ++k) resid += std::fabs(eri[k] / 4096.0 - 1.0);
         ++residFrames;

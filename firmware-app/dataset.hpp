@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "eri/engine.hpp"
 #include "eri/eri.hpp"
 #include "eri/flow.hpp"
 #include "fap/fap_frame.hpp"
@@ -44,12 +45,5 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
 void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                      Alignment alignment, const FlowPatch* flow,
                      const std::function<void(size_t index, LoadedSequence& s)>& use, unsigned threads = 0);
-
-// The FAPs the engine estimates by default.
-const std::vector<int>& defaultEngineFaps();
-// Head pitch and yaw (FAPs 48, 49): regressed from the whole-face ERI like an expression
-// (a turned head changes the ratio image on both halves of the face); roll comes from the
-// alignment's rotation.
-const std::vector<int>& enginePoseFaps();
 
 }  // namespace eriface

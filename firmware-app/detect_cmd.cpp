@@ -9,7 +9,7 @@
 
 #include "cli_error.hpp"
 #include "commands.hpp"
-#include "detect/cascade_file.hpp"
+#include "cascade/cascade_file.hpp"
 #include "detect/face_tracker.hpp"
 
 namespace eriface {

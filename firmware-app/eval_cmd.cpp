@@ -4,10 +4,10 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_error.hpp"
-#include "accuracy.hpp"
+#include "pipeline/accuracy.hpp"
 #include "commands.hpp"
 #include "dataset.hpp"
-#include "eri/model.hpp"
+#include "eri/engine.hpp"
 #include "fap/fap_table.hpp"
 
 namespace eriface {

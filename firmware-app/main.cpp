@@ -6,7 +6,7 @@
 
 #include "cli_error.hpp"
 #include "commands.hpp"
-#include "detect/cascade_file.hpp"
+#include "cascade/cascade_file.hpp"
 #include "eri/model.hpp"
 #include "fap/fap_file.hpp"
 #include "render/egl_headless.hpp"

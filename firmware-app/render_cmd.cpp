@@ -9,6 +9,7 @@
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "fap/fap_file.hpp"
+#include "image_file.hpp"
 #include "render/avatar_view.hpp"
 
 namespace eriface {
@@ -39,7 +40,7 @@ int runRender(const RenderOptions& o) {
     else {
       char name[32];
       std::snprintf(name, sizeof name, "frame%05zu.png", i);
-      cv::imwrite((std::filesystem::path(o.out) / name).string(), bgr);
+      writeImageFile((std::filesystem::path(o.out) / name).string(), bgr);
     }
   }
   double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -12,6 +12,7 @@
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "fap/fap_file.hpp"
+#include "storage/storage.hpp"
 #include "render/avatar_view.hpp"
 #include "synth/synth_camera.hpp"
 #include "util/rng.hpp"
@@ -52,7 +53,7 @@ int runSynth(const SynthOptions& o) {
   }
   if (interactive) std::fprintf(stderr, "\n");
   writer.release();
-  writeFapFile((fs::path(o.outDir) / "labels.fap").string(), labels);
+  writeFileAtomically((fs::path(o.outDir) / "labels.fap").string(), formatFap(labels));
 
   nlohmann::json meta = cam.describe();
   meta["frames"] = frames;
@@ -62,9 +63,7 @@ int runSynth(const SynthOptions& o) {
       {"eye_right", "the face's own right eye (image left), midpoint of FDP 3.8 and 3.12, pixels"},
       {"face_box", "[x, y, width, height] in pixels: a square centred between the eyes, side 1.6 x eye distance, "
                    "top 0.57 x eye distance above the eye line (the framing of OpenCV's LBP frontal face cascade)"}};
-  std::ofstream mj(fs::path(o.outDir) / "meta.json");
-  mj << meta.dump(1) << '\n';
-  if (!mj) throw std::runtime_error(o.outDir + "/meta.json: write failed");
+  writeFileAtomically((fs::path(o.outDir) / "meta.json").string(), meta.dump(1) + '\n');
   std::printf("synth: wrote %d frames (%dx%d, %g fps) of seed %u to %s\n", o.frames, SynthCamera::kWidth,
               SynthCamera::kHeight, SynthCamera::kFps, o.seed, o.outDir.c_str());
   return 0;

@@ -12,7 +12,9 @@
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "dataset.hpp"
+#include "image_file.hpp"
 #include "fap/fap_table.hpp"
+#include "storage/storage.hpp"
 #include "train/trainer.hpp"
 
 namespace eriface {
@@ -51,7 +53,7 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
     cv::putText(img, "0", {34, 278}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0));
     cv::putText(img, std::to_string(n), {466, 278}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0));
     cv::rectangle(img, {40, 40}, {480, 260}, cv::Scalar(0, 0, 0));
-    cv::imwrite((fs::path(dir) / "eigenvalues.png").string(), img);
+    writeImageFile((fs::path(dir) / "eigenvalues.png").string(), img);
   }
   // The first eigen-ERIs as images (grey = 0, light = +, dark = -).
   {
@@ -67,7 +69,7 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
       cv::resize(one, img(cv::Rect(e * g.width * 3, 0, g.width * 3, g.height * 3)), {g.width * 3, g.height * 3}, 0, 0,
                  cv::INTER_NEAREST);
     }
-    cv::imwrite((fs::path(dir) / "eigen-eris.png").string(), img);
+    writeImageFile((fs::path(dir) / "eigen-eris.png").string(), img);
   }
   // Predicted vs true (cross-validated) per FAP, and the CV error bars.
   std::string rows;
@@ -84,7 +86,7 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
       cv::circle(img, {px(f.cvTrue[i]), 220 - px(f.cvPred[i])}, 1, cv::Scalar(180, 60, 20), cv::FILLED);
     cv::putText(img, "FAP " + std::to_string(f.fap), {12, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
     const std::string name = "fap" + std::to_string(f.fap) + ".png";
-    cv::imwrite((fs::path(dir) / name).string(), img);
+    writeImageFile((fs::path(dir) / name).string(), img);
     char row[512];
     std::snprintf(row, sizeof row,
                   "<tr><td>%d %s</td><td>%.1f</td><td>%.4g</td><td>%.4g</td><td>%.3g</td><td>%.3g</td><td><img "
@@ -106,9 +108,9 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
     }
     cv::putText(img, "cross-validated RMSE per FAP (FAPU), max " + std::to_string(static_cast<int>(mx)), {30, 20},
                 cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
-    cv::imwrite((fs::path(dir) / "cv-error.png").string(), img);
+    writeImageFile((fs::path(dir) / "cv-error.png").string(), img);
   }
-  std::ofstream html(fs::path(dir) / "index.html");
+  std::ostringstream html;
   html << "<!doctype html><html><head><meta charset=\"utf-8\"><title>eriface training report</title>"
           "<style>body{font-family:sans-serif}td{padding:2px 8px}</style></head><body>\n"
        << "<h1>eriface training report</h1>\n<p>J = " << r.J << " eigen-ERIs keep " << 100 * r.varianceKept
@@ -119,6 +121,7 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
        << "<h2>Per FAP (predicted vs true, cross-validated)</h2><table><tr><th>FAP</th><th>CV RMSE</th><th>C</th>"
           "<th>gamma</th><th>epsilon</th><th>nu</th><th></th></tr>\n"
        << rows << "</table>\n<h2>Training data</h2><pre>" << m.summary << "</pre></body></html>\n";
+  writeFileAtomically((fs::path(dir) / "index.html").string(), html.str());
 }
 
 }  // namespace

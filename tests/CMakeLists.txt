@@ -47,6 +47,12 @@ if(NOT ERIFACE_CORE_ONLY)
     ERIFACE_CASCADE="/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml")
   gtest_discover_tests(synth_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS synth TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
+  # The vision stage called directly (no program started): the default model on synthetic frames.
+  add_executable(vision_tests pipeline/test_vision_stage.cpp)
+  target_link_libraries(vision_tests PRIVATE eriface_cascade eriface_synth eriface_test_support GTest::gtest_main)
+  target_compile_definitions(vision_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
+  gtest_discover_tests(vision_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline ENVIRONMENT "${EGL_TEST_ENV}")
+
   add_executable(train_tests eri/test_trainer.cpp)
   target_link_libraries(train_tests PRIVATE eriface_train GTest::gtest_main)
   gtest_discover_tests(train_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine)
@@ -59,17 +65,15 @@ if(NOT ERIFACE_CORE_ONLY)
   # Face detection against OpenCV: synthetic people and photographs from Debian packages.
   set(ERIFACE_TEST_IMAGES ${PROJECT_SOURCE_DIR}/build/test-images)
   add_executable(detect_tests detect/test_lbp_agreement.cpp detect/test_tracking.cpp)
-  target_link_libraries(detect_tests PRIVATE eriface_detect eriface_synth eriface_test_support GTest::gtest_main)
+  target_link_libraries(detect_tests PRIVATE eriface_cascade eriface_synth eriface_test_support GTest::gtest_main)
   target_compile_definitions(detect_tests PRIVATE ERIFACE_TEST_IMAGES="${ERIFACE_TEST_IMAGES}")
   gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS detect TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
   # The pipeline end to end (real time, notify socket, watchdog, calibration).
-  add_executable(calib_writer pipeline/calib_writer.cpp ${PROJECT_SOURCE_DIR}/firmware-app/calibration_store.cpp)
-  target_include_directories(calib_writer PRIVATE ${PROJECT_SOURCE_DIR}/firmware-app)
-  target_link_libraries(calib_writer PRIVATE eriface_core)
-  add_executable(run_tests pipeline/test_run.cpp ${PROJECT_SOURCE_DIR}/firmware-app/calibration_store.cpp)
-  target_include_directories(run_tests PRIVATE ${PROJECT_SOURCE_DIR}/firmware-app)
-  target_link_libraries(run_tests PRIVATE eriface_core PkgConfig::OPENCV nlohmann_json::nlohmann_json GTest::gtest_main)
+  add_executable(calib_writer pipeline/calib_writer.cpp)
+  target_link_libraries(calib_writer PRIVATE eriface_storage)
+  add_executable(run_tests pipeline/test_run.cpp)
+  target_link_libraries(run_tests PRIVATE eriface_storage PkgConfig::OPENCV nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_definitions(run_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface>"
     ERIFACE_CALIB_WRITER="$<TARGET_FILE:calib_writer>" ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   # RUN_SERIAL: the real-time test measures frames per second on this machine's two cores.

@@ -9,7 +9,7 @@
 #include <cstdint>
 
 #include "detect/lbp_detector.hpp"
-#include "eri/canonical.hpp"
+#include "util/geometry.hpp"
 
 namespace eriface {
 

@@ -22,7 +22,7 @@
 #include <string>
 #include <vector>
 
-#include "eri/canonical.hpp"
+#include "util/geometry.hpp"
 
 namespace eriface {
 

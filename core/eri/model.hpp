@@ -1,6 +1,7 @@
-// The .erim model: canonical geometry and mask, the eigen-ERI basis (psi and J vectors,
-// int16 with scales), and one RBF SVR per FAP in fixed point, grouped so that FAPs with
-// the same gamma share their kernel evaluations. Versioned and CRC-checked.
+// The .erim model and its file format: canonical geometry and mask, the eigen-ERI basis
+// (psi and J vectors, int16 with scales), and one RBF SVR per FAP in fixed point, grouped
+// so that FAPs with the same gamma share their kernel evaluations. Versioned and
+// CRC-checked. The fixed-point inference over it is eri/engine.hpp.
 #pragma once
 
 #include <array>
@@ -9,6 +10,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "eri/canonical.hpp"
@@ -50,7 +52,6 @@ struct EigenBasis {
   float theta = 0.96f, varianceKept = 0;
 };
 
-constexpr int kExpTableSize = 4097;  // exp(-t) for t in [0, 16], step 1/256
 struct SvrFap {
   int fap = 0;
   int supportVectors = 0;          // non-zero coefficients
@@ -87,48 +88,15 @@ struct EriModel {
   size_t totalSupportVectors() const;
 };
 
-// Reading validates magic, version, sizes and CRC; errors name `source`.
+// The file's bytes (the project's codec, util/codec.hpp), CRC-32 last.
+std::string encodeModel(const EriModel& m);
+// Decoding validates magic, version, sizes, ranges and CRC; errors name `source`.
+EriModel decodeModel(std::string_view bytes, const std::string& source);
 EriModel readModel(std::istream& in, const std::string& source);
-EriModel readModelFile(const std::string& path);
 void writeModel(std::ostream& out, const EriModel& m);
-void writeModelFile(const std::string& path, const EriModel& m);
-
-// The exponential table of the RBF kernel: T[k] = round(exp(-k/256) * 2^30). Linear
-// interpolation between entries at t in Q20 (12 fraction bits between entries): absolute
-// error <= 1.9e-6 (h^2/8) plus 1e-9 (the table's rounding) and 1.2e-7 (the Q22 result's),
-// 2.1e-6 in all. (A table of 1/64 steps in Q15 with t in Q16, 6e-5 in all, summed over
-// the 9,400 support vectors of the lip corners' group with coefficients up to C ~ 4,000,
-// moved FAP 12 by 7 FAPU, 4 % of its range.)
-const std::array<uint32_t, kExpTableSize>& expTable();
-// One kernel value exp(-t), t in Q20, from the table: Q22 (what EriEngine::predict sums).
-int32_t expQ22(int64_t tQ20);
-
-// Fixed-point inference state: every buffer sized at construction from the model;
-// estimate() allocates nothing.
-class EriEngine {
- public:
-  explicit EriEngine(const EriModel& m);
-  // Eigen-ERI features (Q12) of an input vector (model.inputSize(): the ERI, Q12, then
-  // the flow features, Q9), eq. 5-7.
-  void project(std::span<const int16_t> inputQ, std::span<int16_t> featuresQ12);
-  // One value per model FAP (FAPU), eq. 12.
-  void predict(std::span<const int16_t> featuresQ12, std::span<float> faps);
-  const EriModel& model() const { return m_; }
-  void estimate(std::span<const int16_t> inputQ, std::span<float> faps);
-
- private:
-  std::vector<int> rowBegin_, rowEnd_;  // the non-zero span of each basis vector
-  const EriModel& m_;
-  std::vector<int16_t> features_;
-  std::vector<int32_t> kernel_;  // per support vector of the largest group, Q22
-  std::vector<int16_t> featuresQ10_;
-  std::vector<std::vector<int64_t>> svNorm_;  // per group, |sv|^2 of each support vector (Q20)
-  std::vector<int16_t> centred_;  // eri - psi
-};
-
-// Float references of the projection and the SVR, computed from the same model; the
-// projection's input is the ERI (ratio) then the flow features (patch pixels).
-void projectFloat(const EriModel& m, std::span<const float> eri, std::span<float> features);
-void predictFloat(const EriModel& m, std::span<const float> features, std::span<float> faps);
+// A model file (a regular file of at most kMaxModelBytes). Writing one durably is
+// storage/storage.hpp's writeModelFile.
+inline constexpr size_t kMaxModelBytes = size_t{256} << 20;
+EriModel readModelFile(const std::string& path);
 
 }  // namespace eriface

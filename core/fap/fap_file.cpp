@@ -157,12 +157,10 @@ void writeFap(std::ostream& out, const FapSequence& seq) {
   }
 }
 
-void writeFapFile(const std::string& path, const FapSequence& seq) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
+std::string formatFap(const FapSequence& seq) {
+  std::ostringstream out;
   writeFap(out, seq);
-  out.flush();
-  if (!out) throw std::runtime_error(path + ": write failed");
+  return out.str();
 }
 
 }  // namespace eriface

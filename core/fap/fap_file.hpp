@@ -25,6 +25,7 @@ FapSequence readFapFile(const std::string& path);
 // Writes the sequence; FAPs not in a frame's mask are not written. Values are rounded to
 // integers as the format requires.
 void writeFap(std::ostream& out, const FapSequence& seq);
-void writeFapFile(const std::string& path, const FapSequence& seq);
+// The text of a .fap file (written durably by storage/storage.hpp).
+std::string formatFap(const FapSequence& seq);
 
 }  // namespace eriface

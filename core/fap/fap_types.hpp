@@ -4,22 +4,9 @@
 #include <array>
 #include <cstdint>
 
-namespace eriface {
+#include "util/geometry.hpp"
 
-// A 3-vector in model units (the avatar uses centimetres; +x is the face's own left,
-// +y up, +z out of the face toward the viewer).
-struct Vec3 {
-  float x = 0, y = 0, z = 0;
-  constexpr Vec3 operator+(Vec3 o) const { return {x + o.x, y + o.y, z + o.z}; }
-  constexpr Vec3 operator-(Vec3 o) const { return {x - o.x, y - o.y, z - o.z}; }
-  constexpr Vec3 operator*(float s) const { return {x * s, y * s, z * s}; }
-  constexpr Vec3& operator+=(Vec3 o) { x += o.x; y += o.y; z += o.z; return *this; }
-  constexpr Vec3& operator-=(Vec3 o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
-};
-constexpr float dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-constexpr Vec3 cross(Vec3 a, Vec3 b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
+namespace eriface {
 
 // Facial Animation Parameter Units, measured on the neutral face (MPEG-4 Annex C).
 enum class FapUnit : uint8_t { None, IRISD, ES, ENS, MNS, MW, AU };

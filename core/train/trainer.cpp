@@ -1,6 +1,8 @@
 // PCA (Eigen) and SVR (libsvm) training, and quantisation of the result.
 #include "train/trainer.hpp"
 
+#include "eri/engine.hpp"
+
 #include <libsvm/svm.h>
 
 #include <Eigen/Dense>

@@ -4,7 +4,7 @@
 #include <array>
 #include <cmath>
 
-#include "fap/fap_types.hpp"
+#include "util/geometry.hpp"
 
 namespace eriface {
 

@@ -123,6 +123,7 @@ class LibcameraSource final : public FrameSource {
     out.height = h_;
     out.sequence = f.sequence;
     out.captureNs = f.captureNs;
+    out.timeNs = f.captureNs;
     out.truthIndex = -1;
     return ReadStatus::Frame;
   }

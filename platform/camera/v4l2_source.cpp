@@ -292,6 +292,7 @@ ReadStatus V4l2Source::read(GreyFrame& out) {
     out.captureNs = mono && newest.timestamp.tv_sec > 0
                         ? static_cast<int64_t>(newest.timestamp.tv_sec) * 1000000000 + static_cast<int64_t>(newest.timestamp.tv_usec) * 1000
                         : monotonicNs();
+    out.timeNs = out.captureNs;
     counters_.frames.fetch_add(1, std::memory_order_relaxed);
     return ReadStatus::Frame;
   }

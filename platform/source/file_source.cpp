@@ -1,5 +1,3 @@
-#include <time.h>
-
 #include <chrono>
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
@@ -9,12 +7,6 @@
 #include "source/frame_source.hpp"
 
 namespace eriface {
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
 
 namespace {
 
@@ -54,6 +46,7 @@ class FileSource final : public FrameSource {
     out.height = h_;
     out.sequence = static_cast<uint64_t>(n_++);
     out.captureNs = monotonicNs();
+    out.timeNs = static_cast<int64_t>(static_cast<double>(out.sequence) * 1e9 / fps_);  // the frame's place in the file
     out.truthIndex = -1;
     return ReadStatus::Frame;
   }

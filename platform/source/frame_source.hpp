@@ -9,13 +9,18 @@
 #include <string>
 #include <vector>
 
+#include "util/clock.hpp"
+
 namespace eriface {
 
 struct GreyFrame {
   std::vector<uint8_t> pixels;  // width * height, sized once
   int width = 0, height = 0;
   uint64_t sequence = 0;        // 0, 1, 2, ... as captured
-  int64_t captureNs = 0;        // CLOCK_MONOTONIC
+  int64_t captureNs = 0;        // CLOCK_MONOTONIC (the latency is measured from it)
+  // The frame's own time, which the smoothing and the hold run on: a file's frame time
+  // (so a file gives the same FAPs however fast it is read), a camera's capture time.
+  int64_t timeNs = 0;
   int truthIndex = -1;          // synthetic sources: the frame of the performance (for accuracy)
 };
 
@@ -38,8 +43,6 @@ class FrameSource {
   // After Lost: why, in a few words (a string literal; no allocation).
   virtual const char* lostReason() const { return ""; }
 };
-
-int64_t monotonicNs();
 
 struct SourceOptions {
   bool freeRun = false;  // file: deliver as fast as possible instead of at the file's rate

@@ -42,6 +42,7 @@ ReadStatus SynthSource::read(GreyFrame& out) {
   out.height = SynthCamera::kHeight;
   out.sequence = n_++;
   out.captureNs = monotonicNs();
+  out.timeNs = out.captureNs;  // a live source: its frames' time is when they were taken
   out.truthIndex = static_cast<int>(i);
   return ReadStatus::Frame;
 }

@@ -12,7 +12,7 @@
 #include <opencv2/objdetect.hpp>
 
 #include "alloc_counter.hpp"
-#include "detect/cascade_file.hpp"
+#include "cascade/cascade_file.hpp"
 #include "synth/synth_camera.hpp"
 
 using namespace eriface;

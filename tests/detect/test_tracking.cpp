@@ -5,7 +5,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "detect/cascade_file.hpp"
+#include "cascade/cascade_file.hpp"
 #include "detect/eyes.hpp"
 #include "detect/face_aligner.hpp"
 #include "synth/synth_camera.hpp"

@@ -10,7 +10,7 @@
 
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/model.hpp"
+#include "eri/engine.hpp"
 #include "synth/synth_camera.hpp"
 
 using namespace eriface;

@@ -10,7 +10,7 @@
 #include <fstream>
 #include <iterator>
 
-#include "eri/model.hpp"
+#include "eri/engine.hpp"
 #include "train/trainer.hpp"
 #include "util/rng.hpp"
 
@@ -56,14 +56,7 @@ Problem makeProblem() {
   return p;
 }
 
-std::string bytesOf(const EriModel& m, const std::string& name) {
-  const auto path = std::filesystem::temp_directory_path() / name;
-  writeModelFile(path.string(), m);
-  std::ifstream in(path, std::ios::binary);
-  std::string b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::filesystem::remove(path);
-  return b;
-}
+std::string bytesOf(const EriModel& m, const std::string&) { return encodeModel(m); }
 
 }  // namespace
 

@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "calibration_store.hpp"
+#include "storage/storage.hpp"
 
 using namespace eriface;
 

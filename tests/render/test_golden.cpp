@@ -16,7 +16,7 @@
 #include "fap/expressions.hpp"
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/model.hpp"
+#include "eri/engine.hpp"
 #include "render/avatar_view.hpp"
 #include "render/debug_overlay.hpp"
 

@@ -9,7 +9,7 @@
 
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/model.hpp"
+#include "eri/engine.hpp"
 #include "util/rng.hpp"
 
 using namespace eriface;

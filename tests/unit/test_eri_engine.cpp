@@ -8,7 +8,7 @@
 #include "alloc_counter.hpp"
 #include "eri/dot.hpp"
 #include "eri/eri.hpp"
-#include "eri/model.hpp"
+#include "eri/engine.hpp"
 #include "util/rng.hpp"
 
 using namespace eriface;

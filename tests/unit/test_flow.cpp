@@ -9,7 +9,7 @@
 #include "alloc_counter.hpp"
 #include "eri/flow.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/model.hpp"
+#include "eri/engine.hpp"
 #include "util/rng.hpp"
 
 using namespace eriface;

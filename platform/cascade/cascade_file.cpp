@@ -1,4 +1,4 @@
-#include "detect/cascade_file.hpp"
+#include "cascade/cascade_file.hpp"
 
 #include <filesystem>
 #include <opencv2/core.hpp>

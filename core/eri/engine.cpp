@@ -1,0 +1,167 @@
+// Fixed-point inference: the eigen-ERI projection and the RBF SVRs.
+#include "eri/engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "eri/dot.hpp"
+
+namespace eriface {
+
+const std::array<uint32_t, kExpTableSize>& expTable() {
+  static const std::array<uint32_t, kExpTableSize> t = [] {
+    std::array<uint32_t, kExpTableSize> a{};
+    for (int k = 0; k < kExpTableSize; ++k)
+      a[static_cast<size_t>(k)] = static_cast<uint32_t>(std::llround(std::exp(-k / 256.0) * 1073741824.0));
+    return a;
+  }();
+  return t;
+}
+
+int32_t expQ22(int64_t tQ20) {
+  if (tQ20 >= (int64_t{16} << 20)) return 0;
+  const auto& exp = expTable();
+  const auto idx = static_cast<size_t>(tQ20 >> 12);
+  const int64_t frac = tQ20 & 4095;
+  const int64_t a = exp[idx], c = exp[idx + 1];
+  const int64_t q30 = a + (((c - a) * frac) >> 12);  // c - a <= 0: the arithmetic shift floors
+  return static_cast<int32_t>((q30 + 128) >> 8);
+}
+
+// ---- inference ----------------------------------------------------------------------------
+EriEngine::EriEngine(const EriModel& m)
+    : m_(m),
+      features_(static_cast<size_t>(m.basis.count)),
+      featuresQ10_(static_cast<size_t>(m.basis.count)),
+      centred_(static_cast<size_t>(m.basis.dims)) {
+  int maxCount = 0;
+  for (const auto& g : m.groups) maxCount = std::max(maxCount, g.count);
+  kernel_.resize(static_cast<size_t>(maxCount));
+  // |sv|^2 of every support vector (Q20), for the kernel's distance below.
+  for (const auto& g : m.groups) {
+    const auto F = static_cast<size_t>(g.featureCount);
+    std::vector<int64_t> norms(static_cast<size_t>(g.count));
+    for (int s = 0; s < g.count; ++s) {
+      const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * F;
+      norms[static_cast<size_t>(s)] = dot(sv, sv, F);
+    }
+    svNorm_.push_back(std::move(norms));
+  }
+  // A region's basis vectors are zero outside it: the dot products only need the span
+  // between the first and the last non-zero entry (the upper face's vectors stop half-way
+  // down the mask, the flow's start after it).
+  const size_t P = static_cast<size_t>(m.basis.dims);
+  for (int j = 0; j < m.basis.count; ++j) {
+    const int16_t* row = m.basis.basisQ14.data() + static_cast<size_t>(j) * P;
+    size_t a = 0, e = P;
+    while (a < P && row[a] == 0) ++a;
+    while (e > a && row[e - 1] == 0) --e;
+    rowBegin_.push_back(static_cast<int>(a));
+    rowEnd_.push_back(static_cast<int>(e));
+  }
+}
+
+void EriEngine::project(std::span<const int16_t> in, std::span<int16_t> z) {
+  const auto& b = m_.basis;
+  const size_t P = static_cast<size_t>(b.dims);
+  // Centre once: |eri - psi| <= 2^14 (both in [0, 4] as Q12) fits int16, and so does
+  // |flow - psi| (both within +-12 patch pixels as Q9: < 12289).
+  int16_t* d = centred_.data();
+  for (size_t i = 0; i < P; ++i) d[i] = static_cast<int16_t>(in[i] - b.psiQ12[i]);
+  for (int j = 0; j < b.count; ++j) {
+    const auto a = static_cast<size_t>(rowBegin_[static_cast<size_t>(j)]);
+    const auto e = static_cast<size_t>(rowEnd_[static_cast<size_t>(j)]);
+    const int16_t* row = b.basisQ14.data() + static_cast<size_t>(j) * P;
+    // |d| <= 2^14 and |basis| < 2^14: the preconditions of dot().
+    const int64_t acc = dot(d + a, row + a, e - a);
+    // Rounded arithmetic shift (>> of a negative value is arithmetic in C++20).
+    const int64_t shifted = (acc + (int64_t{1} << 15)) >> 16;
+    const int64_t v = b.toFeature[static_cast<size_t>(j)].apply(shifted);
+    z[static_cast<size_t>(j)] = static_cast<int16_t>(std::clamp<int64_t>(v, -32767, 32767));
+  }
+}
+
+void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
+  const size_t J = static_cast<size_t>(m_.basis.count);
+  // Features to Q10 (|q| <= 2^13): products with a support vector (< 2^26) sum in blocks
+  // of 8 within int32.
+  int16_t* zq = featuresQ10_.data();
+  for (size_t j = 0; j < J; ++j) zq[j] = static_cast<int16_t>((z[j] + 2) >> 2);
+  size_t out = 0;
+  for (size_t gi = 0; gi < m_.groups.size(); ++gi) {
+    const SvrGroup& g = m_.groups[gi];
+    // Kernel values shared by every FAP of the group.
+    const size_t F = static_cast<size_t>(g.featureCount);
+    const int16_t* zg = zq + g.featureBegin;
+    // |z - sv|^2 = |z|^2 + |sv|^2 - 2 z.sv, exactly in integers (the same d2 as summing the
+    // squared differences, in one pass over each support vector instead of two; |z|, |sv|
+    // <= 2^13 in Q10, both clamp at +-8: the preconditions of dot()).
+    const int64_t zz = dot(zg, zg, F);
+    const int64_t* norms = svNorm_[gi].data();
+    for (int s = 0; s < g.count; ++s) {
+      const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * F;
+      const int64_t d2 = zz + norms[s] - 2 * dot(zg, sv, F);  // Q20
+      // gamma * d^2 in Q20. The requantiser's multiplier is < 2^31, so d2 must stay below
+      // 2^32 for the product to fit 64 bits; a larger d2 (a face far from every support
+      // vector) loses its 8 low bits first, which a kernel argument that large never misses.
+      const int64_t t = d2 < (int64_t{1} << 32) ? g.gammaQ.apply(d2) : g.gammaQ.apply(d2 >> 8) << 8;
+      kernel_[static_cast<size_t>(s)] = expQ22(t);
+    }
+    for (const SvrFap& f : g.faps) {
+      int64_t acc = 0;
+      for (int s = 0; s < g.count; ++s) acc += static_cast<int64_t>(f.coefQ[static_cast<size_t>(s)]) * kernel_[static_cast<size_t>(s)];
+      faps[out++] = static_cast<float>(static_cast<double>(acc) * f.coefScale / 4194304.0) + f.bias;  // kernel Q22
+    }
+  }
+}
+
+void EriEngine::estimate(std::span<const int16_t> eriQ12, std::span<float> faps) {
+  project(eriQ12, features_);
+  predict(features_, faps);
+}
+
+void projectFloat(const EriModel& m, std::span<const float> in, std::span<float> z) {
+  const auto& b = m.basis;
+  const size_t P = static_cast<size_t>(b.dims), E = m.mask.size();
+  for (int j = 0; j < b.count; ++j) {
+    double acc = 0;
+    for (size_t i = 0; i < P; ++i)
+      acc += (in[i] - b.psiQ12[i] / (i < E ? 4096.0 : double{kFlowOne})) *
+             (b.basisQ14[static_cast<size_t>(j) * P + i] * static_cast<double>(b.basisScale[static_cast<size_t>(j)]));
+    z[static_cast<size_t>(j)] = static_cast<float>(acc / b.sigma[static_cast<size_t>(j)]);
+  }
+}
+
+void predictFloat(const EriModel& m, std::span<const float> z, std::span<float> faps) {
+  size_t out = 0;
+  std::vector<double> k;
+  for (const SvrGroup& g : m.groups) {
+    k.assign(static_cast<size_t>(g.count), 0.0);
+    const size_t F = static_cast<size_t>(g.featureCount);
+    for (int s = 0; s < g.count; ++s) {
+      double d2 = 0;
+      for (size_t j = 0; j < F; ++j) {
+        const double d = z[static_cast<size_t>(g.featureBegin) + j] - g.svQ10[static_cast<size_t>(s) * F + j] / 1024.0;
+        d2 += d * d;
+      }
+      k[static_cast<size_t>(s)] = std::exp(-g.gamma * d2);
+    }
+    for (const SvrFap& f : g.faps) {
+      double acc = 0;
+      for (int s = 0; s < g.count; ++s) acc += f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale) * k[static_cast<size_t>(s)];
+      faps[out++] = static_cast<float>(acc + f.bias);
+    }
+  }
+}
+
+const std::vector<int>& defaultEngineFaps() {
+  static const std::vector<int> f = {3, 4, 5, 6, 7, 12, 13, 19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38, 41, 42};
+  return f;
+}
+
+const std::vector<int>& enginePoseFaps() {
+  static const std::vector<int> f = {48, 49};
+  return f;
+}
+
+}  // namespace eriface

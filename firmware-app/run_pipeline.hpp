@@ -1,0 +1,123 @@
+// `eriface run`'s pipeline: what its threads share and the loop each one runs.
+//
+//   capture ──frame mailbox──► vision ──FAP mailbox──► render
+//                                 ▲
+//   signals / button / `eriface calibrate` ─┘ (command queue)   supervisor (main thread)
+//
+// Each arrow is a lock-free triple buffer (pipeline/mailbox.hpp): the writer never waits
+// and the reader takes the newest value, so a slow stage drops frames (counted) instead of
+// queueing latency. Everything here is allocated before the threads start.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+#include <string>
+#include <vector>
+
+#include "config.hpp"
+#include "devices.hpp"
+#include "fap/fap_frame.hpp"
+#include "pipeline/mailbox.hpp"
+#include "pipeline/spsc_queue.hpp"
+#include "pipeline/stats.hpp"
+#include "pipeline/vision_stage.hpp"
+#include "render/avatar_view.hpp"
+#include "render/debug_overlay.hpp"
+#include "service/service.hpp"
+#include "storage/storage.hpp"
+
+namespace eriface {
+
+enum class Command : uint8_t { Calibrate };
+
+struct RunStats {
+  Counter captured, captureDrops, visionFrames, visionDrops, rendered, estimated;
+  Counter faceTracking, faceLost, faceSearching;
+  LatencyHistogram latency, visionCost, renderCost;
+};
+
+// The state the threads share besides the mailboxes and the command queue. Each field is
+// written by one thread (named first) and read by the others named.
+//
+// Memory order, once for all: a flag that tells another thread it may now read data the
+// writer filled in (captureDone: the last frame is published; calibrationReady: the
+// calibrator's record is complete; visionDone; warm: the warm-up total is stored) is stored
+// with release and loaded with acquire. The frame counters that pace the lossless mode
+// (visionSeen, renderSeen) are release / acquire too, so a stage that waits on them sees
+// the other's work done. Everything else is a state or a count shown to people (the
+// journal, the screen, the statistics), where a value a frame late is harmless: relaxed.
+struct RunShared {
+  std::atomic<bool> stop{false};              // supervisor, any failing stage -> all: stop now
+  std::atomic<bool> captureDone{false};       // capture -> vision, supervisor: the source ended
+  std::atomic<bool> cameraLost{false};        // capture -> render, supervisor: the camera is away
+  std::atomic<uint64_t> captureAttempts{0};   // capture -> supervisor: reads returned (alive)
+  std::atomic<uint64_t> cameraLosses{0};      // capture -> report
+  std::atomic<uint64_t> cameraReturns{0};     // capture -> report
+  std::atomic<uint64_t> visionSeen{0};        // vision -> capture (lossless), supervisor (watchdog, end)
+  std::atomic<bool> calibrationReady{false};  // vision sets, supervisor clears: save the record
+  std::atomic<int> calibState{0};             // vision -> render (no camera), supervisor: CalibrationState
+  std::atomic<int> faceState{0};              // vision -> supervisor: FaceState
+  std::atomic<bool> visionDone{false};        // supervisor -> render: vision has stopped
+  std::atomic<uint64_t> renderSeen{0};        // render -> vision (lossless): frames shown
+  std::atomic<bool> overlayOn{false};         // supervisor (long press) -> vision, render
+  std::atomic<bool> stallNow{false};          // supervisor -> vision: test-only [testing] stall_file
+  // Heap allocations of the frame threads after warm-up: render sets `warm` after the first
+  // 48 shown frames (and stores the process's total in warmTotal first); each frame thread
+  // then notes its own count and adds what it allocated since when it ends.
+  std::atomic<bool> warm{false};
+  std::atomic<uint64_t> warmTotal{0};
+  std::atomic<uint64_t> frameThreadAllocations{0};
+
+  // The first stage that failed, for the way out (the only lock, taken once).
+  void fail(const char* stage, const std::exception& e);
+  std::string failure() const;
+
+ private:
+  mutable std::mutex failureMutex_;
+  std::string failure_;
+};
+
+// The FAPs shown, kept for --fap-out (room reserved at start-up; frames beyond it are not kept).
+struct FapRecording {
+  bool on = false, csv = false;  // csv: with each frame's capture time (CLOCK_MONOTONIC)
+  FapSequence faps;
+  std::vector<int64_t> times;
+};
+
+// Everything the loops use, wired once by runRun().
+struct RunContext {
+  RunContext(const Config& cfg_, Service& service_, Devices& devices_, VisionStage& stage_, AvatarView* avatar_,
+             DebugOverlay& layer_, cv::VideoWriter& writer_, FapRecording& recording_, int maxFrames_, bool lossless_)
+      : cfg(cfg_), service(service_), devices(devices_), stage(stage_), avatar(avatar_), layer(layer_), writer(writer_),
+        recording(recording_), maxFrames(maxFrames_), lossless(lossless_) {}
+  const Config& cfg;
+  Service& service;
+  Devices& devices;
+  VisionStage& stage;
+  AvatarView* avatar;       // null with --display none
+  DebugOverlay& layer;      // the prompt or the debug overlay over the avatar
+  cv::VideoWriter& writer;  // --record (else not opened)
+  FapRecording& recording;
+  int maxFrames;            // 0: until the source ends or a signal
+  bool lossless;            // --free-run on a file: stages wait for each other, nothing dropped
+  Mailbox<GreyFrame> frames;
+  Mailbox<FapMessage> messages;
+  SpscQueue<Command, 16> commands;
+  RunStats stats;
+  RunShared shared;
+  FrameSource& source() const { return *devices.source; }
+};
+
+// SIGINT, SIGTERM (stop) and SIGUSR1 (calibrate) are noted for the supervisor.
+void installSignalHandlers();
+void captureLoop(RunContext& c);
+void visionLoop(RunContext& c);
+void renderLoop(RunContext& c);
+// The main thread: signals, the button, saving an accepted calibration, STATUS, WATCHDOG,
+// the journal's statistics line; returns when the run should end.
+void supervise(RunContext& c, const std::string& calibrationPath);
+
+}  // namespace eriface

@@ -1,0 +1,403 @@
+// The loops of `eriface run`'s threads (run_pipeline.hpp says what they share).
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+#include "alloc_count.hpp"
+#include "storage/storage.hpp"
+#include "pipeline/prompt.hpp"
+#include "run_pipeline.hpp"
+
+namespace eriface {
+
+namespace {
+
+// A frame thread's allocation count after warm-up: noted when `warm` is first seen, added
+// to the shared total when the thread ends.
+class AllocationWatch {
+ public:
+  explicit AllocationWatch(RunShared& s) : s_(s) {}
+  AllocationWatch(const AllocationWatch&) = delete;
+  AllocationWatch& operator=(const AllocationWatch&) = delete;
+  void poll() {
+    if (!noted_ && s_.warm.load(std::memory_order_acquire)) noted_ = true, base_ = threadHeapAllocations();
+  }
+  ~AllocationWatch() {
+    if (noted_) s_.frameThreadAllocations.fetch_add(threadHeapAllocations() - base_, std::memory_order_relaxed);
+  }
+
+ private:
+  RunShared& s_;
+  bool noted_ = false;
+  uint64_t base_ = 0;
+};
+
+std::atomic<int> gSignal{0};
+extern "C" void onSignal(int s) { gSignal.store(s, std::memory_order_relaxed); }
+
+}  // namespace
+
+void RunShared::fail(const char* stage, const std::exception& e) {
+  std::lock_guard<std::mutex> lock(failureMutex_);
+  if (failure_.empty()) failure_ = std::string(stage) + ": " + e.what();
+  stop.store(true);
+}
+
+std::string RunShared::failure() const {
+  std::lock_guard<std::mutex> lock(failureMutex_);
+  return failure_;
+}
+
+// ---- capture: blocks on the source and publishes each frame --------------------------
+void captureLoop(RunContext& c) {
+  RunShared& sh = c.shared;
+  AllocationWatch watch(sh);
+  uint64_t n = 0;
+  while (!sh.stop.load(std::memory_order_relaxed)) {
+    watch.poll();
+    while (c.lossless && sh.visionSeen.load(std::memory_order_acquire) < n && !sh.stop.load(std::memory_order_relaxed))
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    GreyFrame& slot = c.frames.writeSlot();
+    ReadStatus r;
+    try {
+      r = c.source().read(slot);
+    } catch (const std::exception& e) {
+      c.service.log(3, std::string("camera: ") + e.what());
+      break;
+    }
+    sh.captureAttempts.fetch_add(1, std::memory_order_relaxed);
+    if (r == ReadStatus::Lost) {
+      // The source reconnects by itself (with back-off); meanwhile the screen says so.
+      if (!sh.cameraLost.exchange(true, std::memory_order_acq_rel)) {
+        sh.cameraLosses.fetch_add(1, std::memory_order_relaxed);
+        c.service.log(3, std::string("camera lost: ") + c.source().lostReason() + "; reconnecting");
+      }
+      continue;
+    }
+    if (r != ReadStatus::Frame) break;
+    if (sh.cameraLost.exchange(false, std::memory_order_acq_rel)) {
+      sh.cameraReturns.fetch_add(1, std::memory_order_relaxed);
+      c.service.log(5, "camera back: " + c.source().describe());
+    }
+    if (c.frames.publish()) c.stats.captureDrops.add();
+    c.stats.captured.add();
+    ++n;
+    if (c.maxFrames > 0 && n >= static_cast<uint64_t>(c.maxFrames)) break;
+  }
+  sh.captureDone.store(true, std::memory_order_release);
+}
+
+// ---- vision: never blocks; the vision stage turns each frame into FAPs ----------------
+void visionLoop(RunContext& c) {
+  RunShared& sh = c.shared;
+  try {
+    AllocationWatch watch(sh);
+    uint64_t frames = 0;
+    while (!sh.stop.load(std::memory_order_relaxed)) {
+      watch.poll();
+      if (auto cmd = c.commands.tryPop();
+          cmd && *cmd == Command::Calibrate && !sh.calibrationReady.load(std::memory_order_acquire))
+        c.stage.startCalibration();
+      if (!c.frames.take()) {
+        if (sh.captureDone.load(std::memory_order_acquire) && !c.frames.take()) break;
+        std::this_thread::sleep_for(std::chrono::microseconds(300));
+        continue;
+      }
+      if ((c.cfg.stallVisionAfterFrames > 0 && frames >= static_cast<uint64_t>(c.cfg.stallVisionAfterFrames)) ||
+          sh.stallNow.load(std::memory_order_relaxed)) {
+        // Test-only fault injection ([testing] stall_vision_after_frames, stall_file): a hung stage.
+        while (!sh.stop.load(std::memory_order_relaxed)) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        break;
+      }
+      const int64_t t0 = monotonicNs();
+      const GreyFrame& f = c.frames.readSlot();
+      VisionFrame vf;
+      vf.image = {f.pixels.data(), f.width, f.height, f.width};
+      vf.sequence = f.sequence;
+      vf.captureNs = f.captureNs;
+      vf.timeNs = f.timeNs;
+      vf.truthIndex = f.truthIndex;
+      vf.truth = c.devices.synth && f.truthIndex >= 0 ? &c.devices.synth->truth(f.truthIndex) : nullptr;
+      FapMessage& m = c.messages.writeSlot();
+      const auto ev = c.stage.process(vf, sh.overlayOn.load(std::memory_order_relaxed), m);
+      if (ev == VisionStage::Event::CalibrationAccepted) {
+        sh.calibrationReady.store(true, std::memory_order_release);  // the record is complete
+      } else if (ev == VisionStage::Event::CalibrationRejected) {
+        const Calibrator& cal = c.stage.calibrator();
+        c.service.log(4, std::string("calibration rejected: ") + calibrationRejectName(cal.lastReject()) + " (" +
+                             calibrationPrompt(cal.state(), cal.lastReject()) + ")");
+      }
+      (m.face == FaceState::Tracking ? c.stats.faceTracking : m.face == FaceState::Lost ? c.stats.faceLost : c.stats.faceSearching).add();
+      sh.faceState.store(static_cast<int>(m.face), std::memory_order_relaxed);
+      sh.calibState.store(static_cast<int>(m.calibration), std::memory_order_relaxed);
+      if (m.estimated) c.stats.estimated.add();
+      if (c.messages.publish()) c.stats.visionDrops.add();
+      c.stats.visionFrames.add();
+      while (c.lossless && sh.renderSeen.load(std::memory_order_acquire) < frames + 1 && !sh.stop.load(std::memory_order_relaxed))
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      c.stats.visionCost.add(static_cast<double>(monotonicNs() - t0) * 1e-3);
+      sh.visionSeen.store(++frames, std::memory_order_release);
+    }
+  } catch (const std::exception& e) {
+    sh.fail("vision", e);
+  }
+}
+
+// ---- render: draws the newest FAPs with the layer over them --------------------------
+namespace {
+
+class Renderer {
+ public:
+  explicit Renderer(RunContext& c) : c_(c) {
+    if (c.writer.isOpened() && c.avatar) recordBgr_.create(c.avatar->height(), c.avatar->width(), CV_8UC3);
+  }
+
+  // Draws one message (`lost`: the camera is away) and returns when it was shown.
+  int64_t show(const FapMessage& m, bool lost) {
+    const int64_t t0 = monotonicNs();
+    const bool promptChanged = prompt_.update(m.calibration, m.reject, lost, t0);
+    bool layerChanged = false;  // repainted this frame: the texture needs the new picture
+    if (c_.shared.overlayOn.load(std::memory_order_relaxed)) {
+      paintOverlay(m, lost);
+      prompt_.invalidate();
+      layerIsOverlay_ = true;
+      layerChanged = true;
+    } else if (promptChanged || layerIsOverlay_) {
+      c_.layer.paintCaption(prompt_.text());
+      layerIsOverlay_ = false;
+      layerChanged = true;
+    }
+    const bool withLayer = layerIsOverlay_ || prompt_.visible();
+    int64_t shown = 0;
+    if (c_.avatar) {
+      shown = c_.avatar->render(m.faps, {}, withLayer ? c_.layer.rgba() : nullptr, layerChanged);
+      if (c_.writer.isOpened()) record();
+    }
+    const int64_t now = monotonicNs();
+    if (shown == 0) shown = now;  // headless: done now; a screen: when the flip happened
+    lastShownNs_ = now;
+    if (++fpsWindowFrames_ >= 24 || now - fpsWindowStart_ > 2000000000) {
+      if (fpsWindowStart_) fpsNow_ = static_cast<double>(fpsWindowFrames_) * 1e9 / static_cast<double>(now - fpsWindowStart_);
+      fpsWindowStart_ = now;
+      fpsWindowFrames_ = 0;
+    }
+    c_.stats.renderCost.add(static_cast<double>(now - t0) * 1e-3);
+    return shown;
+  }
+  int64_t lastShownNs() const { return lastShownNs_; }
+
+ private:
+  void paintOverlay(const FapMessage& m, bool lost) {
+    OverlayFrame of;
+    of.camera = m.overlay && !lost ? m.camera.data() : nullptr;
+    of.cameraW = c_.source().width();
+    of.cameraH = c_.source().height();
+    of.cameraLost = lost;
+    of.face = m.overlay && m.faceFound;
+    of.box = m.box;
+    of.eyes = m.eyes;
+    of.eri = m.overlay && m.hasEri ? m.eri.data() : nullptr;
+    of.faps = &m.faps;
+    of.fapList = c_.stage.faps();
+    of.estimated = m.estimated;
+    of.fps = fpsNow_;
+    of.latencyP50Ms = c_.stats.latency.quantile(0.5) * 1e-3;
+    of.latencyP99Ms = c_.stats.latency.quantile(0.99) * 1e-3;
+    of.faceState = faceStateName(m.face);
+    of.calibration = calibrationStateName(m.calibration);
+    c_.layer.paint(of);
+  }
+  void record() {
+    cv::Mat rgba(c_.avatar->height(), c_.avatar->width(), CV_8UC4, const_cast<uint8_t*>(c_.avatar->rgba().data()));
+    cv::cvtColor(rgba, recordBgr_, cv::COLOR_RGBA2BGR);
+    c_.writer.write(recordBgr_);
+  }
+
+  RunContext& c_;
+  VisitorPrompt prompt_;
+  bool layerIsOverlay_ = false;
+  int64_t lastShownNs_ = 0, fpsWindowStart_ = 0;
+  uint64_t fpsWindowFrames_ = 0;
+  double fpsNow_ = 0;
+  cv::Mat recordBgr_;
+};
+
+}  // namespace
+
+void renderLoop(RunContext& c) {
+  RunShared& sh = c.shared;
+  try {
+    AllocationWatch watch(sh);
+    Renderer r(c);
+    FapMessage idle;  // what the screen shows while the camera is away
+    while (true) {
+      watch.poll();
+      if (!c.messages.take()) {
+        if (sh.visionDone.load(std::memory_order_acquire) && !c.messages.take()) break;
+        // No camera: keep the screen alive (the idle avatar, 10 frames a second) and say so.
+        if (sh.cameraLost.load(std::memory_order_acquire) && monotonicNs() - r.lastShownNs() > 100000000) {
+          idleFaps(static_cast<double>(monotonicNs()) * 1e-9, idle.faps);
+          idle.calibration = static_cast<CalibrationState>(sh.calibState.load(std::memory_order_relaxed));
+          r.show(idle, true);
+          continue;
+        }
+        std::this_thread::sleep_for(std::chrono::microseconds(300));
+        continue;
+      }
+      const FapMessage& m = c.messages.readSlot();
+      const int64_t shown = r.show(m, false);
+      c.stats.latency.add(static_cast<double>(shown - m.captureNs) * 1e-3);
+      c.stats.rendered.add();
+      sh.renderSeen.store(c.stats.rendered.get(), std::memory_order_release);
+      FapRecording& rec = c.recording;
+      if (rec.on && rec.faps.frames.size() < rec.faps.frames.capacity()) {
+        rec.faps.frames.push_back(m.faps);
+        if (rec.csv) rec.times.push_back(m.captureNs);
+      }
+      // Warm-up: the first second of frames (lazy initialisation in libraries, first calibration).
+      if (!sh.warm.load(std::memory_order_relaxed) && c.stats.rendered.get() >= 48) {
+        sh.warmTotal.store(heapAllocations(), std::memory_order_relaxed);
+        sh.warm.store(true, std::memory_order_release);
+      }
+    }
+    if (c.avatar) c.avatar->release();  // back to the main thread, which destroys it
+  } catch (const std::exception& e) {
+    sh.fail("render", e);
+  }
+}
+
+// ---- supervisor: signals, the button, persistence, STATUS, WATCHDOG, the journal -----
+namespace {
+
+class Supervisor {
+ public:
+  Supervisor(RunContext& c, const std::string& calibrationPath) : c_(c), calibrationPath_(calibrationPath) {
+    const auto& s = c.service;
+    watchdogPeriod_ = std::chrono::microseconds(s.watchdogEnabled() ? s.watchdogUs() / 3 : 1000000);
+  }
+
+  // One 50 ms tick; false when the run should end.
+  bool tick() {
+    RunShared& sh = c_.shared;
+    if (!c_.cfg.stallFile.empty() && !sh.stallNow.load(std::memory_order_relaxed) && access(c_.cfg.stallFile.c_str(), F_OK) == 0) {
+      // Test-only ([testing] stall_file): the vision stage hangs once this file exists.
+      c_.service.log(4, "test fault: " + c_.cfg.stallFile + " exists, the vision stage stalls now ([testing] stall_file)");
+      sh.stallNow.store(true, std::memory_order_relaxed);
+    }
+    if (!signals()) return false;
+    button();
+    persistCalibration();
+    const int cs = sh.calibState.load(std::memory_order_relaxed);
+    const bool lostNow = sh.cameraLost.load(std::memory_order_acquire);
+    if (cs != lastCalib_ || lostNow != wasLost_) {
+      c_.service.status(lostNow ? std::string("no camera: ") + c_.source().lostReason() + "; reconnecting"
+                                : std::string(calibrationPrompt(static_cast<CalibrationState>(cs), CalibrationReject::None)));
+      lastCalib_ = cs;
+      wasLost_ = lostNow;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (now - lastTick_ >= watchdogPeriod_) heartbeat(now, cs, lostNow);
+    // The source ended and vision has taken every frame it delivered.
+    return !(sh.captureDone.load(std::memory_order_acquire) && !sh.cameraLost.load() &&
+             sh.visionSeen.load(std::memory_order_acquire) >= c_.stats.captured.get() - c_.stats.captureDrops.get());
+  }
+
+ private:
+  void requestCalibration(const char* by) {
+    c_.service.log(6, std::string("calibration requested (") + by + "): look at the camera and keep still");
+    if (!c_.commands.tryPush(Command::Calibrate)) c_.service.log(4, "calibration request dropped: the queue is full");
+  }
+  bool signals() {
+    const int sig = gSignal.exchange(0, std::memory_order_relaxed);
+    if (sig == SIGINT || sig == SIGTERM) {
+      c_.service.log(6, std::string("stopping on ") + (sig == SIGINT ? "SIGINT" : "SIGTERM"));
+      return false;
+    }
+    if (sig == SIGUSR1) requestCalibration("SIGUSR1");
+    return true;
+  }
+  void button() {
+    GpioButton* b = c_.devices.button.get();
+    if (!b) return;
+    for (ButtonEvent ev; (ev = b->poll(monotonicNs())) != ButtonEvent::None;) {
+      if (ev == ButtonEvent::Press) {
+        requestCalibration("button");
+      } else {
+        const bool on = !c_.shared.overlayOn.load(std::memory_order_relaxed);
+        c_.shared.overlayOn.store(on, std::memory_order_relaxed);
+        c_.service.log(6, std::string("debug overlay ") + (on ? "on" : "off") + " (button held)");
+      }
+    }
+  }
+  void persistCalibration() {
+    if (!c_.shared.calibrationReady.load(std::memory_order_acquire)) return;
+    const NeutralRecord& r = c_.stage.calibrator().record();
+    try {
+      saveCalibration(calibrationPath_, r);
+      c_.service.log(5, "calibration accepted (" + std::to_string(r.frames) + " neutral frames), saved to " + calibrationPath_);
+    } catch (const CalibrationFileError& e) {
+      c_.service.log(3, std::string("calibration accepted but not saved: ") + e.what());
+    }
+    c_.shared.calibrationReady.store(false, std::memory_order_release);
+  }
+  void heartbeat(std::chrono::steady_clock::time_point now, int cs, bool lostNow) {
+    RunShared& sh = c_.shared;
+    const uint64_t v = sh.visionSeen.load(std::memory_order_relaxed);
+    const uint64_t attempts = sh.captureAttempts.load(std::memory_order_relaxed);
+    // Only when frames advanced, or while the camera is away and capture keeps trying to
+    // get it back (a missing camera is not a hung program: restarting would not help).
+    if (v != lastVision_ || (lostNow && attempts != lastAttempts_)) c_.service.watchdog();
+    lastAttempts_ = attempts;
+    const double secs = std::chrono::duration<double>(now - lastTick_).count();
+    const double fps = static_cast<double>(c_.stats.rendered.get() - lastRendered_) / secs;
+    lastVision_ = v;
+    lastRendered_ = c_.stats.rendered.get();
+    lastTick_ = now;
+    if (now - lastJournal_ < std::chrono::duration<double>(c_.cfg.journalInterval)) return;
+    lastJournal_ = now;
+    JournalFields jf;
+    jf.fps = fps;
+    jf.face = lostNow ? "none" : faceStateName(static_cast<FaceState>(sh.faceState.load(std::memory_order_relaxed)));
+    jf.camera = lostNow ? "lost" : "ok";
+    jf.calibrated = cs == static_cast<int>(CalibrationState::Calibrated);
+    jf.latencyP50Ms = c_.stats.latency.quantile(0.5) * 1e-3;
+    jf.latencyP99Ms = c_.stats.latency.quantile(0.99) * 1e-3;
+    jf.drops = c_.stats.captureDrops.get() + c_.stats.visionDrops.get();
+    char line[256];
+    std::snprintf(line, sizeof line, "%.1f fps, camera %s, face %s, %s, latency p50 %.0f ms p99 %.0f ms, %llu drops", fps,
+                  jf.camera, jf.face, calibrationStateName(static_cast<CalibrationState>(cs)), jf.latencyP50Ms,
+                  jf.latencyP99Ms, static_cast<unsigned long long>(jf.drops));
+    c_.service.logStats(line, jf);
+  }
+
+  RunContext& c_;
+  std::string calibrationPath_;
+  std::chrono::steady_clock::time_point lastTick_ = std::chrono::steady_clock::now(), lastJournal_ = lastTick_;
+  std::chrono::microseconds watchdogPeriod_{1000000};
+  uint64_t lastVision_ = 0, lastRendered_ = 0, lastAttempts_ = 0;
+  bool wasLost_ = false;
+  int lastCalib_ = -1;
+};
+
+}  // namespace
+
+void installSignalHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = onSignal;
+  sigemptyset(&sa.sa_mask);
+  for (int s : {SIGINT, SIGTERM, SIGUSR1}) sigaction(s, &sa, nullptr);
+}
+
+void supervise(RunContext& c, const std::string& calibrationPath) {
+  Supervisor s(c, calibrationPath);
+  while (!c.shared.stop.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!s.tick()) break;
+  }
+}
+
+}  // namespace eriface
