@@ -25,6 +25,10 @@ add_library(eriface_core STATIC
   pipeline/prompt.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The allocation counter replaces global operator new: its own library, linked only into
+# the programs and the tests that count.
+add_library(eriface_alloc_count STATIC util/alloc_count.cpp)
+target_include_directories(eriface_alloc_count PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 if(NOT ERIFACE_CORE_ONLY)
   add_subdirectory(train)
 endif()

@@ -2,10 +2,13 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace eriface {
+
+class FrameSource;
 
 struct RenderOptions {
   std::string fapPath;
@@ -38,7 +41,10 @@ struct RunOptions {
   bool freeRun = false;
   int frames = 0;
 };
-int runRun(const RunOptions& o);
+// Opens the synthetic person `seed` as a live source of `frames` frames (eriface-tools has
+// one; the kiosk program passes none and refuses synth: sources).
+using SynthOpener = std::unique_ptr<FrameSource> (*)(uint32_t seed, int frames);
+int runRun(const RunOptions& o, SynthOpener synth = nullptr);
 
 // Asks the running `eriface run` (by its pid file) to calibrate: SIGUSR1.
 int runCalibrate(const std::string& pidFile);

@@ -36,6 +36,7 @@ class UnpluggingSource final : public FrameSource {
   double fps() const override { return s_->fps(); }
   std::string describe() const override { return s_->describe(); }
   const char* lostReason() const override { return "device gone (test: [testing] camera_lost_after_frames)"; }
+  const FapFrame* truth(int index) const override { return s_->truth(index); }
   ReadStatus read(GreyFrame& out) override {
     if (n_ == after_ && goneAt_ == 0) goneAt_ = monotonicNs();
     if (goneAt_ && monotonicNs() - goneAt_ < forNs_) {
@@ -140,14 +141,15 @@ Devices openDevices(const Config& cfg, const DeviceKinds& k) {
   return d;
 }
 
-void finishSource(Devices& d, const Config& cfg, const DeviceKinds& k, int frames) {
+void finishSource(Devices& d, const Config& cfg, const DeviceKinds& k, int frames, SynthOpener synth) {
   if (k.synth) {
+    if (!synth)
+      throw UsageError("--source " + cfg.source + ": the synthetic camera is part of eriface-tools (eriface-tools run --source " +
+                       cfg.source + "); the kiosk program takes v4l2:, libcamera or file: sources");
     const uint32_t seed = cfg.source == "synth" ? 1u : parseSeed(cfg.source);
     const int n = frames > 0 ? std::min(frames, 2400) : 1200;
     std::fprintf(stderr, "eriface: rendering the synthetic camera's %d frames (seed %u) before starting\n", n, seed);
-    auto s = std::make_unique<SynthSource>(seed, n);
-    d.synth = s.get();
-    d.source = std::move(s);
+    d.source = synth(seed, n);
   }
   if (cfg.cameraLostAfterFrames > 0)
     d.source = std::make_unique<UnpluggingSource>(std::move(d.source), cfg.cameraLostAfterFrames, cfg.cameraLostForS);

@@ -11,7 +11,7 @@
 #include "display/kms_display.hpp"
 #include "gpio/gpio_button.hpp"
 #include "source/frame_source.hpp"
-#include "synth/synth_source.hpp"
+#include "commands.hpp"
 
 namespace eriface {
 
@@ -23,7 +23,6 @@ class DeviceError : public std::runtime_error {
 
 struct Devices {
   std::unique_ptr<FrameSource> source;
-  SynthSource* synth = nullptr;          // the source, when it is the synthetic person (its truth)
   std::unique_ptr<KmsDisplay> screen;    // kms displays only
   std::unique_ptr<GpioButton> button;    // [gpio] enabled only
 };
@@ -41,6 +40,7 @@ Devices openDevices(const Config& cfg, const DeviceKinds& kinds);
 // Then (once the model has loaded, so that a bad model is reported before the wait) the
 // synthetic person, rendered now (`frames` bounds it; 0: 1200 frames), and the test-only
 // camera loss of [testing].
-void finishSource(Devices& d, const Config& cfg, const DeviceKinds& kinds, int frames);
+// `synth` null: a synth: source is an error naming eriface-tools.
+void finishSource(Devices& d, const Config& cfg, const DeviceKinds& kinds, int frames, SynthOpener synth);
 
 }  // namespace eriface

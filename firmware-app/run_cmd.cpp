@@ -18,7 +18,7 @@
 #include <string>
 #include <thread>
 
-#include "alloc_count.hpp"
+#include "util/alloc_count.hpp"
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "cascade/cascade_file.hpp"
@@ -175,7 +175,7 @@ void report(const RunOptions& opt, RunContext& c, double secs) {
 
 }  // namespace
 
-int runRun(const RunOptions& opt) {
+int runRun(const RunOptions& opt, SynthOpener synth) {
   installSignalHandlers();
   Config cfg = resolveConfig(opt);
   const DeviceKinds kinds = deviceKinds(cfg);
@@ -191,7 +191,7 @@ int runRun(const RunOptions& opt) {
   } catch (const std::exception& e) {
     throw UsageError(std::string(e.what()) + " (set [model] path or --model)");
   }
-  finishSource(devices, cfg, kinds, opt.frames);
+  finishSource(devices, cfg, kinds, opt.frames, synth);
   FrameSource& source = *devices.source;
   LbpCascade cascade;
   try {

@@ -7,7 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
-#include "alloc_count.hpp"
+#include "util/alloc_count.hpp"
 #include "storage/storage.hpp"
 #include "pipeline/prompt.hpp"
 #include "run_pipeline.hpp"
@@ -121,7 +121,7 @@ void visionLoop(RunContext& c) {
       vf.captureNs = f.captureNs;
       vf.timeNs = f.timeNs;
       vf.truthIndex = f.truthIndex;
-      vf.truth = c.devices.synth && f.truthIndex >= 0 ? &c.devices.synth->truth(f.truthIndex) : nullptr;
+      vf.truth = f.truthIndex >= 0 ? c.source().truth(f.truthIndex) : nullptr;
       FapMessage& m = c.messages.writeSlot();
       const auto ev = c.stage.process(vf, sh.overlayOn.load(std::memory_order_relaxed), m);
       if (ev == VisionStage::Event::CalibrationAccepted) {

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Builds the Debian package(s): build/eriface_<version>_<arch>.deb, then checks each with
-# lintian (errors fail the build). amd64 is built here; arm64 is cross-built in a
+# Builds the Debian packages: build/eriface_<version>_<arch>.deb (the kiosk) and
+# build/eriface-tools_<version>_<arch>.deb (training, evaluation, benchmarks, detection, the
+# synthetic camera), then checks each with lintian (errors fail the build). amd64 is built here; arm64 is cross-built in a
 # throwaway Debian 12 root (mmdebstrap, cached in build/deb-build-cache/) that has the
 # cross compiler and the -dev:arm64 packages: Debian 12's libopencv-dev:arm64 cannot be
 # installed next to libopencv-dev:amd64, so they never touch this machine. arm64 needs root.
@@ -34,9 +35,11 @@ for arch in "${arches[@]}"; do
       ;;
     *) echo "build-deb: unknown architecture '$arch' (amd64, arm64)" >&2; exit 2 ;;
   esac
-  deb=$(ls -t build/$preset/eriface_*_"$arch".deb | head -1)
-  cp "$deb" build/
-  echo "build-deb: $(basename "$deb"): $(du -h "$deb" | cut -f1)"
-  # Errors fail; warnings are shown.
-  lintian --fail-on error --suppress-tags no-manual-page "build/$(basename "$deb")"
+  for name in eriface eriface-tools; do
+    deb=$(ls -t build/$preset/${name}_*_"$arch".deb | head -1)
+    cp "$deb" build/
+    echo "build-deb: $(basename "$deb"): $(du -h "$deb" | cut -f1)"
+    # Errors fail; warnings are shown.
+    lintian --fail-on error --suppress-tags no-manual-page "build/$(basename "$deb")"
+  done
 done

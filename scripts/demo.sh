@@ -9,6 +9,6 @@ cd "$(dirname "$0")/.."
 cmake --preset default
 cmake --build --preset default
 mkdir -p out
-./build/default/firmware-app/eriface run --source synth:seed=1 --display headless \
+./build/default/firmware-app/eriface-tools run --source synth:seed=1 --display headless \
   --record out/demo.avi --fap-out out/demo.fap --stats-json out/demo-stats.json --frames 240 \
   --calibrate-from-start --state-dir out/state

@@ -15,8 +15,8 @@ PKGS=(
   libeigen3-dev libsvm-dev
   # config, JSON, command line
   libtomlplusplus-dev nlohmann-json3-dev libcli11-dev
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # tests and benchmarks; the house rules (formatting, python3 for the function-length check)
+  libgtest-dev libgmock-dev libbenchmark-dev clang-format python3
 )
 
 # Counted only when installed for this machine's architecture (a foreign libopencv-dev:arm64

@@ -17,12 +17,14 @@ for preset in default asan tsan aarch64 armhf; do
   cmake --build --preset "$preset"
   ctest --preset "$preset"
 done
-# The Debian package: built, lintian-clean, and installed, upgraded, removed and purged in a
-# throwaway Debian 12 root (needs root for the chroot; the root is cached in build/).
+# The Debian packages (the kiosk's and the tools'): built, lintian-clean, and installed,
+# upgraded, removed and purged in a throwaway Debian 12 root (needs root for the chroot; the
+# root is cached in build/).
 echo "== Debian package =="
 ERIFACE_PACKAGE_VERSION=0.1.0+test1 ./scripts/build-deb.sh amd64
 ERIFACE_PACKAGE_VERSION=0.1.0+test2 ./scripts/build-deb.sh amd64
-tests/deb/test-package.sh build/eriface_0.1.0+test1_amd64.deb build/eriface_0.1.0+test2_amd64.deb
+tests/deb/test-package.sh build/eriface_0.1.0+test1_amd64.deb build/eriface_0.1.0+test2_amd64.deb \
+  build/eriface-tools_0.1.0+test1_amd64.deb
 
 # The kiosk in a virtual machine: the package on real vivid, bochs-drm and gpio-sim drivers.
 echo "== kiosk VM =="

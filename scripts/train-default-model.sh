@@ -17,7 +17,7 @@
 # rendering the people), 13 with the data cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=./build/default/firmware-app/eriface
+bin=./build/default/firmware-app/eriface-tools
 [ -x "$bin" ] || { cmake --preset default && cmake --build --preset default; }
 data=build/data-v2
 mkdir -p "$data" models

@@ -3,8 +3,9 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_library(eriface_test_support STATIC support/alloc_counter.cpp)
-target_include_directories(eriface_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+add_library(eriface_test_support INTERFACE)
+target_include_directories(eriface_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(eriface_test_support INTERFACE eriface_alloc_count)
 
 add_executable(core_tests
   unit/test_fap_table.cpp
@@ -43,7 +44,7 @@ if(NOT ERIFACE_CORE_ONLY)
 
   add_executable(synth_tests synth/test_synth.cpp)
   target_link_libraries(synth_tests PRIVATE eriface_synth eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
-  target_compile_definitions(synth_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface>"
+  target_compile_definitions(synth_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface-tools>"
     ERIFACE_CASCADE="/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml")
   gtest_discover_tests(synth_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS synth TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
@@ -74,7 +75,8 @@ if(NOT ERIFACE_CORE_ONLY)
   target_link_libraries(calib_writer PRIVATE eriface_storage)
   add_executable(run_tests pipeline/test_run.cpp)
   target_link_libraries(run_tests PRIVATE eriface_storage PkgConfig::OPENCV nlohmann_json::nlohmann_json GTest::gtest_main)
-  target_compile_definitions(run_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface>"
+  # The tools program: its run is the kiosk's (one library) and also takes synth: sources.
+  target_compile_definitions(run_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface-tools>"
     ERIFACE_CALIB_WRITER="$<TARGET_FILE:calib_writer>" ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   # RUN_SERIAL: the real-time test measures frames per second on this machine's two cores.
   gtest_discover_tests(run_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline RUN_SERIAL TRUE TIMEOUT 900
@@ -94,9 +96,19 @@ if(NOT ERIFACE_CORE_ONLY)
   # Command line: exit codes and messages on bad input.
   set(CLI ${CMAKE_CURRENT_SOURCE_DIR}/cli/expect.sh)
   set(DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+  # cli_test: the kiosk program (eriface); tools_test: eriface-tools.
   macro(cli_test name code pattern)
     add_test(NAME cli.${name} COMMAND ${CLI} ${code} "${pattern}" $<TARGET_FILE:eriface> ${ARGN})
   endmacro()
+  macro(tools_test name code pattern)
+    add_test(NAME cli.${name} COMMAND ${CLI} ${code} "${pattern}" $<TARGET_FILE:eriface-tools> ${ARGN})
+  endmacro()
+  set(TOOLS $<TARGET_FILE:eriface-tools>)
+  # The kiosk program is apart from the tools: no synthetic camera, no training libraries.
+  cli_test(kiosk_refuses_synth 2 "synth:seed=1: the synthetic camera is part of eriface-tools .eriface-tools run --source synth:seed=1." run --source synth:seed=1 --display none --frames 1 --state-dir /tmp/eriface-cli-dev)
+  cli_test(kiosk_has_no_train 2 "train is a subcommand of eriface-tools" train --data x --out y.erim)
+  add_test(NAME cli.kiosk_links_no_training_libraries COMMAND bash -c
+           "! ldd $<TARGET_FILE:eriface> | grep -E 'libsvm|libEigen' && ldd ${TOOLS} | grep -q libsvm")
   cli_test(no_subcommand 2 "subcommand" )
   # A machine without a camera, a DRM device or a GPIO chip (this one): one message each.
   cli_test(devices_missing_camera 1 "^eriface: camera: v4l2:/dev/video0: no such device; is the camera plugged in" run --config ${DATA}/config/devices.toml --state-dir /tmp/eriface-cli-dev)
@@ -116,9 +128,9 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.render_ok COMMAND ${CLI} 0 "rendered 3 frames" $<TARGET_FILE:eriface> render --fap ${DATA}/good.fap --out ${CMAKE_CURRENT_BINARY_DIR}/cli-render.avi)
   set_tests_properties(cli.render_ok PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
-  add_test(NAME cli.detect_image COMMAND ${CLI} 0 "box 188,85 74x74  eyes \\(24[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\) \\(20[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\)" $<TARGET_FILE:eriface> detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --opencv)
-  add_test(NAME cli.detect_missing_image COMMAND ${CLI} 2 "nope.png: cannot be read as an image" $<TARGET_FILE:eriface> detect --image ${CMAKE_CURRENT_BINARY_DIR}/nope.png)
-  add_test(NAME cli.detect_haar_cascade COMMAND ${CLI} 2 "haarcascade_eye.xml: featureType is 'HAAR', expected LBP" $<TARGET_FILE:eriface> detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --cascade /usr/share/opencv4/haarcascades/haarcascade_eye.xml)
+  add_test(NAME cli.detect_image COMMAND ${CLI} 0 "box 188,85 74x74  eyes \\(24[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\) \\(20[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\)" ${TOOLS} detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --opencv)
+  add_test(NAME cli.detect_missing_image COMMAND ${CLI} 2 "nope.png: cannot be read as an image" ${TOOLS} detect --image ${CMAKE_CURRENT_BINARY_DIR}/nope.png)
+  add_test(NAME cli.detect_haar_cascade COMMAND ${CLI} 2 "haarcascade_eye.xml: featureType is 'HAAR', expected LBP" ${TOOLS} detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --cascade /usr/share/opencv4/haarcascades/haarcascade_eye.xml)
 
   # Config, calibration and model errors of `eriface run`.
   set(BIN $<TARGET_FILE:eriface>)
@@ -132,14 +144,14 @@ if(NOT ERIFACE_CORE_ONLY)
   cli_test(config_missing 2 "nope.toml: no such config file" run --config ${CFG}/nope.toml --frames 1)
   cli_test(run_model_missing 2 "cannot open the model file" run --model ${DATA}/nope.erim --display none --frames 1)
   add_test(NAME cli.run_calibration_corrupt COMMAND ${CLI} 0 "calibration.eric: CRC mismatch: the file is corrupt; calibrate again; waiting for a calibration" bash -c
-           "rm -rf ${TMP}/corrupt-state && ${BIN} run --source synth:seed=2 --display none --frames 30 --calibrate-from-start --state-dir ${TMP}/corrupt-state >/dev/null 2>&1 && printf 'XXXX' | dd of=${TMP}/corrupt-state/calibration.eric bs=1 seek=500 conv=notrunc 2>/dev/null && ${BIN} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/corrupt-state")
-  add_test(NAME cli.run_calibration_missing COMMAND ${CLI} 0 "no calibration yet .press the calibration button with a neutral face.; waiting for a calibration" ${BIN} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/empty-state)
+           "rm -rf ${TMP}/corrupt-state && ${TOOLS} run --source synth:seed=2 --display none --frames 30 --calibrate-from-start --state-dir ${TMP}/corrupt-state >/dev/null 2>&1 && printf 'XXXX' | dd of=${TMP}/corrupt-state/calibration.eric bs=1 seek=500 conv=notrunc 2>/dev/null && ${TOOLS} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/corrupt-state")
+  add_test(NAME cli.run_calibration_missing COMMAND ${CLI} 0 "no calibration yet .press the calibration button with a neutral face.; waiting for a calibration" ${TOOLS} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/empty-state)
   add_test(NAME cli.run_file_source COMMAND ${CLI} 0 "30 frames displayed" bash -c
-           "rm -rf ${TMP}/fs && ${BIN} synth --out ${TMP}/fs --frames 30 --seed 6 >/dev/null && ${BIN} run --source file:${TMP}/fs/video.avi --display none --free-run --calibrate-from-start --state-dir ${TMP}/fs")
+           "rm -rf ${TMP}/fs && ${TOOLS} synth --out ${TMP}/fs --frames 30 --seed 6 >/dev/null && ${BIN} run --source file:${TMP}/fs/video.avi --display none --free-run --calibrate-from-start --state-dir ${TMP}/fs")
   add_test(NAME cli.run_file_missing COMMAND ${CLI} 2 "file:/nonexistent.avi: no such file" ${BIN} run --source file:/nonexistent.avi --display none)
   set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_file_source PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
-  add_test(NAME cli.run_example_config COMMAND ${CLI} 0 "1 frames displayed" ${BIN} run --config ${PROJECT_SOURCE_DIR}/systemd/eriface.toml.example --display none --frames 1 --state-dir ${TMP}/example-state)
+  add_test(NAME cli.run_example_config COMMAND ${CLI} 0 "1 frames displayed" ${TOOLS} run --config ${PROJECT_SOURCE_DIR}/systemd/eriface.toml.example --display none --frames 1 --state-dir ${TMP}/example-state)
   set_tests_properties(cli.run_example_config PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   add_test(NAME systemd.unit COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/check_unit.sh ${PROJECT_SOURCE_DIR}/systemd/eriface.service $<TARGET_FILE:eriface> 2.0)
 
@@ -154,19 +166,22 @@ if(NOT ERIFACE_CORE_ONLY)
            "mkdir -p ${TMP} && head -c 20000 ${MODEL} > ${TMP}/truncated.erim && ${BIN} model info ${TMP}/truncated.erim")
   add_test(NAME cli.model_corrupt COMMAND ${CLI} 2 "corrupt.erim: CRC mismatch" bash -c
            "mkdir -p ${TMP} && cp ${MODEL} ${TMP}/corrupt.erim && printf 'XXXX' | dd of=${TMP}/corrupt.erim bs=1 seek=5000 conv=notrunc 2>/dev/null && ${BIN} model info ${TMP}/corrupt.erim")
-  cli_test(train_theta_count 2 "--theta takes one value or 4 .upper face, lower face, mouth, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --theta 0.9,0.9)
-  cli_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face, lower face, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
-  cli_test(dataset_missing_labels 2 "labels.fap: missing" eval --model ${MODEL} --data ${DATA}/dataset-missing-labels)
+  tools_test(train_theta_count 2 "--theta takes one value or 4 .upper face, lower face, mouth, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --theta 0.9,0.9)
+  tools_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face, lower face, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
+  tools_test(dataset_missing_labels 2 "labels.fap: missing" eval --model ${MODEL} --data ${DATA}/dataset-missing-labels)
   add_test(NAME cli.dataset_frame_count COMMAND ${CLI} 2 "labels.fap: 29 frames, but .*video.avi has 30" bash -c
-           "rm -rf ${TMP}/ds ${TMP}/ds29 && ${BIN} synth --out ${TMP}/ds --frames 30 --seed 3 >/dev/null && ${BIN} synth --out ${TMP}/ds29 --frames 29 --seed 3 >/dev/null && cp ${TMP}/ds29/labels.fap ${TMP}/ds/ && ${BIN} eval --model ${MODEL} --data ${TMP}/ds")
+           "rm -rf ${TMP}/ds ${TMP}/ds29 && ${TOOLS} synth --out ${TMP}/ds --frames 30 --seed 3 >/dev/null && ${TOOLS} synth --out ${TMP}/ds29 --frames 29 --seed 3 >/dev/null && cp ${TMP}/ds29/labels.fap ${TMP}/ds/ && ${TOOLS} eval --model ${MODEL} --data ${TMP}/ds")
   # Sequences load in parallel, but the error is the first bad folder's in the order given.
   add_test(NAME cli.dataset_first_error_in_order COMMAND ${CLI} 2 "dataset-missing-labels/labels.fap: missing" bash -c
-           "rm -rf ${TMP}/ds-ok && ${BIN} synth --out ${TMP}/ds-ok --frames 30 --seed 3 >/dev/null && ${BIN} eval --model ${MODEL} --data ${TMP}/ds-ok --data ${DATA}/dataset-missing-labels --data ${DATA}/nope --data ${TMP}/ds-ok")
+           "rm -rf ${TMP}/ds-ok && ${TOOLS} synth --out ${TMP}/ds-ok --frames 30 --seed 3 >/dev/null && ${TOOLS} eval --model ${MODEL} --data ${TMP}/ds-ok --data ${DATA}/dataset-missing-labels --data ${DATA}/nope --data ${TMP}/ds-ok")
   set_tests_properties(cli.dataset_frame_count cli.dataset_first_error_in_order PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   # Train, report and evaluate end to end on two short synthetic sequences.
   add_test(NAME cli.train_eval COMMAND ${CLI} 0 "\"mean_r\"" bash -c
-           "rm -rf ${TMP}/tr && for s in 31 32; do ${BIN} synth --out ${TMP}/tr/s$s --frames 96 --seed $s >/dev/null || exit 3; done && ${BIN} train --data ${TMP}/tr/s31 --data ${TMP}/tr/s32 --out ${TMP}/tr/m.erim --report ${TMP}/tr/report --svr-samples 150 && test -s ${TMP}/tr/report/index.html && test -s ${TMP}/tr/report/eigenvalues.png && ${BIN} model info ${TMP}/tr/m.erim && ${BIN} eval --model ${TMP}/tr/m.erim --data ${TMP}/tr/s31 --json")
+           "rm -rf ${TMP}/tr && for s in 31 32; do ${TOOLS} synth --out ${TMP}/tr/s$s --frames 96 --seed $s >/dev/null || exit 3; done && ${TOOLS} train --data ${TMP}/tr/s31 --data ${TMP}/tr/s32 --out ${TMP}/tr/m.erim --report ${TMP}/tr/report --svr-samples 150 && test -s ${TMP}/tr/report/index.html && test -s ${TMP}/tr/report/eigenvalues.png && ${TOOLS} model info ${TMP}/tr/m.erim && ${TOOLS} eval --model ${TMP}/tr/m.erim --data ${TMP}/tr/s31 --json")
   set_tests_properties(cli.train_eval PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}" TIMEOUT 900)
+
+  # House rules a contributor can run: the formatting and the length of functions.
+  add_test(NAME house.function_length COMMAND python3 ${PROJECT_SOURCE_DIR}/scripts/check-function-length.py)
 
   find_package(benchmark QUIET)
   if(benchmark_FOUND)

@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <atomic>
 #include <exception>
@@ -72,223 +73,257 @@ std::vector<int> spread(int n, int k) {
   return out;
 }
 
-}  // namespace
+// One PCA basis per face region (eq. 4-7).
+struct RegionBasis {
+  std::vector<Eigen::VectorXd> u;  // full-length (P) unit vectors, zero outside the region
+  std::vector<double> ev;          // kept eigenvalues
+  std::vector<double> all;         // all eigenvalues
+  double kept = 0;
+};
 
-EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                    const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report,
-                    const FlowPatch* flow) {
-  svm_set_print_string_function(quietPrint);
-  const int M = static_cast<int>(samples.size());
-  const int E = static_cast<int>(mask.size());       // ERI pixels
-  const int D = flow ? flow->dims() : 0;             // flow features after them
-  const int P = E + D;
-  if (M < 50) throw std::invalid_argument("train: " + std::to_string(M) + " samples is too few (need at least 50)");
-  for (const auto& s : samples)
-    if (static_cast<int>(s.eri.size()) != P)
-      throw std::invalid_argument("train: a sample has " + std::to_string(s.eri.size()) + " inputs, expected " +
-                                  std::to_string(P) + " (mask pixels plus flow features)");
-  for (const auto& r : cfg.regions)
-    if (r.flow && D == 0) throw std::invalid_argument("train: region " + r.name + " is the flow, but no flow was measured");
-  auto say = [&](const std::string& s) {
-    if (cfg.progress) cfg.progress(s);
-  };
+// One FAP's SVR while it is trained.
+struct Trained {
+  svm_model* model = nullptr;
+  SvmData data;
+  FapReport rep;
+  int region = 0;
+};
 
-  // ---- PCA, eq. 4-7, per region ---------------------------------------------------------
+// A point of the cross-validated grid search over C, gamma and epsilon (or nu).
+struct Candidate {
+  FapReport rep;
+  int gammaIndex = 0;
+};
+
+// trainModel's steps, in the order run() takes them: PCA per face region, the basis
+// quantised, every sample projected as the device will project it, the grid search per
+// FAP, one gamma per region, the final SVRs, and their quantisation into groups that share
+// their kernel evaluations.
+class ModelTrainer {
+ public:
+  ModelTrainer(const CanonicalGeometry& g, const std::vector<uint16_t>& mask, const std::vector<TrainSample>& samples,
+               const TrainConfig& cfg, TrainReport& report, const FlowPatch* flow)
+      : g_(g), mask_(mask), samples_(samples), cfg_(cfg), report_(report), flow_(flow),
+        M(static_cast<int>(samples.size())), E(static_cast<int>(mask.size())), D(flow ? flow->dims() : 0), P(E + D) {}
+
+  EriModel run() {
+    checkInputs();
+    pca();
+    EriModel m = quantiseBasis();
+    projectSamples(m);
+    pairTwins();
+    gridSearch();
+    chooseRegionGammas();
+    trainFinalSvrs();
+    quantiseSvrs(m);
+    for (size_t f = 0; f < trained_.size(); ++f)
+      if (sameAs_[f] < 0) svm_free_and_destroy_model(&trained_[f].model);
+    m.svrType = cfg_.svr;
+    return m;
+  }
+
+ private:
+  void say(const std::string& s) const {
+    if (cfg_.progress) cfg_.progress(s);
+  }
+  void sayLocked(const std::string& s) {  // from the FAPs' threads
+    std::lock_guard<std::mutex> lock(sayMutex_);
+    say(s);
+  }
+
+  void checkInputs() const {
+    svm_set_print_string_function(quietPrint);
+    if (M < 50) throw std::invalid_argument("train: " + std::to_string(M) + " samples is too few (need at least 50)");
+    for (const auto& s : samples_)
+      if (static_cast<int>(s.eri.size()) != P)
+        throw std::invalid_argument("train: a sample has " + std::to_string(s.eri.size()) + " inputs, expected " +
+                                    std::to_string(P) + " (mask pixels plus flow features)");
+    for (const auto& r : cfg_.regions)
+      if (r.flow && D == 0) throw std::invalid_argument("train: region " + r.name + " is the flow, but no flow was measured");
+  }
+
+  // ---- PCA, eq. 4-7, per region -------------------------------------------------------
   // The paper computes one eigen-ERI space for the whole face. Here each face region (the
   // upper face: brows, lids; the lower face: cheeks, mouth, jaw) gets its own, in the
   // spirit of partial ERIs (Jiang et al. 2004, the paper's reference [11]): an SVR then sees
   // only the variation of the region its FAP moves, not that of the rest of the face.
-  const std::vector<int> pcaIdx = spread(M, cfg.pcaSamples);
-  const int Mp = static_cast<int>(pcaIdx.size());
-  Eigen::VectorXd psi = Eigen::VectorXd::Zero(P);
-  for (const auto& s : samples)
-    for (int i = 0; i < P; ++i) psi[i] += s.eri[static_cast<size_t>(i)];
-  psi /= M;
-  struct RegionBasis {
-    std::vector<Eigen::VectorXd> u;  // full-length (P) unit vectors, zero outside the region
-    std::vector<double> ev;          // kept eigenvalues
-    std::vector<double> all;         // all eigenvalues
-    double kept = 0;
-  };
-  std::vector<RegionBasis> rb(cfg.regions.size());
-  int J = 0;
-  double keptSum = 0, totalSum = 0;
-  for (size_t r = 0; r < cfg.regions.size(); ++r) {
+  void pca() {
+    const std::vector<int> pcaIdx = spread(M, cfg_.pcaSamples);
+    const int Mp = static_cast<int>(pcaIdx.size());
+    psi_ = Eigen::VectorXd::Zero(P);
+    for (const auto& s : samples_)
+      for (int i = 0; i < P; ++i) psi_[i] += s.eri[static_cast<size_t>(i)];
+    psi_ /= M;
+    rb_.resize(cfg_.regions.size());
+    double keptSum = 0, totalSum = 0;
+    for (size_t r = 0; r < cfg_.regions.size(); ++r) {
+      const FaceRegion& reg = cfg_.regions[r];
+      const std::vector<int> px = regionInputs(reg);
+      const int Pr = static_cast<int>(px.size());
+      Eigen::MatrixXd A(Pr, Mp);
+      for (int k = 0; k < Mp; ++k)
+        for (int i = 0; i < Pr; ++i)
+          A(i, k) = samples_[static_cast<size_t>(pcaIdx[static_cast<size_t>(k)])].eri[static_cast<size_t>(px[static_cast<size_t>(i)])] -
+                    psi_[px[static_cast<size_t>(i)]];
+      // Eigenvectors of A^T A (M x M) map to those of A A^T through A.
+      Eigen::MatrixXd L = A.transpose() * A / Mp;
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(L);
+      const Eigen::VectorXd ev = es.eigenvalues().reverse();
+      const Eigen::MatrixXd V = es.eigenvectors().rowwise().reverse();
+      const double total = std::max(ev.sum(), 1e-12);
+      int Jr = 0;
+      double cum = 0;
+      while (Jr < static_cast<int>(ev.size()) && Jr < cfg_.maxJ) {
+        cum += std::max(0.0, ev[Jr]);
+        ++Jr;
+        if (cum / total > (cfg_.regions[r].theta > 0 ? cfg_.regions[r].theta : cfg_.theta)) break;
+      }
+      for (int j = 0; j < Jr; ++j) {
+        Eigen::VectorXd u = A * V.col(j);
+        u /= std::max(u.norm(), 1e-12);
+        Eigen::VectorXd full = Eigen::VectorXd::Zero(P);
+        for (int i = 0; i < Pr; ++i) full[px[static_cast<size_t>(i)]] = u[i];
+        rb_[r].u.push_back(full);
+        rb_[r].ev.push_back(ev[j]);
+      }
+      rb_[r].all.assign(ev.data(), ev.data() + ev.size());
+      report_.regionEigenvalues.push_back(rb_[r].all);
+      report_.regionJ.push_back(Jr);
+      report_.regionNames.push_back(cfg_.regions[r].name);
+      rb_[r].kept = cum / total;
+      keptSum += cum;
+      totalSum += total;
+      J += Jr;
+      say("PCA " + cfg_.regions[r].name + ": " + std::to_string(Mp) + (reg.flow ? " flow fields of " : " ERIs of ") +
+          std::to_string(Pr) + (reg.flow ? " features" : " pixels") + " (M x M trick): J = " + std::to_string(Jr) +
+          " keep " + std::to_string(100 * cum / total) + " % of the variance");
+    }
+    report_.J = J;
+    report_.varianceKept = keptSum / std::max(totalSum, 1e-12);
+    report_.eigenvalues = rb_.empty() ? std::vector<double>{} : rb_[0].all;
+  }
+
+  // The input entries a region covers: its mask pixels (rows and columns), or the flow's.
+  std::vector<int> regionInputs(const FaceRegion& reg) const {
     std::vector<int> px;
-    const FaceRegion& reg = cfg.regions[r];
     if (reg.flow) {
       for (int i = E; i < P; ++i) px.push_back(i);
-    } else {
-      for (int i = 0; i < E; ++i) {
-        const int y = mask[static_cast<size_t>(i)] / g.width, x = mask[static_cast<size_t>(i)] % g.width;
-        if (y >= reg.rowBegin && y < reg.rowEnd && x >= reg.colBegin && (reg.colEnd <= 0 || x < reg.colEnd))
-          px.push_back(i);
+      return px;
+    }
+    for (int i = 0; i < E; ++i) {
+      const int y = mask_[static_cast<size_t>(i)] / g_.width, x = mask_[static_cast<size_t>(i)] % g_.width;
+      if (y >= reg.rowBegin && y < reg.rowEnd && x >= reg.colBegin && (reg.colEnd <= 0 || x < reg.colEnd)) px.push_back(i);
+    }
+    return px;
+  }
+
+  EriModel quantiseBasis() {
+    EriModel m;
+    m.geometry = g_;
+    m.mask = mask_;
+    m.flowDims = D;
+    if (flow_) m.flow = *flow_;
+    auto& b = m.basis;
+    b.dims = P;
+    b.count = J;
+    b.theta = cfg_.theta;
+    b.varianceKept = static_cast<float>(report_.varianceKept);
+    b.eigenvalues.assign(report_.eigenvalues.begin(), report_.eigenvalues.end());
+    b.psiQ12.resize(static_cast<size_t>(P));
+    for (int i = 0; i < E; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi_[i], 0.0, 4.0) * 4096));
+    for (int i = E; i < P; ++i)
+      b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp<double>(psi_[i], -kFlowClamp, kFlowClamp) * kFlowOne));
+    b.basisQ14.resize(static_cast<size_t>(P) * J);
+    b.basisScale.resize(static_cast<size_t>(J));
+    b.sigma.resize(static_cast<size_t>(J));
+    b.toFeature.resize(static_cast<size_t>(J));
+    int j = 0;
+    for (size_t r = 0; r < rb_.size(); ++r) {
+      const RegionBasis& reg = rb_[r];
+      // The input's fixed-point unit: 4096 per ERI ratio, kFlowOne per patch pixel of flow.
+      const double inputOne = cfg_.regions[r].flow ? kFlowOne : 4096.0;
+      regionBegin_.push_back(j);
+      regionCount_.push_back(static_cast<int>(reg.u.size()));
+      for (size_t k = 0; k < reg.u.size(); ++k, ++j) {
+        const Eigen::VectorXd& u = reg.u[k];
+        const double mx = std::max(u.cwiseAbs().maxCoeff(), 1e-12);
+        const double scale = mx / 16383.0;
+        b.basisScale[static_cast<size_t>(j)] = static_cast<float>(scale);
+        for (int i = 0; i < P; ++i) b.basisQ14[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(u[i] / scale));
+        // Whitened: each feature has unit variance over the training ERIs (better on
+        // held-out identities than one common scale).
+        b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(reg.ev[k], 1e-12)));
+        // acc = sum(d_q * B_q14) = one / scale * y (one: the input's unit); feature_q12 =
+        //     4096 y / sigma = acc * scale * 4096 / (one * sigma); acc pre-shifted by 16.
+        b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale * (4096.0 / inputOne) / b.sigma[static_cast<size_t>(j)]);
+        if (report_.eigenEris.size() < 8 && k < 4 && !cfg_.regions[r].flow) report_.eigenEris.emplace_back(u.data(), u.data() + E);
       }
     }
-    const int Pr = static_cast<int>(px.size());
-    Eigen::MatrixXd A(Pr, Mp);
-    for (int k = 0; k < Mp; ++k)
-      for (int i = 0; i < Pr; ++i)
-        A(i, k) = samples[static_cast<size_t>(pcaIdx[static_cast<size_t>(k)])].eri[static_cast<size_t>(px[static_cast<size_t>(i)])] -
-                  psi[px[static_cast<size_t>(i)]];
-    // Eigenvectors of A^T A (M x M) map to those of A A^T through A.
-    Eigen::MatrixXd L = A.transpose() * A / Mp;
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(L);
-    const Eigen::VectorXd ev = es.eigenvalues().reverse();
-    const Eigen::MatrixXd V = es.eigenvectors().rowwise().reverse();
-    const double total = std::max(ev.sum(), 1e-12);
-    int Jr = 0;
-    double cum = 0;
-    while (Jr < static_cast<int>(ev.size()) && Jr < cfg.maxJ) {
-      cum += std::max(0.0, ev[Jr]);
-      ++Jr;
-      if (cum / total > (cfg.regions[r].theta > 0 ? cfg.regions[r].theta : cfg.theta)) break;
-    }
-    for (int j = 0; j < Jr; ++j) {
-      Eigen::VectorXd u = A * V.col(j);
-      u /= std::max(u.norm(), 1e-12);
-      Eigen::VectorXd full = Eigen::VectorXd::Zero(P);
-      for (int i = 0; i < Pr; ++i) full[px[static_cast<size_t>(i)]] = u[i];
-      rb[r].u.push_back(full);
-      rb[r].ev.push_back(ev[j]);
-    }
-    rb[r].all.assign(ev.data(), ev.data() + ev.size());
-    report.regionEigenvalues.push_back(rb[r].all);
-    report.regionJ.push_back(Jr);
-    report.regionNames.push_back(cfg.regions[r].name);
-    rb[r].kept = cum / total;
-    keptSum += cum;
-    totalSum += total;
-    J += Jr;
-    say("PCA " + cfg.regions[r].name + ": " + std::to_string(Mp) + (reg.flow ? " flow fields of " : " ERIs of ") +
-        std::to_string(Pr) + (reg.flow ? " features" : " pixels") + " (M x M trick): J = " + std::to_string(Jr) + " keep " + std::to_string(100 * cum / total) +
-        " % of the variance");
+    return m;
   }
-  report.J = J;
-  report.varianceKept = keptSum / std::max(totalSum, 1e-12);
-  report.eigenvalues = rb.empty() ? std::vector<double>{} : rb[0].all;
 
-  EriModel m;
-  m.geometry = g;
-  m.mask = mask;
-  m.flowDims = D;
-  if (flow) m.flow = *flow;
-  auto& b = m.basis;
-  b.dims = P;
-  b.count = J;
-  b.theta = cfg.theta;
-  b.varianceKept = static_cast<float>(report.varianceKept);
-  b.eigenvalues.assign(report.eigenvalues.begin(), report.eigenvalues.end());
-  b.psiQ12.resize(static_cast<size_t>(P));
-  for (int i = 0; i < E; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi[i], 0.0, 4.0) * 4096));
-  for (int i = E; i < P; ++i)
-    b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp<double>(psi[i], -kFlowClamp, kFlowClamp) * kFlowOne));
-  b.basisQ14.resize(static_cast<size_t>(P) * J);
-  b.basisScale.resize(static_cast<size_t>(J));
-  b.sigma.resize(static_cast<size_t>(J));
-  b.toFeature.resize(static_cast<size_t>(J));
-  std::vector<int> regionBegin, regionCount;
-  int j = 0;
-  for (size_t r = 0; r < rb.size(); ++r) {
-    const RegionBasis& reg = rb[r];
-    // The input's fixed-point unit: 4096 per ERI ratio, kFlowOne per patch pixel of flow.
-    const double inputOne = cfg.regions[r].flow ? kFlowOne : 4096.0;
-    regionBegin.push_back(j);
-    regionCount.push_back(static_cast<int>(reg.u.size()));
-    for (size_t k = 0; k < reg.u.size(); ++k, ++j) {
-      const Eigen::VectorXd& u = reg.u[k];
-      const double mx = std::max(u.cwiseAbs().maxCoeff(), 1e-12);
-      const double scale = mx / 16383.0;
-      b.basisScale[static_cast<size_t>(j)] = static_cast<float>(scale);
-      for (int i = 0; i < P; ++i) b.basisQ14[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(u[i] / scale));
-      // Whitened: each feature has unit variance over the training ERIs (measured better on
-      // held-out identities than a common scale, mean r 0.79 against 0.78).
-      b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(reg.ev[k], 1e-12)));
-      // acc = sum(d_q * B_q14) = one / scale * y (one: the input's unit); feature_q12 =
-      //     4096 y / sigma = acc * scale * 4096 / (one * sigma); acc pre-shifted by 16.
-      b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale * (4096.0 / inputOne) / b.sigma[static_cast<size_t>(j)]);
-      if (report.eigenEris.size() < 8 && k < 4 && !cfg.regions[r].flow)
-        report.eigenEris.emplace_back(u.data(), u.data() + E);
-    }
-  }
   // The slice of the features a region's FAPs see: its own eigen-ERIs, or with allFeatures
   // those of every region up to and including its own (regions are laid out in order).
-  auto featureSlice = [&](int region) {
+  std::pair<int, int> featureSlice(int region) const {
     const auto r = static_cast<size_t>(region);
-    if (cfg.regions[r].allFeatures) return std::pair<int, int>{0, regionBegin[r] + regionCount[r]};
-    if (cfg.regions[r].withPrevious && r > 0)
-      return std::pair<int, int>{regionBegin[r - 1], regionCount[r - 1] + regionCount[r]};
-    return std::pair<int, int>{regionBegin[r], regionCount[r]};
-  };
+    if (cfg_.regions[r].allFeatures) return {0, regionBegin_[r] + regionCount_[r]};
+    if (cfg_.regions[r].withPrevious && r > 0) return {regionBegin_[r - 1], regionCount_[r - 1] + regionCount_[r]};
+    return {regionBegin_[r], regionCount_[r]};
+  }
 
-  // ---- features of every sample, as the fixed-point device will see them -----------------
+  // ---- features of every sample, as the fixed-point device will see them --------------
   // Features are computed from the quantised basis so that the SVR is trained on what the
   // device computes.
-  std::vector<float> Z(static_cast<size_t>(M) * J);
-  std::vector<float> eriTmp(static_cast<size_t>(P));
-  for (int k = 0; k < M; ++k) {
-    projectFloat(m, samples[static_cast<size_t>(k)].eri, std::span<float>(&Z[static_cast<size_t>(k) * J], static_cast<size_t>(J)));
-    for (int j = 0; j < J; ++j) Z[static_cast<size_t>(k) * J + j] = std::clamp(Z[static_cast<size_t>(k) * J + j], -7.99f, 7.99f);
-  }
-
-  // ---- one SVR per FAP, eq. 9-12 -----------------------------------------------------------
-  // The samples each region's SVRs train on (support vectors are indices into these).
-  std::vector<std::vector<int>> svrIdx;
-  for (const FaceRegion& r : cfg.regions) svrIdx.push_back(spread(M, r.svrSamples > 0 ? r.svrSamples : cfg.svrSamples));
-  const std::vector<int> gridIdx = spread(M, cfg.gridSamples);
-  // The region whose features each FAP's SVR sees.
-  auto regionOf = [&](int fap) {
-    for (size_t r = 0; r < cfg.regions.size(); ++r)
-      for (int f : cfg.regions[r].faps)
-        if (f == fap) return static_cast<int>(r);
-    return -1;
-  };
-  struct Trained {
-    svm_model* model = nullptr;
-    SvmData data;
-    FapReport rep;
-    int region = 0;
-  };
-  std::vector<Trained> trained(cfg.faps.size());
-  // Grid search: every FAP's cross-validated RMSE at every grid point.
-  struct Candidate {
-    FapReport rep;
-    int gammaIndex = 0;
-  };
-  std::vector<std::vector<Candidate>> grid(cfg.faps.size());
-  std::vector<double> fapSd(cfg.faps.size());
-  // Gamma relative to the mean squared distance between two samples (2 x total variance;
-  // whitened features have unit variance each).
-  const std::vector<double> gammaSteps = {0.5, 1.0, 2.0, 4.0};
-  const size_t nGammas = gammaSteps.size();
-  // FAPs whose targets are the same in every sample (left and right of a symmetric motion,
-  // as in synthetic data) get one SVR, trained once.
-  std::vector<int> sameAs(cfg.faps.size(), -1);
-  for (size_t f = 0; f < cfg.faps.size(); ++f) {
-    const int region = regionOf(cfg.faps[f]);
-    if (region < 0) throw std::invalid_argument("train: FAP " + std::to_string(cfg.faps[f]) + " is in no face region");
-    trained[f].region = region;
-    for (size_t e = 0; e < f && sameAs[f] < 0; ++e) {
-      if (sameAs[e] >= 0 || trained[e].region != region) continue;
-      bool same = true;
-      for (int k = 0; k < M && same; ++k) same = samples[static_cast<size_t>(k)].target[f] == samples[static_cast<size_t>(k)].target[e];
-      if (same) sameAs[f] = static_cast<int>(e);
+  void projectSamples(const EriModel& m) {
+    Z_.resize(static_cast<size_t>(M) * J);
+    for (int k = 0; k < M; ++k) {
+      projectFloat(m, samples_[static_cast<size_t>(k)].eri, std::span<float>(&Z_[static_cast<size_t>(k) * J], static_cast<size_t>(J)));
+      for (int j = 0; j < J; ++j) Z_[static_cast<size_t>(k) * J + j] = std::clamp(Z_[static_cast<size_t>(k) * J + j], -7.99f, 7.99f);
     }
   }
+
+  // The region whose features each FAP's SVR sees.
+  int regionOf(int fap) const {
+    for (size_t r = 0; r < cfg_.regions.size(); ++r)
+      for (int f : cfg_.regions[r].faps)
+        if (f == fap) return static_cast<int>(r);
+    return -1;
+  }
+
+  // ---- one SVR per FAP, eq. 9-12 ------------------------------------------------------
+  // The samples each region's SVRs train on (support vectors are indices into these), and
+  // FAPs whose targets are the same in every sample (left and right of a symmetric motion,
+  // as in synthetic data): they get one SVR, trained once.
+  void pairTwins() {
+    for (const FaceRegion& r : cfg_.regions) svrIdx_.push_back(spread(M, r.svrSamples > 0 ? r.svrSamples : cfg_.svrSamples));
+    gridIdx_ = spread(M, cfg_.gridSamples);
+    const size_t F = cfg_.faps.size();
+    trained_.resize(F);
+    grid_.resize(F);
+    fapSd_.resize(F);
+    sameAs_.assign(F, -1);
+    for (size_t f = 0; f < F; ++f) {
+      const int region = regionOf(cfg_.faps[f]);
+      if (region < 0) throw std::invalid_argument("train: FAP " + std::to_string(cfg_.faps[f]) + " is in no face region");
+      trained_[f].region = region;
+      for (size_t e = 0; e < f && sameAs_[f] < 0; ++e) {
+        if (sameAs_[e] >= 0 || trained_[e].region != region) continue;
+        bool same = true;
+        for (int k = 0; k < M && same; ++k) same = samples_[static_cast<size_t>(k)].target[f] == samples_[static_cast<size_t>(k)].target[e];
+        if (same) sameAs_[f] = static_cast<int>(e);
+      }
+    }
+  }
+
   // The FAPs' SVRs are independent: they are trained on several threads (libsvm keeps no
   // shared state in svm_train / svm_predict), each FAP's result the same in any order.
-  std::mutex sayMutex;
-  auto sayLocked = [&](const std::string& m) {
-    std::lock_guard<std::mutex> lock(sayMutex);
-    say(m);
-  };
-  auto parallelFaps = [&](const std::function<void(size_t)>& work) {
+  void parallelFaps(const std::function<void(size_t)>& work) {
     std::atomic<size_t> next{0};
     std::exception_ptr error;
     std::mutex errorMutex;
     auto worker = [&] {
-      for (size_t f = next++; f < cfg.faps.size(); f = next++) {
-        if (sameAs[f] >= 0) continue;
+      for (size_t f = next++; f < cfg_.faps.size(); f = next++) {
+        if (sameAs_[f] >= 0) continue;
         try {
           work(f);
         } catch (...) {
@@ -303,153 +338,168 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     worker();
     for (auto& t : pool) t.join();
     if (error) std::rethrow_exception(error);
-  };
-  parallelFaps([&](size_t f) {
-    const int fap = cfg.faps[f];
-    const int region = trained[f].region;
+  }
+
+  // Grid search: every FAP's cross-validated RMSE at every grid point.
+  void gridSearch() {
+    parallelFaps([&](size_t f) { searchFap(f); });
+    for (size_t f = 0; f < cfg_.faps.size(); ++f)
+      if (sameAs_[f] >= 0) {
+        grid_[f] = grid_[static_cast<size_t>(sameAs_[f])];
+        fapSd_[f] = fapSd_[static_cast<size_t>(sameAs_[f])];
+        for (auto& c : grid_[f]) c.rep.fap = cfg_.faps[f];
+      }
+  }
+
+  void searchFap(size_t f) {
+    const int fap = cfg_.faps[f];
+    const int region = trained_[f].region;
     const auto [fb, fc] = featureSlice(region);
     const double meanD2 = 2.0 * fc;
     std::vector<double> gammas;
-    for (double g : gammaSteps) gammas.push_back(g / meanD2);
+    for (double gs : kGammaSteps) gammas.push_back(gs / meanD2);
     double mean = 0, var = 0;
-    for (const auto& s : samples) mean += s.target[f];
+    for (const auto& s : samples_) mean += s.target[f];
     mean /= M;
-    for (const auto& s : samples) var += (s.target[f] - mean) * (s.target[f] - mean);
+    for (const auto& s : samples_) var += (s.target[f] - mean) * (s.target[f] - mean);
     const double sd = std::max(std::sqrt(var / M), 1.0);
-    fapSd[f] = sd;
+    fapSd_[f] = sd;
     // Grid: C relative to the target's spread, gamma relative to the mean squared distance,
-    // epsilon (or nu). The wider grid (C up to 32 sd, gamma up to 4 / mean d^2) kept the mean r
-    // at 0.843 with 40 % fewer support vectors than C up to 16 sd.
+    // epsilon (or nu). The wider grid (C up to 32 sd, gamma up to 4 / mean d^2) gave the
+    // same accuracy with fewer support vectors than C up to 16 sd.
     const std::vector<double> Cs = {sd * 2.0, sd * 8.0, sd * 32.0};
-    const std::vector<double> eps = cfg.svr == "nu" ? std::vector<double>{0.0} : std::vector<double>{0.05 * sd, 0.2 * sd};
-    const std::vector<double> nus = cfg.svr == "nu" ? std::vector<double>{0.3, 0.6} : std::vector<double>{0.5};
+    const std::vector<double> eps = cfg_.svr == "nu" ? std::vector<double>{0.0} : std::vector<double>{0.05 * sd, 0.2 * sd};
+    const std::vector<double> nus = cfg_.svr == "nu" ? std::vector<double>{0.3, 0.6} : std::vector<double>{0.5};
     for (double C : Cs)
       for (size_t gi = 0; gi < gammas.size(); ++gi)
         for (double e : eps)
-          for (double nu : nus) {
-            const double gm = gammas[gi];
-            // k-fold over the grid subsample; folds by sequence so identities stay apart.
-            double se = 0;
-            int n = 0;
-            std::vector<float> tr, pr;
-            for (int fold = 0; fold < cfg.folds; ++fold) {
-              SvmData train;
-              std::vector<int> test;
-              for (int k : gridIdx) {
-                if (samples[static_cast<size_t>(k)].sequence % cfg.folds == fold) {
-                  test.push_back(k);
-                  continue;
-                }
-                train.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J + fb], fc));
-                train.y.push_back(samples[static_cast<size_t>(k)].target[f]);
-              }
-              if (train.nodes.empty() || test.empty()) continue;
-              svm_problem prob = train.prob();
-              svm_parameter par = baseParam(cfg.svr, C, gm, e, nu);
-              svm_model* sm = svm_train(&prob, &par);
-              for (int k : test) {
-                auto nodes = toNodes(&Z[static_cast<size_t>(k) * J + fb], fc);
-                const double p = svm_predict(sm, nodes.data());
-                const double d = p - samples[static_cast<size_t>(k)].target[f];
-                se += d * d;
-                ++n;
-                tr.push_back(samples[static_cast<size_t>(k)].target[f]);
-                pr.push_back(static_cast<float>(p));
-              }
-              svm_free_and_destroy_model(&sm);
-            }
-            Candidate c;
-            c.rep.fap = fap;
-            c.rep.C = C;
-            c.rep.gamma = gm;
-            c.rep.epsilon = e;
-            c.rep.nu = nu;
-            c.rep.cvRmse = n ? std::sqrt(se / n) : 1e300;
-            c.rep.cvTrue = std::move(tr);
-            c.rep.cvPred = std::move(pr);
-            c.gammaIndex = static_cast<int>(gi);
-            grid[f].push_back(std::move(c));
-          }
-    sayLocked("SVR FAP " + std::to_string(fap) + ": grid searched (" + std::to_string(grid[f].size()) + " points, " +
-              std::to_string(cfg.folds) + " folds)");
-  });
-  for (size_t f = 0; f < cfg.faps.size(); ++f)
-    if (sameAs[f] >= 0) {
-      grid[f] = grid[static_cast<size_t>(sameAs[f])];
-      fapSd[f] = fapSd[static_cast<size_t>(sameAs[f])];
-      for (auto& c : grid[f]) c.rep.fap = cfg.faps[f];
-    }
-  // One gamma per face region when sharing: the FAPs of a region then share one set of
-  // kernel evaluations on the device (one group per region instead of one per gamma the
-  // FAPs happen to pick: 2 groups instead of 4 when the default model had two regions); the
-  // gamma is the one with the least summed CV RMSE / sd over the region's FAPs.
-  std::vector<int> regionGamma(cfg.regions.size(), -1);
-  if (cfg.shareGamma)
-    for (size_t r = 0; r < cfg.regions.size(); ++r) {
-      double bestScore = 1e300;
-      for (size_t gi = 0; gi < nGammas; ++gi) {
-        double score = 0;
-        bool any = false;
-        for (size_t f = 0; f < cfg.faps.size(); ++f) {
-          if (trained[f].region != static_cast<int>(r)) continue;
-          double b = 1e300;
-          for (const auto& c : grid[f])
-            if (c.gammaIndex == static_cast<int>(gi)) b = std::min(b, c.rep.cvRmse);
-          score += b / fapSd[f];
-          any = true;
-        }
-        if (any && score < bestScore) bestScore = score, regionGamma[r] = static_cast<int>(gi);
-      }
-    }
-  parallelFaps([&](size_t f) {
-    Trained& t = trained[f];
-    const int want = regionGamma[static_cast<size_t>(t.region)];
-    const Candidate* best = nullptr;
-    for (const auto& c : grid[f])
-      if ((want < 0 || c.gammaIndex == want) && (!best || c.rep.cvRmse < best->rep.cvRmse)) best = &c;
-    const FapReport& rep = best->rep;
-    const auto [fb, fc] = featureSlice(t.region);
-    // Final model on the larger subsample.
-    for (int k : svrIdx[static_cast<size_t>(t.region)]) {
-      t.data.nodes.push_back(toNodes(&Z[static_cast<size_t>(k) * J + fb], fc));
-      t.data.y.push_back(samples[static_cast<size_t>(k)].target[f]);
-    }
-    svm_problem prob = t.data.prob();
-    svm_parameter par = baseParam(cfg.svr, rep.C, rep.gamma, rep.epsilon, rep.nu);
-    t.model = svm_train(&prob, &par);
-    t.rep = rep;
-    sayLocked("SVR FAP " + std::to_string(t.rep.fap) + ": C " + std::to_string(rep.C) + ", gamma " +
-              std::to_string(rep.gamma) + ", CV RMSE " + std::to_string(rep.cvRmse) + " FAPU, " +
-              std::to_string(svm_get_nr_sv(t.model)) + " support vectors");
-  });
-  for (size_t f = 0; f < cfg.faps.size(); ++f) {
-    if (sameAs[f] >= 0) {
-      const Trained& twin = trained[static_cast<size_t>(sameAs[f])];
-      trained[f].model = twin.model;  // shared, freed once
-      trained[f].rep = twin.rep;
-      trained[f].rep.fap = cfg.faps[f];
-      say("SVR FAP " + std::to_string(cfg.faps[f]) + ": the same targets as FAP " +
-          std::to_string(twin.rep.fap) + ", its SVR");
-    }
-    report.faps.push_back(trained[f].rep);
+          for (double nu : nus) grid_[f].push_back(crossValidate(f, fb, fc, C, gammas[gi], e, nu, static_cast<int>(gi)));
+    sayLocked("SVR FAP " + std::to_string(fap) + ": grid searched (" + std::to_string(grid_[f].size()) + " points, " +
+              std::to_string(cfg_.folds) + " folds)");
   }
 
-  // ---- quantise: group FAPs by gamma, union of support vectors per group ------------------
-  std::map<std::pair<int, double>, std::vector<size_t>> byGamma;
-  for (size_t f = 0; f < trained.size(); ++f) byGamma[{trained[f].region, trained[f].rep.gamma}].push_back(f);
-  for (auto& [key, members] : byGamma) {
-    const auto [region, gamma] = key;
+  // k-fold over the grid subsample; folds by sequence so identities stay apart.
+  Candidate crossValidate(size_t f, int fb, int fc, double C, double gm, double e, double nu, int gammaIndex) const {
+    double se = 0;
+    int n = 0;
+    std::vector<float> tr, pr;
+    for (int fold = 0; fold < cfg_.folds; ++fold) {
+      SvmData train;
+      std::vector<int> test;
+      for (int k : gridIdx_) {
+        if (samples_[static_cast<size_t>(k)].sequence % cfg_.folds == fold) {
+          test.push_back(k);
+          continue;
+        }
+        train.nodes.push_back(toNodes(&Z_[static_cast<size_t>(k) * J + fb], fc));
+        train.y.push_back(samples_[static_cast<size_t>(k)].target[f]);
+      }
+      if (train.nodes.empty() || test.empty()) continue;
+      svm_problem prob = train.prob();
+      svm_parameter par = baseParam(cfg_.svr, C, gm, e, nu);
+      svm_model* sm = svm_train(&prob, &par);
+      for (int k : test) {
+        auto nodes = toNodes(&Z_[static_cast<size_t>(k) * J + fb], fc);
+        const double p = svm_predict(sm, nodes.data());
+        const double d = p - samples_[static_cast<size_t>(k)].target[f];
+        se += d * d;
+        ++n;
+        tr.push_back(samples_[static_cast<size_t>(k)].target[f]);
+        pr.push_back(static_cast<float>(p));
+      }
+      svm_free_and_destroy_model(&sm);
+    }
+    Candidate c;
+    c.rep.fap = cfg_.faps[f];
+    c.rep.C = C;
+    c.rep.gamma = gm;
+    c.rep.epsilon = e;
+    c.rep.nu = nu;
+    c.rep.cvRmse = n ? std::sqrt(se / n) : 1e300;
+    c.rep.cvTrue = std::move(tr);
+    c.rep.cvPred = std::move(pr);
+    c.gammaIndex = gammaIndex;
+    return c;
+  }
+
+  // One gamma per face region when sharing: the FAPs of a region then share one set of
+  // kernel evaluations on the device (one group per region instead of one per gamma the
+  // FAPs happen to pick); the gamma is the one with the least summed CV RMSE / sd over the
+  // region's FAPs.
+  void chooseRegionGammas() {
+    regionGamma_.assign(cfg_.regions.size(), -1);
+    if (!cfg_.shareGamma) return;
+    for (size_t r = 0; r < cfg_.regions.size(); ++r) {
+      double bestScore = 1e300;
+      for (size_t gi = 0; gi < kGammaSteps.size(); ++gi) {
+        double score = 0;
+        bool any = false;
+        for (size_t f = 0; f < cfg_.faps.size(); ++f) {
+          if (trained_[f].region != static_cast<int>(r)) continue;
+          double b = 1e300;
+          for (const auto& c : grid_[f])
+            if (c.gammaIndex == static_cast<int>(gi)) b = std::min(b, c.rep.cvRmse);
+          score += b / fapSd_[f];
+          any = true;
+        }
+        if (any && score < bestScore) bestScore = score, regionGamma_[r] = static_cast<int>(gi);
+      }
+    }
+  }
+
+  // The final model of each FAP on its region's (larger) subsample, at its best grid point.
+  void trainFinalSvrs() {
+    parallelFaps([&](size_t f) {
+      Trained& t = trained_[f];
+      const int want = regionGamma_[static_cast<size_t>(t.region)];
+      const Candidate* best = nullptr;
+      for (const auto& c : grid_[f])
+        if ((want < 0 || c.gammaIndex == want) && (!best || c.rep.cvRmse < best->rep.cvRmse)) best = &c;
+      const FapReport& rep = best->rep;
+      const auto [fb, fc] = featureSlice(t.region);
+      for (int k : svrIdx_[static_cast<size_t>(t.region)]) {
+        t.data.nodes.push_back(toNodes(&Z_[static_cast<size_t>(k) * J + fb], fc));
+        t.data.y.push_back(samples_[static_cast<size_t>(k)].target[f]);
+      }
+      svm_problem prob = t.data.prob();
+      svm_parameter par = baseParam(cfg_.svr, rep.C, rep.gamma, rep.epsilon, rep.nu);
+      t.model = svm_train(&prob, &par);
+      t.rep = rep;
+      sayLocked("SVR FAP " + std::to_string(t.rep.fap) + ": C " + std::to_string(rep.C) + ", gamma " +
+                std::to_string(rep.gamma) + ", CV RMSE " + std::to_string(rep.cvRmse) + " FAPU, " +
+                std::to_string(svm_get_nr_sv(t.model)) + " support vectors");
+    });
+    for (size_t f = 0; f < cfg_.faps.size(); ++f) {
+      if (sameAs_[f] >= 0) {
+        const Trained& twin = trained_[static_cast<size_t>(sameAs_[f])];
+        trained_[f].model = twin.model;  // shared, freed once
+        trained_[f].rep = twin.rep;
+        trained_[f].rep.fap = cfg_.faps[f];
+        say("SVR FAP " + std::to_string(cfg_.faps[f]) + ": the same targets as FAP " + std::to_string(twin.rep.fap) +
+            ", its SVR");
+      }
+      report_.faps.push_back(trained_[f].rep);
+    }
+  }
+
+  // ---- quantise: group FAPs by gamma, union of support vectors per group --------------
+  void quantiseSvrs(EriModel& m) const {
+    std::map<std::pair<int, double>, std::vector<size_t>> byGamma;
+    for (size_t f = 0; f < trained_.size(); ++f) byGamma[{trained_[f].region, trained_[f].rep.gamma}].push_back(f);
+    for (auto& [key, members] : byGamma) m.groups.push_back(quantiseGroup(key.first, key.second, members));
+  }
+
+  SvrGroup quantiseGroup(int region, double gamma, const std::vector<size_t>& members) const {
     const auto [fb, fc] = featureSlice(region);
     SvrGroup gr;
     gr.gamma = static_cast<float>(gamma);
     gr.featureBegin = fb;
     gr.featureCount = fc;
-    // t_q20 = d2_q20 * gamma.
-    gr.gammaQ = Requant::of(gamma);
+    gr.gammaQ = Requant::of(gamma);  // t_q20 = d2_q20 * gamma
     // Union of support vectors, identified by their training index.
     std::map<int, int> slot;
     for (size_t f : members) {
-      const svm_model* sm = trained[f].model;
+      const svm_model* sm = trained_[f].model;
       std::vector<int> idx(static_cast<size_t>(svm_get_nr_sv(sm)));
       svm_get_sv_indices(const_cast<svm_model*>(sm), idx.data());
       for (int i : idx) slot.emplace(i - 1, 0);
@@ -459,41 +509,71 @@ EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mas
     gr.count = n;
     gr.svQ10.resize(static_cast<size_t>(n) * fc);
     for (auto& [i, s] : slot) {
-      const int k = svrIdx[static_cast<size_t>(region)][static_cast<size_t>(i)];
+      const int k = svrIdx_[static_cast<size_t>(region)][static_cast<size_t>(i)];
       for (int jj = 0; jj < fc; ++jj)
-        gr.svQ10[static_cast<size_t>(s) * fc + jj] = static_cast<int16_t>(std::lround(Z[static_cast<size_t>(k) * J + fb + jj] * 1024));
+        gr.svQ10[static_cast<size_t>(s) * fc + jj] = static_cast<int16_t>(std::lround(Z_[static_cast<size_t>(k) * J + fb + jj] * 1024));
     }
-    for (size_t f : members) {
-      const svm_model* sm = trained[f].model;
-      const int nsv = svm_get_nr_sv(sm);
-      std::vector<int> idx(static_cast<size_t>(nsv));
-      svm_get_sv_indices(const_cast<svm_model*>(sm), idx.data());
-      SvrFap sf;
-      sf.fap = trained[f].rep.fap;
-      sf.supportVectors = nsv;
-      std::vector<double> coef(static_cast<size_t>(n), 0.0);
-      double mx = 1e-12;
-      for (int s = 0; s < nsv; ++s) {
-        const double c = sm->sv_coef[0][s];
-        coef[static_cast<size_t>(slot[idx[static_cast<size_t>(s)] - 1])] = c;
-        mx = std::max(mx, std::fabs(c));
-      }
-      sf.coefScale = static_cast<float>(mx / (1 << 23));
-      sf.coefQ.resize(static_cast<size_t>(n));
-      for (int s = 0; s < n; ++s) sf.coefQ[static_cast<size_t>(s)] = static_cast<int32_t>(std::lround(coef[static_cast<size_t>(s)] / sf.coefScale));
-      sf.bias = static_cast<float>(-sm->rho[0]);
-      sf.C = trained[f].rep.C;
-      sf.epsilon = trained[f].rep.epsilon;
-      sf.nu = trained[f].rep.nu;
-      sf.cvRmse = static_cast<float>(trained[f].rep.cvRmse);
-      gr.faps.push_back(std::move(sf));
-    }
-    m.groups.push_back(std::move(gr));
+    for (size_t f : members) gr.faps.push_back(quantiseFap(trained_[f], slot, n));
+    return gr;
   }
-  for (size_t f = 0; f < trained.size(); ++f)
-    if (sameAs[f] < 0) svm_free_and_destroy_model(&trained[f].model);
-  m.svrType = cfg.svr;
-  return m;
+
+  static SvrFap quantiseFap(const Trained& t, std::map<int, int>& slot, int n) {
+    const svm_model* sm = t.model;
+    const int nsv = svm_get_nr_sv(sm);
+    std::vector<int> idx(static_cast<size_t>(nsv));
+    svm_get_sv_indices(const_cast<svm_model*>(sm), idx.data());
+    SvrFap sf;
+    sf.fap = t.rep.fap;
+    sf.supportVectors = nsv;
+    std::vector<double> coef(static_cast<size_t>(n), 0.0);
+    double mx = 1e-12;
+    for (int s = 0; s < nsv; ++s) {
+      const double c = sm->sv_coef[0][s];
+      coef[static_cast<size_t>(slot[idx[static_cast<size_t>(s)] - 1])] = c;
+      mx = std::max(mx, std::fabs(c));
+    }
+    sf.coefScale = static_cast<float>(mx / (1 << 23));
+    sf.coefQ.resize(static_cast<size_t>(n));
+    for (int s = 0; s < n; ++s) sf.coefQ[static_cast<size_t>(s)] = static_cast<int32_t>(std::lround(coef[static_cast<size_t>(s)] / sf.coefScale));
+    sf.bias = static_cast<float>(-sm->rho[0]);
+    sf.C = t.rep.C;
+    sf.epsilon = t.rep.epsilon;
+    sf.nu = t.rep.nu;
+    sf.cvRmse = static_cast<float>(t.rep.cvRmse);
+    return sf;
+  }
+
+  // Gamma relative to the mean squared distance between two samples (2 x total variance;
+  // whitened features have unit variance each).
+  static constexpr std::array<double, 4> kGammaSteps = {0.5, 1.0, 2.0, 4.0};
+
+  const CanonicalGeometry& g_;
+  const std::vector<uint16_t>& mask_;
+  const std::vector<TrainSample>& samples_;
+  const TrainConfig& cfg_;
+  TrainReport& report_;
+  const FlowPatch* flow_;
+  const int M, E, D, P;  // samples; ERI pixels, flow features after them, both
+  int J = 0;             // eigen-ERIs of all regions
+  Eigen::VectorXd psi_;
+  std::vector<RegionBasis> rb_;
+  std::vector<int> regionBegin_, regionCount_;
+  std::vector<float> Z_;  // M x J features, as the device computes them
+  std::vector<std::vector<int>> svrIdx_;
+  std::vector<int> gridIdx_;
+  std::vector<Trained> trained_;
+  std::vector<std::vector<Candidate>> grid_;
+  std::vector<double> fapSd_;
+  std::vector<int> sameAs_, regionGamma_;
+  std::mutex sayMutex_;
+};
+
+}  // namespace
+
+EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
+                    const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report,
+                    const FlowPatch* flow) {
+  return ModelTrainer(g, mask, samples, cfg, report, flow).run();
 }
 
 }  // namespace eriface

@@ -1,4 +1,5 @@
-// DRM/KMS + GBM + EGL: the kmscube sequence (legacy mode setting), with every failure named.
+// DRM/KMS + GBM + EGL: the kmscube sequence (legacy mode setting) as steps, card -> connector
+// -> mode -> CRTC -> GBM surface -> EGL context -> first frame, with every failure named.
 #include "display/kms_display.hpp"
 
 #include <EGL/egl.h>
@@ -65,75 +66,102 @@ std::string openHint(const std::string& dev, int e) {
 }  // namespace
 
 KmsDisplay::KmsDisplay(const KmsOptions& o) {
-  std::string dev = o.device;
-  drmModeRes* res = nullptr;
-  if (dev.empty()) {
-    drmDevicePtr devs[16];
-    const int n = drmGetDevices2(0, devs, 16);
-    for (int i = 0; i < n && fd_ < 0; ++i) {
-      if (!(devs[i]->available_nodes & (1 << DRM_NODE_PRIMARY))) continue;
-      const int fd = ::open(devs[i]->nodes[DRM_NODE_PRIMARY], O_RDWR | O_CLOEXEC);
-      if (fd < 0) continue;
-      if ((res = drmModeGetResources(fd))) {
-        fd_ = fd;
-        dev = devs[i]->nodes[DRM_NODE_PRIMARY];
-      } else {
-        ::close(fd);
-      }
-    }
-    if (n > 0) drmFreeDevices(devs, n);
-    if (fd_ < 0)
-      throw RenderError(
-          "display: no DRM/KMS device (no /dev/dri/card* with mode setting): is a display driver loaded (vc4-kms-v3d "
-          "on a Raspberry Pi, bochs-drm or virtio-gpu in a VM) and a screen connected? Set [display] device, or use "
-          "--display headless");
-  } else {
-    fd_ = ::open(dev.c_str(), O_RDWR | O_CLOEXEC);
-    if (fd_ < 0) throw RenderError(openHint(dev, errno));
-    res = drmModeGetResources(fd_);
+  std::unique_ptr<drmModeRes, void (*)(drmModeRes*)> resources(openCard(o.device), drmModeFreeResources);
+  try {
+    becomeMaster();
+    std::unique_ptr<drmModeConnector, void (*)(drmModeConnector*)> connector(pickConnector(*resources, o.connector),
+                                                                               drmModeFreeConnector);
+    pickMode(*connector, o.mode);
+    pickCrtc(*resources, *connector);
+    createGbmSurface();
+    createEglContext();
+    showFirstFrame();
+    describe_ = "kms:" + dev_ + " " + connectorName(connector.get()) + " " + modeName(*mode_);
+  } catch (...) {
+    teardown();
+    throw;
+  }
+}
+
+[[noreturn]] void KmsDisplay::fail(const std::string& what) const { throw RenderError("display: " + dev_ + ": " + what); }
+
+// The card: the one asked for, else the first primary node with KMS resources.
+drmModeRes* KmsDisplay::openCard(const std::string& device) {
+  if (!device.empty()) {
+    dev_ = device;
+    fd_ = ::open(dev_.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd_ < 0) throw RenderError(openHint(dev_, errno));
+    drmModeRes* res = drmModeGetResources(fd_);
     if (!res) {
       ::close(fd_);
       fd_ = -1;
-      throw RenderError("display: " + dev + ": not a KMS device (drmModeGetResources failed; a render node?)");
+      throw RenderError("display: " + dev_ + ": not a KMS device (drmModeGetResources failed; a render node?)");
+    }
+    return res;
+  }
+  drmModeRes* res = nullptr;
+  drmDevicePtr devs[16];
+  const int n = drmGetDevices2(0, devs, 16);
+  for (int i = 0; i < n && fd_ < 0; ++i) {
+    if (!(devs[i]->available_nodes & (1 << DRM_NODE_PRIMARY))) continue;
+    const int fd = ::open(devs[i]->nodes[DRM_NODE_PRIMARY], O_RDWR | O_CLOEXEC);
+    if (fd < 0) continue;
+    if ((res = drmModeGetResources(fd))) {
+      fd_ = fd;
+      dev_ = devs[i]->nodes[DRM_NODE_PRIMARY];
+    } else {
+      ::close(fd);
     }
   }
-  std::unique_ptr<drmModeRes, void (*)(drmModeRes*)> resources(res, drmModeFreeResources);
-  auto fail = [&](const std::string& m) {
-    teardown();
-    throw RenderError("display: " + dev + ": " + m);
-  };
+  if (n > 0) drmFreeDevices(devs, n);
+  if (fd_ < 0)
+    throw RenderError(
+        "display: no DRM/KMS device (no /dev/dri/card* with mode setting): is a display driver loaded (vc4-kms-v3d "
+        "on a Raspberry Pi, bochs-drm or virtio-gpu in a VM) and a screen connected? Set [display] device, or use "
+        "--display headless");
+  return res;
+}
+
+void KmsDisplay::becomeMaster() {
   if (!drmIsMaster(fd_) && drmSetMaster(fd_) != 0)
     fail("not DRM master: another program holds the display (a desktop, a compositor, another eriface); stop it, "
          "or run from a text console");
+}
 
-  // Connector.
+// The connector asked for, else the first connected one with modes.
+drmModeConnector* KmsDisplay::pickConnector(const drmModeRes& res, const std::string& want) {
   drmModeConnector* conn = nullptr;
   std::string seen;
-  for (int i = 0; i < res->count_connectors && !conn; ++i) {
-    drmModeConnector* c = drmModeGetConnector(fd_, res->connectors[i]);
+  for (int i = 0; i < res.count_connectors && !conn; ++i) {
+    drmModeConnector* c = drmModeGetConnector(fd_, res.connectors[i]);
     if (!c) continue;
     const std::string name = connectorName(c);
     seen += (seen.empty() ? "" : ", ") + name + (c->connection == DRM_MODE_CONNECTED ? " (connected)" : " (not connected)");
-    const bool wanted = o.connector.empty() ? c->connection == DRM_MODE_CONNECTED && c->count_modes > 0 : name == o.connector;
+    const bool wanted = want.empty() ? c->connection == DRM_MODE_CONNECTED && c->count_modes > 0 : name == want;
     if (wanted) conn = c;
     else drmModeFreeConnector(c);
   }
   if (!conn)
-    fail((o.connector.empty() ? std::string("no connected screen") : "no connector " + o.connector) + " (connectors: " +
+    fail((want.empty() ? std::string("no connected screen") : "no connector " + want) + " (connectors: " +
          (seen.empty() ? "none" : seen) + "; set [display] connector)");
-  std::unique_ptr<drmModeConnector, void (*)(drmModeConnector*)> connector(conn, drmModeFreeConnector);
-  if (conn->connection != DRM_MODE_CONNECTED || conn->count_modes == 0)
-    fail("connector " + connectorName(conn) + " has no screen connected");
+  if (conn->connection != DRM_MODE_CONNECTED || conn->count_modes == 0) {
+    const std::string name = connectorName(conn);
+    drmModeFreeConnector(conn);
+    fail("connector " + name + " has no screen connected");
+  }
   connectorId_ = conn->connector_id;
+  return conn;
+}
 
-  // Mode.
+// The mode asked for (WxH or WxH@Hz), else the preferred one, else the largest.
+void KmsDisplay::pickMode(const drmModeConnector& conn, const std::string& want) {
   const drmModeModeInfo* mode = nullptr;
   std::string modes;
-  for (int i = 0; i < conn->count_modes; ++i) {
-    const drmModeModeInfo& m = conn->modes[i];
+  for (int i = 0; i < conn.count_modes; ++i) {
+    const drmModeModeInfo& m = conn.modes[i];
     if (i < 12) modes += (modes.empty() ? "" : ", ") + modeName(m);
-    if (!o.mode.empty()) {
-      if (!mode && modeMatches(m, o.mode)) mode = &m;
+    if (!want.empty()) {
+      if (!mode && modeMatches(m, want)) mode = &m;
     } else if (m.type & DRM_MODE_TYPE_PREFERRED) {
       mode = &m;
       break;
@@ -141,36 +169,42 @@ KmsDisplay::KmsDisplay(const KmsOptions& o) {
       mode = &m;
     }
   }
-  if (!mode) fail("connector " + connectorName(conn) + " has no mode " + o.mode + " (it has " + modes + ")");
+  if (!mode) fail("connector " + connectorName(&conn) + " has no mode " + want + " (it has " + modes + ")");
   mode_ = new drmModeModeInfo(*mode);
   w_ = mode->hdisplay;
   h_ = mode->vdisplay;
+}
 
-  // CRTC: the encoder's, else the first one an encoder of this connector can drive.
-  if (conn->encoder_id)
-    if (drmModeEncoder* enc = drmModeGetEncoder(fd_, conn->encoder_id)) {
+// The CRTC: the encoder's, else the first one an encoder of this connector can drive.
+void KmsDisplay::pickCrtc(const drmModeRes& res, const drmModeConnector& conn) {
+  if (conn.encoder_id)
+    if (drmModeEncoder* enc = drmModeGetEncoder(fd_, conn.encoder_id)) {
       crtcId_ = enc->crtc_id;
       drmModeFreeEncoder(enc);
     }
-  for (int e = 0; e < conn->count_encoders && !crtcId_; ++e) {
-    drmModeEncoder* enc = drmModeGetEncoder(fd_, conn->encoders[e]);
+  for (int e = 0; e < conn.count_encoders && !crtcId_; ++e) {
+    drmModeEncoder* enc = drmModeGetEncoder(fd_, conn.encoders[e]);
     if (!enc) continue;
-    for (int c = 0; c < res->count_crtcs; ++c)
+    for (int c = 0; c < res.count_crtcs; ++c)
       if (enc->possible_crtcs & (1u << c)) {
-        crtcId_ = res->crtcs[c];
+        crtcId_ = res.crtcs[c];
         break;
       }
     drmModeFreeEncoder(enc);
   }
-  if (!crtcId_) fail("no CRTC can drive connector " + connectorName(conn));
+  if (!crtcId_) fail("no CRTC can drive connector " + connectorName(&conn));
   savedCrtc_ = drmModeGetCrtc(fd_, crtcId_);
+}
 
-  // GBM surface and EGL on it.
+void KmsDisplay::createGbmSurface() {
   gbm_ = gbm_create_device(fd_);
   if (!gbm_) fail("gbm_create_device failed (Mesa's libgbm1 and a DRI driver are needed)");
-  surface_ = gbm_surface_create(static_cast<gbm_device*>(gbm_), static_cast<uint32_t>(w_), static_cast<uint32_t>(h_),
-                                GBM_FORMAT_XRGB8888, GBM_BO_USE_SCANOUT | GBM_BO_USE_RENDERING);
+  surface_ = gbm_surface_create(gbm_, static_cast<uint32_t>(w_), static_cast<uint32_t>(h_), GBM_FORMAT_XRGB8888,
+                                GBM_BO_USE_SCANOUT | GBM_BO_USE_RENDERING);
   if (!surface_) fail("gbm_surface_create " + std::to_string(w_) + "x" + std::to_string(h_) + " XRGB8888 failed");
+}
+
+void KmsDisplay::createEglContext() {
   auto getPlatformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
   EGLDisplay dpy = getPlatformDisplay ? getPlatformDisplay(EGL_PLATFORM_GBM_KHR, gbm_, nullptr) : EGL_NO_DISPLAY;
   if (dpy == EGL_NO_DISPLAY) fail("EGL has no GBM platform (EGL_KHR_platform_gbm; install libegl-mesa0)");
@@ -196,19 +230,20 @@ KmsDisplay::KmsDisplay(const KmsOptions& o) {
   eglSurface_ = eglCreateWindowSurface(dpy, cfg, reinterpret_cast<EGLNativeWindowType>(surface_), nullptr);
   if (eglSurface_ == EGL_NO_SURFACE) fail("cannot create the EGL window surface (" + eglErr() + ")");
   if (!eglMakeCurrent(dpy, eglSurface_, eglSurface_, context_)) fail("eglMakeCurrent failed (" + eglErr() + ")");
+}
 
-  // A first frame, and the mode set with it: a failure here is a start-up error.
+// A first frame, and the mode set with it: a failure here is a start-up error.
+void KmsDisplay::showFirstFrame() {
   glClearColor(0, 0, 0, 1);
   glClear(GL_COLOR_BUFFER_BIT);
-  eglSwapBuffers(dpy, eglSurface_);
-  auto* bo = gbm_surface_lock_front_buffer(static_cast<gbm_surface*>(surface_));
+  eglSwapBuffers(display_, eglSurface_);
+  gbm_bo* bo = gbm_surface_lock_front_buffer(surface_);
   const uint32_t fb = bo ? framebufferFor(bo) : 0;
   if (!fb) fail("cannot make a DRM framebuffer for the first frame");
-  if (drmModeSetCrtc(fd_, crtcId_, fb, 0, 0, &connectorId_, 1, static_cast<drmModeModeInfo*>(mode_)) != 0)
+  if (drmModeSetCrtc(fd_, crtcId_, fb, 0, 0, &connectorId_, 1, mode_) != 0)
     fail(std::string("drmModeSetCrtc: ") + std::strerror(errno) +
          (errno == EACCES || errno == EPERM ? " (not DRM master: another program holds the display)" : ""));
   prevBo_ = bo;
-  describe_ = "kms:" + dev + " " + connectorName(conn) + " " + modeName(*mode);
 }
 
 KmsDisplay::~KmsDisplay() { teardown(); }
@@ -222,7 +257,7 @@ void KmsDisplay::teardown() {
     if (::poll(&p, 1, 100) == 1) drmHandleEvent(fd_, &ev);
   }
   if (savedCrtc_) {
-    auto* c = static_cast<drmModeCrtc*>(savedCrtc_);
+    drmModeCrtc* c = savedCrtc_;
     if (c->buffer_id) drmModeSetCrtc(fd_, c->crtc_id, c->buffer_id, c->x, c->y, &connectorId_, 1, &c->mode);
     drmModeFreeCrtc(c);
     savedCrtc_ = nullptr;
@@ -234,13 +269,13 @@ void KmsDisplay::teardown() {
     eglTerminate(display_);
     display_ = nullptr;
   }
-  if (prevBo_ && surface_) gbm_surface_release_buffer(static_cast<gbm_surface*>(surface_), static_cast<gbm_bo*>(prevBo_));
+  if (prevBo_ && surface_) gbm_surface_release_buffer(surface_, prevBo_);
   prevBo_ = nullptr;
-  if (surface_) gbm_surface_destroy(static_cast<gbm_surface*>(surface_));
+  if (surface_) gbm_surface_destroy(surface_);
   surface_ = nullptr;
-  if (gbm_) gbm_device_destroy(static_cast<gbm_device*>(gbm_));
+  if (gbm_) gbm_device_destroy(gbm_);
   gbm_ = nullptr;
-  delete static_cast<drmModeModeInfo*>(mode_);
+  delete mode_;
   mode_ = nullptr;
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
@@ -257,9 +292,8 @@ void KmsDisplay::release() {
   if (eglGetCurrentContext() == context_) eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
 }
 
-uint32_t KmsDisplay::framebufferFor(void* p) {
+uint32_t KmsDisplay::framebufferFor(gbm_bo* bo) {
   // The DRM framebuffer is made once per GBM buffer and kept on it (GBM recycles buffers).
-  auto* bo = static_cast<gbm_bo*>(p);
   if (auto* h = static_cast<FbHolder*>(gbm_bo_get_user_data(bo))) return h->fb;
   uint32_t fb = 0;
   const uint32_t handles[4] = {gbm_bo_get_handle(bo).u32}, strides[4] = {gbm_bo_get_stride(bo)}, offsets[4] = {0};
@@ -293,14 +327,14 @@ int64_t KmsDisplay::flipAndWait(uint32_t fb) {
 }
 
 int64_t KmsDisplay::finish(std::span<uint8_t>) {
-  auto* surface = static_cast<gbm_surface*>(surface_);
+  gbm_surface* surface = surface_;
   if (!eglSwapBuffers(display_, eglSurface_)) throw RenderError("display: eglSwapBuffers failed (" + eglErr() + ")");
   gbm_bo* bo = gbm_surface_lock_front_buffer(surface);
   if (!bo) throw RenderError("display: no front buffer after the swap");
   const uint32_t fb = framebufferFor(bo);
   if (!fb) throw RenderError(std::string("display: drmModeAddFB failed: ") + std::strerror(errno));
   const int64_t t = flipAndWait(fb);
-  if (prevBo_) gbm_surface_release_buffer(surface, static_cast<gbm_bo*>(prevBo_));
+  if (prevBo_) gbm_surface_release_buffer(surface, prevBo_);
   prevBo_ = bo;
   ++flips_;
   return t;

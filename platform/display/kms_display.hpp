@@ -8,6 +8,15 @@
 
 #include "render/render_target.hpp"
 
+// libdrm's and GBM's types (their headers stay out of this one).
+struct _drmModeRes;
+struct _drmModeConnector;
+struct _drmModeModeInfo;
+struct _drmModeCrtc;
+struct gbm_device;
+struct gbm_surface;
+struct gbm_bo;
+
 namespace eriface {
 
 struct KmsOptions {
@@ -38,19 +47,32 @@ class KmsDisplay final : public RenderTarget {
   uint64_t flips() const { return flips_; }
 
  private:
+  // The constructor's steps, in order; each names what failed (RenderError).
+  _drmModeRes* openCard(const std::string& device);
+  void becomeMaster();
+  _drmModeConnector* pickConnector(const _drmModeRes& res, const std::string& want);
+  void pickMode(const _drmModeConnector& conn, const std::string& want);
+  void pickCrtc(const _drmModeRes& res, const _drmModeConnector& conn);
+  void createGbmSurface();
+  void createEglContext();
+  void showFirstFrame();
+  [[noreturn]] void fail(const std::string& what) const;
   void teardown();  // undoes what the constructor did, in reverse; safe to call twice
-  uint32_t framebufferFor(void* bo);
+  uint32_t framebufferFor(gbm_bo* bo);
   int64_t flipAndWait(uint32_t fb);
 
+  std::string dev_;
   int fd_ = -1;
   int w_ = 0, h_ = 0;
   uint32_t connectorId_ = 0, crtcId_ = 0;
-  void* mode_ = nullptr;       // drmModeModeInfo (heap, kept for SetCrtc)
-  void* savedCrtc_ = nullptr;  // drmModeCrtc* to restore
-  void* gbm_ = nullptr;        // gbm_device*
-  void* surface_ = nullptr;    // gbm_surface*
-  void* prevBo_ = nullptr;     // the buffer on screen
-  void* display_ = nullptr;    // EGLDisplay
+  _drmModeModeInfo* mode_ = nullptr;  // kept for SetCrtc
+  _drmModeCrtc* savedCrtc_ = nullptr; // to restore
+  gbm_device* gbm_ = nullptr;
+  gbm_surface* surface_ = nullptr;
+  gbm_bo* prevBo_ = nullptr;          // the buffer on screen
+  // EGL's handles are opaque pointers in Khronos' own headers (EGLDisplay, EGLContext and
+  // EGLSurface are void*), kept as such so that <EGL/egl.h> stays out of this header.
+  void* display_ = nullptr;
   void* context_ = nullptr;
   void* eglSurface_ = nullptr;
   bool flipPending_ = false;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "fap/fap_frame.hpp"
 #include "util/clock.hpp"
 
 namespace eriface {
@@ -42,6 +43,8 @@ class FrameSource {
   virtual ReadStatus read(GreyFrame& out) = 0;
   // After Lost: why, in a few words (a string literal; no allocation).
   virtual const char* lostReason() const { return ""; }
+  // The known FAPs of frame `truthIndex` (synthetic sources), else null.
+  virtual const FapFrame* truth(int /*truthIndex*/) const { return nullptr; }
 };
 
 struct SourceOptions {

@@ -38,7 +38,10 @@ void writeFileAtomically(const std::string& path, std::string_view bytes, unsign
   fs::create_directories(dir, ec);
   // mkostemp opens with O_CREAT | O_EXCL: a name that exists (a planted symlink among
   // them) is never opened, and each writer gets a name of its own.
-  std::string tmp = (dir / ("." + p.filename().string() + ".XXXXXX")).string();
+  std::string name = p.filename().string();
+  name.insert(name.begin(), '.');
+  name += ".XXXXXX";
+  std::string tmp = (dir / name).string();
   const int fd = ::mkostemp(tmp.data(), O_CLOEXEC);
   if (fd < 0) fail(path, "cannot create a temporary file in " + dir.string() + " (is the folder writable?)");
   try {

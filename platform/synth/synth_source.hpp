@@ -20,7 +20,7 @@ class SynthSource final : public FrameSource {
   double fps() const override;
   std::string describe() const override;
   ReadStatus read(GreyFrame& out) override;
-  const FapFrame& truth(int index) const { return truth_[static_cast<size_t>(index) % truth_.size()]; }
+  const FapFrame* truth(int index) const override { return &truth_[static_cast<size_t>(index) % truth_.size()]; }
   int length() const { return static_cast<int>(frames_.size()); }
 
  private:

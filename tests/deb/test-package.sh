@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
-# The Debian package in a throwaway Debian 12 root (mmdebstrap): install, upgrade (the
-# admin's config and the calibration kept), remove (config kept), purge (all gone).
+# The Debian packages in a throwaway Debian 12 root (mmdebstrap): install, upgrade (the
+# admin's config and the calibration kept), remove (config kept), purge (all gone); with a
+# third argument, the tools package of the first version too: installed beside the kiosk
+# package, its program runs, and the kiosk's program links no training library.
 #
-#   tests/deb/test-package.sh build/eriface_0.1.0_amd64.deb build/eriface_0.1.1_amd64.deb
+#   tests/deb/test-package.sh build/eriface_0.1.0_amd64.deb build/eriface_0.1.1_amd64.deb \
+#       [build/eriface-tools_0.1.0_amd64.deb]
 #
 # Needs root (chroot). The root with the package's Depends is cached in
 # build/deb-test-cache/ (keyed by the Depends line), so a second run takes seconds.
 set -euo pipefail
-old=$(realpath "$1"); new=$(realpath "$2")
+old=$(realpath "$1"); new=$(realpath "$2"); tools=${3:+$(realpath "$3")}
 cd "$(dirname "$0")/../.."
 [ "$(id -u)" -eq 0 ] || { echo "test-package: needs root (chroot)"; exit 2; }
 ./scripts/install-missing.sh test-package mmdebstrap >/dev/null
@@ -32,7 +35,7 @@ root=$(mktemp -d /tmp/eriface-debroot.XXXXXX)
 trap 'umount "$root/proc" 2>/dev/null || true; rm -rf "$root"' EXIT
 tar -C "$root" -xf "$tarball"
 mount -t proc proc "$root/proc"
-cp "$old" "$new" "$root/tmp/"
+cp "$old" "$new" ${tools:+"$tools"} "$root/tmp/"
 in_root() { chroot "$root" "$@"; }
 
 step="install $(basename "$old")"
@@ -51,6 +54,23 @@ check test -L "$root/etc/systemd/system/multi-user.target.wants/eriface.service"
 info=$(in_root eriface model info /usr/share/eriface/default.erim) || fail "eriface model info: $info"
 grep -q "eigen-ERIs: J = " <<<"$info" || fail "eriface model info printed: $info"
 in_root systemd-analyze verify /usr/lib/systemd/system/eriface.service 2>&1 | grep -v "^$" || true
+
+if [ -n "$tools" ]; then
+  step="install $(basename "$tools")"
+  in_root dpkg -i "/tmp/$(basename "$tools")" || fail "dpkg -i"
+  check test -x "$root/usr/bin/eriface-tools"
+  check test -f "$root/usr/share/doc/eriface-tools/copyright"
+  info=$(in_root eriface-tools model info /usr/share/eriface/default.erim) || fail "eriface-tools model info: $info"
+  grep -q "eigen-ERIs: J = " <<<"$info" || fail "eriface-tools model info printed: $info"
+  in_root ldd /usr/bin/eriface-tools | grep -q libsvm || fail "eriface-tools does not link libsvm?"
+  if in_root ldd /usr/bin/eriface | grep -E "libsvm|libEigen"; then fail "the kiosk's eriface links a training library"; fi
+  msg=$(in_root eriface train --data x --out y.erim 2>&1) && fail "the kiosk's eriface ran train"
+  grep -q "eriface-tools" <<<"$msg" || fail "eriface train said: $msg"
+  step="remove $(basename "$tools")"
+  in_root dpkg -P eriface-tools || fail "dpkg -P eriface-tools"
+  check test ! -e "$root/usr/bin/eriface-tools"
+  check test -x "$root/usr/bin/eriface"
+fi
 
 step="the admin changes the config, a visitor calibrates"
 echo "# changed by the kiosk's admin" >> "$root/etc/eriface/eriface.toml"

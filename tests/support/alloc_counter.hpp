@@ -1,14 +1,16 @@
-// Counts heap allocations made by the test process (global operator new is replaced).
+// The tests' view of the allocation counter (core/util/alloc_count.hpp): allocations
+// between a scope's construction and count().
 #pragma once
 
 #include <cstddef>
 
+#include "util/alloc_count.hpp"
+
 namespace eriface::test {
 
-// Allocations since the program started.
-size_t allocationCount();
+// Allocations since the program started (all threads).
+inline size_t allocationCount() { return static_cast<size_t>(heapAllocations()); }
 
-// Counts allocations between construction and count().
 class AllocationScope {
  public:
   AllocationScope() : start_(allocationCount()) {}

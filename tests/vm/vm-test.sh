@@ -21,7 +21,7 @@ cp build/default/tests/eriface-vm-feeder "$out/share/bin/"
 cp "$here/scenario.sh" "$out/share/"
 # The person in front of the camera: seed 201, one of the identities the default model's
 # evaluation keeps out of its training (scripts/train-default-model.sh).
-build/default/firmware-app/eriface synth --seed 201 --frames 360 --out "$out/share/synth" >/dev/null
+build/default/firmware-app/eriface-tools synth --seed 201 --frames 360 --out "$out/share/synth" >/dev/null
 python3 "$here/vmtest.py" prepare "$out/share/synth" "$out/share"
 case ${ERIFACE_VM_BREAK:-} in
   "") ;;

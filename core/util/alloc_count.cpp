@@ -1,4 +1,4 @@
-#include "alloc_count.hpp"
+#include "util/alloc_count.hpp"
 
 #include <atomic>
 #include <cstdlib>
@@ -32,8 +32,8 @@ void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
 void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }
 void* operator new(std::size_t n, std::align_val_t a) {
   counted();
-  void* p = nullptr;
-  if (posix_memalign(&p, std::max(sizeof(void*), static_cast<size_t>(a)), n ? n : 1) == 0) return p;
+  const size_t align = std::max(sizeof(void*), static_cast<size_t>(a));
+  if (void* p = std::aligned_alloc(align, (std::max<size_t>(n, 1) + align - 1) / align * align)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }

@@ -1,0 +1,37 @@
+// `eriface model info`: what a model file holds.
+#include <cstdio>
+
+#include "commands.hpp"
+#include "eri/model.hpp"
+#include "fap/fap_table.hpp"
+
+namespace eriface {
+
+int runModelInfo(const std::string& path) {
+  EriModel m = readModelFile(path);
+  std::printf("model %s (format version %u)\n", path.c_str(), EriModel::kVersion);
+  std::printf("canonical face %dx%d, eyes at (%.0f, %.0f) and (%.0f, %.0f), %zu masked pixels\n", m.geometry.width,
+              m.geometry.height, m.geometry.eyeRightX, m.geometry.eyeY, m.geometry.eyeLeftX, m.geometry.eyeY,
+              m.mask.size());
+  if (m.hasFlow()) {
+    const FlowPatch& f = m.flow;
+    std::printf("mouth flow: %dx%d patch at %.2f canonical px per pixel from (%.0f, %.0f); %d features (%dx%d cells of "
+                "%d px, x and y); %d levels, window %d, %d iterations\n",
+                f.width, f.height, f.step, f.u0, f.v0, f.dims(), f.cellsX(), f.cellsY(), f.pool, f.params.levels,
+                f.params.window, f.params.iterations);
+  }
+  std::printf("eigen-ERIs: J = %d (over the ERI%s), variance kept %.1f %% (per-region thresholds up to %.1f %%)\n",
+              m.basis.count, m.hasFlow() ? " and the mouth flow" : "", 100 * m.basis.varianceKept, 100 * m.basis.theta);
+  std::printf("SVR (%s, RBF): %zu groups, %zu support vectors in all\n", m.svrType.c_str(), m.groups.size(),
+              m.totalSupportVectors());
+  for (const auto& g : m.groups) {
+    std::printf("  gamma %.5f, %d shared support vectors:\n", g.gamma, g.count);
+    for (const auto& f : g.faps)
+      std::printf("    FAP %2d %-22s %5d support vectors, CV RMSE %.1f FAPU\n", f.fap,
+                  std::string(fapInfo(f.fap).name).c_str(), f.supportVectors, f.cvRmse);
+  }
+  std::printf("training data: %s\n", m.summary.c_str());
+  return 0;
+}
+
+}  // namespace eriface
