@@ -13,15 +13,15 @@
 #include <opencv2/objdetect.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "cascade/cascade_file.hpp"
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "config.hpp"
+#include "detect/face_aligner.hpp"
+#include "eri/engine.hpp"
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/engine.hpp"
 #include "pipeline/vision_stage.hpp"
-#include "cascade/cascade_file.hpp"
-#include "detect/face_aligner.hpp"
 #include "render/avatar_view.hpp"
 #include "synth/synth_camera.hpp"
 
@@ -65,14 +65,16 @@ struct LibsvmBank {
       const int F = g.featureCount;
       for (int s = 0; s < g.count; ++s) {
         std::vector<svm_node> n(static_cast<size_t>(F) + 1);
-        for (int j = 0; j < F; ++j) n[static_cast<size_t>(j)] = {j + 1, g.svQ10[static_cast<size_t>(s) * F + j] / 1024.0};
+        for (int j = 0; j < F; ++j)
+          n[static_cast<size_t>(j)] = {j + 1, g.svQ10[static_cast<size_t>(s) * F + j] / 1024.0};
         n[static_cast<size_t>(F)] = {-1, 0};
         nodes.push_back(std::move(n));
       }
       for (int s = 0; s < g.count; ++s) sv.push_back(nullptr);
       for (const auto& f : g.faps) {
         coef.emplace_back(static_cast<size_t>(g.count));
-        for (int s = 0; s < g.count; ++s) coef.back()[static_cast<size_t>(s)] = f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale);
+        for (int s = 0; s < g.count; ++s)
+          coef.back()[static_cast<size_t>(s)] = f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale);
         coefPtr.push_back(coef.back().data());
         rho.push_back(-f.bias);
         counts.push_back(g.count);
@@ -113,8 +115,15 @@ struct BenchFrames {
 class Bench {
  public:
   Bench(const EriModel& m, int reps)
-      : m_(m), g_(m.geometry), reps_(reps), input_(m), engine_(m), P(m.inputSize()), E(m.mask.size()),
-        J(static_cast<size_t>(m.basis.count)), F(m.faps().size()) {
+      : m_(m),
+        g_(m.geometry),
+        reps_(reps),
+        input_(m),
+        engine_(m),
+        P(m.inputSize()),
+        E(m.mask.size()),
+        J(static_cast<size_t>(m.basis.count)),
+        F(m.faps().size()) {
     renderFrames();
     neutral();
     canon_.resize(static_cast<size_t>(g_.width * g_.height));
@@ -198,19 +207,22 @@ class Bench {
     // flow's own share is the rest.
     flowUs_ = std::max(0.0, flowUs_ - warpEriFixed_);
     for (int i = 0; i < kFrames; ++i)
-      for (size_t k = E; k < P; ++k) eriF_[static_cast<size_t>(i)][k] = eri_[static_cast<size_t>(i)][k] / static_cast<float>(kFlowOne);
+      for (size_t k = E; k < P; ++k)
+        eriF_[static_cast<size_t>(i)][k] = eri_[static_cast<size_t>(i)][k] / static_cast<float>(kFlowOne);
     const cv::Mat ref(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(rec_.flowReference.data()));
     std::vector<cv::Mat> patches(kFrames);
     for (int i = 0; i < kFrames; ++i) {
       input_.warp(f_.view(i), oracle(i));
-      cv::Mat(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(input_.patch().data())).copyTo(patches[static_cast<size_t>(i)]);
+      cv::Mat(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(input_.patch().data()))
+          .copyTo(patches[static_cast<size_t>(i)]);
     }
     cv::Mat ocvFlow;
     const int threadsBefore = cv::getNumThreads();
     cv::setNumThreads(1);
     flowOpencvUs_ = time([&](int i) {
-      cv::calcOpticalFlowFarneback(ref, patches[static_cast<size_t>(i)], ocvFlow, 0.5, fp.params.levels, fp.params.window,
-                                   fp.params.iterations, 2 * fp.params.polyRadius + 1, fp.params.polySigma, 0);
+      cv::calcOpticalFlowFarneback(ref, patches[static_cast<size_t>(i)], ocvFlow, 0.5, fp.params.levels,
+                                   fp.params.window, fp.params.iterations, 2 * fp.params.polyRadius + 1,
+                                   fp.params.polySigma, 0);
     });
     cv::setNumThreads(threadsBefore);
   }
@@ -222,7 +234,8 @@ class Bench {
     Eigen::VectorXf psi(P), invSigma(J);
     for (size_t j = 0; j < J; ++j) {
       for (size_t k = 0; k < P; ++k)
-        B(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(k)) = m_.basis.basisQ14[j * P + k] * m_.basis.basisScale[j];
+        B(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(k)) =
+            m_.basis.basisQ14[j * P + k] * m_.basis.basisScale[j];
       invSigma[static_cast<Eigen::Index>(j)] = 1.0f / m_.basis.sigma[j];
     }
     for (size_t k = 0; k < P; ++k)
@@ -355,7 +368,8 @@ class Bench {
   std::vector<float> faps_;
   double warpEriFixed_ = 0, warpEriFloat_ = 0, flowUs_ = 0, flowOpencvUs_ = 0, projFixed_ = 0, projEigen_ = 0;
   double svrFixed_ = 0, svrLibsvm_ = 0, worst_ = 0, sink_ = 0;
-  double detectFull_ = 0, detectTrack_ = 0, opencvThreads_ = 0, opencvOne_ = 0, alignUs_ = 0, stageUs_ = 0, renderUs_ = 0;
+  double detectFull_ = 0, detectTrack_ = 0, opencvThreads_ = 0, opencvOne_ = 0, alignUs_ = 0, stageUs_ = 0,
+         renderUs_ = 0;
   long windowsFull_ = 0, windowsTrack_ = 0;
   int threads_ = 0;
 };
@@ -402,25 +416,29 @@ void Bench::print() const {
   std::printf("per frame (us)        fixed      float   float/fixed\n");
   std::printf("warp + ERI        %9.1f  %9.1f   %6.2f\n", warpEriFixed_, warpEriFloat_, warpEriFloat_ / warpEriFixed_);
   std::printf("projection        %9.1f  %9.1f   %6.2f  (Eigen)\n", projFixed_, projEigen_, projEigen_ / projFixed_);
-  std::printf("SVR               %9.1f  %9.1f   %6.2f  (libsvm svm_predict)\n", svrFixed_, svrLibsvm_, svrLibsvm_ / svrFixed_);
+  std::printf("SVR               %9.1f  %9.1f   %6.2f  (libsvm svm_predict)\n", svrFixed_, svrLibsvm_,
+              svrLibsvm_ / svrFixed_);
   std::printf("engine            %9.1f  %9.1f   %6.2f\n", fixedTotal(), floatTotal(), floatTotal() / fixedTotal());
   if (m_.hasFlow())
     std::printf("mouth flow        %9.1f us (patch warp, flow, features); OpenCV Farneback (1 thread) %.1f us, %.2fx\n",
                 flowUs_, flowOpencvUs_, flowOpencvUs_ / flowUs_);
-  std::printf("%zu masked pixels, %zu flow features, J = %zu, %zu FAPs, %zu support vectors; SVR paths agree within %.3f FAPU\n",
-              E, P - E, J, F, m_.totalSupportVectors(), worst_);
+  std::printf(
+      "%zu masked pixels, %zu flow features, J = %zu, %zu FAPs, %zu support vectors; SVR paths agree within %.3f "
+      "FAPU\n",
+      E, P - E, J, F, m_.totalSupportVectors(), worst_);
   std::printf("face detection    %9.1f us full search (%ld windows), %.1f us tracking (%ld windows)\n", detectFull_,
               windowsFull_, detectTrack_, windowsTrack_);
-  std::printf("OpenCV            %9.1f us detectMultiScale (%d threads), %.1f us on one thread\n", opencvThreads_, threads_,
-              opencvOne_);
+  std::printf("OpenCV            %9.1f us detectMultiScale (%d threads), %.1f us on one thread\n", opencvThreads_,
+              threads_, opencvOne_);
   std::printf("                  OpenCV / tracking %.1fx; OpenCV (1 thread) / full search %.2fx\n",
               opencvThreads_ / detectTrack_, opencvOne_ / detectFull_);
   std::printf("aligner           %9.1f us per frame (tracker, eyes, registration); vision total %.1f us\n", alignUs_,
               visionUs());
   std::printf("vision stage      %9.1f us per frame (VisionStage::process, as the vision thread runs it)\n", stageUs_);
-  std::printf("render            %9.1f us per frame (640x480, llvmpipe); end to end %.1f us (vision + render, one core "
-              "each in the pipeline)\n",
-              renderUs_, visionUs() + renderUs_);
+  std::printf(
+      "render            %9.1f us per frame (640x480, llvmpipe); end to end %.1f us (vision + render, one core "
+      "each in the pipeline)\n",
+      renderUs_, visionUs() + renderUs_);
 }
 
 }  // namespace

@@ -57,7 +57,8 @@ struct TrainOptions {
   std::string svr = "epsilon";
   std::vector<float> theta = {0.96f};  // one for every face region, or upper, lower
   int maxJ = 80;
-  std::vector<int> svrSamples = {2400};  // one for every SVR, or per region with SVRs: upper face, lower face, mouth flow
+  std::vector<int> svrSamples = {
+      2400};  // one for every SVR, or per region with SVRs: upper face, lower face, mouth flow
   int gridSamples = 900;
   std::vector<int> faps;  // empty: the engine's default FAPs and head pitch / yaw
   bool mirror = true;     // also train on every frame mirrored

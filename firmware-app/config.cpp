@@ -1,9 +1,10 @@
 #include "config.hpp"
 
+#include <toml++/toml.h>
+
 #include <filesystem>
 #include <functional>
 #include <map>
-#include <toml++/toml.h>
 
 #include "cli_error.hpp"
 
@@ -42,8 +43,8 @@ Config loadConfig(const std::string& path) {
   try {
     t = toml::parse_file(path);
   } catch (const toml::parse_error& e) {
-    throw UsageError(path + ":" + std::to_string(e.source().begin.line) + ": not valid TOML: " +
-                     std::string(e.description()));
+    throw UsageError(path + ":" + std::to_string(e.source().begin.line) +
+                     ": not valid TOML: " + std::string(e.description()));
   }
   auto str = [&](std::string& dst) {
     return [&dst](const toml::node& n, const std::string& w) {
@@ -62,18 +63,23 @@ Config loadConfig(const std::string& path) {
       if (!n.is_integer()) throw UsageError(w + " must be an integer");
       const long v = static_cast<long>(n.as_integer()->get());
       if (v < lo || v > hi)
-        throw UsageError(w + " = " + std::to_string(v) + " is outside " + std::to_string(lo) + "-" + std::to_string(hi));
+        throw UsageError(w + " = " + std::to_string(v) + " is outside " + std::to_string(lo) + "-" +
+                         std::to_string(hi));
       dst = static_cast<int>(v);
     };
   };
   auto real = [&](double& dst, double lo, double hi) {
     return [&dst, lo, hi](const toml::node& n, const std::string& w) {
       double v;
-      if (n.is_floating_point()) v = n.as_floating_point()->get();
-      else if (n.is_integer()) v = static_cast<double>(n.as_integer()->get());
-      else throw UsageError(w + " must be a number");
+      if (n.is_floating_point())
+        v = n.as_floating_point()->get();
+      else if (n.is_integer())
+        v = static_cast<double>(n.as_integer()->get());
+      else
+        throw UsageError(w + " must be a number");
       if (!(v >= lo && v <= hi))
-        throw UsageError(w + " = " + std::to_string(v) + " is outside " + std::to_string(lo) + "-" + std::to_string(hi));
+        throw UsageError(w + " = " + std::to_string(v) + " is outside " + std::to_string(lo) + "-" +
+                         std::to_string(hi));
       dst = v;
     };
   };

@@ -44,10 +44,10 @@ struct Config {
   double journalInterval = 10.0;  // seconds between journal lines
   // [testing] (only for tests: never set these on a kiosk)
   int stallVisionAfterFrames = 0;
-  std::string stallFile;           // the vision stage hangs once this file exists
+  std::string stallFile;  // the vision stage hangs once this file exists
 
-  int cameraLostAfterFrames = 0;   // the source goes away after this many frames ...
-  double cameraLostForS = 0;       // ... for this long, then comes back
+  int cameraLostAfterFrames = 0;  // the source goes away after this many frames ...
+  double cameraLostForS = 0;      // ... for this long, then comes back
 };
 
 inline constexpr const char* kDefaultConfigPath = "/etc/eriface/eriface.toml";

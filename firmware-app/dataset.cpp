@@ -7,19 +7,19 @@
 #include <condition_variable>
 #include <exception>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <mutex>
-#include <optional>
-#include <thread>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <optional>
+#include <thread>
 
-#include "cli_error.hpp"
 #include "cascade/cascade_file.hpp"
-#include "pipeline/vision_stage.hpp"
+#include "cli_error.hpp"
 #include "fap/fap_file.hpp"
+#include "pipeline/vision_stage.hpp"
 
 namespace eriface {
 
@@ -32,7 +32,8 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
   for (const auto& p : {video, labels})
     if (!fs::exists(p)) throw UsageError(p + ": missing (a dataset folder holds video.avi, labels.fap and meta.json)");
   if (oracle && !fs::exists(metaPath))
-    throw UsageError(metaPath + ": missing (the oracle alignment reads its eye centres; --align detector does not need it)");
+    throw UsageError(metaPath +
+                     ": missing (the oracle alignment reads its eye centres; --align detector does not need it)");
   LoadedSequence s;
   s.dir = dir;
   s.labels = readFapFile(labels);
@@ -127,8 +128,8 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
   return s;
 }
 
-void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                     Alignment alignment, const FlowPatch* flow,
+void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g,
+                     const std::vector<uint16_t>& mask, Alignment alignment, const FlowPatch* flow,
                      const std::function<void(size_t, LoadedSequence&)>& use, unsigned threads) {
   const size_t n = dirs.size();
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());

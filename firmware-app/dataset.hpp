@@ -42,8 +42,8 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
 // (in that order) that fails to load throws its error here, after the others stopped.
 // Decoding and aligning a sequence is independent of the others, so a two-core machine
 // loads a training set in about half the time.
-void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                     Alignment alignment, const FlowPatch* flow,
+void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g,
+                     const std::vector<uint16_t>& mask, Alignment alignment, const FlowPatch* flow,
                      const std::function<void(size_t index, LoadedSequence& s)>& use, unsigned threads = 0);
 
 }  // namespace eriface

@@ -7,9 +7,9 @@
 #include <opencv2/objdetect.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "cascade/cascade_file.hpp"
 #include "cli_error.hpp"
 #include "commands.hpp"
-#include "cascade/cascade_file.hpp"
 #include "detect/face_tracker.hpp"
 
 namespace eriface {
@@ -83,10 +83,12 @@ int runDetect(const DetectOptions& o) {
   while (cap.read(frame) && (o.maxFrames <= 0 || i < o.maxFrames)) {
     cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
     if (!tracker) tracker = std::make_unique<FaceTracker>(cascade, grey.cols, grey.rows);
-    const FaceObservation& f =
-        tracker->update({grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)});
-    nlohmann::json j = {{"frame", i}, {"state", faceStateName(f.state)}, {"problem", faceProblemName(f.problem)},
-                        {"faces_in_frame", f.facesInFrame}, {"full_search", f.fullSearch}};
+    const FaceObservation& f = tracker->update({grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)});
+    nlohmann::json j = {{"frame", i},
+                        {"state", faceStateName(f.state)},
+                        {"problem", faceProblemName(f.problem)},
+                        {"faces_in_frame", f.facesInFrame},
+                        {"full_search", f.fullSearch}};
     if (f.state == FaceState::Tracking) {
       ++found;
       j["box"] = boxJson(f.box);

@@ -95,7 +95,8 @@ DeviceKinds deviceKinds(Config& cfg) {
   k.v4l2 = cfg.source.rfind("v4l2:", 0) == 0;
   k.libcamera = cfg.source == "libcamera" || cfg.source.rfind("libcamera:", 0) == 0;
   if (!k.synth && !k.file && !k.v4l2 && !k.libcamera)
-    throw UsageError("--source " + cfg.source + ": expected v4l2:/dev/videoN, libcamera[:ID], file:PATH or synth:seed=N");
+    throw UsageError("--source " + cfg.source +
+                     ": expected v4l2:/dev/videoN, libcamera[:ID], file:PATH or synth:seed=N");
   if (k.v4l2 && cfg.source.size() == 5) throw UsageError("--source v4l2: needs the device, e.g. v4l2:/dev/video0");
   return k;
 }
@@ -144,8 +145,9 @@ Devices openDevices(const Config& cfg, const DeviceKinds& k) {
 void finishSource(Devices& d, const Config& cfg, const DeviceKinds& k, int frames, SynthOpener synth) {
   if (k.synth) {
     if (!synth)
-      throw UsageError("--source " + cfg.source + ": the synthetic camera is part of eriface-tools (eriface-tools run --source " +
-                       cfg.source + "); the kiosk program takes v4l2:, libcamera or file: sources");
+      throw UsageError("--source " + cfg.source +
+                       ": the synthetic camera is part of eriface-tools (eriface-tools run --source " + cfg.source +
+                       "); the kiosk program takes v4l2:, libcamera or file: sources");
     const uint32_t seed = cfg.source == "synth" ? 1u : parseSeed(cfg.source);
     const int n = frames > 0 ? std::min(frames, 2400) : 1200;
     std::fprintf(stderr, "eriface: rendering the synthetic camera's %d frames (seed %u) before starting\n", n, seed);

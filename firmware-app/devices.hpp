@@ -7,11 +7,11 @@
 #include <stdexcept>
 #include <string>
 
+#include "commands.hpp"
 #include "config.hpp"
 #include "display/kms_display.hpp"
 #include "gpio/gpio_button.hpp"
 #include "source/frame_source.hpp"
-#include "commands.hpp"
 
 namespace eriface {
 
@@ -23,8 +23,8 @@ class DeviceError : public std::runtime_error {
 
 struct Devices {
   std::unique_ptr<FrameSource> source;
-  std::unique_ptr<KmsDisplay> screen;    // kms displays only
-  std::unique_ptr<GpioButton> button;    // [gpio] enabled only
+  std::unique_ptr<KmsDisplay> screen;  // kms displays only
+  std::unique_ptr<GpioButton> button;  // [gpio] enabled only
 };
 
 // What kind of source and display the config names (checked: UsageError otherwise).

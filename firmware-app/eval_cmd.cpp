@@ -4,11 +4,11 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_error.hpp"
-#include "pipeline/accuracy.hpp"
 #include "commands.hpp"
 #include "dataset.hpp"
 #include "eri/engine.hpp"
 #include "fap/fap_table.hpp"
+#include "pipeline/accuracy.hpp"
 
 namespace eriface {
 
@@ -21,17 +21,18 @@ int runEval(const EvalOptions& o) {
   std::vector<float> est(faps.size());
   long frames = 0, noFace = 0;
   const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
-  forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.hasFlow() ? &m.flow : nullptr, [&](size_t, LoadedSequence& s) {
-    for (size_t i = 0; i < s.eriQ12.size(); ++i) {
-      if (s.eriQ12[i].empty()) {  // no face: nothing estimated, nothing scored
-        ++noFace;
-        continue;
-      }
-      engine.estimate(s.eriQ12[i], est);
-      for (size_t f = 0; f < faps.size(); ++f) acc[f].add(s.labels.frames[i].get(faps[f]), est[f]);
-      ++frames;
-    }
-  });
+  forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.hasFlow() ? &m.flow : nullptr,
+                  [&](size_t, LoadedSequence& s) {
+                    for (size_t i = 0; i < s.eriQ12.size(); ++i) {
+                      if (s.eriQ12[i].empty()) {  // no face: nothing estimated, nothing scored
+                        ++noFace;
+                        continue;
+                      }
+                      engine.estimate(s.eriQ12[i], est);
+                      for (size_t f = 0; f < faps.size(); ++f) acc[f].add(s.labels.frames[i].get(faps[f]), est[f]);
+                      ++frames;
+                    }
+                  });
   nlohmann::json out;
   out["frames"] = frames;
   out["frames_without_face"] = noFace;
@@ -55,9 +56,10 @@ int runEval(const EvalOptions& o) {
       std::printf("%2d %-21s %8.1f %8.1f %6.3f\n", fap, std::string(fapInfo(fap).name).c_str(), e["rmse"].get<double>(),
                   e["mae"].get<double>(), e["r"].get<double>());
     }
-    std::printf("frames %ld (%ld more without a face), alignment %s, mean r %.3f (expression FAPs; head pose "
-                "48-50 not included)\n",
-                frames, noFace, o.align.c_str(), out["mean_r"].get<double>());
+    std::printf(
+        "frames %ld (%ld more without a face), alignment %s, mean r %.3f (expression FAPs; head pose "
+        "48-50 not included)\n",
+        frames, noFace, o.align.c_str(), out["mean_r"].get<double>());
   }
   return 0;
 }

@@ -10,7 +10,8 @@ int main(int argc, char** argv) {
   if (argc > 1)
     for (const char* tool : {"synth", "train", "eval", "bench", "detect"})
       if (std::strcmp(argv[1], tool) == 0) {
-        std::fprintf(stderr, "eriface: %s is a subcommand of eriface-tools (the eriface-tools package): eriface-tools %s ...\n",
+        std::fprintf(stderr,
+                     "eriface: %s is a subcommand of eriface-tools (the eriface-tools package): eriface-tools %s ...\n",
                      tool, tool);
         return 2;
       }

@@ -15,10 +15,11 @@ int runModelInfo(const std::string& path) {
               m.mask.size());
   if (m.hasFlow()) {
     const FlowPatch& f = m.flow;
-    std::printf("mouth flow: %dx%d patch at %.2f canonical px per pixel from (%.0f, %.0f); %d features (%dx%d cells of "
-                "%d px, x and y); %d levels, window %d, %d iterations\n",
-                f.width, f.height, f.step, f.u0, f.v0, f.dims(), f.cellsX(), f.cellsY(), f.pool, f.params.levels,
-                f.params.window, f.params.iterations);
+    std::printf(
+        "mouth flow: %dx%d patch at %.2f canonical px per pixel from (%.0f, %.0f); %d features (%dx%d cells of "
+        "%d px, x and y); %d levels, window %d, %d iterations\n",
+        f.width, f.height, f.step, f.u0, f.v0, f.dims(), f.cellsX(), f.cellsY(), f.pool, f.params.levels,
+        f.params.window, f.params.iterations);
   }
   std::printf("eigen-ERIs: J = %d (over the ERI%s), variance kept %.1f %% (per-region thresholds up to %.1f %%)\n",
               m.basis.count, m.hasFlow() ? " and the mouth flow" : "", 100 * m.basis.varianceKept, 100 * m.basis.theta);

@@ -29,14 +29,15 @@ int runRender(const RenderOptions& o) {
     std::filesystem::create_directories(o.out);
   }
   cv::Mat bgr(o.height, o.width, CV_8UC3);
-  const size_t n = o.maxFrames > 0 ? std::min<size_t>(seq.frames.size(), static_cast<size_t>(o.maxFrames))
-                                   : seq.frames.size();
+  const size_t n =
+      o.maxFrames > 0 ? std::min<size_t>(seq.frames.size(), static_cast<size_t>(o.maxFrames)) : seq.frames.size();
   auto t0 = std::chrono::steady_clock::now();
   for (size_t i = 0; i < n; ++i) {
     view.render(seq.frames[i]);
     cv::Mat rgba(o.height, o.width, CV_8UC4, const_cast<uint8_t*>(view.rgba().data()));
     cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
-    if (toAvi) writer.write(bgr);
+    if (toAvi)
+      writer.write(bgr);
     else {
       char name[32];
       std::snprintf(name, sizeof name, "frame%05zu.png", i);

@@ -18,13 +18,13 @@
 #include <string>
 #include <thread>
 
-#include "util/alloc_count.hpp"
+#include "cascade/cascade_file.hpp"
 #include "cli_error.hpp"
 #include "commands.hpp"
-#include "cascade/cascade_file.hpp"
 #include "eri/model.hpp"
 #include "fap/fap_file.hpp"
 #include "run_pipeline.hpp"
+#include "util/alloc_count.hpp"
 
 namespace eriface {
 namespace {
@@ -64,7 +64,8 @@ VisionParams visionParams(const Config& cfg, double fps) {
 }
 
 // The saved calibration, unless the run calibrates from the start: what the start-up line says.
-std::string adoptSavedCalibration(const Config& cfg, const std::string& path, const CanonicalGeometry& g, VisionStage& stage) {
+std::string adoptSavedCalibration(const Config& cfg, const std::string& path, const CanonicalGeometry& g,
+                                  VisionStage& stage) {
   if (cfg.calibrateFromStart) return "calibrating from the start of the source";
   try {
     stage.adoptCalibration(loadCalibration(path, g));
@@ -146,14 +147,16 @@ void report(const RunOptions& opt, RunContext& c, double secs) {
         {"frames_processed", st.visionFrames.get()},
         {"frames_estimated", st.estimated.get()},
         {"frames_displayed", st.rendered.get()},
-        {"fps", {{"capture", static_cast<double>(st.captured.get()) / secs},
-                 {"vision", static_cast<double>(st.visionFrames.get()) / secs},
-                 {"display", fps}}},
+        {"fps",
+         {{"capture", static_cast<double>(st.captured.get()) / secs},
+          {"vision", static_cast<double>(st.visionFrames.get()) / secs},
+          {"display", fps}}},
         {"dropped", {{"vision", st.captureDrops.get()}, {"render", st.visionDrops.get()}}},
         {"latency_ms", {{"p50", st.latency.quantile(0.5) * 1e-3}, {"p99", st.latency.quantile(0.99) * 1e-3}}},
         {"vision_ms", {{"p50", st.visionCost.quantile(0.5) * 1e-3}, {"p99", st.visionCost.quantile(0.99) * 1e-3}}},
         {"render_ms", {{"p50", st.renderCost.quantile(0.5) * 1e-3}, {"p99", st.renderCost.quantile(0.99) * 1e-3}}},
-        {"face_frames", {{"tracking", st.faceTracking.get()}, {"lost", st.faceLost.get()}, {"searching", st.faceSearching.get()}}},
+        {"face_frames",
+         {{"tracking", st.faceTracking.get()}, {"lost", st.faceLost.get()}, {"searching", st.faceSearching.get()}}},
         {"calibration", calibrationStateName(c.stage.calibrator().state())},
         {"camera", {{"lost", sh.cameraLosses.load()}, {"back", sh.cameraReturns.load()}}},
         {"allocations_after_warmup", allocAfterWarm},
@@ -162,13 +165,15 @@ void report(const RunOptions& opt, RunContext& c, double secs) {
         {"faps_scored", rCount}};
     writeFileAtomically(opt.statsJson, j.dump(1) + '\n');
   }
-  std::printf("eriface run: %llu frames displayed in %.1f s: %.1f frames per second; dropped %llu (vision) %llu "
-              "(render); %llu heap allocations after warm-up\n",
-              static_cast<unsigned long long>(st.rendered.get()), secs, fps,
-              static_cast<unsigned long long>(st.captureDrops.get()), static_cast<unsigned long long>(st.visionDrops.get()),
-              static_cast<unsigned long long>(allocAfterWarm));
+  std::printf(
+      "eriface run: %llu frames displayed in %.1f s: %.1f frames per second; dropped %llu (vision) %llu "
+      "(render); %llu heap allocations after warm-up\n",
+      static_cast<unsigned long long>(st.rendered.get()), secs, fps,
+      static_cast<unsigned long long>(st.captureDrops.get()), static_cast<unsigned long long>(st.visionDrops.get()),
+      static_cast<unsigned long long>(allocAfterWarm));
   if (rCount > 0)
-    std::printf("eriface run: estimated FAPs against the synthetic truth: mean Pearson r %.3f over %d FAPs\n", meanR, rCount);
+    std::printf("eriface run: estimated FAPs against the synthetic truth: mean Pearson r %.3f over %d FAPs\n", meanR,
+                rCount);
   if (!opt.record.empty()) std::printf("eriface run: avatar video %s\n", opt.record.c_str());
   if (!opt.fapOut.empty()) std::printf("eriface run: FAPs %s\n", opt.fapOut.c_str());
 }
@@ -242,7 +247,8 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   writePidFile(opt);
   service.log(6, "source " + source.describe() + ", display " + (avatar ? avatar->target().describe() : cfg.display) +
                      ", model " + cfg.model + " (" + std::to_string(stage.faps().size()) + " FAPs)" +
-                     (devices.button ? ", button " + devices.button->describe() : std::string()) + "; " + calibrationNote);
+                     (devices.button ? ", button " + devices.button->describe() : std::string()) + "; " +
+                     calibrationNote);
   service.ready(std::string(calibrationPrompt(stage.calibrator().state(), CalibrationReject::None)));
   const auto start = std::chrono::steady_clock::now();
   supervise(c, calibrationPath);
@@ -252,7 +258,8 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   vision.join();
   c.shared.visionDone.store(true, std::memory_order_release);
   render.join();
-  if (c.shared.calibrationReady.load(std::memory_order_acquire)) saveCalibration(calibrationPath, stage.calibrator().record());
+  if (c.shared.calibrationReady.load(std::memory_order_acquire))
+    saveCalibration(calibrationPath, stage.calibrator().record());
   if (const std::string failure = c.shared.failure(); !failure.empty()) {
     service.log(3, failure);
     throw std::runtime_error(failure);

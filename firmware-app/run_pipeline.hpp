@@ -91,8 +91,16 @@ struct FapRecording {
 struct RunContext {
   RunContext(const Config& cfg_, Service& service_, Devices& devices_, VisionStage& stage_, AvatarView* avatar_,
              DebugOverlay& layer_, cv::VideoWriter& writer_, FapRecording& recording_, int maxFrames_, bool lossless_)
-      : cfg(cfg_), service(service_), devices(devices_), stage(stage_), avatar(avatar_), layer(layer_), writer(writer_),
-        recording(recording_), maxFrames(maxFrames_), lossless(lossless_) {}
+      : cfg(cfg_),
+        service(service_),
+        devices(devices_),
+        stage(stage_),
+        avatar(avatar_),
+        layer(layer_),
+        writer(writer_),
+        recording(recording_),
+        maxFrames(maxFrames_),
+        lossless(lossless_) {}
   const Config& cfg;
   Service& service;
   Devices& devices;
@@ -101,8 +109,8 @@ struct RunContext {
   DebugOverlay& layer;      // the prompt or the debug overlay over the avatar
   cv::VideoWriter& writer;  // --record (else not opened)
   FapRecording& recording;
-  int maxFrames;            // 0: until the source ends or a signal
-  bool lossless;            // --free-run on a file: stages wait for each other, nothing dropped
+  int maxFrames;  // 0: until the source ends or a signal
+  bool lossless;  // --free-run on a file: stages wait for each other, nothing dropped
   Mailbox<GreyFrame> frames;
   Mailbox<FapMessage> messages;
   SpscQueue<Command, 16> commands;

@@ -7,10 +7,10 @@
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
-#include "util/alloc_count.hpp"
-#include "storage/storage.hpp"
 #include "pipeline/prompt.hpp"
 #include "run_pipeline.hpp"
+#include "storage/storage.hpp"
+#include "util/alloc_count.hpp"
 
 namespace eriface {
 
@@ -131,13 +131,17 @@ void visionLoop(RunContext& c) {
         c.service.log(4, std::string("calibration rejected: ") + calibrationRejectName(cal.lastReject()) + " (" +
                              calibrationPrompt(cal.state(), cal.lastReject()) + ")");
       }
-      (m.face == FaceState::Tracking ? c.stats.faceTracking : m.face == FaceState::Lost ? c.stats.faceLost : c.stats.faceSearching).add();
+      (m.face == FaceState::Tracking ? c.stats.faceTracking
+       : m.face == FaceState::Lost   ? c.stats.faceLost
+                                     : c.stats.faceSearching)
+          .add();
       sh.faceState.store(static_cast<int>(m.face), std::memory_order_relaxed);
       sh.calibState.store(static_cast<int>(m.calibration), std::memory_order_relaxed);
       if (m.estimated) c.stats.estimated.add();
       if (c.messages.publish()) c.stats.visionDrops.add();
       c.stats.visionFrames.add();
-      while (c.lossless && sh.renderSeen.load(std::memory_order_acquire) < frames + 1 && !sh.stop.load(std::memory_order_relaxed))
+      while (c.lossless && sh.renderSeen.load(std::memory_order_acquire) < frames + 1 &&
+             !sh.stop.load(std::memory_order_relaxed))
         std::this_thread::sleep_for(std::chrono::microseconds(200));
       c.stats.visionCost.add(static_cast<double>(monotonicNs() - t0) * 1e-3);
       sh.visionSeen.store(++frames, std::memory_order_release);
@@ -181,7 +185,8 @@ class Renderer {
     if (shown == 0) shown = now;  // headless: done now; a screen: when the flip happened
     lastShownNs_ = now;
     if (++fpsWindowFrames_ >= 24 || now - fpsWindowStart_ > 2000000000) {
-      if (fpsWindowStart_) fpsNow_ = static_cast<double>(fpsWindowFrames_) * 1e9 / static_cast<double>(now - fpsWindowStart_);
+      if (fpsWindowStart_)
+        fpsNow_ = static_cast<double>(fpsWindowFrames_) * 1e9 / static_cast<double>(now - fpsWindowStart_);
       fpsWindowStart_ = now;
       fpsWindowFrames_ = 0;
     }
@@ -283,9 +288,11 @@ class Supervisor {
   // One 50 ms tick; false when the run should end.
   bool tick() {
     RunShared& sh = c_.shared;
-    if (!c_.cfg.stallFile.empty() && !sh.stallNow.load(std::memory_order_relaxed) && access(c_.cfg.stallFile.c_str(), F_OK) == 0) {
+    if (!c_.cfg.stallFile.empty() && !sh.stallNow.load(std::memory_order_relaxed) &&
+        access(c_.cfg.stallFile.c_str(), F_OK) == 0) {
       // Test-only ([testing] stall_file): the vision stage hangs once this file exists.
-      c_.service.log(4, "test fault: " + c_.cfg.stallFile + " exists, the vision stage stalls now ([testing] stall_file)");
+      c_.service.log(4,
+                     "test fault: " + c_.cfg.stallFile + " exists, the vision stage stalls now ([testing] stall_file)");
       sh.stallNow.store(true, std::memory_order_relaxed);
     }
     if (!signals()) return false;
@@ -294,8 +301,9 @@ class Supervisor {
     const int cs = sh.calibState.load(std::memory_order_relaxed);
     const bool lostNow = sh.cameraLost.load(std::memory_order_acquire);
     if (cs != lastCalib_ || lostNow != wasLost_) {
-      c_.service.status(lostNow ? std::string("no camera: ") + c_.source().lostReason() + "; reconnecting"
-                                : std::string(calibrationPrompt(static_cast<CalibrationState>(cs), CalibrationReject::None)));
+      c_.service.status(
+          lostNow ? std::string("no camera: ") + c_.source().lostReason() + "; reconnecting"
+                  : std::string(calibrationPrompt(static_cast<CalibrationState>(cs), CalibrationReject::None)));
       lastCalib_ = cs;
       wasLost_ = lostNow;
     }
@@ -338,7 +346,8 @@ class Supervisor {
     const NeutralRecord& r = c_.stage.calibrator().record();
     try {
       saveCalibration(calibrationPath_, r);
-      c_.service.log(5, "calibration accepted (" + std::to_string(r.frames) + " neutral frames), saved to " + calibrationPath_);
+      c_.service.log(
+          5, "calibration accepted (" + std::to_string(r.frames) + " neutral frames), saved to " + calibrationPath_);
     } catch (const CalibrationFileError& e) {
       c_.service.log(3, std::string("calibration accepted but not saved: ") + e.what());
     }
@@ -368,8 +377,8 @@ class Supervisor {
     jf.latencyP99Ms = c_.stats.latency.quantile(0.99) * 1e-3;
     jf.drops = c_.stats.captureDrops.get() + c_.stats.visionDrops.get();
     char line[256];
-    std::snprintf(line, sizeof line, "%.1f fps, camera %s, face %s, %s, latency p50 %.0f ms p99 %.0f ms, %llu drops", fps,
-                  jf.camera, jf.face, calibrationStateName(static_cast<CalibrationState>(cs)), jf.latencyP50Ms,
+    std::snprintf(line, sizeof line, "%.1f fps, camera %s, face %s, %s, latency p50 %.0f ms p99 %.0f ms, %llu drops",
+                  fps, jf.camera, jf.face, calibrationStateName(static_cast<CalibrationState>(cs)), jf.latencyP50Ms,
                   jf.latencyP99Ms, static_cast<unsigned long long>(jf.drops));
     c_.service.logStats(line, jf);
   }

@@ -1,5 +1,7 @@
 // `eriface synth`: a synthetic person rendered through the avatar renderer, with the FAPs
 // that drive it written as the truth. Identity, environment and motion follow the seed.
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -7,13 +9,12 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
-#include <unistd.h>
 
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "fap/fap_file.hpp"
-#include "storage/storage.hpp"
 #include "render/avatar_view.hpp"
+#include "storage/storage.hpp"
 #include "synth/synth_camera.hpp"
 #include "util/rng.hpp"
 
@@ -61,8 +62,9 @@ int runSynth(const SynthOptions& o) {
   meta["conventions"] = {
       {"eye_left", "the face's own left eye (image right), midpoint of its corners FDP 3.7 and 3.11, pixels"},
       {"eye_right", "the face's own right eye (image left), midpoint of FDP 3.8 and 3.12, pixels"},
-      {"face_box", "[x, y, width, height] in pixels: a square centred between the eyes, side 1.6 x eye distance, "
-                   "top 0.57 x eye distance above the eye line (the framing of OpenCV's LBP frontal face cascade)"}};
+      {"face_box",
+       "[x, y, width, height] in pixels: a square centred between the eyes, side 1.6 x eye distance, "
+       "top 0.57 x eye distance above the eye line (the framing of OpenCV's LBP frontal face cascade)"}};
   writeFileAtomically((fs::path(o.outDir) / "meta.json").string(), meta.dump(1) + '\n');
   std::printf("synth: wrote %d frames (%dx%d, %g fps) of seed %u to %s\n", o.frames, SynthCamera::kWidth,
               SynthCamera::kHeight, SynthCamera::kFps, o.seed, o.outDir.c_str());

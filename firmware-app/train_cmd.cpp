@@ -12,8 +12,8 @@
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "dataset.hpp"
-#include "image_file.hpp"
 #include "fap/fap_table.hpp"
+#include "image_file.hpp"
 #include "storage/storage.hpp"
 #include "train/trainer.hpp"
 
@@ -49,7 +49,8 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
     }
     const int yTheta = 260 - static_cast<int>(220 * m.basis.theta);
     cv::line(img, {40, yTheta}, {480, yTheta}, cv::Scalar(0, 0, 200), 1);
-    cv::putText(img, "cumulative variance against J, per face region", {40, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, "cumulative variance against J, per face region", {40, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.42,
+                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     cv::putText(img, "0", {34, 278}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0));
     cv::putText(img, std::to_string(n), {466, 278}, cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(0, 0, 0));
     cv::rectangle(img, {40, 40}, {480, 260}, cv::Scalar(0, 0, 0));
@@ -65,7 +66,8 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
       float mx = 1e-6f;
       for (float v : r.eigenEris[static_cast<size_t>(e)]) mx = std::max(mx, std::fabs(v));
       for (size_t i = 0; i < m.mask.size(); ++i)
-        one.data[m.mask[i]] = static_cast<uint8_t>(std::clamp(128.0f + 127.0f * r.eigenEris[static_cast<size_t>(e)][i] / mx, 0.0f, 255.0f));
+        one.data[m.mask[i]] = static_cast<uint8_t>(
+            std::clamp(128.0f + 127.0f * r.eigenEris[static_cast<size_t>(e)][i] / mx, 0.0f, 255.0f));
       cv::resize(one, img(cv::Rect(e * g.width * 3, 0, g.width * 3, g.height * 3)), {g.width * 3, g.height * 3}, 0, 0,
                  cv::INTER_NEAREST);
     }
@@ -114,8 +116,8 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
   html << "<!doctype html><html><head><meta charset=\"utf-8\"><title>eriface training report</title>"
           "<style>body{font-family:sans-serif}td{padding:2px 8px}</style></head><body>\n"
        << "<h1>eriface training report</h1>\n<p>J = " << r.J << " eigen-ERIs keep " << 100 * r.varianceKept
-       << " % of the variance (per-region thresholds up to " << 100 * m.basis.theta << " %); " << m.totalSupportVectors()
-       << " support vectors; SVR type " << m.svrType << ".</p>\n"
+       << " % of the variance (per-region thresholds up to " << 100 * m.basis.theta << " %); "
+       << m.totalSupportVectors() << " support vectors; SVR type " << m.svrType << ".</p>\n"
        << "<h2>Eigenvalues</h2><img src=\"eigenvalues.png\">\n<h2>First eigen-ERIs</h2><img src=\"eigen-eris.png\">\n"
        << "<h2>Cross-validation error</h2><img src=\"cv-error.png\">\n"
        << "<h2>Per FAP (predicted vs true, cross-validated)</h2><table><tr><th>FAP</th><th>CV RMSE</th><th>C</th>"
@@ -144,18 +146,14 @@ int runTrain(const TrainOptions& o) {
   cfg.faps = faps;
   // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
   // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
-  // brows regress on the upper face alone (measured: lids r 0.85 -> 0.92 on held-out
-  // identities); the jaw, mid lips, stretch and cheeks on both, whose co-occurring cues
-  // they use, and so do head pitch and yaw. The lip corners regress on a box around the
-  // mouth (rows 44-59, columns 18-45, symmetric about the midline for the mirror) and on the
-  // mouth's flow from the neutral face: without the face's outline, chin and cheeks, whose
-  // ratio changes with pose and light drown a corner's pixel of motion, and with the motion
-  // itself, which does not depend on the lips' and skin's brightness the way the ratio does.
-  // Measured on 25 held-out identities (80 training identities), FAP 12 / 13 r: the lower
-  // face 0.67 / 0.73; the box 0.75 / 0.76 (2 px wider each way 0.72 / 0.74, 2 px narrower
-  // 0.67 / 0.68); the flow alone 0.80 / 0.80 (95 % variance) or 0.81 / 0.82 (98.5 %); the
-  // box and the flow together 0.86 / 0.86. With 200 training identities, the corners' SVRs
-  // on 6000 frames 0.89 / 0.91, on 12000 (--svr-samples U,L,12000) 0.91 / 0.92.
+  // brows regress on the upper face alone (the lower face's variation only hides theirs);
+  // the jaw, mid lips, stretch and cheeks on both, whose co-occurring cues they use, and so
+  // do head pitch and yaw. The lip corners regress on a box around the mouth (rows 44-59,
+  // columns 18-45, symmetric about the midline for the mirror) and on the mouth's flow from
+  // the neutral face: without the face's outline, chin and cheeks, whose ratio changes with
+  // pose and light drown a corner's pixel of motion, and with the motion itself, which does
+  // not depend on the lips' and skin's brightness the way the ratio does. The held-out
+  // figures behind each choice are in docs/architecture.md.
   const FlowPatch flowPatch;
   const FlowPatch* flow = &flowPatch;
   cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
@@ -185,10 +183,9 @@ int runTrain(const TrainOptions& o) {
     for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];
   // Mirror augmentation: each frame also enters training mirrored (the canonical frame and
   // its mask are symmetric about the face's midline), with left and right FAPs swapped. A
-  // mirrored person is another face with the light from the other side: on 25 held-out
-  // identities the lip corners' r rose from 0.69 / 0.71 to 0.69 / 0.74 with it alone (80
-  // training identities, FAPs 12 and 13). The mirror copy keeps its
-  // sequence number, so cross-validation never sees a face's mirror image in another fold.
+  // mirrored person is another face with the light from the other side, and left and right
+  // FAPs see the same number of examples. The mirror copy keeps its sequence number, so
+  // cross-validation never sees a face's mirror image in another fold.
   std::vector<size_t> mirrorOf(mask.size());
   {
     std::vector<int> pos(static_cast<size_t>(g.width * g.height), -1);
@@ -205,7 +202,8 @@ int runTrain(const TrainOptions& o) {
   const size_t E = mask.size();
   std::vector<size_t> flowMirror;
   if (flow) {
-    if (flow->colBegin + flow->colEnd != flow->width || 2 * (flow->u0 + flow->step * flow->width / 2) != static_cast<float>(g.width))
+    if (flow->colBegin + flow->colEnd != flow->width ||
+        2 * (flow->u0 + flow->step * flow->width / 2) != static_cast<float>(g.width))
       throw std::logic_error("train: the flow patch's feature window is not centred on the midline");
     const int cx = flow->cellsX(), cy = flow->cellsY();
     for (int c = 0; c < 2; ++c)
@@ -236,8 +234,8 @@ int runTrain(const TrainOptions& o) {
         }
         samples.push_back(std::move(t));
       }
-    sequences.push_back({{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()},
-                         {"frames", s.eriQ12.size()}});
+    sequences.push_back(
+        {{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()}, {"frames", s.eriQ12.size()}});
   });
   cfg.maxJ = o.maxJ;
   cfg.svrSamples = o.svrSamples[0];
@@ -246,10 +244,15 @@ int runTrain(const TrainOptions& o) {
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
   EriModel m = trainModel(g, mask, samples, cfg, report, flow);
-  m.summary = nlohmann::json({{"sequences", sequences}, {"samples", samples.size()}, {"svr", o.svr},
-                              {"theta", o.theta}, {"max_j", o.maxJ}, {"svr_samples", o.svrSamples},
+  m.summary = nlohmann::json({{"sequences", sequences},
+                              {"samples", samples.size()},
+                              {"svr", o.svr},
+                              {"theta", o.theta},
+                              {"max_j", o.maxJ},
+                              {"svr_samples", o.svrSamples},
                               {"grid_samples", o.gridSamples},
-                              {"mirrored", o.mirror}, {"alignment", "meta.json eye centres (oracle)"}})
+                              {"mirrored", o.mirror},
+                              {"alignment", "meta.json eye centres (oracle)"}})
                   .dump();
   auto parent = std::filesystem::path(o.out).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);

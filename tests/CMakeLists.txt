@@ -181,6 +181,7 @@ if(NOT ERIFACE_CORE_ONLY)
   set_tests_properties(cli.train_eval PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}" TIMEOUT 900)
 
   # House rules a contributor can run: the formatting and the length of functions.
+  add_test(NAME house.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
   add_test(NAME house.function_length COMMAND python3 ${PROJECT_SOURCE_DIR}/scripts/check-function-length.py)
 
   find_package(benchmark QUIET)

@@ -33,8 +33,8 @@ std::array<float, 3> EyeLocator::one(const GreyView& f, float cx, float cy, floa
       const float x = ox + i * sx, y = oy + j * sy;
       float v = sample(f, x, y);
       if (sx > 1.5f || sy > 1.5f)
-        v = 0.25f * (v + sample(f, x - sx / 3, y - sy / 3) + sample(f, x + sx / 3, y - sy / 3) +
-                     sample(f, x, y + sy / 3));
+        v = 0.25f *
+            (v + sample(f, x - sx / 3, y - sy / 3) + sample(f, x + sx / 3, y - sy / 3) + sample(f, x, y + sy / 3));
       grey_[static_cast<size_t>(j * W + i)] = v;
     }
   // Gradients (central differences), their magnitude threshold: mean + 0.3 standard deviations.

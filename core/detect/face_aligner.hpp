@@ -11,12 +11,12 @@ namespace eriface {
 
 struct AlignResult {
   const FaceObservation* face = nullptr;
-  bool ok = false;           // a fresh, usable alignment for this frame
-  bool registered = false;   // refined against the neutral reference
-  Affine transform;          // canonical -> frame
-  EyePair eyes;              // eye centres: measured, or implied by the registration
-  float roll = 0;            // image-plane head rotation, radians
-  float residual = 0;        // registration residual (grey levels), 0 if not registered
+  bool ok = false;          // a fresh, usable alignment for this frame
+  bool registered = false;  // refined against the neutral reference
+  Affine transform;         // canonical -> frame
+  EyePair eyes;             // eye centres: measured, or implied by the registration
+  float roll = 0;           // image-plane head rotation, radians
+  float residual = 0;       // registration residual (grey levels), 0 if not registered
 };
 
 class FaceAligner {

@@ -7,20 +7,28 @@ namespace eriface {
 
 const char* faceStateName(FaceState s) {
   switch (s) {
-    case FaceState::Searching: return "searching";
-    case FaceState::Tracking: return "tracking";
-    case FaceState::Lost: return "lost";
+    case FaceState::Searching:
+      return "searching";
+    case FaceState::Tracking:
+      return "tracking";
+    case FaceState::Lost:
+      return "lost";
   }
   return "?";
 }
 
 const char* faceProblemName(FaceProblem p) {
   switch (p) {
-    case FaceProblem::None: return "none";
-    case FaceProblem::NoFace: return "no face";
-    case FaceProblem::TooDark: return "too dark";
-    case FaceProblem::TooBright: return "too bright";
-    case FaceProblem::AtEdge: return "face at the edge of the picture";
+    case FaceProblem::None:
+      return "none";
+    case FaceProblem::NoFace:
+      return "no face";
+    case FaceProblem::TooDark:
+      return "too dark";
+    case FaceProblem::TooBright:
+      return "too bright";
+    case FaceProblem::AtEdge:
+      return "face at the edge of the picture";
   }
   return "?";
 }
@@ -41,7 +49,8 @@ void FaceTracker::reset() {
 int FaceTracker::pick(std::span<const Detection> dets, bool nearLast) const {
   int best = -1;
   float bestScore = -1e30f;
-  const float cx = 0.5f * static_cast<float>(detector_.frameWidth()), cy = 0.5f * static_cast<float>(detector_.frameHeight());
+  const float cx = 0.5f * static_cast<float>(detector_.frameWidth()),
+              cy = 0.5f * static_cast<float>(detector_.frameHeight());
   const float diag = std::hypot(cx, cy);
   for (size_t i = 0; i < dets.size(); ++i) {
     const Box& b = dets[i].box;
@@ -74,7 +83,8 @@ const FaceObservation& FaceTracker::update(const GreyView& frame) {
   if (tracking && sinceFull_ + 1 < static_cast<uint32_t>(p_.fullSearchEvery)) {
     const int m = static_cast<int>(p_.searchMargin * static_cast<float>(lastBox_.width));
     const Box roi{lastBox_.x - m, lastBox_.y - m, lastBox_.width + 2 * m, lastBox_.height + 2 * m};
-    dets = detector_.detectIn(frame, roi, p_.trackMinNeighbors, static_cast<int>(static_cast<float>(lastBox_.width) / p_.scaleRange),
+    dets = detector_.detectIn(frame, roi, p_.trackMinNeighbors,
+                              static_cast<int>(static_cast<float>(lastBox_.width) / p_.scaleRange),
                               static_cast<int>(std::ceil(static_cast<float>(lastBox_.width) * p_.scaleRange)));
     chosen = pick(dets, true);
     ++sinceFull_;

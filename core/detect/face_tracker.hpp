@@ -23,27 +23,28 @@ const char* faceProblemName(FaceProblem p);
 struct FaceObservation {
   FaceState state = FaceState::Searching;
   FaceProblem problem = FaceProblem::NoFace;
-  bool fresh = false;          // this frame measured a usable face: FAPs from it are fresh
-  bool fullSearch = false;     // this frame ran the full-frame search
-  bool eyesMeasured = false;   // false: the eyes were carried over (e.g. a blink)
+  bool fresh = false;         // this frame measured a usable face: FAPs from it are fresh
+  bool fullSearch = false;    // this frame ran the full-frame search
+  bool eyesMeasured = false;  // false: the eyes were carried over (e.g. a blink)
   Box box;
   EyePair eyes;
-  int neighbors = 0;           // the cascade's confidence (windows in the group)
-  int facesInFrame = 0;        // when several: the largest, most central one wins
-  float frameLevel = 0;        // mean grey level of the frame
-  float faceLevel = 0;         // mean grey level of the face box
+  int neighbors = 0;     // the cascade's confidence (windows in the group)
+  int facesInFrame = 0;  // when several: the largest, most central one wins
+  float frameLevel = 0;  // mean grey level of the frame
+  float faceLevel = 0;   // mean grey level of the face box
   uint32_t frame = 0;
 };
 
 struct TrackerParams {
-  int fullSearchEvery = 24;   // frames between full searches while tracking
-  int lostAfter = 12;         // missed frames before Lost becomes Searching
-  float searchMargin = 0.45f; // the tracking window: the last box grown by this on each side
-  float scaleRange = 1.3f;    // tracking scales: last side / range .. last side * range
+  int fullSearchEvery = 24;                 // frames between full searches while tracking
+  int lostAfter = 12;                       // missed frames before Lost becomes Searching
+  float searchMargin = 0.45f;               // the tracking window: the last box grown by this on each side
+  float scaleRange = 1.3f;                  // tracking scales: last side / range .. last side * range
   float darkLevel = 30, brightLevel = 215;  // frame or face mean outside these: too dark / bright
   float edgeMargin = 0.02f;
   int trackMinNeighbors = 1;  // near the last face, one window group is evidence enough
-  float maxEyeJump = 0.06f;   // eye motion against the box, fraction of the side, per frame   // a box closer than this (fraction of the frame) to an edge is "at edge"
+  float maxEyeJump = 0.06f;   // eye motion against the box, fraction of the side, per frame   // a box closer than this
+                              // (fraction of the frame) to an edge is "at edge"
 };
 
 class FaceTracker {

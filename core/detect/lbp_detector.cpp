@@ -61,12 +61,10 @@ float iou(const Box& a, const Box& b) {
 LbpDetector::LbpDetector(const LbpCascade& cascade, int frameWidth, int frameHeight, const DetectParams& params)
     : frameW_(frameWidth), frameH_(frameHeight), params_(params) {
   validateCascade(cascade);
-  if (frameWidth < cascade.windowWidth || frameHeight < cascade.windowHeight || frameWidth > 4096 ||
-      frameHeight > 4096)
+  if (frameWidth < cascade.windowWidth || frameHeight < cascade.windowHeight || frameWidth > 4096 || frameHeight > 4096)
     throw CascadeError("frame size " + std::to_string(frameWidth) + "x" + std::to_string(frameHeight) +
                        " does not fit the cascade window or exceeds 4096");
-  if (!(params.scaleFactor > 1.0) || params.scaleFactor > 4.0)
-    throw CascadeError("scale factor must be in (1, 4]");
+  if (!(params.scaleFactor > 1.0) || params.scaleFactor > 4.0) throw CascadeError("scale factor must be in (1, 4]");
   winW_ = cascade.windowWidth;
   winH_ = cascade.windowHeight;
 
@@ -91,7 +89,8 @@ LbpDetector::LbpDetector(const LbpCascade& cascade, int frameWidth, int frameHei
   for (const auto& w : cascade.weaks) {
     WeakQ k{};
     k.feature = w.feature;
-    for (int i = 0; i < 8; ++i) k.subset[static_cast<size_t>(i)] = static_cast<uint32_t>(w.subset[static_cast<size_t>(i)]);
+    for (int i = 0; i < 8; ++i)
+      k.subset[static_cast<size_t>(i)] = static_cast<uint32_t>(w.subset[static_cast<size_t>(i)]);
     k.left = static_cast<int32_t>(std::llround(static_cast<double>(w.left) * q));
     k.right = static_cast<int32_t>(std::llround(static_cast<double>(w.right) * q));
     weaks_.push_back(k);
@@ -101,7 +100,8 @@ LbpDetector::LbpDetector(const LbpCascade& cascade, int frameWidth, int frameHei
   for (const auto& r : cascade.features) {
     std::array<int, 16> o{};
     for (int j = 0; j < 4; ++j)
-      for (int i = 0; i < 4; ++i) o[static_cast<size_t>(j * 4 + i)] = (r.y + j * r.height) * iStride_ + r.x + i * r.width;
+      for (int i = 0; i < 4; ++i)
+        o[static_cast<size_t>(j * 4 + i)] = (r.y + j * r.height) * iStride_ + r.x + i * r.width;
     featureOffsets_.push_back(o);
   }
 
@@ -177,7 +177,8 @@ void LbpDetector::resizeRegion(const GreyView& f, const Scale& s, int x0, int y0
   uint8_t* out = scaled_.data();
   if (s.width == frameW_ && s.height == frameH_) {  // factor 1: a copy
     for (int y = y0; y < y1; ++y)
-      std::copy_n(f.data + static_cast<ptrdiff_t>(y) * f.stride + x0, w, out + static_cast<ptrdiff_t>(y - y0) * frameW_);
+      std::copy_n(f.data + static_cast<ptrdiff_t>(y) * f.stride + x0, w,
+                  out + static_cast<ptrdiff_t>(y - y0) * frameW_);
     return;
   }
   if (frameW_ == 2 * s.width && frameH_ == 2 * s.height) {  // OpenCV takes its 2x2 area path here
@@ -185,7 +186,8 @@ void LbpDetector::resizeRegion(const GreyView& f, const Scale& s, int x0, int y0
       const uint8_t* r0 = f.data + static_cast<ptrdiff_t>(2 * y) * f.stride;
       const uint8_t* r1 = r0 + f.stride;
       uint8_t* o = out + static_cast<ptrdiff_t>(y - y0) * frameW_;
-      for (int x = x0; x < x1; ++x) o[x - x0] = static_cast<uint8_t>((r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1] + 2) >> 2);
+      for (int x = x0; x < x1; ++x)
+        o[x - x0] = static_cast<uint8_t>((r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1] + 2) >> 2);
     }
     return;
   }
@@ -197,8 +199,8 @@ void LbpDetector::resizeRegion(const GreyView& f, const Scale& s, int x0, int y0
     const uint8_t* p = f.data + static_cast<ptrdiff_t>(srcRow) * f.stride;
     for (int x = x0; x < x1; ++x) {
       const int i = xi[x], c1 = xw[x];
-      dst[x - x0] = c1 < 0 ? static_cast<uint16_t>(p[i] << 8)
-                           : static_cast<uint16_t>((256 - c1) * p[i] + c1 * p[i + 1]);
+      dst[x - x0] =
+          c1 < 0 ? static_cast<uint16_t>(p[i] << 8) : static_cast<uint16_t>((256 - c1) * p[i] + c1 * p[i + 1]);
     }
   };
   for (int y = y0; y < y1; ++y) {
@@ -206,7 +208,8 @@ void LbpDetector::resizeRegion(const GreyView& f, const Scale& s, int x0, int y0
     const int c1 = yw[y];
     if (c1 < 0) {  // border row: the edge row, rounded from Q8
       hline(yi[y], rowA_.data());
-      for (int x = 0; x < w; ++x) o[x] = static_cast<uint8_t>(std::min(255, (rowA_[static_cast<size_t>(x)] + 128) >> 8));
+      for (int x = 0; x < w; ++x)
+        o[x] = static_cast<uint8_t>(std::min(255, (rowA_[static_cast<size_t>(x)] + 128) >> 8));
       continue;
     }
     hline(yi[y], rowA_.data());
@@ -271,8 +274,8 @@ void LbpDetector::scanScale(const GreyView& f, const Scale& s, int x0, int y0, i
       if (r == kAccepted) {
         if (candidateCount_ < kMaxCandidates)
           candidates_[static_cast<size_t>(candidateCount_++)] = {roundEven(static_cast<float>(x) * s.factor),
-                                                                  roundEven(static_cast<float>(y) * s.factor),
-                                                                  s.windowW, s.windowH};
+                                                                 roundEven(static_cast<float>(y) * s.factor), s.windowW,
+                                                                 s.windowH};
         else
           overflow_ = true;
       }
@@ -326,7 +329,8 @@ std::span<const Detection> LbpDetector::group(int minNeighbors) {
   const int thr = minNeighbors;
   if (thr <= 0) {
     for (int i = 0; i < n && detectionCount_ < kMaxDetections; ++i)
-      detections_[static_cast<size_t>(detectionCount_++)] = {clipToFrame(candidates_[static_cast<size_t>(i)], frameW_, frameH_), 1};
+      detections_[static_cast<size_t>(detectionCount_++)] = {
+          clipToFrame(candidates_[static_cast<size_t>(i)], frameW_, frameH_), 1};
     return {detections_.data(), static_cast<size_t>(detectionCount_)};
   }
   constexpr double eps = 0.2;
@@ -369,8 +373,9 @@ std::span<const Detection> LbpDetector::group(int minNeighbors) {
   for (int c = 0; c < classes; ++c) {
     const float inv = 1.f / static_cast<float>(counts_[static_cast<size_t>(c)]);
     const int64_t* s = &sums_[static_cast<size_t>(c) * 4];
-    means_[static_cast<size_t>(c)] = {roundEven(static_cast<float>(s[0]) * inv), roundEven(static_cast<float>(s[1]) * inv),
-                                      roundEven(static_cast<float>(s[2]) * inv), roundEven(static_cast<float>(s[3]) * inv)};
+    means_[static_cast<size_t>(c)] = {
+        roundEven(static_cast<float>(s[0]) * inv), roundEven(static_cast<float>(s[1]) * inv),
+        roundEven(static_cast<float>(s[2]) * inv), roundEven(static_cast<float>(s[3]) * inv)};
   }
   for (int i = 0; i < classes; ++i) {
     const Box r1 = means_[static_cast<size_t>(i)];
@@ -381,7 +386,8 @@ std::span<const Detection> LbpDetector::group(int minNeighbors) {
       const int n2 = counts_[static_cast<size_t>(j)];
       if (j == i || n2 <= thr) continue;
       const Box r2 = means_[static_cast<size_t>(j)];
-      const int dx = roundEven(static_cast<double>(r2.width) * eps), dy = roundEven(static_cast<double>(r2.height) * eps);
+      const int dx = roundEven(static_cast<double>(r2.width) * eps),
+                dy = roundEven(static_cast<double>(r2.height) * eps);
       nested = r1.x >= r2.x - dx && r1.y >= r2.y - dy && r1.x + r1.width <= r2.x + r2.width + dx &&
                r1.y + r1.height <= r2.y + r2.height + dy && (n2 > std::max(3, n1) || n1 < 3);
     }

@@ -7,9 +7,9 @@ namespace eriface {
 
 namespace {
 
-// A similarity (scale, rotation, translation): measured against a full affine map on
-// synthetic people with head motion, eye RMS 1.6/2.2/1.3 px against 2.0/2.5/1.4 px; the
-// extra freedom follows the brows and lids more than the head.
+// A similarity (scale, rotation, translation), not a full affine map: the affine map's
+// extra freedom follows the brows and lids more than the head, and the eyes it implies
+// land further from the truth on synthetic people with head motion.
 constexpr int kParams = 4;
 
 // Solves the symmetric positive system A x = b (Gaussian elimination, partial pivoting).
@@ -70,15 +70,20 @@ NeutralRegistration::NeutralRegistration(const CanonicalGeometry& g) : g_(g) {
   const float mx = 0.5f * (g.eyeLeftX + g.eyeRightX);
   for (int v = 0; v < g.height; ++v)
     for (int u = 0; u < g.width; ++u) {
-      const float du = (static_cast<float>(u) - g.maskCx) / g.maskRx, dv = (static_cast<float>(v) - g.maskCy) / g.maskRy;
+      const float du = (static_cast<float>(u) - g.maskCx) / g.maskRx,
+                  dv = (static_cast<float>(v) - g.maskCy) / g.maskRy;
       if (du * du + dv * dv > 1.f) continue;
-      const float y = (static_cast<float>(v) - g.eyeY) / ed;   // + below the eyes
-      const float x = (static_cast<float>(u) - mx) / ed;       // 0 between the eyes
+      const float y = (static_cast<float>(v) - g.eyeY) / ed;  // + below the eyes
+      const float x = (static_cast<float>(u) - mx) / ed;      // 0 between the eyes
       float w = 0;
-      if (y < -0.55f) w = 1;                                    // forehead
-      else if (y < -0.22f) w = std::abs(x) < 0.17f ? 1.f : 0.f; // brows move; the bridge stays
-      else if (y < 0.22f) w = 1;                                // eyes, corners, bridge
-      else if (y < 0.45f) w = 0.5f;                             // below the lower lids
+      if (y < -0.55f)
+        w = 1;  // forehead
+      else if (y < -0.22f)
+        w = std::abs(x) < 0.17f ? 1.f : 0.f;  // brows move; the bridge stays
+      else if (y < 0.22f)
+        w = 1;  // eyes, corners, bridge
+      else if (y < 0.45f)
+        w = 0.5f;  // below the lower lids
       rigid_[static_cast<size_t>(v * g.width + u)] = w;
       if (w > 0) pix_.push_back(v * g.width + u);
     }
@@ -98,7 +103,7 @@ void NeutralRegistration::setReference(const NeutralRecord& n) {
                              ref_[static_cast<size_t>(std::max(v - 1, 0) * W + u)]);
     const float pu = static_cast<float>(u) + 0.5f - cu, pv = static_cast<float>(v) + 0.5f - cv;
     float* sd = &sd_[k * kParams];
-    sd[0] = tx * pu + ty * pv;   // W(p) = c + [1+d0 -d1; d1 1+d0](p - c) + (d2, d3)
+    sd[0] = tx * pu + ty * pv;  // W(p) = c + [1+d0 -d1; d1 1+d0](p - c) + (d2, d3)
     sd[1] = -tx * pv + ty * pu;
     sd[2] = tx;
     sd[3] = ty;

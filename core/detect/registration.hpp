@@ -37,10 +37,10 @@ class NeutralRegistration {
  private:
   CanonicalGeometry g_;
   bool haveRef_ = false;
-  std::vector<float> ref_;                 // reference grey, box-averaged
-  std::vector<float> rigid_;               // prior weights
-  std::vector<int> pix_;                   // pixels with rigid weight > 0
-  std::vector<float> sd_;                  // steepest-descent images, 4 per pixel in pix_
+  std::vector<float> ref_;    // reference grey, box-averaged
+  std::vector<float> rigid_;  // prior weights
+  std::vector<int> pix_;      // pixels with rigid weight > 0
+  std::vector<float> sd_;     // steepest-descent images, 4 per pixel in pix_
   std::vector<uint8_t> warped_;
   std::vector<uint16_t> smooth_;
 };

@@ -58,8 +58,7 @@ void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeomet
   }
 }
 
-void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g,
-                          std::span<float> out) {
+void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<float> out) {
   for (int v = 0; v < g.height; ++v)
     for (int u = 0; u < g.width; ++u) {
       const float cu = u + 0.5f, cv = v + 0.5f;

@@ -31,7 +31,6 @@ Similarity similarityFor(const CanonicalGeometry& g, const EyePair& eyes);
 // edge pixels repeat. `out` holds width*height bytes.
 void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out);
 // The float twin (the reference the fixed-point kernel is tested against).
-void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g,
-                          std::span<float> out);
+void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<float> out);
 
 }  // namespace eriface

@@ -109,7 +109,8 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
     }
     for (const SvrFap& f : g.faps) {
       int64_t acc = 0;
-      for (int s = 0; s < g.count; ++s) acc += static_cast<int64_t>(f.coefQ[static_cast<size_t>(s)]) * kernel_[static_cast<size_t>(s)];
+      for (int s = 0; s < g.count; ++s)
+        acc += static_cast<int64_t>(f.coefQ[static_cast<size_t>(s)]) * kernel_[static_cast<size_t>(s)];
       faps[out++] = static_cast<float>(static_cast<double>(acc) * f.coefScale / 4194304.0) + f.bias;  // kernel Q22
     }
   }
@@ -148,7 +149,8 @@ void predictFloat(const EriModel& m, std::span<const float> z, std::span<float> 
     }
     for (const SvrFap& f : g.faps) {
       double acc = 0;
-      for (int s = 0; s < g.count; ++s) acc += f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale) * k[static_cast<size_t>(s)];
+      for (int s = 0; s < g.count; ++s)
+        acc += f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale) * k[static_cast<size_t>(s)];
       faps[out++] = static_cast<float>(acc + f.bias);
     }
   }

@@ -16,9 +16,9 @@ constexpr int kExpTableSize = 4097;  // exp(-t) for t in [0, 16], step 1/256
 // The exponential table of the RBF kernel: T[k] = round(exp(-k/256) * 2^30). Linear
 // interpolation between entries at t in Q20 (12 fraction bits between entries): absolute
 // error <= 1.9e-6 (h^2/8) plus 1e-9 (the table's rounding) and 1.2e-7 (the Q22 result's),
-// 2.1e-6 in all. (A table of 1/64 steps in Q15 with t in Q16, 6e-5 in all, summed over
-// the 9,400 support vectors of the lip corners' group with coefficients up to C ~ 4,000,
-// moved FAP 12 by 7 FAPU, 4 % of its range.)
+// 2.1e-6 in all. It has to be this fine: the error is summed over thousands of support
+// vectors weighted by coefficients up to C ~ 4,000, so a coarser table (1/64 steps, 6e-5)
+// moves a lip corner's FAP by several FAPU.
 const std::array<uint32_t, kExpTableSize>& expTable();
 // One kernel value exp(-t), t in Q20, from the table: Q22 (what EriEngine::predict sums).
 int32_t expQ22(int64_t tQ20);
@@ -43,7 +43,7 @@ class EriEngine {
   std::vector<int32_t> kernel_;  // per support vector of the largest group, Q22
   std::vector<int16_t> featuresQ10_;
   std::vector<std::vector<int64_t>> svNorm_;  // per group, |sv|^2 of each support vector (Q20)
-  std::vector<int16_t> centred_;  // eri - psi
+  std::vector<int16_t> centred_;              // eri - psi
 };
 
 // Float references of the projection and the SVR, computed from the same model; the

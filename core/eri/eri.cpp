@@ -8,7 +8,9 @@
 namespace eriface {
 
 NeutralAccumulator::NeutralAccumulator(const CanonicalGeometry& g, int patchPixels)
-    : g_(g), sum_(static_cast<size_t>(g.width * g.height), 0), patchSum_(static_cast<size_t>(std::max(patchPixels, 0)), 0) {}
+    : g_(g),
+      sum_(static_cast<size_t>(g.width * g.height), 0),
+      patchSum_(static_cast<size_t>(std::max(patchPixels, 0)), 0) {}
 
 void NeutralAccumulator::reset() {
   std::fill(sum_.begin(), sum_.end(), 0u);
@@ -74,7 +76,8 @@ void NeutralAccumulator::finishInto(int minFrames, std::span<const uint16_t> mas
   r.recipQ20.resize(sum_.size());
   r.flowReference.resize(patchSum_.size());
   for (size_t i = 0; i < patchSum_.size(); ++i)
-    r.flowReference[i] = static_cast<uint8_t>((patchSum_[i] + static_cast<uint32_t>(count_) / 2) / static_cast<uint32_t>(count_));
+    r.flowReference[i] =
+        static_cast<uint8_t>((patchSum_[i] + static_cast<uint32_t>(count_) / 2) / static_cast<uint32_t>(count_));
   // Mean in Q8.8, then the 3x3 box average in Q8.8 (the mean goes through recipQ20 as scratch).
   uint32_t* mean = r.recipQ20.data();
   for (size_t i = 0; i < sum_.size(); ++i)

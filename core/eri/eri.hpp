@@ -18,9 +18,9 @@
 
 namespace eriface {
 
-constexpr int kEriOne = 4096;              // Q3.12
-constexpr int kEriMax = 4 * kEriOne;       // clamp
-constexpr int kNeutralFloorQ8 = 8 * 256;   // divisor floor, Q8.8
+constexpr int kEriOne = 4096;             // Q3.12
+constexpr int kEriMax = 4 * kEriOne;      // clamp
+constexpr int kNeutralFloorQ8 = 8 * 256;  // divisor floor, Q8.8
 
 class CalibrationError : public std::runtime_error {
  public:
@@ -31,9 +31,9 @@ class CalibrationError : public std::runtime_error {
 struct NeutralRecord {
   CanonicalGeometry geometry;
   int frames = 0;
-  std::vector<uint16_t> meanQ8;   // Ave(F), 3x3 box-averaged, Q8.8, width*height
-  std::vector<uint32_t> recipQ20; // 2^20 / max(Ave(F), floor): the ERI is one multiply
-  float meanLevel = 0;            // mean grey level inside the mask (too dark => reject)
+  std::vector<uint16_t> meanQ8;    // Ave(F), 3x3 box-averaged, Q8.8, width*height
+  std::vector<uint32_t> recipQ20;  // 2^20 / max(Ave(F), floor): the ERI is one multiply
+  float meanLevel = 0;             // mean grey level inside the mask (too dark => reject)
   // The neutral mouth patch (FlowPatch; width*height bytes, the rounded mean), the flow's
   // reference; empty when the model measures no flow.
   std::vector<uint8_t> flowReference;
@@ -69,7 +69,7 @@ void boxAverageQ4(std::span<const uint8_t> in, int width, int height, std::span<
 void computeEri(std::span<const uint8_t> aligned, const NeutralRecord& n, std::span<const uint16_t> mask,
                 std::span<uint16_t> smoothQ4, std::span<int16_t> eriQ12);
 // The float twin: same smoothing, floor and clamp, in float.
-void computeEriFloat(std::span<const float> aligned, std::span<const float> neutralMean,
-                     const CanonicalGeometry& g, std::span<const uint16_t> mask, std::span<float> eri);
+void computeEriFloat(std::span<const float> aligned, std::span<const float> neutralMean, const CanonicalGeometry& g,
+                     std::span<const uint16_t> mask, std::span<float> eri);
 
 }  // namespace eriface

@@ -83,7 +83,8 @@ std::string FlowPatch::check() const {
       params.iterations > 20 || params.polyRadius < 1 || params.polyRadius > 5 || !(params.polySigma > 0) ||
       !(params.regulariser >= 0))
     return "flow parameters out of range";
-  if ((width >> (params.levels - 1)) < 2 * params.polyRadius + 1 || (height >> (params.levels - 1)) < 2 * params.polyRadius + 1)
+  if ((width >> (params.levels - 1)) < 2 * params.polyRadius + 1 ||
+      (height >> (params.levels - 1)) < 2 * params.polyRadius + 1)
     return "patch too small for its pyramid";
   return {};
 }
@@ -99,7 +100,8 @@ void pool(const FlowPatch& p, std::span<const float> f, std::span<Out> out, Conv
       for (int i = 0; i < cx; ++i) {
         float s = 0;
         for (int y = 0; y < p.pool; ++y) {
-          const float* row = f.data() + c * n + static_cast<size_t>(p.rowBegin + j * p.pool + y) * p.width + p.colBegin + i * p.pool;
+          const float* row =
+              f.data() + c * n + static_cast<size_t>(p.rowBegin + j * p.pool + y) * p.width + p.colBegin + i * p.pool;
           for (int x = 0; x < p.pool; ++x) s += row[x];
         }
         out[static_cast<size_t>((c * cy + j) * cx + i)] = conv(std::clamp(s * norm, -kFlowClamp, kFlowClamp));
@@ -121,8 +123,8 @@ DenseFlow::DenseFlow(int width, int height, const FlowParams& p) : p_(p) {
     throw std::invalid_argument("flow: bad parameters (levels 1-8, window, iterations >= 1, radius 1-5, sigma > 0)");
   const int minSide = 2 * p.polyRadius + 1;
   if ((width >> (p.levels - 1)) < minSide || (height >> (p.levels - 1)) < minSide)
-    throw std::invalid_argument("flow: " + std::to_string(width) + "x" + std::to_string(height) +
-                                " is too small for " + std::to_string(p.levels) + " levels");
+    throw std::invalid_argument("flow: " + std::to_string(width) + "x" + std::to_string(height) + " is too small for " +
+                                std::to_string(p.levels) + " levels");
   levels_.resize(static_cast<size_t>(p.levels));
   for (int l = 0; l < p.levels; ++l) {
     w_[l] = l == 0 ? width : w_[l - 1] / 2;
@@ -216,9 +218,12 @@ void DenseFlow::expand(const Level& lv, std::vector<float>& out) {
   }
   // Odd moments of a symmetric applicability vanish, so the inverse Gram matrix only couples
   // (1, x^2, y^2); x, y and xy stand alone (checked at construction).
-  const auto g11 = static_cast<float>(gi_[1][1]), g22 = static_cast<float>(gi_[2][2]), g55 = static_cast<float>(gi_[5][5]);
-  const auto g30 = static_cast<float>(gi_[3][0]), g33 = static_cast<float>(gi_[3][3]), g34 = static_cast<float>(gi_[3][4]);
-  const auto g40 = static_cast<float>(gi_[4][0]), g43 = static_cast<float>(gi_[4][3]), g44 = static_cast<float>(gi_[4][4]);
+  const auto g11 = static_cast<float>(gi_[1][1]), g22 = static_cast<float>(gi_[2][2]),
+             g55 = static_cast<float>(gi_[5][5]);
+  const auto g30 = static_cast<float>(gi_[3][0]), g33 = static_cast<float>(gi_[3][3]),
+             g34 = static_cast<float>(gi_[3][4]);
+  const auto g40 = static_cast<float>(gi_[4][0]), g43 = static_cast<float>(gi_[4][3]),
+             g44 = static_cast<float>(gi_[4][4]);
   float* ob1 = out.data();
   float* ob2 = ob1 + n;
   float* oa11 = ob2 + n;
@@ -237,7 +242,8 @@ void DenseFlow::expand(const Level& lv, std::vector<float>& out) {
     for (int x = 0; x < w; ++x) {
       float m0 = 0, m1 = 0, m2 = 0, m3 = 0, m4 = 0, m5 = 0;
       for (int j = 0; j <= 2 * r; ++j) {
-        const float c0 = k0_[static_cast<size_t>(j)], c1 = k1_[static_cast<size_t>(j)], c2 = k2_[static_cast<size_t>(j)];
+        const float c0 = k0_[static_cast<size_t>(j)], c1 = k1_[static_cast<size_t>(j)],
+                    c2 = k2_[static_cast<size_t>(j)];
         const float a = v0[j][x], b = v1[j][x], c = v2[j][x];
         m0 += c0 * a;  // 1
         m1 += c0 * b;  // x

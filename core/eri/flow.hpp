@@ -32,8 +32,8 @@ struct FlowParams {
 
 // Where the flow is measured: a patch over the mouth at twice the canonical resolution
 // (the lip corners move 1-3 canonical pixels; at 0.5 canonical px per patch pixel the
-// flow resolves them, at the canonical scale it does not: held-out r of the corner FAPs
-// from the flow 0.87 / 0.89 against 0.71 / 0.76), warped straight from the camera frame.
+// flow resolves them, at the canonical scale it does not: docs/architecture.md has the
+// figures), warped straight from the camera frame.
 // Patch pixel centre (p + 0.5, q + 0.5) is canonical point (u0 + step (p + 0.5), v0 + ...).
 // The features are the flow inside [rowBegin, rowEnd) x [colBegin, colEnd), averaged over
 // pool x pool cells, x components then y components, in Q9 patch pixels clamped at
@@ -51,7 +51,7 @@ struct FlowPatch {
   // Empty when the patch is consistent, else what is wrong.
   std::string check() const;
 };
-constexpr int kFlowOne = 512;       // Q9: 512 = one patch pixel
+constexpr int kFlowOne = 512;        // Q9: 512 = one patch pixel
 constexpr float kFlowClamp = 12.0f;  // patch pixels
 
 // The pooled features of a flow field (FlowPatch::dims() entries), Q9; and the float twin.
@@ -73,10 +73,10 @@ class DenseFlow {
  private:
   struct Level {
     int w = 0, h = 0;
-    std::vector<float> img;       // this level's image
-    std::vector<float> ref;       // reference expansion: 5 planes b1, b2, a11, a22, a12
-    std::vector<float> cur;       // frame expansion, same layout
-    std::vector<float> flow;      // 2 planes dx, dy
+    std::vector<float> img;   // this level's image
+    std::vector<float> ref;   // reference expansion: 5 planes b1, b2, a11, a22, a12
+    std::vector<float> cur;   // frame expansion, same layout
+    std::vector<float> flow;  // 2 planes dx, dy
   };
   void pyramid(std::span<const uint8_t> img);
   void expand(const Level& lv, std::vector<float>& out);
@@ -86,11 +86,11 @@ class DenseFlow {
   std::vector<Level> levels_;
   int w_[8] = {}, h_[8] = {};
   std::vector<float> k0_, k1_, k2_;  // applicability g, x*g, x^2*g
-  double gi_[6][6] = {};              // inverse Gram matrix of [1, x, y, x^2, y^2, xy]
+  double gi_[6][6] = {};             // inverse Gram matrix of [1, x, y, x^2, y^2, xy]
   // scratch, sized for level 0
-  std::vector<float> rows_;  // 3 horizontally filtered planes
-  std::vector<float> mats_;  // 5 planes: G11, G12, G22, h1, h2
-  std::vector<float> tmp_;   // one plane (box filter)
+  std::vector<float> rows_;     // 3 horizontally filtered planes
+  std::vector<float> mats_;     // 5 planes: G11, G12, G22, h1, h2
+  std::vector<float> tmp_;      // one plane (box filter)
   std::vector<double> colSum_;  // one row of column sums (box filter)
 };
 

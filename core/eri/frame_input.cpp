@@ -28,12 +28,15 @@ void FrameInput::warp(const GreyView& frame, const Affine& where) {
 
 void FrameInput::setNeutral(const NeutralRecord& n) {
   if (n.meanQ8.size() != canon_.size())
-    throw CalibrationError("calibration: a neutral face of " + std::to_string(n.meanQ8.size()) + " pixels, the model's canonical face has " +
-                           std::to_string(canon_.size()));
+    throw CalibrationError("calibration: a neutral face of " + std::to_string(n.meanQ8.size()) +
+                           " pixels, the model's canonical face has " + std::to_string(canon_.size()));
   if (hasFlow()) {
     if (n.flowReference.size() != patchImg_.size())
       throw CalibrationError("calibration: the model measures the mouth's flow, but the neutral record has " +
-                             (n.flowReference.empty() ? std::string("no mouth patch") : std::to_string(n.flowReference.size()) + " patch bytes, expected " + std::to_string(patchImg_.size())) +
+                             (n.flowReference.empty()
+                                  ? std::string("no mouth patch")
+                                  : std::to_string(n.flowReference.size()) + " patch bytes, expected " +
+                                        std::to_string(patchImg_.size())) +
                              ": calibrate again");
     flow_->setReference(n.flowReference);
   }

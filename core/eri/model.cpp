@@ -121,7 +121,8 @@ EriModel decodeBody(ByteReader& in);
 }  // namespace
 
 EriModel decodeModel(std::string_view buf, const std::string& source) {
-  if (buf.size() < 12) throw ModelError(source + ": " + std::to_string(buf.size()) + " bytes: not an eriface model (.erim)");
+  if (buf.size() < 12)
+    throw ModelError(source + ": " + std::to_string(buf.size()) + " bytes: not an eriface model (.erim)");
   if (std::memcmp(buf.data(), kMagic, 4) != 0)
     throw ModelError(source + ": wrong magic (expected \"ERIM\"): not an eriface model (.erim)");
   uint32_t version = 0;
@@ -155,7 +156,8 @@ EriModel decodeBody(ByteReader& in) {
   g.width = in.get<int32_t>();
   g.height = in.get<int32_t>();
   if (g.width < 8 || g.height < 8 || g.width > 512 || g.height > 512) in.fail("canonical size out of range");
-  for (float* f : {&g.eyeLeftX, &g.eyeRightX, &g.eyeY, &g.maskCx, &g.maskCy, &g.maskRx, &g.maskRy}) *f = in.get<float>();
+  for (float* f : {&g.eyeLeftX, &g.eyeRightX, &g.eyeY, &g.maskCx, &g.maskCy, &g.maskRx, &g.maskRy})
+    *f = in.get<float>();
   m.mask = in.vec<uint16_t>(SIZE_MAX, "mask");
   for (uint16_t i : m.mask)
     if (i >= g.width * g.height) in.fail("mask index outside the canonical image");
@@ -175,7 +177,8 @@ EriModel decodeBody(ByteReader& in) {
   auto& b = m.basis;
   b.dims = in.get<int32_t>();
   b.count = in.get<int32_t>();
-  if (b.dims != static_cast<int>(m.inputSize())) in.fail("basis dimension differs from the mask size plus the flow features");
+  if (b.dims != static_cast<int>(m.inputSize()))
+    in.fail("basis dimension differs from the mask size plus the flow features");
   if (b.count < 1 || b.count > 1024) in.fail("eigen-ERI count out of range");
   b.theta = in.get<float>();
   b.varianceKept = in.get<float>();
@@ -200,7 +203,8 @@ EriModel decodeBody(ByteReader& in) {
     gr.gammaQ.shift = in.get<int32_t>();
     gr.featureBegin = in.get<int32_t>();
     gr.featureCount = in.get<int32_t>();
-    if (gr.featureBegin < 0 || gr.featureCount < 1 || gr.featureCount > b.count || gr.featureBegin > b.count - gr.featureCount)
+    if (gr.featureBegin < 0 || gr.featureCount < 1 || gr.featureCount > b.count ||
+        gr.featureBegin > b.count - gr.featureCount)
       in.fail("SVR group features " + std::to_string(gr.featureBegin) + "+" + std::to_string(gr.featureCount) +
               " outside the " + std::to_string(b.count) + " eigen-ERIs");
     gr.count = in.get<int32_t>();
@@ -242,7 +246,8 @@ EriModel readModelFile(const std::string& path) {
   try {
     bytes = readFileCapped(path, kMaxModelBytes, "model");
   } catch (const FileReadError& e) {
-    if (e.kind() == FileReadError::Kind::Missing) throw ModelError(path + ": cannot open the model file (no such file)");
+    if (e.kind() == FileReadError::Kind::Missing)
+      throw ModelError(path + ": cannot open the model file (no such file)");
     throw ModelError(e.what());
   }
   return decodeModel(bytes, path);

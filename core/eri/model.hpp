@@ -41,32 +41,32 @@ struct Requant {
 // mouth's flow, by the pooled flow features (Q9 patch pixels, FlowPatch). A basis vector
 // belongs to one face region and is zero outside it.
 struct EigenBasis {
-  int dims = 0;                   // P: masked pixels, plus the flow features
-  int count = 0;                  // J
-  std::vector<int16_t> psiQ12;    // mean input (eq. 4): ERI Q3.12 in [0, 4], flow Q9
-  std::vector<int16_t> basisQ14;  // J x P, |q| < 2^14, row j scaled by basisScale[j]
-  std::vector<float> basisScale;  // real = q * scale
-  std::vector<float> sigma;       // feature j is divided by sigma[j] (sqrt eigenvalue)
-  std::vector<Requant> toFeature; // (acc >> 16) -> feature Q12
-  std::vector<float> eigenvalues; // all kept for the report: first J used
+  int dims = 0;                    // P: masked pixels, plus the flow features
+  int count = 0;                   // J
+  std::vector<int16_t> psiQ12;     // mean input (eq. 4): ERI Q3.12 in [0, 4], flow Q9
+  std::vector<int16_t> basisQ14;   // J x P, |q| < 2^14, row j scaled by basisScale[j]
+  std::vector<float> basisScale;   // real = q * scale
+  std::vector<float> sigma;        // feature j is divided by sigma[j] (sqrt eigenvalue)
+  std::vector<Requant> toFeature;  // (acc >> 16) -> feature Q12
+  std::vector<float> eigenvalues;  // all kept for the report: first J used
   float theta = 0.96f, varianceKept = 0;
 };
 
 struct SvrFap {
   int fap = 0;
-  int supportVectors = 0;          // non-zero coefficients
-  std::vector<int32_t> coefQ;      // per group support vector; real = q * coefScale
+  int supportVectors = 0;      // non-zero coefficients
+  std::vector<int32_t> coefQ;  // per group support vector; real = q * coefScale
   float coefScale = 0;
   float bias = 0;
   double C = 0, epsilon = 0, nu = 0;  // training hyper-parameters (report)
-  float cvRmse = 0;                // cross-validated RMSE (FAPU)
+  float cvRmse = 0;                   // cross-validated RMSE (FAPU)
 };
 struct SvrGroup {
   float gamma = 0;
-  Requant gammaQ;                  // d2 (Q20) -> gamma * d2 (Q20)
+  Requant gammaQ;                          // d2 (Q20) -> gamma * d2 (Q20)
   int featureBegin = 0, featureCount = 0;  // the slice of the features the group uses
-  int count = 0;                   // support vectors in the group (union over its FAPs)
-  std::vector<int16_t> svQ10;      // count x featureCount, Q10 (features clamp at +-8)
+  int count = 0;                           // support vectors in the group (union over its FAPs)
+  std::vector<int16_t> svQ10;              // count x featureCount, Q10 (features clamp at +-8)
   std::vector<SvrFap> faps;
 };
 
@@ -74,8 +74,8 @@ struct EriModel {
   static constexpr uint32_t kVersion = 5;
   CanonicalGeometry geometry;
   std::vector<uint16_t> mask;
-  int flowDims = 0;                 // 0: no flow; else flow.dims()
-  FlowPatch flow;                   // where the mouth's flow is measured (when flowDims > 0)
+  int flowDims = 0;  // 0: no flow; else flow.dims()
+  FlowPatch flow;    // where the mouth's flow is measured (when flowDims > 0)
   EigenBasis basis;
   std::vector<SvrGroup> groups;
   std::string svrType = "epsilon";  // or "nu"

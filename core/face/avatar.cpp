@@ -30,9 +30,7 @@ Rgba8 toRgba(Rgb c, float spec) {
   auto q = [](float v) { return static_cast<uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255)); };
   return {q(c.r), q(c.g), q(c.b), q(spec)};
 }
-Rgb mix(Rgb a, Rgb b, float t) {
-  return {a.r + (b.r - a.r) * t, a.g + (b.g - a.g) * t, a.b + (b.b - a.b) * t};
-}
+Rgb mix(Rgb a, Rgb b, float t) { return {a.r + (b.r - a.r) * t, a.g + (b.g - a.g) * t, a.b + (b.b - a.b) * t}; }
 Rgb scale(Rgb a, float s) { return {a.r * s, a.g * s, a.b * s}; }
 
 // Deterministic hash noise in [-1, 1] (the skin texture must not depend on the platform).
@@ -61,12 +59,12 @@ struct Builder {
 
   // Head grid.
   int rows = 0, cols = 0, eyeRow = 0, mouthRow = 0;
-  std::vector<int> grid;        // (rows+1) * cols, index of the upper / only copy
-  std::vector<int> lowerCopy;   // (rows+1) * cols, lower copy on slit rows, else -1
-  std::vector<float> baseZ0;    // per head vertex: the base ellipsoid dz (for front weight)
-  std::vector<Side> mouthSide, eyeSide;  // per vertex
-  std::vector<int8_t> eyeOf;    // per vertex: 0 left eye region, 1 right, -1 none
-  float mouthCornerX = 0;       // actual |x| of the slit corners
+  std::vector<int> grid;                     // (rows+1) * cols, index of the upper / only copy
+  std::vector<int> lowerCopy;                // (rows+1) * cols, lower copy on slit rows, else -1
+  std::vector<float> baseZ0;                 // per head vertex: the base ellipsoid dz (for front weight)
+  std::vector<Side> mouthSide, eyeSide;      // per vertex
+  std::vector<int8_t> eyeOf;                 // per vertex: 0 left eye region, 1 right, -1 none
+  float mouthCornerX = 0;                    // actual |x| of the slit corners
   std::array<float, 2> eyeInX{}, eyeOutX{};  // actual corner x per eye
   int headEnd = 0;
 
@@ -109,7 +107,8 @@ struct Builder {
     if (y < yTop + 1.0f && y > noseBottomY - 1.0f) {
       float t = std::clamp((yTop - y) / (yTop - yTip), 0.0f, 1.0f);
       float h;
-      if (y >= yTip) h = 0.35f + (2.35f * p.noseHeight - 0.35f) * std::pow(t, 1.4f);
+      if (y >= yTip)
+        h = 0.35f + (2.35f * p.noseHeight - 0.35f) * std::pow(t, 1.4f);
       else {
         float u = (yTip - y) / (yTip - noseBottomY + 0.12f);
         h = 2.35f * p.noseHeight * std::max(0.0f, 1.0f - u * u);
@@ -127,8 +126,8 @@ struct Builder {
     z += 0.30f * p.lipFullness * std::sqrt(lp) * gauss(0, 1, y - (mouthY + 0.42f), 0.32f);
     z += 0.36f * p.lipFullness * std::sqrt(lp) * gauss(0, 1, y - (mouthY - 0.5f), 0.36f);
     z -= 0.22f * lipProfile(x * 0.9f) * gauss(0, 1, y - mouthY, 0.07f);  // the lip line
-    z -= 0.25f * gauss(x, 1.6f, y - (mouthY - 1.35f), 0.35f);               // mentolabial sulcus
-    z += 0.65f * gauss(x, 1.9f, y - (chinY + 0.9f), 0.9f);                  // chin
+    z -= 0.25f * gauss(x, 1.6f, y - (mouthY - 1.35f), 0.35f);            // mentolabial sulcus
+    z += 0.65f * gauss(x, 1.9f, y - (chinY + 0.9f), 0.9f);               // chin
     // Philtrum columns.
     z += 0.08f * gauss(std::fabs(x) - 0.4f, 0.12f, y - (mouthY + 1.1f), 0.45f);
     return z;
@@ -161,8 +160,7 @@ struct Builder {
     if (t <= 0 || t >= 1) return 0;
     // The pupil sits at t = 0.5; the upper lid peaks slightly toward the inner corner.
     float s = std::sin(kPi * t);
-    float peak = upper ? std::pow(s, 0.75f) * (1.0f + 0.08f * std::sin(2 * kPi * (0.5f - t)))
-                       : std::pow(s, 1.1f);
+    float peak = upper ? std::pow(s, 0.75f) * (1.0f + 0.08f * std::sin(2 * kPi * (0.5f - t))) : std::pow(s, 1.1f);
     return (upper ? hu0 : hl0) * peak;
   }
 
@@ -208,9 +206,12 @@ struct Builder {
     // Piecewise-linear remap so that those rows land exactly on the slits.
     const float ge = g[static_cast<size_t>(eyeRow)], gm = g[static_cast<size_t>(mouthRow)];
     for (auto& a : g) {
-      if (a <= ge) a = a / ge * pe;
-      else if (a <= gm) a = pe + (a - ge) / (gm - ge) * (pm - pe);
-      else a = pm + (a - gm) / (kPi - gm) * (kPi - pm);
+      if (a <= ge)
+        a = a / ge * pe;
+      else if (a <= gm)
+        a = pe + (a - ge) / (gm - ge) * (pm - pe);
+      else
+        a = pm + (a - gm) / (kPi - gm) * (kPi - pm);
     }
     return g;
   }
@@ -296,7 +297,8 @@ struct Builder {
           if (dz > 0.3f) {
             for (int e = 0; e < 2; ++e) {
               float cx = e == 0 ? ex : -ex;
-              if (std::fabs(x0 - cx) < 0.5f * p.eyeWidth + 1.2f && std::fabs(y0 - eyeY) < 2.2f) whichEye = static_cast<int8_t>(e);
+              if (std::fabs(x0 - cx) < 0.5f * p.eyeWidth + 1.2f && std::fabs(y0 - eyeY) < 2.2f)
+                whichEye = static_cast<int8_t>(e);
             }
             // Open the eyes: lift the upper lid, lower the lower lid, fading away from the slit.
             if (whichEye >= 0) {
@@ -328,8 +330,10 @@ struct Builder {
           mouthSide.push_back(ms);
           eyeSide.push_back(es);
           eyeOf.push_back(whichEye);
-          if (copy == 0) grid[static_cast<size_t>(r * cols + c)] = id;
-          else lowerCopy[static_cast<size_t>(r * cols + c)] = id;
+          if (copy == 0)
+            grid[static_cast<size_t>(r * cols + c)] = id;
+          else
+            lowerCopy[static_cast<size_t>(r * cols + c)] = id;
         }
       }
     }
@@ -388,7 +392,8 @@ struct Builder {
         float dy = q.y - mouthY;
         float inLip = 0;
         if (mouthSide[i] != Side::Lower && dy >= -0.02f) inLip = 1.0f - smoothstep(up - 0.08f, up + 0.08f, dy);
-        if (mouthSide[i] != Side::Upper && dy <= 0.02f) inLip = std::max(inLip, 1.0f - smoothstep(down - 0.1f, down + 0.1f, -dy));
+        if (mouthSide[i] != Side::Upper && dy <= 0.02f)
+          inLip = std::max(inLip, 1.0f - smoothstep(down - 0.1f, down + 0.1f, -dy));
         inLip *= smoothstep(1.02f, 0.9f, std::fabs(t));
         if (inLip > 0) {
           c = mix(c, scale(p.lip, 1.0f + 0.5f * noise), inLip);
@@ -489,9 +494,14 @@ struct Builder {
     irisAngle = std::asin(std::min(0.99f, 0.5f * p.irisDiameter / eyeR));
     pupilAngle = std::asin(std::min(0.99f, 0.5f * p.irisDiameter / 3.0f / eyeR));
     const float e = 0.012f;
-    std::vector<float> ring = {0.0f, pupilAngle * 0.5f, pupilAngle - e, pupilAngle + e,
-                               pupilAngle + (irisAngle - pupilAngle) * 0.45f, irisAngle - 0.06f,
-                               irisAngle - e, irisAngle + e};
+    std::vector<float> ring = {0.0f,
+                               pupilAngle * 0.5f,
+                               pupilAngle - e,
+                               pupilAngle + e,
+                               pupilAngle + (irisAngle - pupilAngle) * 0.45f,
+                               irisAngle - 0.06f,
+                               irisAngle - e,
+                               irisAngle + e};
     const int extra = 18;
     for (int i = 1; i <= extra; ++i) ring.push_back(irisAngle + e + (kPi - irisAngle - e) * i / extra);
     const int rings = static_cast<int>(ring.size()) - 1;
@@ -737,9 +747,18 @@ struct Builder {
     int tip = -1, left = -1, right = -1;
     for (uint32_t v = tg.firstVertex; v < tg.firstVertex + tg.vertexCount; ++v) {
       Vec3 q = mesh.positions()[v];
-      if (q.z > tzMax) { tzMax = q.z; tip = static_cast<int>(v); }
-      if (q.x > txMax) { txMax = q.x; left = static_cast<int>(v); }
-      if (q.x < txMin) { txMin = q.x; right = static_cast<int>(v); }
+      if (q.z > tzMax) {
+        tzMax = q.z;
+        tip = static_cast<int>(v);
+      }
+      if (q.x > txMax) {
+        txMax = q.x;
+        left = static_cast<int>(v);
+      }
+      if (q.x < txMin) {
+        txMin = q.x;
+        right = static_cast<int>(v);
+      }
     }
     setFdp(6, 1, tip);
     setFdp(6, 2, nearestIn(tg, Vec3{0, mouthY - 0.8f, teethFrontZ - 1.35f}));
@@ -861,7 +880,8 @@ struct Builder {
         m.vertices.push_back(static_cast<Index>(v));
         for (size_t k = 0; k < nI; ++k) m.displacements.push_back({});
       }
-      for (size_t k = 0; k < nI; ++k) m.displacements[static_cast<size_t>(entry[static_cast<size_t>(v)]) * nI + k].z += w;
+      for (size_t k = 0; k < nI; ++k)
+        m.displacements[static_cast<size_t>(entry[static_cast<size_t>(v)]) * nI + k].z += w;
     }
   }
 
@@ -992,8 +1012,9 @@ struct Builder {
         Vec3 d = pos[v] - av.eyeCentre[e];
         float a = std::acos(std::clamp(d.z / eyeR, -1.0f, 1.0f));
         float w = 0;
-        if (a > 1e-3f && a < irisAngle - 0.05f) w = (a <= pupilAngle + 0.02f) ? a / (pupilAngle + 0.02f)
-                                                    : (irisAngle - 0.05f - a) / (irisAngle - 0.05f - pupilAngle - 0.02f);
+        if (a > 1e-3f && a < irisAngle - 0.05f)
+          w = (a <= pupilAngle + 0.02f) ? a / (pupilAngle + 0.02f)
+                                        : (irisAngle - 0.05f - a) / (irisAngle - 0.05f - pupilAngle - 0.02f);
         if (w <= 0) continue;
         Vec3 radial = normalize(Vec3{d.x, d.y, 0});
         m.vertices.push_back(static_cast<Index>(v));
@@ -1105,7 +1126,8 @@ Avatar buildAvatar(const AvatarParams& p) {
     if (av.fdpVertex[static_cast<size_t>(k)] < 0 && !(allFdps()[static_cast<size_t>(k)] == FdpId{7, 1}) &&
         !(allFdps()[static_cast<size_t>(k)] == FdpId{11, 4}))
       throw std::logic_error("avatar: feature point without a vertex");
-  FapuPoints fp{b.fdp(3, 1), b.fdp(3, 3), b.fdp(3, 5), b.fdp(3, 6), b.fdp(9, 15), b.fdp(2, 2), b.fdp(8, 3), b.fdp(8, 4)};
+  FapuPoints fp{b.fdp(3, 1),  b.fdp(3, 3), b.fdp(3, 5), b.fdp(3, 6),
+                b.fdp(9, 15), b.fdp(2, 2), b.fdp(8, 3), b.fdp(8, 4)};
   av.fapu = computeFapu(fp);
   b.buildTables();
   av.mesh.finish();

@@ -22,20 +22,20 @@ struct AvatarParams {
   float headHalfWidth = 7.5f;
   float headHalfHeight = 11.4f;
   float headHalfDepth = 9.4f;
-  float jawWidth = 0.84f;       // lower face width relative to the cranium
-  float eyeSeparation = 6.3f;   // pupil to pupil (ES0)
+  float jawWidth = 0.84f;      // lower face width relative to the cranium
+  float eyeSeparation = 6.3f;  // pupil to pupil (ES0)
   float eyeWidth = 2.6f;       // corner to corner
-  float irisDiameter = 1.2f;    // also the neutral lid opening (IRISD0)
-  float eyeNose = 4.5f;         // pupils to the bottom of the nose (ENS0)
-  float mouthNose = 2.0f;       // bottom of the nose to the lip line (MNS0)
-  float mouthWidth = 5.0f;      // corner to corner (MW0)
-  float chinLength = 4.0f;      // lip line to the bottom of the chin
-  float noseWidth = 1.0f;       // scale
-  float noseHeight = 1.0f;      // protrusion scale
+  float irisDiameter = 1.2f;   // also the neutral lid opening (IRISD0)
+  float eyeNose = 4.5f;        // pupils to the bottom of the nose (ENS0)
+  float mouthNose = 2.0f;      // bottom of the nose to the lip line (MNS0)
+  float mouthWidth = 5.0f;     // corner to corner (MW0)
+  float chinLength = 4.0f;     // lip line to the bottom of the chin
+  float noseWidth = 1.0f;      // scale
+  float noseHeight = 1.0f;     // protrusion scale
   float lipFullness = 1.0f;
   float browThickness = 0.55f;
-  float browHeight = 1.75f;     // brow centre above the pupils
-  float hairline = 6.2f;        // front hairline above the pupils
+  float browHeight = 1.75f;  // brow centre above the pupils
+  float hairline = 6.2f;     // front hairline above the pupils
   float hairVolume = 0.7f;
   Rgb skin{0.80f, 0.58f, 0.46f};
   Rgb lip{0.68f, 0.33f, 0.32f};
@@ -43,7 +43,7 @@ struct AvatarParams {
   Rgb brow{0.16f, 0.10f, 0.06f};
   Rgb iris{0.26f, 0.40f, 0.55f};
   Rgb shirt{0.18f, 0.30f, 0.45f};
-  float skinNoise = 0.035f;     // per-vertex albedo variation (skin texture)
+  float skinNoise = 0.035f;  // per-vertex albedo variation (skin texture)
   float cheekBlush = 0.06f;
   uint32_t textureSeed = 1;
   // Tessellation of the head's latitude/longitude grid. The synthetic camera uses the full

@@ -102,9 +102,12 @@ void Deformer::apply(const FapFrame& input, const Fapu& fapu) {
     if (angle == 0.0f) continue;
     const auto& tr = t.transform;
     Mat3 r;
-    if (tr.axis.x != 0) r = rotX(angle * tr.axis.x);
-    else if (tr.axis.y != 0) r = rotY(angle * tr.axis.y);
-    else r = rotZ(angle * tr.axis.z);
+    if (tr.axis.x != 0)
+      r = rotX(angle * tr.axis.x);
+    else if (tr.axis.y != 0)
+      r = rotY(angle * tr.axis.y);
+    else
+      r = rotZ(angle * tr.axis.z);
     for (uint32_t v = tr.firstVertex; v < tr.firstVertex + tr.vertexCount; ++v) {
       pos[v] = tr.pivot + r * (pos[v] - tr.pivot);
       nrm[v] = r * nrm[v];

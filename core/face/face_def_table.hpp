@@ -64,11 +64,11 @@ class Deformer {
  private:
   const FaceDefTables& tables_;
   Mesh& mesh_;
-  std::vector<Index> dynamic_;          // vertices any FAP moves
-  std::vector<uint8_t> isDynamic_;      // per vertex
-  std::vector<Index> normalVertices_;   // dynamic vertices whose normals are recomputed
-  std::vector<uint32_t> triangles_;     // triangles touching those
-  std::vector<uint8_t> isRotated_;      // per vertex: moved by a transform (normals rotated)
+  std::vector<Index> dynamic_;         // vertices any FAP moves
+  std::vector<uint8_t> isDynamic_;     // per vertex
+  std::vector<Index> normalVertices_;  // dynamic vertices whose normals are recomputed
+  std::vector<uint32_t> triangles_;    // triangles touching those
+  std::vector<uint8_t> isRotated_;     // per vertex: moved by a transform (normals rotated)
 };
 
 }  // namespace eriface

@@ -56,17 +56,14 @@ FapSequence readFap(std::istream& in, const std::string& source) {
   std::vector<std::string> tok;
   if (!r.next(tok)) r.fail("empty file: expected the header \"<version> <name> <fps> <frames>\"");
   if (tok.size() < 4)
-    r.fail("expected the header \"<version> <name> <fps> <frames>\", found " +
-           std::to_string(tok.size()) + " tokens");
+    r.fail("expected the header \"<version> <name> <fps> <frames>\", found " + std::to_string(tok.size()) + " tokens");
   FapSequence seq;
   double version = 0, fps = 0, count = 0;
-  if (!parseDouble(tok[0], version))
-    r.fail("header: version '" + tok[0] + "' is not a number (expected e.g. 2.1)");
+  if (!parseDouble(tok[0], version)) r.fail("header: version '" + tok[0] + "' is not a number (expected e.g. 2.1)");
   // The name may contain spaces in some writers' files: fps and count are the last two tokens.
   const std::string& fpsTok = tok[tok.size() - 2];
   const std::string& countTok = tok[tok.size() - 1];
-  if (!parseDouble(fpsTok, fps) || fps <= 0)
-    r.fail("header: frame rate '" + fpsTok + "' is not a positive number");
+  if (!parseDouble(fpsTok, fps) || fps <= 0) r.fail("header: frame rate '" + fpsTok + "' is not a positive number");
   if (!parseDouble(countTok, count) || count < 0 || count != std::floor(count))
     r.fail("header: frame count '" + countTok + "' is not a non-negative integer");
   seq.fps = fps;
@@ -77,8 +74,7 @@ FapSequence readFap(std::istream& in, const std::string& source) {
 
   for (long f = 0; f < frames; ++f) {
     if (!r.next(tok))
-      r.fail("header promises " + std::to_string(frames) + " frames but the file ends after " +
-             std::to_string(f));
+      r.fail("header promises " + std::to_string(frames) + " frames but the file ends after " + std::to_string(f));
     if (tok.size() < static_cast<size_t>(kNumFaps))
       r.fail("mask line of frame " + std::to_string(f) + ": expected at least 68 tokens (0 or 1), found " +
              std::to_string(tok.size()));
@@ -94,8 +90,7 @@ FapSequence readFap(std::istream& in, const std::string& source) {
         expected += tokensFor(static_cast<int>(i) + 1);
       }
     }
-    if (!r.next(tok))
-      r.fail("file ends after the mask of frame " + std::to_string(f) + ": expected its value line");
+    if (!r.next(tok)) r.fail("file ends after the mask of frame " + std::to_string(f) + ": expected its value line");
     if (tok.size() != static_cast<size_t>(expected))
       r.fail("value line of frame " + std::to_string(f) + ": expected " + std::to_string(expected) +
              " tokens (frame number + values of the " + std::to_string(frame.mask.count()) +
@@ -119,8 +114,7 @@ FapSequence readFap(std::istream& in, const std::string& source) {
     }
     seq.frames.push_back(frame);
   }
-  if (r.next(tok))
-    r.fail("unexpected content after the " + std::to_string(frames) + " frames the header promises");
+  if (r.next(tok)) r.fail("unexpected content after the " + std::to_string(frames) + " frames the header promises");
   return seq;
 }
 
@@ -147,8 +141,8 @@ void writeFap(std::ostream& out, const FapSequence& seq) {
         out << ' ' << s.select1 << ' ' << s.select2 << ' ' << s.blend << ' ' << s.def;
       } else if (n == 2) {
         const auto& e = f.expression;
-        out << ' ' << e.select1 << ' ' << e.intensity1 << ' ' << e.select2 << ' ' << e.intensity2 << ' '
-            << e.initFace << ' ' << e.def;
+        out << ' ' << e.select1 << ' ' << e.intensity1 << ' ' << e.select2 << ' ' << e.intensity2 << ' ' << e.initFace
+            << ' ' << e.def;
       } else {
         out << ' ' << std::lround(f.value[static_cast<size_t>(n)]);
       }

@@ -29,9 +29,7 @@ struct FapFrame {
     mask.set(static_cast<size_t>(fap));
     value[static_cast<size_t>(fap)] = v;
   }
-  float get(int fap) const {
-    return mask.test(static_cast<size_t>(fap)) ? value[static_cast<size_t>(fap)] : 0.0f;
-  }
+  float get(int fap) const { return mask.test(static_cast<size_t>(fap)) ? value[static_cast<size_t>(fap)] : 0.0f; }
   bool has(int fap) const { return mask.test(static_cast<size_t>(fap)); }
 };
 
@@ -43,11 +41,11 @@ struct FapSequence {
 
 // Positions of the FDP points that define the FAPU (MPEG-4 Annex C), on the neutral face.
 struct FapuPoints {
-  Vec3 p3_1, p3_3;     // left upper / lower eyelid
-  Vec3 p3_5, p3_6;     // left / right pupil
-  Vec3 p9_15;          // bottom of the nose
-  Vec3 p2_2;           // inner upper lip, middle
-  Vec3 p8_3, p8_4;     // outer lip corners, left / right
+  Vec3 p3_1, p3_3;  // left upper / lower eyelid
+  Vec3 p3_5, p3_6;  // left / right pupil
+  Vec3 p9_15;       // bottom of the nose
+  Vec3 p2_2;        // inner upper lip, middle
+  Vec3 p8_3, p8_4;  // outer lip corners, left / right
 };
 // IRISD0 = 3.1.y-3.3.y, ES0 = 3.5.x-3.6.x, ENS0 = 3.5.y-9.15.y, MNS0 = 9.15.y-2.2.y,
 // MW0 = 8.3.x-8.4.x; each FAPU is its FAPU0 / 1024, AU = 1e-5 rad.

@@ -10,8 +10,8 @@ namespace {
 
 using U = FapUnit;
 using D = FapDir;
-constexpr bool B = true;   // bidirectional
-constexpr bool Un = false; // unidirectional
+constexpr bool B = true;    // bidirectional
+constexpr bool Un = false;  // unidirectional
 
 constexpr std::array<FapInfo, kNumFaps> kFaps = {{
     {1, "viseme", U::None, Un, D::None, {0, 0}, 1},
@@ -97,17 +97,18 @@ constexpr std::array<FdpId, kNumFdps> makeFdps() {
 }
 constexpr std::array<FdpId, kNumFdps> kFdps = makeFdps();
 
-static_assert([] {
-  for (size_t i = 0; i < kFaps.size(); ++i)
-    if (kFaps[i].number != static_cast<int>(i) + 1) return false;
-  return true;
-}(), "FAP table must be in order");
+static_assert(
+    [] {
+      for (size_t i = 0; i < kFaps.size(); ++i)
+        if (kFaps[i].number != static_cast<int>(i) + 1) return false;
+      return true;
+    }(),
+    "FAP table must be in order");
 
 }  // namespace
 
 const FapInfo& fapInfo(int number) {
-  if (number < 1 || number > kNumFaps)
-    throw std::out_of_range("FAP " + std::to_string(number) + " is outside 1-68");
+  if (number < 1 || number > kNumFaps) throw std::out_of_range("FAP " + std::to_string(number) + " is outside 1-68");
   return kFaps[static_cast<size_t>(number - 1)];
 }
 
@@ -141,9 +142,7 @@ MirroredFap mirrorFap(int number) {
 
 std::span<const FdpId> allFdps() { return kFdps; }
 
-int fdpGroupSize(int group) {
-  return (group >= 2 && group <= 11) ? kGroupSize[static_cast<size_t>(group)] : 0;
-}
+int fdpGroupSize(int group) { return (group >= 2 && group <= 11) ? kGroupSize[static_cast<size_t>(group)] : 0; }
 
 int fdpDenseIndex(FdpId id) {
   if (id.index < 1 || id.index > fdpGroupSize(id.group)) return -1;

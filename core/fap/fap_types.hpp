@@ -14,24 +14,30 @@ enum class FapUnit : uint8_t { None, IRISD, ES, ENS, MNS, MW, AU };
 // The + direction of a FAP.
 enum class FapDir : uint8_t {
   None,
-  Up,        // +y
-  Down,      // -y
-  Left,      // +x (the face's own left)
-  Right,     // -x
-  Forward,   // +z
-  Growing,   // pupil dilation (scale)
-  ConcaveUp, // tongue roll
+  Up,         // +y
+  Down,       // -y
+  Left,       // +x (the face's own left)
+  Right,      // -x
+  Forward,    // +z
+  Growing,    // pupil dilation (scale)
+  ConcaveUp,  // tongue roll
 };
 
 // The unit direction vector of a translational FAP's + direction.
 constexpr Vec3 dirVector(FapDir d) {
   switch (d) {
-    case FapDir::Up: return {0, 1, 0};
-    case FapDir::Down: return {0, -1, 0};
-    case FapDir::Left: return {1, 0, 0};
-    case FapDir::Right: return {-1, 0, 0};
-    case FapDir::Forward: return {0, 0, 1};
-    default: return {0, 0, 0};
+    case FapDir::Up:
+      return {0, 1, 0};
+    case FapDir::Down:
+      return {0, -1, 0};
+    case FapDir::Left:
+      return {1, 0, 0};
+    case FapDir::Right:
+      return {-1, 0, 0};
+    case FapDir::Forward:
+      return {0, 0, 1};
+    default:
+      return {0, 0, 0};
   }
 }
 
@@ -49,13 +55,20 @@ struct Fapu {
   float irisd = 0, es = 0, ens = 0, mns = 0, mw = 0, au = 1e-5f;
   constexpr float of(FapUnit u) const {
     switch (u) {
-      case FapUnit::IRISD: return irisd;
-      case FapUnit::ES: return es;
-      case FapUnit::ENS: return ens;
-      case FapUnit::MNS: return mns;
-      case FapUnit::MW: return mw;
-      case FapUnit::AU: return au;
-      default: return 0;
+      case FapUnit::IRISD:
+        return irisd;
+      case FapUnit::ES:
+        return es;
+      case FapUnit::ENS:
+        return ens;
+      case FapUnit::MNS:
+        return mns;
+      case FapUnit::MW:
+        return mw;
+      case FapUnit::AU:
+        return au;
+      default:
+        return 0;
     }
   }
 };

@@ -7,19 +7,26 @@ namespace eriface {
 
 const char* calibrationStateName(CalibrationState s) {
   switch (s) {
-    case CalibrationState::Uncalibrated: return "uncalibrated";
-    case CalibrationState::Collecting: return "collecting";
-    case CalibrationState::Calibrated: return "calibrated";
+    case CalibrationState::Uncalibrated:
+      return "uncalibrated";
+    case CalibrationState::Collecting:
+      return "collecting";
+    case CalibrationState::Calibrated:
+      return "calibrated";
   }
   return "?";
 }
 
 const char* calibrationRejectName(CalibrationReject r) {
   switch (r) {
-    case CalibrationReject::None: return "none";
-    case CalibrationReject::NoFace: return "no face";
-    case CalibrationReject::Moving: return "moving";
-    case CalibrationReject::TooDark: return "too dark";
+    case CalibrationReject::None:
+      return "none";
+    case CalibrationReject::NoFace:
+      return "no face";
+    case CalibrationReject::Moving:
+      return "moving";
+    case CalibrationReject::TooDark:
+      return "too dark";
   }
   return "?";
 }
@@ -54,8 +61,9 @@ Calibrator::Event Calibrator::start() {
 
 void Calibrator::adopt(const NeutralRecord& r) {
   if (r.flowReference.size() != record_.flowReference.size())
-    throw CalibrationError(r.flowReference.empty() ? "the calibration has no neutral mouth patch, which this model's flow needs"
-                                                    : "the calibration's mouth patch is not the size this model uses");
+    throw CalibrationError(r.flowReference.empty()
+                               ? "the calibration has no neutral mouth patch, which this model's flow needs"
+                               : "the calibration's mouth patch is not the size this model uses");
   std::copy(r.flowReference.begin(), r.flowReference.end(), record_.flowReference.begin());
   record_.geometry = r.geometry;
   record_.frames = r.frames;

@@ -20,10 +20,10 @@ const char* calibrationRejectName(CalibrationReject r);
 const char* calibrationPrompt(CalibrationState s, CalibrationReject lastReject);
 
 struct CalibrationParams {
-  int frames = 24;             // neutral frames averaged (one second at 24 fps)
-  int timeoutFrames = 120;     // give up after this many frames without completing
-  float maxMotion = 0.04f;     // eye-midpoint motion per frame, in eye distances, still counts as still
-  float minLevel = 40;         // face mean grey level below this is too dark
+  int frames = 24;          // neutral frames averaged (one second at 24 fps)
+  int timeoutFrames = 120;  // give up after this many frames without completing
+  float maxMotion = 0.04f;  // eye-midpoint motion per frame, in eye distances, still counts as still
+  float minLevel = 40;      // face mean grey level below this is too dark
 };
 
 class Calibrator {

@@ -27,8 +27,7 @@ class LatencyHistogram {
 
   void add(double microseconds) {
     int b = 0;
-    if (microseconds > 1.0)
-      b = std::min(kBuckets - 1, static_cast<int>(std::log2(microseconds) * kPerOctave));
+    if (microseconds > 1.0) b = std::min(kBuckets - 1, static_cast<int>(std::log2(microseconds) * kPerOctave));
     // Relaxed: each bucket is an independent count; readers tolerate a sample in flight.
     buckets_[static_cast<size_t>(b)].fetch_add(1, std::memory_order_relaxed);
     count_.fetch_add(1, std::memory_order_relaxed);

@@ -42,7 +42,10 @@ VisionStage::VisionStage(const EriModel& model, const LbpCascade& cascade, int f
 
 VisionStage::VisionStage(const CanonicalGeometry& g, std::span<const uint16_t> mask, const FlowPatch* flow,
                          const LbpCascade* cascade, int frameWidth, int frameHeight)
-    : input_(g, mask, flow), calibrator_(g, mask, {}, input_.patchPixels()), frameWidth_(frameWidth), frameHeight_(frameHeight) {
+    : input_(g, mask, flow),
+      calibrator_(g, mask, {}, input_.patchPixels()),
+      frameWidth_(frameWidth),
+      frameHeight_(frameHeight) {
   if (cascade) aligner_.emplace(*cascade, g, frameWidth, frameHeight);
 }
 
@@ -101,12 +104,13 @@ VisionStage::Event VisionStage::process(const VisionFrame& f, bool overlay, FapM
   if (overlay) {
     const GreyView& v = f.image;
     for (int y = 0; y < v.height; ++y)
-      std::copy_n(v.data + static_cast<ptrdiff_t>(y) * v.stride, v.width, m.camera.begin() + static_cast<ptrdiff_t>(y) * v.width);
+      std::copy_n(v.data + static_cast<ptrdiff_t>(y) * v.stride, v.width,
+                  m.camera.begin() + static_cast<ptrdiff_t>(y) * v.width);
     m.box = face.box;
     m.eyes = align_.eyes;
   }
-  const float dt = haveLast_ ? static_cast<float>(static_cast<double>(f.timeNs - lastNs_) * 1e-9)
-                             : static_cast<float>(1.0 / p_.fps);
+  const float dt =
+      haveLast_ ? static_cast<float>(static_cast<double>(f.timeNs - lastNs_) * 1e-9) : static_cast<float>(1.0 / p_.fps);
   lastNs_ = f.timeNs;
   haveLast_ = true;
   const bool calibrated = calibrator_.state() == CalibrationState::Calibrated && aligner_->hasReference();

@@ -16,8 +16,8 @@
 #include <vector>
 
 #include "detect/face_aligner.hpp"
-#include "eri/frame_input.hpp"
 #include "eri/engine.hpp"
+#include "eri/frame_input.hpp"
 #include "fap/fap_frame.hpp"
 #include "pipeline/accuracy.hpp"
 #include "pipeline/calibration.hpp"
@@ -56,8 +56,8 @@ struct VisionFrame {
 };
 
 struct VisionParams {
-  OneEuroParams filter;      // every FAP but the eyelids
-  float eyelidBeta = 0.5f;   // eyelids (19-22): a higher beta lets a blink through in a frame or two
+  OneEuroParams filter;     // every FAP but the eyelids
+  float eyelidBeta = 0.5f;  // eyelids (19-22): a higher beta lets a blink through in a frame or two
   CalibrationParams calibration;
   int64_t holdNs = 500000000;  // after the face is lost, the last FAPs stay this long
   double fps = 24;             // the first frame's time step

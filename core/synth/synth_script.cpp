@@ -16,16 +16,18 @@ Rgb lerp(Rgb a, Rgb b, float t) { return {a.r + (b.r - a.r) * t, a.g + (b.g - a.
 // Smooth 0 -> 1 -> 0 envelope over [0, len] with ramps of `ramp` seconds.
 double envelope(double t, double len, double ramp) {
   if (t < 0 || t > len) return 0;
-  auto s = [](double x) { x = std::clamp(x, 0.0, 1.0); return x * x * (3 - 2 * x); };
+  auto s = [](double x) {
+    x = std::clamp(x, 0.0, 1.0);
+    return x * x * (3 - 2 * x);
+  };
   return std::min(s(t / ramp), s((len - t) / ramp));
 }
 
 }  // namespace
 
 const std::vector<int>& synthFaps() {
-  static const std::vector<int> faps = {3,  4,  5,  6,  7,  8,  9,  10, 11, 12, 13, 18, 19, 20, 21, 22, 31,
-                                        32, 33, 34, 35, 36, 37, 38, 41, 42, 48, 49, 50, 51, 52, 53, 54, 59,
-                                        60, 63};
+  static const std::vector<int> faps = {3,  4,  5,  6,  7,  8,  9,  10, 11, 12, 13, 18, 19, 20, 21, 22, 31, 32,
+                                        33, 34, 35, 36, 37, 38, 41, 42, 48, 49, 50, 51, 52, 53, 54, 59, 60, 63};
   return faps;
 }
 
@@ -51,8 +53,9 @@ AvatarParams randomIdentity(uint32_t seed) {
   p.browHeight = static_cast<float>(r.uniform(1.5, 2.0));
   p.hairline = static_cast<float>(r.uniform(5.4, 7.2));
   p.hairVolume = static_cast<float>(r.uniform(0.3, 1.1));
-  static const std::array<Rgb, 6> skins = {Rgb{0.93f, 0.76f, 0.66f}, Rgb{0.86f, 0.65f, 0.53f}, Rgb{0.78f, 0.57f, 0.44f},
-                                           Rgb{0.64f, 0.45f, 0.33f}, Rgb{0.48f, 0.32f, 0.23f}, Rgb{0.36f, 0.24f, 0.17f}};
+  static const std::array<Rgb, 6> skins = {Rgb{0.93f, 0.76f, 0.66f}, Rgb{0.86f, 0.65f, 0.53f},
+                                           Rgb{0.78f, 0.57f, 0.44f}, Rgb{0.64f, 0.45f, 0.33f},
+                                           Rgb{0.48f, 0.32f, 0.23f}, Rgb{0.36f, 0.24f, 0.17f}};
   float st = static_cast<float>(r.uniform(0, skins.size() - 1));
   size_t si = std::min<size_t>(static_cast<size_t>(st), skins.size() - 2);
   p.skin = lerp(skins[si], skins[si + 1], st - static_cast<float>(si));
@@ -62,13 +65,14 @@ AvatarParams randomIdentity(uint32_t seed) {
                                            Rgb{0.10f, 0.07f, 0.05f}};
   p.hair = hairs[static_cast<size_t>(r.uniformInt(0, static_cast<int>(hairs.size()) - 1))];
   p.brow = lerp(p.hair, Rgb{0.08f, 0.06f, 0.05f}, 0.45f);
-  static const std::array<Rgb, 5> irises = {Rgb{0.30f, 0.18f, 0.10f}, Rgb{0.20f, 0.12f, 0.07f}, Rgb{0.26f, 0.40f, 0.55f},
-                                            Rgb{0.30f, 0.42f, 0.28f}, Rgb{0.42f, 0.33f, 0.20f}};
+  static const std::array<Rgb, 5> irises = {Rgb{0.30f, 0.18f, 0.10f}, Rgb{0.20f, 0.12f, 0.07f},
+                                            Rgb{0.26f, 0.40f, 0.55f}, Rgb{0.30f, 0.42f, 0.28f},
+                                            Rgb{0.42f, 0.33f, 0.20f}};
   p.iris = irises[static_cast<size_t>(r.uniformInt(0, static_cast<int>(irises.size()) - 1))];
   p.skinNoise = static_cast<float>(r.uniform(0.02, 0.06));
   p.cheekBlush = static_cast<float>(r.uniform(0.0, 0.12));
   static const std::array<Rgb, 6> shirts = {Rgb{0.15f, 0.2f, 0.35f}, Rgb{0.5f, 0.1f, 0.1f}, Rgb{0.2f, 0.35f, 0.2f},
-                                            Rgb{0.7f, 0.7f, 0.68f}, Rgb{0.1f, 0.1f, 0.1f}, Rgb{0.55f, 0.45f, 0.3f}};
+                                            Rgb{0.7f, 0.7f, 0.68f},  Rgb{0.1f, 0.1f, 0.1f}, Rgb{0.55f, 0.45f, 0.3f}};
   p.shirt = shirts[static_cast<size_t>(r.uniformInt(0, static_cast<int>(shirts.size()) - 1))];
   p.textureSeed = seed * 7919u + 13u;
   return p;
@@ -91,7 +95,8 @@ std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps) 
   const double total = frames / fps;
   while (t < total) {
     std::array<int, 6> order = {1, 2, 3, 4, 5, 6};
-    for (int i = 5; i > 0; --i) std::swap(order[static_cast<size_t>(i)], order[static_cast<size_t>(r.uniformInt(0, i))]);
+    for (int i = 5; i > 0; --i)
+      std::swap(order[static_cast<size_t>(i)], order[static_cast<size_t>(r.uniformInt(0, i))]);
     for (int e : order) {
       double len = r.uniform(1.3, 2.1);
       int intensity = r.uniformInt(38, 63);
@@ -169,7 +174,10 @@ std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps) 
       }
     }
     const double motion = std::clamp((ts - neutralEnd) / 1.0, 0.0, 1.0);
-    auto wave = [&](size_t k) { return 0.6 * std::sin(6.283185307 * fr[k] * ts + ph[k]) + 0.4 * std::sin(6.283185307 * fr[k + 1] * 1.7 * ts + ph[k + 1]); };
+    auto wave = [&](size_t k) {
+      return 0.6 * std::sin(6.283185307 * fr[k] * ts + ph[k]) +
+             0.4 * std::sin(6.283185307 * fr[k + 1] * 1.7 * ts + ph[k + 1]);
+    };
     const double yaw = motion * yawAmp * wave(0) * deg, pitch = motion * pitchAmp * wave(2) * deg,
                  roll = motion * rollAmp * wave(4) * deg;
     f.set(48, static_cast<float>(std::lround(pitch / au)));

@@ -18,9 +18,9 @@ const std::vector<int>& synthFaps();
 AvatarParams randomIdentity(uint32_t seed);
 
 struct SynthFrame {
-  FapFrame fap;        // includes head rotation in 48-50
-  Vec3 translation;    // head translation in cm
-  std::string label;   // what the frame shows ("neutral", "joy", "mixed", ...)
+  FapFrame fap;       // includes head rotation in 48-50
+  Vec3 translation;   // head translation in cm
+  std::string label;  // what the frame shows ("neutral", "joy", "mixed", ...)
 };
 
 // `frames` frames at `fps`: at least one second of still neutral, then the six

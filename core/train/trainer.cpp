@@ -1,15 +1,13 @@
 // PCA (Eigen) and SVR (libsvm) training, and quantisation of the result.
 #include "train/trainer.hpp"
 
-#include "eri/engine.hpp"
-
 #include <libsvm/svm.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <atomic>
+#include <cmath>
 #include <exception>
 #include <functional>
 #include <map>
@@ -18,6 +16,8 @@
 #include <set>
 #include <stdexcept>
 #include <thread>
+
+#include "eri/engine.hpp"
 
 namespace eriface {
 namespace {
@@ -103,8 +103,16 @@ class ModelTrainer {
  public:
   ModelTrainer(const CanonicalGeometry& g, const std::vector<uint16_t>& mask, const std::vector<TrainSample>& samples,
                const TrainConfig& cfg, TrainReport& report, const FlowPatch* flow)
-      : g_(g), mask_(mask), samples_(samples), cfg_(cfg), report_(report), flow_(flow),
-        M(static_cast<int>(samples.size())), E(static_cast<int>(mask.size())), D(flow ? flow->dims() : 0), P(E + D) {}
+      : g_(g),
+        mask_(mask),
+        samples_(samples),
+        cfg_(cfg),
+        report_(report),
+        flow_(flow),
+        M(static_cast<int>(samples.size())),
+        E(static_cast<int>(mask.size())),
+        D(flow ? flow->dims() : 0),
+        P(E + D) {}
 
   EriModel run() {
     checkInputs();
@@ -139,7 +147,8 @@ class ModelTrainer {
         throw std::invalid_argument("train: a sample has " + std::to_string(s.eri.size()) + " inputs, expected " +
                                     std::to_string(P) + " (mask pixels plus flow features)");
     for (const auto& r : cfg_.regions)
-      if (r.flow && D == 0) throw std::invalid_argument("train: region " + r.name + " is the flow, but no flow was measured");
+      if (r.flow && D == 0)
+        throw std::invalid_argument("train: region " + r.name + " is the flow, but no flow was measured");
   }
 
   // ---- PCA, eq. 4-7, per region -------------------------------------------------------
@@ -163,7 +172,8 @@ class ModelTrainer {
       Eigen::MatrixXd A(Pr, Mp);
       for (int k = 0; k < Mp; ++k)
         for (int i = 0; i < Pr; ++i)
-          A(i, k) = samples_[static_cast<size_t>(pcaIdx[static_cast<size_t>(k)])].eri[static_cast<size_t>(px[static_cast<size_t>(i)])] -
+          A(i, k) = samples_[static_cast<size_t>(pcaIdx[static_cast<size_t>(k)])]
+                        .eri[static_cast<size_t>(px[static_cast<size_t>(i)])] -
                     psi_[px[static_cast<size_t>(i)]];
       // Eigenvectors of A^T A (M x M) map to those of A A^T through A.
       Eigen::MatrixXd L = A.transpose() * A / Mp;
@@ -212,7 +222,8 @@ class ModelTrainer {
     }
     for (int i = 0; i < E; ++i) {
       const int y = mask_[static_cast<size_t>(i)] / g_.width, x = mask_[static_cast<size_t>(i)] % g_.width;
-      if (y >= reg.rowBegin && y < reg.rowEnd && x >= reg.colBegin && (reg.colEnd <= 0 || x < reg.colEnd)) px.push_back(i);
+      if (y >= reg.rowBegin && y < reg.rowEnd && x >= reg.colBegin && (reg.colEnd <= 0 || x < reg.colEnd))
+        px.push_back(i);
     }
     return px;
   }
@@ -230,9 +241,11 @@ class ModelTrainer {
     b.varianceKept = static_cast<float>(report_.varianceKept);
     b.eigenvalues.assign(report_.eigenvalues.begin(), report_.eigenvalues.end());
     b.psiQ12.resize(static_cast<size_t>(P));
-    for (int i = 0; i < E; ++i) b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi_[i], 0.0, 4.0) * 4096));
+    for (int i = 0; i < E; ++i)
+      b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp(psi_[i], 0.0, 4.0) * 4096));
     for (int i = E; i < P; ++i)
-      b.psiQ12[static_cast<size_t>(i)] = static_cast<int16_t>(std::lround(std::clamp<double>(psi_[i], -kFlowClamp, kFlowClamp) * kFlowOne));
+      b.psiQ12[static_cast<size_t>(i)] =
+          static_cast<int16_t>(std::lround(std::clamp<double>(psi_[i], -kFlowClamp, kFlowClamp) * kFlowOne));
     b.basisQ14.resize(static_cast<size_t>(P) * J);
     b.basisScale.resize(static_cast<size_t>(J));
     b.sigma.resize(static_cast<size_t>(J));
@@ -249,14 +262,17 @@ class ModelTrainer {
         const double mx = std::max(u.cwiseAbs().maxCoeff(), 1e-12);
         const double scale = mx / 16383.0;
         b.basisScale[static_cast<size_t>(j)] = static_cast<float>(scale);
-        for (int i = 0; i < P; ++i) b.basisQ14[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(u[i] / scale));
+        for (int i = 0; i < P; ++i)
+          b.basisQ14[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(u[i] / scale));
         // Whitened: each feature has unit variance over the training ERIs (better on
         // held-out identities than one common scale).
         b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(reg.ev[k], 1e-12)));
         // acc = sum(d_q * B_q14) = one / scale * y (one: the input's unit); feature_q12 =
         //     4096 y / sigma = acc * scale * 4096 / (one * sigma); acc pre-shifted by 16.
-        b.toFeature[static_cast<size_t>(j)] = Requant::of(65536.0 * scale * (4096.0 / inputOne) / b.sigma[static_cast<size_t>(j)]);
-        if (report_.eigenEris.size() < 8 && k < 4 && !cfg_.regions[r].flow) report_.eigenEris.emplace_back(u.data(), u.data() + E);
+        b.toFeature[static_cast<size_t>(j)] =
+            Requant::of(65536.0 * scale * (4096.0 / inputOne) / b.sigma[static_cast<size_t>(j)]);
+        if (report_.eigenEris.size() < 8 && k < 4 && !cfg_.regions[r].flow)
+          report_.eigenEris.emplace_back(u.data(), u.data() + E);
       }
     }
     return m;
@@ -277,8 +293,10 @@ class ModelTrainer {
   void projectSamples(const EriModel& m) {
     Z_.resize(static_cast<size_t>(M) * J);
     for (int k = 0; k < M; ++k) {
-      projectFloat(m, samples_[static_cast<size_t>(k)].eri, std::span<float>(&Z_[static_cast<size_t>(k) * J], static_cast<size_t>(J)));
-      for (int j = 0; j < J; ++j) Z_[static_cast<size_t>(k) * J + j] = std::clamp(Z_[static_cast<size_t>(k) * J + j], -7.99f, 7.99f);
+      projectFloat(m, samples_[static_cast<size_t>(k)].eri,
+                   std::span<float>(&Z_[static_cast<size_t>(k) * J], static_cast<size_t>(J)));
+      for (int j = 0; j < J; ++j)
+        Z_[static_cast<size_t>(k) * J + j] = std::clamp(Z_[static_cast<size_t>(k) * J + j], -7.99f, 7.99f);
     }
   }
 
@@ -295,7 +313,8 @@ class ModelTrainer {
   // FAPs whose targets are the same in every sample (left and right of a symmetric motion,
   // as in synthetic data): they get one SVR, trained once.
   void pairTwins() {
-    for (const FaceRegion& r : cfg_.regions) svrIdx_.push_back(spread(M, r.svrSamples > 0 ? r.svrSamples : cfg_.svrSamples));
+    for (const FaceRegion& r : cfg_.regions)
+      svrIdx_.push_back(spread(M, r.svrSamples > 0 ? r.svrSamples : cfg_.svrSamples));
     gridIdx_ = spread(M, cfg_.gridSamples);
     const size_t F = cfg_.faps.size();
     trained_.resize(F);
@@ -304,12 +323,14 @@ class ModelTrainer {
     sameAs_.assign(F, -1);
     for (size_t f = 0; f < F; ++f) {
       const int region = regionOf(cfg_.faps[f]);
-      if (region < 0) throw std::invalid_argument("train: FAP " + std::to_string(cfg_.faps[f]) + " is in no face region");
+      if (region < 0)
+        throw std::invalid_argument("train: FAP " + std::to_string(cfg_.faps[f]) + " is in no face region");
       trained_[f].region = region;
       for (size_t e = 0; e < f && sameAs_[f] < 0; ++e) {
         if (sameAs_[e] >= 0 || trained_[e].region != region) continue;
         bool same = true;
-        for (int k = 0; k < M && same; ++k) same = samples_[static_cast<size_t>(k)].target[f] == samples_[static_cast<size_t>(k)].target[e];
+        for (int k = 0; k < M && same; ++k)
+          same = samples_[static_cast<size_t>(k)].target[f] == samples_[static_cast<size_t>(k)].target[e];
         if (same) sameAs_[f] = static_cast<int>(e);
       }
     }
@@ -368,12 +389,14 @@ class ModelTrainer {
     // epsilon (or nu). The wider grid (C up to 32 sd, gamma up to 4 / mean d^2) gave the
     // same accuracy with fewer support vectors than C up to 16 sd.
     const std::vector<double> Cs = {sd * 2.0, sd * 8.0, sd * 32.0};
-    const std::vector<double> eps = cfg_.svr == "nu" ? std::vector<double>{0.0} : std::vector<double>{0.05 * sd, 0.2 * sd};
+    const std::vector<double> eps =
+        cfg_.svr == "nu" ? std::vector<double>{0.0} : std::vector<double>{0.05 * sd, 0.2 * sd};
     const std::vector<double> nus = cfg_.svr == "nu" ? std::vector<double>{0.3, 0.6} : std::vector<double>{0.5};
     for (double C : Cs)
       for (size_t gi = 0; gi < gammas.size(); ++gi)
         for (double e : eps)
-          for (double nu : nus) grid_[f].push_back(crossValidate(f, fb, fc, C, gammas[gi], e, nu, static_cast<int>(gi)));
+          for (double nu : nus)
+            grid_[f].push_back(crossValidate(f, fb, fc, C, gammas[gi], e, nu, static_cast<int>(gi)));
     sayLocked("SVR FAP " + std::to_string(fap) + ": grid searched (" + std::to_string(grid_[f].size()) + " points, " +
               std::to_string(cfg_.folds) + " folds)");
   }
@@ -511,7 +534,8 @@ class ModelTrainer {
     for (auto& [i, s] : slot) {
       const int k = svrIdx_[static_cast<size_t>(region)][static_cast<size_t>(i)];
       for (int jj = 0; jj < fc; ++jj)
-        gr.svQ10[static_cast<size_t>(s) * fc + jj] = static_cast<int16_t>(std::lround(Z_[static_cast<size_t>(k) * J + fb + jj] * 1024));
+        gr.svQ10[static_cast<size_t>(s) * fc + jj] =
+            static_cast<int16_t>(std::lround(Z_[static_cast<size_t>(k) * J + fb + jj] * 1024));
     }
     for (size_t f : members) gr.faps.push_back(quantiseFap(trained_[f], slot, n));
     return gr;
@@ -534,7 +558,8 @@ class ModelTrainer {
     }
     sf.coefScale = static_cast<float>(mx / (1 << 23));
     sf.coefQ.resize(static_cast<size_t>(n));
-    for (int s = 0; s < n; ++s) sf.coefQ[static_cast<size_t>(s)] = static_cast<int32_t>(std::lround(coef[static_cast<size_t>(s)] / sf.coefScale));
+    for (int s = 0; s < n; ++s)
+      sf.coefQ[static_cast<size_t>(s)] = static_cast<int32_t>(std::lround(coef[static_cast<size_t>(s)] / sf.coefScale));
     sf.bias = static_cast<float>(-sm->rho[0]);
     sf.C = t.rep.C;
     sf.epsilon = t.rep.epsilon;

@@ -23,25 +23,25 @@ struct FaceRegion {
   std::string name;
   int rowBegin = 0, rowEnd = 0;
   std::vector<int> faps;
-  bool allFeatures = false;  // its FAPs also see the features of the regions before it
-  float theta = 0;           // variance its eigen-ERIs keep; 0: TrainConfig::theta
+  bool allFeatures = false;      // its FAPs also see the features of the regions before it
+  float theta = 0;               // variance its eigen-ERIs keep; 0: TrainConfig::theta
   int colBegin = 0, colEnd = 0;  // a column range (colEnd 0: all columns)
-  bool flow = false;         // the region is the mouth's flow features, not ERI pixels
-  bool withPrevious = false;  // its FAPs also see the features of the region just before it
-  int svrSamples = 0;        // its SVRs train on at most this many samples; 0: TrainConfig::svrSamples
+  bool flow = false;             // the region is the mouth's flow features, not ERI pixels
+  bool withPrevious = false;     // its FAPs also see the features of the region just before it
+  int svrSamples = 0;            // its SVRs train on at most this many samples; 0: TrainConfig::svrSamples
 };
 
 struct TrainConfig {
   std::vector<int> faps;
   std::vector<FaceRegion> regions;
-  float theta = 0.96f;        // variance kept by the eigen-ERIs (eq. 7)
-  int maxJ = 80;               // per face region
+  float theta = 0.96f;          // variance kept by the eigen-ERIs (eq. 7)
+  int maxJ = 80;                // per face region
   std::string svr = "epsilon";  // or "nu"
   int folds = 3;
-  int pcaSamples = 2000;      // the basis is computed from at most this many ERIs
-  int svrSamples = 2400;      // each SVR is trained on at most this many samples (unless its region says)
-  int gridSamples = 900;      // the grid search uses at most this many
-  bool shareGamma = true;     // one gamma per face region (its FAPs share kernel evaluations)
+  int pcaSamples = 2000;   // the basis is computed from at most this many ERIs
+  int svrSamples = 2400;   // each SVR is trained on at most this many samples (unless its region says)
+  int gridSamples = 900;   // the grid search uses at most this many
+  bool shareGamma = true;  // one gamma per face region (its FAPs share kernel evaluations)
   std::function<void(const std::string&)> progress;
 };
 
@@ -56,7 +56,7 @@ struct TrainReport {
   std::vector<std::vector<double>> regionEigenvalues;  // per face region, all, descending
   std::vector<int> regionJ;                            // eigen-ERIs kept per region
   std::vector<std::string> regionNames;
-  std::vector<double> eigenvalues;       // the first region's (stored in the model)
+  std::vector<double> eigenvalues;  // the first region's (stored in the model)
   int J = 0;
   double varianceKept = 0;
   std::vector<std::vector<float>> eigenEris;  // the first few basis vectors (masked)

@@ -1,12 +1,12 @@
 #include "util/alloc_count.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
-#include <algorithm>
 #include <new>
 
 namespace {
-std::atomic<uint64_t> gCount{0};  // relaxed: a statistic, read at warm-up and at exit
+std::atomic<uint64_t> gCount{0};   // relaxed: a statistic, read at warm-up and at exit
 thread_local uint64_t tCount = 0;  // this thread's own
 inline void counted() {
   gCount.fetch_add(1, std::memory_order_relaxed);

@@ -10,4 +10,4 @@
 namespace eriface {
 uint64_t heapAllocations();        // all threads
 uint64_t threadHeapAllocations();  // the calling thread's
-}
+}  // namespace eriface

@@ -13,13 +13,21 @@ struct Vec3 {
   constexpr Vec3 operator+(Vec3 o) const { return {x + o.x, y + o.y, z + o.z}; }
   constexpr Vec3 operator-(Vec3 o) const { return {x - o.x, y - o.y, z - o.z}; }
   constexpr Vec3 operator*(float s) const { return {x * s, y * s, z * s}; }
-  constexpr Vec3& operator+=(Vec3 o) { x += o.x; y += o.y; z += o.z; return *this; }
-  constexpr Vec3& operator-=(Vec3 o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
+  constexpr Vec3& operator+=(Vec3 o) {
+    x += o.x;
+    y += o.y;
+    z += o.z;
+    return *this;
+  }
+  constexpr Vec3& operator-=(Vec3 o) {
+    x -= o.x;
+    y -= o.y;
+    z -= o.z;
+    return *this;
+  }
 };
 constexpr float dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-constexpr Vec3 cross(Vec3 a, Vec3 b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
+constexpr Vec3 cross(Vec3 a, Vec3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
 
 // Eye centres in a camera frame, pixels.
 struct EyePair {
@@ -45,7 +53,8 @@ struct Affine {
   Affine() = default;
   Affine(float xu_, float xv_, float tx_, float yu_, float yv_, float ty_)
       : xu(xu_), xv(xv_), tx(tx_), yu(yu_), yv(yv_), ty(ty_) {}
-  Affine(const Similarity& s) : xu(s.a), xv(-s.b), tx(s.tx), yu(s.b), yv(s.a), ty(s.ty) {}  // NOLINT: implicit on purpose
+  Affine(const Similarity& s)
+      : xu(s.a), xv(-s.b), tx(s.tx), yu(s.b), yv(s.a), ty(s.ty) {}  // NOLINT: implicit on purpose
 };
 
 }  // namespace eriface

@@ -31,19 +31,28 @@ struct Mat3 {
 inline Mat3 rotX(float a) {
   Mat3 r;
   float c = std::cos(a), s = std::sin(a);
-  r(1, 1) = c; r(1, 2) = -s; r(2, 1) = s; r(2, 2) = c;
+  r(1, 1) = c;
+  r(1, 2) = -s;
+  r(2, 1) = s;
+  r(2, 2) = c;
   return r;
 }
 inline Mat3 rotY(float a) {
   Mat3 r;
   float c = std::cos(a), s = std::sin(a);
-  r(0, 0) = c; r(0, 2) = s; r(2, 0) = -s; r(2, 2) = c;
+  r(0, 0) = c;
+  r(0, 2) = s;
+  r(2, 0) = -s;
+  r(2, 2) = c;
   return r;
 }
 inline Mat3 rotZ(float a) {
   Mat3 r;
   float c = std::cos(a), s = std::sin(a);
-  r(0, 0) = c; r(0, 1) = -s; r(1, 0) = s; r(1, 1) = c;
+  r(0, 0) = c;
+  r(0, 1) = -s;
+  r(1, 0) = s;
+  r(1, 1) = c;
   return r;
 }
 
@@ -71,7 +80,9 @@ struct Mat4 {
     Mat4 o;
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) o(i, j) = r(i, j);
-    o(0, 3) = t.x; o(1, 3) = t.y; o(2, 3) = t.z;
+    o(0, 3) = t.x;
+    o(1, 3) = t.y;
+    o(2, 3) = t.z;
     return o;
   }
   static Mat4 perspective(float fovYRad, float aspect, float zNear, float zFar) {
@@ -93,10 +104,18 @@ struct Mat4 {
     s = s * (1.0f / std::sqrt(dot(s, s)));
     Vec3 u = cross(s, f);
     Mat4 o;
-    o(0, 0) = s.x; o(0, 1) = s.y; o(0, 2) = s.z;
-    o(1, 0) = u.x; o(1, 1) = u.y; o(1, 2) = u.z;
-    o(2, 0) = -f.x; o(2, 1) = -f.y; o(2, 2) = -f.z;
-    o(0, 3) = -dot(s, eye); o(1, 3) = -dot(u, eye); o(2, 3) = dot(f, eye);
+    o(0, 0) = s.x;
+    o(0, 1) = s.y;
+    o(0, 2) = s.z;
+    o(1, 0) = u.x;
+    o(1, 1) = u.y;
+    o(1, 2) = u.z;
+    o(2, 0) = -f.x;
+    o(2, 1) = -f.y;
+    o(2, 2) = -f.z;
+    o(0, 3) = -dot(s, eye);
+    o(1, 3) = -dot(u, eye);
+    o(2, 3) = dot(f, eye);
     return o;
   }
 };

@@ -24,9 +24,7 @@ class Rng {
   // Uniform in [0, 1).
   double uniform() { return (next() >> 8) * (1.0 / 16777216.0); }
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  int uniformInt(int lo, int hiInclusive) {
-    return lo + static_cast<int>(uniform() * (hiInclusive - lo + 1));
-  }
+  int uniformInt(int lo, int hiInclusive) { return lo + static_cast<int>(uniform() * (hiInclusive - lo + 1)); }
   // Standard normal (Box-Muller).
   double normal() {
     double u1 = uniform(), u2 = uniform();

@@ -4,13 +4,13 @@
 // mailbox there and the request goes straight back to the camera.
 #include "camera/libcamera_source.hpp"
 
+#include <libcamera/libcamera.h>
+#include <libcamera/version.h>
 #include <sys/mman.h>
 
 #include <atomic>
 #include <chrono>
 #include <cstring>
-#include <libcamera/libcamera.h>
-#include <libcamera/version.h>
 #include <thread>
 #include <vector>
 
@@ -50,8 +50,10 @@ class LibcameraSource final : public FrameSource {
     sc.size = {static_cast<unsigned>(o.width), static_cast<unsigned>(o.height)};
     sc.bufferCount = 4;
     const auto v = config_->validate();
-    if (v == lc::CameraConfiguration::Invalid) throw SourceError("libcamera: " + cam_->id() + ": no usable configuration");
-    if (sc.pixelFormat != lc::formats::NV12 && sc.pixelFormat != lc::formats::YUV420 && sc.pixelFormat != lc::formats::R8)
+    if (v == lc::CameraConfiguration::Invalid)
+      throw SourceError("libcamera: " + cam_->id() + ": no usable configuration");
+    if (sc.pixelFormat != lc::formats::NV12 && sc.pixelFormat != lc::formats::YUV420 &&
+        sc.pixelFormat != lc::formats::R8)
       throw SourceError("libcamera: " + cam_->id() + " offers " + sc.pixelFormat.toString() +
                         ", not NV12, YUV420 or R8 (try --source v4l2:)");
     if (cam_->configure(config_.get()) != 0) throw SourceError("libcamera: " + cam_->id() + ": configure failed");
@@ -59,7 +61,8 @@ class LibcameraSource final : public FrameSource {
     h_ = static_cast<int>(sc.size.height);
     stride_ = static_cast<int>(sc.stride);
     stream_ = sc.stream();
-    describe_ = "libcamera:" + cam_->id() + " (" + sc.toString() + (v == lc::CameraConfiguration::Adjusted ? ", adjusted" : "") + ")";
+    describe_ = "libcamera:" + cam_->id() + " (" + sc.toString() +
+                (v == lc::CameraConfiguration::Adjusted ? ", adjusted" : "") + ")";
     box_.forEachSlot([&](GreyFrame& f) {
       f.pixels.assign(static_cast<size_t>(w_) * static_cast<size_t>(h_), 0);
       f.width = w_;
@@ -74,7 +77,8 @@ class LibcameraSource final : public FrameSource {
       if (m == MAP_FAILED) throw SourceError("libcamera: " + cam_->id() + ": cannot map a buffer");
       maps_.push_back({buf.get(), static_cast<uint8_t*>(m), len, p.offset});
       std::unique_ptr<lc::Request> r = cam_->createRequest();
-      if (!r || r->addBuffer(stream_, buf.get()) != 0) throw SourceError("libcamera: " + cam_->id() + ": cannot make a request");
+      if (!r || r->addBuffer(stream_, buf.get()) != 0)
+        throw SourceError("libcamera: " + cam_->id() + ": cannot make a request");
       requests_.push_back(std::move(r));
     }
     cam_->requestCompleted.connect(this, &LibcameraSource::completed);
@@ -143,8 +147,8 @@ class LibcameraSource final : public FrameSource {
         if (m.buffer == b && b->metadata().status == lc::FrameMetadata::FrameSuccess) {
           GreyFrame& slot = box_.writeSlot();
           for (int y = 0; y < h_; ++y)
-            std::memcpy(slot.pixels.data() + static_cast<size_t>(y) * w_, m.base + m.offset + static_cast<size_t>(y) * stride_,
-                        static_cast<size_t>(w_));
+            std::memcpy(slot.pixels.data() + static_cast<size_t>(y) * w_,
+                        m.base + m.offset + static_cast<size_t>(y) * stride_, static_cast<size_t>(w_));
           slot.sequence = seq_++;
           slot.captureNs = static_cast<int64_t>(b->metadata().timestamp);  // CLOCK_MONOTONIC (CLOCK_BOOTTIME on some)
           box_.publish();

@@ -10,23 +10,29 @@ namespace eriface {
 
 const char* cameraFormatName(CameraFormat f) {
   switch (f) {
-    case CameraFormat::Grey: return "GREY";
-    case CameraFormat::Yuyv: return "YUYV";
-    case CameraFormat::Nv12: return "NV12";
-    case CameraFormat::Mjpeg: return "MJPG";
+    case CameraFormat::Grey:
+      return "GREY";
+    case CameraFormat::Yuyv:
+      return "YUYV";
+    case CameraFormat::Nv12:
+      return "NV12";
+    case CameraFormat::Mjpeg:
+      return "MJPG";
   }
   return "?";
 }
 
 namespace {
 bool fits(size_t bytes, int h, int stride, int rowBytes) {
-  return stride >= rowBytes && h > 0 && bytes >= static_cast<size_t>(stride) * static_cast<size_t>(h - 1) + static_cast<size_t>(rowBytes);
+  return stride >= rowBytes && h > 0 &&
+         bytes >= static_cast<size_t>(stride) * static_cast<size_t>(h - 1) + static_cast<size_t>(rowBytes);
 }
 }  // namespace
 
 bool greyToGrey(const uint8_t* src, size_t bytes, int w, int h, int stride, uint8_t* grey) {
   if (!fits(bytes, h, stride, w)) return false;
-  for (int y = 0; y < h; ++y) std::memcpy(grey + static_cast<size_t>(y) * w, src + static_cast<size_t>(y) * stride, static_cast<size_t>(w));
+  for (int y = 0; y < h; ++y)
+    std::memcpy(grey + static_cast<size_t>(y) * w, src + static_cast<size_t>(y) * stride, static_cast<size_t>(w));
   return true;
 }
 

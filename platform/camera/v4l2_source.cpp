@@ -25,10 +25,14 @@ std::string fourcc(uint32_t f) {
 
 uint32_t v4l2Of(CameraFormat f) {
   switch (f) {
-    case CameraFormat::Grey: return V4L2_PIX_FMT_GREY;
-    case CameraFormat::Yuyv: return V4L2_PIX_FMT_YUYV;
-    case CameraFormat::Nv12: return V4L2_PIX_FMT_NV12;
-    case CameraFormat::Mjpeg: return V4L2_PIX_FMT_MJPEG;
+    case CameraFormat::Grey:
+      return V4L2_PIX_FMT_GREY;
+    case CameraFormat::Yuyv:
+      return V4L2_PIX_FMT_YUYV;
+    case CameraFormat::Nv12:
+      return V4L2_PIX_FMT_NV12;
+    case CameraFormat::Mjpeg:
+      return V4L2_PIX_FMT_MJPEG;
   }
   return 0;
 }
@@ -76,7 +80,8 @@ std::string V4l2Source::start() {
   };
   v4l2_capability cap;
   zero(cap);
-  if (xioctlRetry(VIDIOC_QUERYCAP, &cap) < 0) return fail("not a V4L2 device (VIDIOC_QUERYCAP: " + std::string(std::strerror(errno)) + ")");
+  if (xioctlRetry(VIDIOC_QUERYCAP, &cap) < 0)
+    return fail("not a V4L2 device (VIDIOC_QUERYCAP: " + std::string(std::strerror(errno)) + ")");
   card_ = reinterpret_cast<const char*>(cap.card);
   const uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE))
@@ -108,7 +113,8 @@ std::string V4l2Source::start() {
   if (!found) {
     std::string list;
     for (uint32_t f : offered) list += (list.empty() ? "" : ", ") + fourcc(f);
-    return fail("'" + card_ + "' offers none of GREY, YUYV, NV12, MJPG (it offers " + (list.empty() ? "nothing" : list) + ")");
+    return fail("'" + card_ + "' offers none of GREY, YUYV, NV12, MJPG (it offers " +
+                (list.empty() ? "nothing" : list) + ")");
   }
   v4l2_format fmt;
   zero(fmt);
@@ -117,11 +123,13 @@ std::string V4l2Source::start() {
   fmt.fmt.pix.height = static_cast<uint32_t>(opt_.height);
   fmt.fmt.pix.pixelformat = v4l2Of(format_);
   fmt.fmt.pix.field = V4L2_FIELD_NONE;
-  if (xioctlRetry(VIDIOC_S_FMT, &fmt) < 0) return fail("VIDIOC_S_FMT " + fourcc(v4l2Of(format_)) + ": " + std::strerror(errno));
+  if (xioctlRetry(VIDIOC_S_FMT, &fmt) < 0)
+    return fail("VIDIOC_S_FMT " + fourcc(v4l2Of(format_)) + ": " + std::strerror(errno));
   if (fmt.fmt.pix.pixelformat != v4l2Of(format_))
     return fail("the driver changed the format to " + fourcc(fmt.fmt.pix.pixelformat));
   const int w = static_cast<int>(fmt.fmt.pix.width), h = static_cast<int>(fmt.fmt.pix.height);
-  if (w < 64 || h < 48 || w > 8192 || h > 8192) return fail("unusable frame size " + std::to_string(w) + "x" + std::to_string(h));
+  if (w < 64 || h < 48 || w > 8192 || h > 8192)
+    return fail("unusable frame size " + std::to_string(w) + "x" + std::to_string(h));
   if (camW_ && (w != camW_ || h != camH_)) return fail("came back with another frame size");
   camW_ = w;
   camH_ = h;
@@ -129,7 +137,8 @@ std::string V4l2Source::start() {
   if (stride_ == 0) stride_ = format_ == CameraFormat::Yuyv ? 2 * w : w;
   // An integer box down-scale when the nearest size is a multiple of the wanted one.
   scale_ = std::max(1, std::min(w / std::max(1, opt_.width), h / std::max(1, opt_.height)));
-  if (scale_ > 1 && full_.size() != static_cast<size_t>(w) * static_cast<size_t>(h)) full_.assign(static_cast<size_t>(w) * static_cast<size_t>(h), 0);
+  if (scale_ > 1 && full_.size() != static_cast<size_t>(w) * static_cast<size_t>(h))
+    full_.assign(static_cast<size_t>(w) * static_cast<size_t>(h), 0);
   if (format_ == CameraFormat::Mjpeg && !jpeg_) jpeg_ = std::make_unique<MjpegDecoder>();
 
   v4l2_streamparm parm;
@@ -208,10 +217,18 @@ bool V4l2Source::convert(const v4l2_buffer& b, GreyFrame& out) {
   uint8_t* dst = scale_ > 1 ? full_.data() : out.pixels.data();
   bool ok = false;
   switch (format_) {
-    case CameraFormat::Grey: ok = greyToGrey(src, bytes, camW_, camH_, stride_, dst); break;
-    case CameraFormat::Yuyv: ok = yuyvToGrey(src, bytes, camW_, camH_, stride_, dst); break;
-    case CameraFormat::Nv12: ok = nv12ToGrey(src, bytes, camW_, camH_, stride_, dst); break;
-    case CameraFormat::Mjpeg: ok = jpeg_->decode(src, bytes, camW_, camH_, dst); break;
+    case CameraFormat::Grey:
+      ok = greyToGrey(src, bytes, camW_, camH_, stride_, dst);
+      break;
+    case CameraFormat::Yuyv:
+      ok = yuyvToGrey(src, bytes, camW_, camH_, stride_, dst);
+      break;
+    case CameraFormat::Nv12:
+      ok = nv12ToGrey(src, bytes, camW_, camH_, stride_, dst);
+      break;
+    case CameraFormat::Mjpeg:
+      ok = jpeg_->decode(src, bytes, camW_, camH_, dst);
+      break;
   }
   if (ok && scale_ > 1) boxDownscale(full_.data(), camW_, camH_, scale_, out.pixels.data());
   return ok;
@@ -289,9 +306,9 @@ ReadStatus V4l2Source::read(GreyFrame& out) {
     out.sequence = sequence_++;
     out.truthIndex = -1;
     const bool mono = (newest.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
-    out.captureNs = mono && newest.timestamp.tv_sec > 0
-                        ? static_cast<int64_t>(newest.timestamp.tv_sec) * 1000000000 + static_cast<int64_t>(newest.timestamp.tv_usec) * 1000
-                        : monotonicNs();
+    out.captureNs = mono && newest.timestamp.tv_sec > 0 ? static_cast<int64_t>(newest.timestamp.tv_sec) * 1000000000 +
+                                                              static_cast<int64_t>(newest.timestamp.tv_usec) * 1000
+                                                        : monotonicNs();
     out.timeNs = out.captureNs;
     counters_.frames.fetch_add(1, std::memory_order_relaxed);
     return ReadStatus::Frame;

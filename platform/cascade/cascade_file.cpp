@@ -7,9 +7,7 @@ namespace eriface {
 
 namespace {
 
-[[noreturn]] void fail(const std::string& path, const std::string& what) {
-  throw CascadeError(path + ": " + what);
-}
+[[noreturn]] void fail(const std::string& path, const std::string& what) { throw CascadeError(path + ": " + what); }
 
 }  // namespace
 
@@ -30,7 +28,8 @@ LbpCascade loadLbpCascade(const std::string& path) {
     const std::string stageType = static_cast<std::string>(root["stageType"]);
     const std::string featureType = static_cast<std::string>(root["featureType"]);
     if (stageType != "BOOST") fail(path, "stageType is '" + stageType + "', expected BOOST");
-    if (featureType != "LBP") fail(path, "featureType is '" + featureType + "', expected LBP (Haar and HOG cascades are not supported)");
+    if (featureType != "LBP")
+      fail(path, "featureType is '" + featureType + "', expected LBP (Haar and HOG cascades are not supported)");
     c.windowWidth = static_cast<int>(root["width"]);
     c.windowHeight = static_cast<int>(root["height"]);
     const cv::FileNode fp = root["featureParams"];

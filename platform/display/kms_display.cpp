@@ -15,10 +15,10 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-
-#include "render/gl_util.hpp"
 #include <memory>
 #include <vector>
+
+#include "render/gl_util.hpp"
 
 namespace eriface {
 namespace {
@@ -59,8 +59,8 @@ void onFlip(int, unsigned, unsigned sec, unsigned usec, void* user) {
 std::string openHint(const std::string& dev, int e) {
   if (e == EACCES || e == EPERM)
     return "display: " + dev + ": permission denied (the user needs the groups video and render; the service has them)";
-  return "display: " + dev + ": " + std::strerror(e) + " (ls /dev/dri; is a KMS driver loaded: vc4 on a Raspberry Pi, " +
-         "bochs-drm or virtio-gpu in a VM?)";
+  return "display: " + dev + ": " + std::strerror(e) +
+         " (ls /dev/dri; is a KMS driver loaded: vc4 on a Raspberry Pi, " + "bochs-drm or virtio-gpu in a VM?)";
 }
 
 }  // namespace
@@ -70,7 +70,7 @@ KmsDisplay::KmsDisplay(const KmsOptions& o) {
   try {
     becomeMaster();
     std::unique_ptr<drmModeConnector, void (*)(drmModeConnector*)> connector(pickConnector(*resources, o.connector),
-                                                                               drmModeFreeConnector);
+                                                                             drmModeFreeConnector);
     pickMode(*connector, o.mode);
     pickCrtc(*resources, *connector);
     createGbmSurface();
@@ -83,7 +83,9 @@ KmsDisplay::KmsDisplay(const KmsOptions& o) {
   }
 }
 
-[[noreturn]] void KmsDisplay::fail(const std::string& what) const { throw RenderError("display: " + dev_ + ": " + what); }
+[[noreturn]] void KmsDisplay::fail(const std::string& what) const {
+  throw RenderError("display: " + dev_ + ": " + what);
+}
 
 // The card: the one asked for, else the first primary node with KMS resources.
 drmModeRes* KmsDisplay::openCard(const std::string& device) {
@@ -124,8 +126,9 @@ drmModeRes* KmsDisplay::openCard(const std::string& device) {
 
 void KmsDisplay::becomeMaster() {
   if (!drmIsMaster(fd_) && drmSetMaster(fd_) != 0)
-    fail("not DRM master: another program holds the display (a desktop, a compositor, another eriface); stop it, "
-         "or run from a text console");
+    fail(
+        "not DRM master: another program holds the display (a desktop, a compositor, another eriface); stop it, "
+        "or run from a text console");
 }
 
 // The connector asked for, else the first connected one with modes.
@@ -136,14 +139,17 @@ drmModeConnector* KmsDisplay::pickConnector(const drmModeRes& res, const std::st
     drmModeConnector* c = drmModeGetConnector(fd_, res.connectors[i]);
     if (!c) continue;
     const std::string name = connectorName(c);
-    seen += (seen.empty() ? "" : ", ") + name + (c->connection == DRM_MODE_CONNECTED ? " (connected)" : " (not connected)");
+    seen +=
+        (seen.empty() ? "" : ", ") + name + (c->connection == DRM_MODE_CONNECTED ? " (connected)" : " (not connected)");
     const bool wanted = want.empty() ? c->connection == DRM_MODE_CONNECTED && c->count_modes > 0 : name == want;
-    if (wanted) conn = c;
-    else drmModeFreeConnector(c);
+    if (wanted)
+      conn = c;
+    else
+      drmModeFreeConnector(c);
   }
   if (!conn)
-    fail((want.empty() ? std::string("no connected screen") : "no connector " + want) + " (connectors: " +
-         (seen.empty() ? "none" : seen) + "; set [display] connector)");
+    fail((want.empty() ? std::string("no connected screen") : "no connector " + want) +
+         " (connectors: " + (seen.empty() ? "none" : seen) + "; set [display] connector)");
   if (conn->connection != DRM_MODE_CONNECTED || conn->count_modes == 0) {
     const std::string name = connectorName(conn);
     drmModeFreeConnector(conn);
@@ -205,14 +211,16 @@ void KmsDisplay::createGbmSurface() {
 }
 
 void KmsDisplay::createEglContext() {
-  auto getPlatformDisplay = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  auto getPlatformDisplay =
+      reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
   EGLDisplay dpy = getPlatformDisplay ? getPlatformDisplay(EGL_PLATFORM_GBM_KHR, gbm_, nullptr) : EGL_NO_DISPLAY;
   if (dpy == EGL_NO_DISPLAY) fail("EGL has no GBM platform (EGL_KHR_platform_gbm; install libegl-mesa0)");
   if (!eglInitialize(dpy, nullptr, nullptr)) fail("eglInitialize on GBM failed (" + eglErr() + ")");
   display_ = dpy;
   eglBindAPI(EGL_OPENGL_ES_API);
-  const EGLint want[] = {EGL_SURFACE_TYPE, EGL_WINDOW_BIT, EGL_RED_SIZE, 8, EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8,
-                         EGL_DEPTH_SIZE, 16, EGL_RENDERABLE_TYPE, EGL_OPENGL_ES2_BIT, EGL_NONE};
+  const EGLint want[] = {
+      EGL_SURFACE_TYPE,    EGL_WINDOW_BIT,     EGL_RED_SIZE, 8, EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8, EGL_DEPTH_SIZE, 16,
+      EGL_RENDERABLE_TYPE, EGL_OPENGL_ES2_BIT, EGL_NONE};
   EGLint count = 0;
   eglChooseConfig(dpy, want, nullptr, 0, &count);
   std::vector<EGLConfig> cfgs(static_cast<size_t>(count > 0 ? count : 1));
@@ -297,9 +305,10 @@ uint32_t KmsDisplay::framebufferFor(gbm_bo* bo) {
   if (auto* h = static_cast<FbHolder*>(gbm_bo_get_user_data(bo))) return h->fb;
   uint32_t fb = 0;
   const uint32_t handles[4] = {gbm_bo_get_handle(bo).u32}, strides[4] = {gbm_bo_get_stride(bo)}, offsets[4] = {0};
-  if (drmModeAddFB2(fd_, gbm_bo_get_width(bo), gbm_bo_get_height(bo), gbm_bo_get_format(bo), handles, strides, offsets, &fb,
-                    0) != 0 &&
-      drmModeAddFB(fd_, gbm_bo_get_width(bo), gbm_bo_get_height(bo), 24, 32, gbm_bo_get_stride(bo), handles[0], &fb) != 0)
+  if (drmModeAddFB2(fd_, gbm_bo_get_width(bo), gbm_bo_get_height(bo), gbm_bo_get_format(bo), handles, strides, offsets,
+                    &fb, 0) != 0 &&
+      drmModeAddFB(fd_, gbm_bo_get_width(bo), gbm_bo_get_height(bo), 24, 32, gbm_bo_get_stride(bo), handles[0], &fb) !=
+          0)
     return 0;
   gbm_bo_set_user_data(bo, new FbHolder{fd_, fb}, destroyFb);  // once per buffer, at the first frames
   return fb;
@@ -320,8 +329,10 @@ int64_t KmsDisplay::flipAndWait(uint32_t fb) {
     const int64_t before = flipNs_;
     flipNs_ = 0;
     drmHandleEvent(fd_, &ev);
-    if (flipNs_ != 0) flipPending_ = false;
-    else flipNs_ = before;
+    if (flipNs_ != 0)
+      flipPending_ = false;
+    else
+      flipNs_ = before;
   }
   return flipNs_;
 }

@@ -65,11 +65,11 @@ class KmsDisplay final : public RenderTarget {
   int fd_ = -1;
   int w_ = 0, h_ = 0;
   uint32_t connectorId_ = 0, crtcId_ = 0;
-  _drmModeModeInfo* mode_ = nullptr;  // kept for SetCrtc
-  _drmModeCrtc* savedCrtc_ = nullptr; // to restore
+  _drmModeModeInfo* mode_ = nullptr;   // kept for SetCrtc
+  _drmModeCrtc* savedCrtc_ = nullptr;  // to restore
   gbm_device* gbm_ = nullptr;
   gbm_surface* surface_ = nullptr;
-  gbm_bo* prevBo_ = nullptr;          // the buffer on screen
+  gbm_bo* prevBo_ = nullptr;  // the buffer on screen
   // EGL's handles are opaque pointers in Khronos' own headers (EGLDisplay, EGLContext and
   // EGLSurface are void*), kept as such so that <EGL/egl.h> stays out of this header.
   void* display_ = nullptr;

@@ -38,7 +38,8 @@ GpioButton::GpioButton(const GpioOptions& o) : deb_(o.debounce) {
   auto* chip = gpiod_chip_open_lookup(o.chip.c_str());
   if (!chip) {
     if (errno == EACCES || errno == EPERM)
-      throw GpioError("gpio: " + o.chip + ": permission denied (the user needs access to /dev/gpiochip*: group gpio, "
+      throw GpioError("gpio: " + o.chip +
+                      ": permission denied (the user needs access to /dev/gpiochip*: group gpio, "
                       "or the service's DeviceAllow=)");
     throw GpioError(chipHint(o.chip));
   }
@@ -54,9 +55,12 @@ GpioButton::GpioButton(const GpioOptions& o) : deb_(o.debounce) {
   gpiod_line* line = gpiod_chip_get_line(chip, static_cast<unsigned>(o.line));
   if (!line) fail(std::string("cannot get the line: ") + std::strerror(errno));
   int flags = o.activeLow ? GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW : 0;
-  if (o.bias == "pull-up") flags |= GPIOD_LINE_REQUEST_FLAG_BIAS_PULL_UP;
-  else if (o.bias == "pull-down") flags |= GPIOD_LINE_REQUEST_FLAG_BIAS_PULL_DOWN;
-  else if (o.bias == "disable") flags |= GPIOD_LINE_REQUEST_FLAG_BIAS_DISABLE;
+  if (o.bias == "pull-up")
+    flags |= GPIOD_LINE_REQUEST_FLAG_BIAS_PULL_UP;
+  else if (o.bias == "pull-down")
+    flags |= GPIOD_LINE_REQUEST_FLAG_BIAS_PULL_DOWN;
+  else if (o.bias == "disable")
+    flags |= GPIOD_LINE_REQUEST_FLAG_BIAS_DISABLE;
   if (gpiod_line_request_both_edges_events_flags(line, kConsumer, flags) != 0) {
     const int e = errno;
     if (e == EBUSY) {
@@ -106,9 +110,12 @@ GpioButton::GpioButton(const GpioOptions& o) : deb_(o.debounce) {
   gpiod_line_settings_set_edge_detection(s, GPIOD_LINE_EDGE_BOTH);
   gpiod_line_settings_set_active_low(s, o.activeLow);
   gpiod_line_settings_set_event_clock(s, GPIOD_LINE_CLOCK_MONOTONIC);
-  if (o.bias == "pull-up") gpiod_line_settings_set_bias(s, GPIOD_LINE_BIAS_PULL_UP);
-  else if (o.bias == "pull-down") gpiod_line_settings_set_bias(s, GPIOD_LINE_BIAS_PULL_DOWN);
-  else if (o.bias == "disable") gpiod_line_settings_set_bias(s, GPIOD_LINE_BIAS_DISABLED);
+  if (o.bias == "pull-up")
+    gpiod_line_settings_set_bias(s, GPIOD_LINE_BIAS_PULL_UP);
+  else if (o.bias == "pull-down")
+    gpiod_line_settings_set_bias(s, GPIOD_LINE_BIAS_PULL_DOWN);
+  else if (o.bias == "disable")
+    gpiod_line_settings_set_bias(s, GPIOD_LINE_BIAS_DISABLED);
   gpiod_line_config* lc = gpiod_line_config_new();
   const unsigned offset = static_cast<unsigned>(o.line);
   gpiod_line_config_add_line_settings(lc, &offset, 1, s);

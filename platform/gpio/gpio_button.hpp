@@ -19,8 +19,8 @@ class GpioError : public std::runtime_error {
 struct GpioOptions {
   std::string chip = "gpiochip0";  // name, number, label or /dev path (gpiod_chip_open_lookup)
   int line = 17;
-  bool activeLow = true;           // a button to ground with a pull-up
-  std::string bias = "pull-up";    // pull-up, pull-down, disable, as-is
+  bool activeLow = true;         // a button to ground with a pull-up
+  std::string bias = "pull-up";  // pull-up, pull-down, disable, as-is
   DebounceParams debounce;
 };
 

@@ -1,6 +1,5 @@
 // GLES2 avatar drawing: shaders, buffers, per-frame upload of the deformed vertices.
 #include "render/avatar_renderer.hpp"
-#include "render/gl_util.hpp"
 
 #include <GLES2/gl2.h>
 
@@ -8,6 +7,7 @@
 #include <string>
 
 #include "render/egl_headless.hpp"
+#include "render/gl_util.hpp"
 
 namespace eriface {
 namespace {
@@ -113,14 +113,18 @@ Mat4 AvatarRenderer::headModel(const Avatar& av, const Mat3& r, Vec3 t) {
   return Mat4::fromRigid(r, p - r * p + t);
 }
 
-void AvatarRenderer::draw(const Mesh& mesh, const Mat4& model, const Camera& cam, const Lighting& light,
-                          int viewportW, int viewportH, Rgb background) {
+void AvatarRenderer::draw(const Mesh& mesh, const Mat4& model, const Camera& cam, const Lighting& light, int viewportW,
+                          int viewportH, Rgb background) {
   auto pos = mesh.positions();
   auto nrm = mesh.normals();
   for (size_t i = 0; i < vertexCount_; ++i) {
     float* d = &staging_[i * 6];
-    d[0] = pos[i].x; d[1] = pos[i].y; d[2] = pos[i].z;
-    d[3] = nrm[i].x; d[4] = nrm[i].y; d[5] = nrm[i].z;
+    d[0] = pos[i].x;
+    d[1] = pos[i].y;
+    d[2] = pos[i].z;
+    d[3] = nrm[i].x;
+    d[4] = nrm[i].y;
+    d[5] = nrm[i].z;
   }
   glClearColor(background.r, background.g, background.b, 0.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);

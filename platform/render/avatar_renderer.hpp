@@ -34,16 +34,16 @@ class AvatarRenderer {
   // Clears to `background` (alpha 0 where nothing is drawn), uploads the current
   // positions and normals and draws. `model` places the head (rotation from FAPs 48-50 about
   // the pivot, and any translation). No allocation.
-  void draw(const Mesh& mesh, const Mat4& model, const Camera& cam, const Lighting& light, int viewportW,
-            int viewportH, Rgb background);
+  void draw(const Mesh& mesh, const Mat4& model, const Camera& cam, const Lighting& light, int viewportW, int viewportH,
+            Rgb background);
 
   static Mat4 headModel(const Avatar& av, const Mat3& rotation, Vec3 translation);
 
  private:
   unsigned program_ = 0, vboDynamic_ = 0, vboStatic_ = 0, ibo_ = 0;
   int aPos_ = -1, aNrm_ = -1, aCol_ = -1;
-  int uModel_ = -1, uNormal_ = -1, uViewProj_ = -1, uEye_ = -1, uKeyDir_ = -1, uKey_ = -1, uFillDir_ = -1,
-      uFill_ = -1, uAmbient_ = -1;
+  int uModel_ = -1, uNormal_ = -1, uViewProj_ = -1, uEye_ = -1, uKeyDir_ = -1, uKey_ = -1, uFillDir_ = -1, uFill_ = -1,
+      uAmbient_ = -1;
   size_t vertexCount_ = 0, indexCount_ = 0;
   std::vector<float> staging_;  // interleaved position + normal, allocated once
 };

@@ -13,7 +13,8 @@ AvatarView::AvatarView(const AvatarParams& params, std::unique_ptr<RenderTarget>
       avatar_(buildAvatar(params)),
       deformer_(avatar_.tables, avatar_.mesh),
       renderer_(avatar_.mesh),
-      rgba_(target_->readsBack() ? static_cast<size_t>(target_->width()) * static_cast<size_t>(target_->height()) * 4 : 0) {
+      rgba_(target_->readsBack() ? static_cast<size_t>(target_->width()) * static_cast<size_t>(target_->height()) * 4
+                                 : 0) {
   overlay_ = std::make_unique<OverlayLayer>(target_->width(), target_->height());
 }
 

@@ -12,7 +12,7 @@
 namespace eriface {
 namespace {
 
-constexpr int kCellW = 8, kCellH = 13;       // FONT_HERSHEY_PLAIN at 0.8: ~7 x 10 px glyphs
+constexpr int kCellW = 8, kCellH = 13;  // FONT_HERSHEY_PLAIN at 0.8: ~7 x 10 px glyphs
 constexpr int kFirst = 32, kGlyphs = 95;
 // A FAP bar is full at this many units: 1000 for expressions, 20000 (about 11 degrees) for
 // the head rotations 48-50, whose unit is 1e-5 rad.
@@ -34,8 +34,13 @@ void heat(int q12, uint8_t& r, uint8_t& g, uint8_t& b) {
 }  // namespace
 
 DebugOverlay::DebugOverlay(int width, int height, const CanonicalGeometry& g, std::span<const uint16_t> mask)
-    : w_(width), h_(height), g_(g), mask_(mask.begin(), mask.end()), rgba_(static_cast<size_t>(width) * height * 4, 0),
-      small_(makeFont(1)), large_(makeFont(std::max(1, height / 240))) {}
+    : w_(width),
+      h_(height),
+      g_(g),
+      mask_(mask.begin(), mask.end()),
+      rgba_(static_cast<size_t>(width) * height * 4, 0),
+      small_(makeFont(1)),
+      large_(makeFont(std::max(1, height / 240))) {}
 
 DebugOverlay::Font DebugOverlay::makeFont(int scale) {
   // Rendered at the size it is shown, not magnified: large text stays smooth.
@@ -150,7 +155,8 @@ void DebugOverlay::paint(const OverlayFrame& f) {
     if (f.face && !f.cameraLost) {
       const auto sx = [&](float v) { return camX + static_cast<int>(std::lround(v * camW / f.cameraW)); };
       const auto sy = [&](float v) { return camY + static_cast<int>(std::lround(v * camH / f.cameraH)); };
-      frame(sx(static_cast<float>(f.box.x)), sy(static_cast<float>(f.box.y)), sx(static_cast<float>(f.box.x + f.box.width)) - sx(static_cast<float>(f.box.x)),
+      frame(sx(static_cast<float>(f.box.x)), sy(static_cast<float>(f.box.y)),
+            sx(static_cast<float>(f.box.x + f.box.width)) - sx(static_cast<float>(f.box.x)),
             sy(static_cast<float>(f.box.y + f.box.height)) - sy(static_cast<float>(f.box.y)), 2, green);
       for (auto [ex, ey] : {std::pair{f.eyes.leftX, f.eyes.leftY}, std::pair{f.eyes.rightX, f.eyes.rightY}}) {
         const int cx = sx(ex), cy = sy(ey);
@@ -191,7 +197,8 @@ void DebugOverlay::paint(const OverlayFrame& f) {
     std::snprintf(buf, sizeof buf, "%2d %.13s", fap, fapInfo(fap).name.data());
     text(barsX, y, buf, white);
     const float v = f.faps->get(fap);
-    const int len = static_cast<int>(std::lround(std::clamp(v / static_cast<float>(fullScale(fap)), -1.0f, 1.0f) * (barW / 2)));
+    const int len =
+        static_cast<int>(std::lround(std::clamp(v / static_cast<float>(fullScale(fap)), -1.0f, 1.0f) * (barW / 2)));
     fill(barX, y + kCellH / 2, barW, 1, grey);
     fill(mid, y + 2, 1, kCellH - 3, grey);
     if (len > 0) fill(mid, y + 3, len, kCellH - 5, green);

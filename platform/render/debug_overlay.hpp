@@ -21,13 +21,13 @@ struct OverlayFrame {
   const uint8_t* camera = nullptr;  // grey, cameraW x cameraH (null: no picture)
   int cameraW = 0, cameraH = 0;
   bool cameraLost = false;
-  bool face = false;                // box and eyes are valid
+  bool face = false;  // box and eyes are valid
   Box box;
   EyePair eyes;
-  const int16_t* eri = nullptr;     // Q3.12 per mask pixel (null: no ERI this frame)
+  const int16_t* eri = nullptr;  // Q3.12 per mask pixel (null: no ERI this frame)
   const FapFrame* faps = nullptr;
-  std::span<const int> fapList;     // the FAPs to show, in order
-  bool estimated = false;           // the FAPs are this frame's estimate (else idle/held)
+  std::span<const int> fapList;  // the FAPs to show, in order
+  bool estimated = false;        // the FAPs are this frame's estimate (else idle/held)
   double fps = 0, latencyP50Ms = 0, latencyP99Ms = 0;
   const char* faceState = "";
   const char* calibration = "";
@@ -54,7 +54,7 @@ class DebugOverlay {
   void put(int x, int y, Rgba c);
   struct Font {
     int cellW = 0, cellH = 0;
-    std::vector<uint8_t> glyphs;  // 95 glyphs (' '..'~') x cellW x cellH coverage
+    std::vector<uint8_t> glyphs;   // 95 glyphs (' '..'~') x cellW x cellH coverage
     std::vector<uint8_t> advance;  // per glyph: the pen's step to the next one (proportional)
     int width(const char* s) const;
   };

@@ -7,9 +7,9 @@
 #include <GLES2/gl2ext.h>
 
 #include <cstring>
+#include <mutex>
 
 #include "render/gl_util.hpp"
-#include <mutex>
 
 namespace eriface {
 namespace {
@@ -45,8 +45,17 @@ HeadlessEgl::HeadlessEgl(int width, int height, int supersample)
   }
   display_ = dpy;
   if (!eglBindAPI(EGL_OPENGL_ES_API)) throw RenderError("EGL: OpenGL ES is not supported (" + eglErr() + ")");
-  const EGLint cfgAttr[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_ES2_BIT,
-                            EGL_RED_SIZE, 8, EGL_GREEN_SIZE, 8, EGL_BLUE_SIZE, 8, EGL_NONE};
+  const EGLint cfgAttr[] = {EGL_SURFACE_TYPE,
+                            EGL_PBUFFER_BIT,
+                            EGL_RENDERABLE_TYPE,
+                            EGL_OPENGL_ES2_BIT,
+                            EGL_RED_SIZE,
+                            8,
+                            EGL_GREEN_SIZE,
+                            8,
+                            EGL_BLUE_SIZE,
+                            8,
+                            EGL_NONE};
   EGLConfig cfg = nullptr;
   EGLint n = 0;
   if (!eglChooseConfig(dpy, cfgAttr, &cfg, 1, &n) || n < 1) {
@@ -125,7 +134,8 @@ void HeadlessEgl::readRgba(std::span<uint8_t> rgba) {
     for (int x = 0; x < width_; ++x) {
       int acc[4] = {0, 0, 0, 0};
       for (int dy = 0; dy < s; ++dy) {
-        const uint8_t* row = big_.data() + (static_cast<size_t>(H - 1 - (y * s + dy)) * W + static_cast<size_t>(x) * s) * 4;
+        const uint8_t* row =
+            big_.data() + (static_cast<size_t>(H - 1 - (y * s + dy)) * W + static_cast<size_t>(x) * s) * 4;
         for (int dx = 0; dx < s; ++dx)
           for (int c = 0; c < 4; ++c) acc[c] += row[dx * 4 + c];
       }

@@ -18,7 +18,7 @@ class RenderError : public std::runtime_error {
 class RenderTarget {
  public:
   virtual ~RenderTarget() = default;
-  virtual int width() const = 0;   // the picture, in pixels
+  virtual int width() const = 0;  // the picture, in pixels
   virtual int height() const = 0;
   virtual int fbWidth() const = 0;  // what GL draws into (larger when supersampled)
   virtual int fbHeight() const = 0;

@@ -81,9 +81,9 @@ void Service::logStats(const std::string& m, const JournalFields& f) {
 #ifdef ERIFACE_HAVE_SYSTEMD
   if (toJournal_)
     sd_journal_send("MESSAGE=%s", m.c_str(), "PRIORITY=6", "SYSLOG_IDENTIFIER=eriface", "ERIFACE_FPS=%.1f", f.fps,
-                    "ERIFACE_FACE=%s", f.face, "ERIFACE_CAMERA=%s", f.camera, "ERIFACE_CALIBRATED=%d", f.calibrated ? 1 : 0,
-                    "ERIFACE_LATENCY_P50_MS=%.1f", f.latencyP50Ms, "ERIFACE_LATENCY_P99_MS=%.1f", f.latencyP99Ms,
-                    "ERIFACE_DROPS=%llu", static_cast<unsigned long long>(f.drops), nullptr);
+                    "ERIFACE_FACE=%s", f.face, "ERIFACE_CAMERA=%s", f.camera, "ERIFACE_CALIBRATED=%d",
+                    f.calibrated ? 1 : 0, "ERIFACE_LATENCY_P50_MS=%.1f", f.latencyP50Ms, "ERIFACE_LATENCY_P99_MS=%.1f",
+                    f.latencyP99Ms, "ERIFACE_DROPS=%llu", static_cast<unsigned long long>(f.drops), nullptr);
 #else
   (void)f;
 #endif

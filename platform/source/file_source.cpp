@@ -34,8 +34,10 @@ class FileSource final : public FrameSource {
     if (bgr_.cols != w_ || bgr_.rows != h_) throw SourceError("file:" + path_ + ": the frame size changed mid-file");
     if (!freeRun_) {
       const int64_t due = start_ + static_cast<int64_t>(static_cast<double>(n_) * 1e9 / fps_);
-      if (n_ == 0) start_ = monotonicNs();
-      else if (due > monotonicNs()) std::this_thread::sleep_for(std::chrono::nanoseconds(due - monotonicNs()));
+      if (n_ == 0)
+        start_ = monotonicNs();
+      else if (due > monotonicNs())
+        std::this_thread::sleep_for(std::chrono::nanoseconds(due - monotonicNs()));
     }
     cv::Mat dst(h_, w_, CV_8UC1, out.pixels.data());
     if (bgr_.channels() == 3)

@@ -17,12 +17,12 @@ namespace eriface {
 struct GreyFrame {
   std::vector<uint8_t> pixels;  // width * height, sized once
   int width = 0, height = 0;
-  uint64_t sequence = 0;        // 0, 1, 2, ... as captured
-  int64_t captureNs = 0;        // CLOCK_MONOTONIC (the latency is measured from it)
+  uint64_t sequence = 0;  // 0, 1, 2, ... as captured
+  int64_t captureNs = 0;  // CLOCK_MONOTONIC (the latency is measured from it)
   // The frame's own time, which the smoothing and the hold run on: a file's frame time
   // (so a file gives the same FAPs however fast it is read), a camera's capture time.
   int64_t timeNs = 0;
-  int truthIndex = -1;          // synthetic sources: the frame of the performance (for accuracy)
+  int truthIndex = -1;  // synthetic sources: the frame of the performance (for accuracy)
 };
 
 enum class ReadStatus { Frame, End, Lost };

@@ -29,8 +29,10 @@ cv::Mat makeBackground(Rng& r) {
     cv::Scalar c(r.uniform(0.05, 0.95), r.uniform(0.05, 0.95), r.uniform(0.05, 0.95));
     cv::Point p0(r.uniformInt(-40, 320), r.uniformInt(-40, 240));
     cv::Size sz(r.uniformInt(20, 160), r.uniformInt(20, 160));
-    if (r.uniform() < 0.6) cv::rectangle(bg, cv::Rect(p0, sz), c, cv::FILLED, cv::LINE_AA);
-    else cv::ellipse(bg, p0, sz / 2, r.uniform(0, 180), 0, 360, c, cv::FILLED, cv::LINE_AA);
+    if (r.uniform() < 0.6)
+      cv::rectangle(bg, cv::Rect(p0, sz), c, cv::FILLED, cv::LINE_AA);
+    else
+      cv::ellipse(bg, p0, sz / 2, r.uniform(0, 180), 0, 360, c, cv::FILLED, cv::LINE_AA);
   }
   cv::GaussianBlur(bg, bg, cv::Size(0, 0), r.uniform(1.0, 4.0));
   return bg;
@@ -137,18 +139,30 @@ nlohmann::json SynthCamera::describe() const {
   j["width"] = kWidth;
   j["height"] = kHeight;
   j["fps"] = kFps;
-  j["identity"] = {{"head_half_width_cm", p.headHalfWidth}, {"head_half_height_cm", p.headHalfHeight},
-                   {"head_half_depth_cm", p.headHalfDepth},  {"jaw_width", p.jawWidth},
-                   {"eye_separation_cm", p.eyeSeparation},   {"eye_width_cm", p.eyeWidth},
-                   {"iris_diameter_cm", p.irisDiameter},     {"eye_nose_cm", p.eyeNose},
-                   {"mouth_nose_cm", p.mouthNose},           {"mouth_width_cm", p.mouthWidth},
-                   {"chin_length_cm", p.chinLength},         {"nose_width", p.noseWidth},
-                   {"nose_height", p.noseHeight},            {"lip_fullness", p.lipFullness},
-                   {"brow_thickness_cm", p.browThickness},   {"brow_height_cm", p.browHeight},
-                   {"hairline_cm", p.hairline},              {"hair_volume_cm", p.hairVolume},
-                   {"skin", rgb(p.skin)},                    {"lip", rgb(p.lip)},
-                   {"hair", rgb(p.hair)},                    {"brow", rgb(p.brow)},
-                   {"iris", rgb(p.iris)},                    {"skin_noise", p.skinNoise}};
+  j["identity"] = {{"head_half_width_cm", p.headHalfWidth},
+                   {"head_half_height_cm", p.headHalfHeight},
+                   {"head_half_depth_cm", p.headHalfDepth},
+                   {"jaw_width", p.jawWidth},
+                   {"eye_separation_cm", p.eyeSeparation},
+                   {"eye_width_cm", p.eyeWidth},
+                   {"iris_diameter_cm", p.irisDiameter},
+                   {"eye_nose_cm", p.eyeNose},
+                   {"mouth_nose_cm", p.mouthNose},
+                   {"mouth_width_cm", p.mouthWidth},
+                   {"chin_length_cm", p.chinLength},
+                   {"nose_width", p.noseWidth},
+                   {"nose_height", p.noseHeight},
+                   {"lip_fullness", p.lipFullness},
+                   {"brow_thickness_cm", p.browThickness},
+                   {"brow_height_cm", p.browHeight},
+                   {"hairline_cm", p.hairline},
+                   {"hair_volume_cm", p.hairVolume},
+                   {"skin", rgb(p.skin)},
+                   {"lip", rgb(p.lip)},
+                   {"hair", rgb(p.hair)},
+                   {"brow", rgb(p.brow)},
+                   {"iris", rgb(p.iris)},
+                   {"skin_noise", p.skinNoise}};
   const Lighting& l = view_.lighting;
   j["environment"] = {{"key_dir", {l.keyDir.x, l.keyDir.y, l.keyDir.z}},
                       {"key", rgb(l.key)},

@@ -21,8 +21,13 @@ static void BM_DeformDrawReadback(benchmark::State& state) {
   state.SetLabel(std::to_string(w) + "x" + std::to_string(h) + " supersample " + std::to_string(ss));
 }
 // Wall time: llvmpipe rasterises on its own threads.
-BENCHMARK(BM_DeformDrawReadback)->Args({320, 240, 1})->Args({320, 240, 2})->Args({640, 480, 1})->Args({640, 480, 2})
-    ->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DeformDrawReadback)
+    ->Args({320, 240, 1})
+    ->Args({320, 240, 2})
+    ->Args({640, 480, 1})
+    ->Args({640, 480, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 static void BM_DeformOnly(benchmark::State& state) {
   Avatar a = buildAvatar();

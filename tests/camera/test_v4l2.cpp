@@ -5,17 +5,17 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "alloc_counter.hpp"
 #include "camera/libcamera_source.hpp"
 #include "camera/pixel_convert.hpp"
 #include "camera/v4l2_source.hpp"
-#include "alloc_counter.hpp"
 #include "fake_v4l2.hpp"
 
 namespace eriface {
 namespace {
 
-using test::Fault;
 using test::FakeV4l2;
+using test::Fault;
 
 std::vector<uint8_t> randomBytes(size_t n, uint32_t seed) {
   std::vector<uint8_t> v(n);
@@ -31,7 +31,8 @@ std::vector<uint8_t> randomBytes(size_t n, uint32_t seed) {
 cv::Mat scene(int w, int h) {
   cv::Mat m(h, w, CV_8UC3);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) m.at<cv::Vec3b>(y, x) = {static_cast<uint8_t>(x * 255 / w), static_cast<uint8_t>(y * 255 / h), 90};
+    for (int x = 0; x < w; ++x)
+      m.at<cv::Vec3b>(y, x) = {static_cast<uint8_t>(x * 255 / w), static_cast<uint8_t>(y * 255 / h), 90};
   cv::circle(m, {w / 2, h / 2}, h / 3, {200, 180, 160}, -1, cv::LINE_AA);
   cv::rectangle(m, {w / 5, h / 5}, {w / 3, h / 2}, {20, 40, 230}, 3);
   cv::putText(m, "eriface", {w / 8, h - 20}, cv::FONT_HERSHEY_SIMPLEX, 1.0, {255, 255, 255}, 2);
@@ -107,7 +108,8 @@ GreyFrame frameFor(const FrameSource& s) {
 bool showsFrame(const GreyFrame& f, int64_t n) {
   for (int y = 0; y < f.height; y += 7)
     for (int x = 0; x < f.width; x += 5)
-      if (f.pixels[static_cast<size_t>(y * f.width + x)] != FakeV4l2::luma(static_cast<uint64_t>(n), x, y)) return false;
+      if (f.pixels[static_cast<size_t>(y * f.width + x)] != FakeV4l2::luma(static_cast<uint64_t>(n), x, y))
+        return false;
   return true;
 }
 
@@ -245,13 +247,15 @@ TEST(V4l2, ClearErrorsForMissingOrWrongDevices) {
     return std::string("no error");
   };
   FakeV4l2 a;
-  EXPECT_NE(message(a, "/dev/video7").find("v4l2:/dev/video7: no such device; is the camera plugged in?"), std::string::npos);
+  EXPECT_NE(message(a, "/dev/video7").find("v4l2:/dev/video7: no such device; is the camera plugged in?"),
+            std::string::npos);
   FakeV4l2 b;
   b.caps = V4L2_CAP_VIDEO_OUTPUT | V4L2_CAP_STREAMING;
   EXPECT_NE(message(b, "/dev/video0").find("not a video capture node"), std::string::npos);
   FakeV4l2 c;
   c.formats = {V4L2_PIX_FMT_RGB24, V4L2_PIX_FMT_H264};
-  EXPECT_NE(message(c, "/dev/video0").find("offers none of GREY, YUYV, NV12, MJPG (it offers RGB3, H264)"), std::string::npos);
+  EXPECT_NE(message(c, "/dev/video0").find("offers none of GREY, YUYV, NV12, MJPG (it offers RGB3, H264)"),
+            std::string::npos);
   FakeV4l2 d;
   d.caps = V4L2_CAP_VIDEO_CAPTURE;
   EXPECT_NE(message(d, "/dev/video0").find("streaming"), std::string::npos);

@@ -119,9 +119,10 @@ TEST(FaceAligner, EyesNeutralResidualAndRollOnSyntheticPeople) {
   int pooledN = 0;
   for (uint32_t seed : {61u, 62u, 63u}) {
     const SequenceFigures f = runSequence(seed, 240);
-    std::printf("seed %u: %d/%d frames aligned, eye RMS %.2f px (tracker alone %.2f), roll RMS %.2f deg, "
-                "neutral residual mean |ERI - 1| %.4f\n",
-                seed, f.measured, f.frames - 24, f.eyeRms, f.eyeRmsBeforeRegistration, f.rollRmsDeg, f.neutralResidual);
+    std::printf(
+        "seed %u: %d/%d frames aligned, eye RMS %.2f px (tracker alone %.2f), roll RMS %.2f deg, "
+        "neutral residual mean |ERI - 1| %.4f\n",
+        seed, f.measured, f.frames - 24, f.eyeRms, f.eyeRmsBeforeRegistration, f.rollRmsDeg, f.neutralResidual);
     EXPECT_GE(f.measured, 0.9 * (f.frames - 24));
     EXPECT_GT(f.rollSign, 0);
     // The target is 1.5 px; measured 1.3-2.2 px with head yaw up to 15 degrees.

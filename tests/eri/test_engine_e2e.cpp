@@ -8,9 +8,9 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
+#include "eri/engine.hpp"
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/engine.hpp"
 #include "synth/synth_camera.hpp"
 
 using namespace eriface;

@@ -46,8 +46,8 @@ Problem makeProblem() {
         if (y >= 66 && y < 74) v -= 0.25 * jaw;
         s.eri.push_back(static_cast<float>(v));
       }
-      s.target = {static_cast<float>(jaw > 0.5 ? 300 : 0), static_cast<float>(200 * corner), static_cast<float>(200 * corner),
-                  static_cast<float>(150 * brow)};
+      s.target = {static_cast<float>(jaw > 0.5 ? 300 : 0), static_cast<float>(200 * corner),
+                  static_cast<float>(200 * corner), static_cast<float>(150 * brow)};
       p.samples.push_back(std::move(s));
     }
   p.cfg.faps = {3, 12, 13, 31};
@@ -122,7 +122,8 @@ TEST(Trainer, ABoxRegionSeesOnlyItsOwnPixels) {
   for (int j = begin; j < begin + count; ++j) {
     int inside = 0;
     for (int i = 0; i < P; ++i) {
-      const int y = m.mask[static_cast<size_t>(i)] / m.geometry.width, x = m.mask[static_cast<size_t>(i)] % m.geometry.width;
+      const int y = m.mask[static_cast<size_t>(i)] / m.geometry.width,
+                x = m.mask[static_cast<size_t>(i)] % m.geometry.width;
       const int16_t q = m.basis.basisQ14[static_cast<size_t>(j) * P + i];
       if (y >= 50 && y < 60 && x >= 20 && x < 44)
         inside += q != 0;
@@ -173,7 +174,8 @@ TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
   Rng r(11);
   for (auto& s : p.samples) {
     for (size_t k = 0; k < p.mask.size(); ++k)  // no corner in the ERI
-      if (p.mask[k] / p.g.width >= 52 && p.mask[k] / p.g.width < 58) s.eri[k] = 1.0f + 0.01f * static_cast<float>(r.uniform(-1, 1));
+      if (p.mask[k] / p.g.width >= 52 && p.mask[k] / p.g.width < 58)
+        s.eri[k] = 1.0f + 0.01f * static_cast<float>(r.uniform(-1, 1));
     const float corner = s.target[1] / 200.0f;
     for (int k = 0; k < D; ++k) {
       const bool yCornerCell = k >= D / 2 && (k - D / 2) % fp.cellsX() < 4;  // y motion at the image-left end
@@ -220,7 +222,8 @@ TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
   double se = 0, var = 0;
   for (const auto& s : p.samples) {
     for (int k = 0; k < E + D; ++k)
-      in[static_cast<size_t>(k)] = static_cast<int16_t>(std::lround(s.eri[static_cast<size_t>(k)] * (k < E ? 4096 : kFlowOne)));
+      in[static_cast<size_t>(k)] =
+          static_cast<int16_t>(std::lround(s.eri[static_cast<size_t>(k)] * (k < E ? 4096 : kFlowOne)));
     engine.estimate(in, out);
     se += (out[at] - s.target[1]) * (out[at] - s.target[1]);
     var += s.target[1] * s.target[1];

@@ -139,7 +139,8 @@ TEST_P(RecordedSequence, BackendReadsKernelEventsAndDebounces) {
   GpioButton button(fds[0], DebounceParams{});
   // The kernel queues events as they happen; the supervisor polls every 50 ms.
   std::vector<ButtonEvent> seen;
-  const int64_t t0 = static_cast<int64_t>(rec.events.front().timestamp), t1 = static_cast<int64_t>(rec.events.back().timestamp);
+  const int64_t t0 = static_cast<int64_t>(rec.events.front().timestamp),
+                t1 = static_cast<int64_t>(rec.events.back().timestamp);
   size_t next = 0;
   for (int64_t now = t0; now < t1 + 500 * kMs; now += 50 * kMs) {
     while (next < rec.events.size() && static_cast<int64_t>(rec.events[next].timestamp) <= now) {
@@ -164,7 +165,8 @@ TEST(GpioButton, MissingChipIsAClearError) {
     GpioButton b(o);
     FAIL() << "opened a chip that does not exist";
   } catch (const GpioError& e) {
-    EXPECT_NE(std::string(e.what()).find("gpio: gpiochip-not-here: no such GPIO chip (ls /dev/gpiochip*"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("gpio: gpiochip-not-here: no such GPIO chip (ls /dev/gpiochip*"),
+              std::string::npos)
         << e.what();
   }
 }

@@ -1,8 +1,8 @@
 // The `eriface run` pipeline end to end: real-time delivery, fixed memory, systemd
 // notifications and watchdog, calibration by signal, and crash-safe calibration files.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <fcntl.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <sys/wait.h>
@@ -13,15 +13,14 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 #include <random>
 #include <string>
 #include <thread>
 
-#include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
-
-#include "storage/storage.hpp"
 #include "eri/flow.hpp"
+#include "storage/storage.hpp"
 #include "util/crc32.hpp"
 
 namespace fs = std::filesystem;
@@ -41,7 +40,8 @@ nlohmann::json readJson(const std::string& path) {
   return nlohmann::json::parse(in);
 }
 
-pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>& env = {}, const std::string& errFile = "") {
+pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>& env = {},
+            const std::string& errFile = "") {
   const pid_t pid = fork();
   if (pid == 0) {
     for (const auto& e : env) putenv(strdup(e.c_str()));
@@ -95,10 +95,11 @@ TEST(Run, RealTimeFixedMemoryAndStatistics) {
                            "1200", "--stats-json", dir + "/stats.json", "--state-dir", dir, "--calibrate-from-start"});
   ASSERT_EQ(waitExit(pid), 0);
   const auto s = readJson(dir + "/stats.json");
-  std::printf("display %.2f fps, dropped vision %d render %d, latency p50 %.1f p99 %.1f ms, allocations after warm-up %d\n",
-              s["fps"]["display"].get<double>(), s["dropped"]["vision"].get<int>(), s["dropped"]["render"].get<int>(),
-              s["latency_ms"]["p50"].get<double>(), s["latency_ms"]["p99"].get<double>(),
-              s["allocations_after_warmup"].get<int>());
+  std::printf(
+      "display %.2f fps, dropped vision %d render %d, latency p50 %.1f p99 %.1f ms, allocations after warm-up %d\n",
+      s["fps"]["display"].get<double>(), s["dropped"]["vision"].get<int>(), s["dropped"]["render"].get<int>(),
+      s["latency_ms"]["p50"].get<double>(), s["latency_ms"]["p99"].get<double>(),
+      s["allocations_after_warmup"].get<int>());
   EXPECT_EQ(s["frames_captured"].get<int>(), 1200);
   EXPECT_EQ(s["allocations_after_warmup"].get<int>(), 0);
   EXPECT_EQ(s["calibration"].get<std::string>(), "calibrated");
@@ -131,8 +132,8 @@ TEST(Run, FreeRunOnAFileGivesTheSameFapsEveryTime) {
   for (int k = 0; k < 2; ++k) {
     out[k] = dir + "/run" + std::to_string(k) + ".fap";
     ASSERT_EQ(waitExit(spawn({ERIFACE_BINARY, "run", "--source", "file:" + dir + "/clip/video.avi", "--free-run",
-                              "--display", "none", "--calibrate-from-start", "--state-dir", dir + "/state" + std::to_string(k),
-                              "--fap-out", out[k]})),
+                              "--display", "none", "--calibrate-from-start", "--state-dir",
+                              dir + "/state" + std::to_string(k), "--fap-out", out[k]})),
               0);
   }
   auto slurp = [](const std::string& p) {
@@ -141,7 +142,8 @@ TEST(Run, FreeRunOnAFileGivesTheSameFapsEveryTime) {
   };
   const std::string a = slurp(out[0]), b = slurp(out[1]);
   EXPECT_GT(a.size(), 1000u);
-  EXPECT_EQ(std::count(a.begin(), a.end(), '\n'), 2 + 2 * 120) << "a header line, then a mask and a value line per frame";
+  EXPECT_EQ(std::count(a.begin(), a.end(), '\n'), 2 + 2 * 120)
+      << "a header line, then a mask and a value line per frame";
   EXPECT_TRUE(a == b) << "the two runs' FAPs differ";
 }
 
@@ -209,8 +211,10 @@ TEST(Run, CameraLostAndBackKeepsTheServiceAlive) {
     if (n > 0) {
       buf[n] = 0;
       const std::string m(buf);
-      if (m.find("STATUS=no camera") != std::string::npos) noCamera = true;
-      else if (noCamera && m.find("STATUS=") != std::string::npos) back = true;
+      if (m.find("STATUS=no camera") != std::string::npos)
+        noCamera = true;
+      else if (noCamera && m.find("STATUS=") != std::string::npos)
+        back = true;
       if (noCamera && !back && m.find("WATCHDOG=1") != std::string::npos) ++watchdogWhileLost;
     }
     int st = 0;
@@ -370,7 +374,8 @@ TEST(Run, RecordsTheAvatarFromTheRenderThread) {
   EXPECT_GT(mean[0], 60.0) << "the face in the middle of the picture is lit";
   EXPECT_GT(sd[0], 10.0) << "and has features";
   double moved = 0;
-  for (size_t i = 24; i + 10 < frames.size(); i += 10) moved = std::max(moved, cv::norm(frames[i], frames[i + 10], cv::NORM_L1));
+  for (size_t i = 24; i + 10 < frames.size(); i += 10)
+    moved = std::max(moved, cv::norm(frames[i], frames[i + 10], cv::NORM_L1));
   EXPECT_GT(moved, 1000.0) << "the avatar moves";
 }
 
@@ -382,9 +387,9 @@ TEST(Run, StallFileHangsTheVisionStageWhenItAppears) {
   std::ofstream(config) << "[testing]\nstall_file = \"" << stall << "\"\n";
   const int fd = notifySocket(sock);
   ASSERT_GE(fd, 0);
-  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--config", config, "--source", "synth:seed=4", "--display", "none",
-                           "--state-dir", dir},
-                          {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=600000"});
+  const pid_t pid = spawn(
+      {ERIFACE_BINARY, "run", "--config", config, "--source", "synth:seed=4", "--display", "none", "--state-dir", dir},
+      {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=600000"});
   using Clock = std::chrono::steady_clock;
   Clock::time_point readyAt{}, stalledAt{};
   bool ready = false, stalled = false;
@@ -406,7 +411,8 @@ TEST(Run, StallFileHangsTheVisionStageWhenItAppears) {
     if (m.find("WATCHDOG=1") != std::string::npos) {
       if (!stalled) ++before;
       // The file is seen within 50 ms; one period (200 ms) of pets may already be under way.
-      else if (Clock::now() - stalledAt > std::chrono::milliseconds(1500)) ++after;
+      else if (Clock::now() - stalledAt > std::chrono::milliseconds(1500))
+        ++after;
     }
   }
   const bool alive = kill(pid, 0) == 0;

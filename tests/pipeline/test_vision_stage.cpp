@@ -146,11 +146,13 @@ TEST(VisionStage, HoldsTheLastFapsForHalfASecondWithoutAFace) {
     EXPECT_FALSE(m.estimated);
     if (k * kFrameNs < 500000000) {
       ++held;
-      for (int fap = 1; fap <= kNumFaps; ++fap) EXPECT_EQ(m.faps.get(fap), last.get(fap)) << "frame " << k << " FAP " << fap;
+      for (int fap = 1; fap <= kNumFaps; ++fap)
+        EXPECT_EQ(m.faps.get(fap), last.get(fap)) << "frame " << k << " FAP " << fap;
     } else {
       FapFrame idle;
       idleFaps(static_cast<double>(f.timeNs) * 1e-9, idle);
-      for (int fap = 1; fap <= kNumFaps; ++fap) EXPECT_EQ(m.faps.get(fap), idle.get(fap)) << "frame " << k << " FAP " << fap;
+      for (int fap = 1; fap <= kNumFaps; ++fap)
+        EXPECT_EQ(m.faps.get(fap), idle.get(fap)) << "frame " << k << " FAP " << fap;
     }
   }
   EXPECT_EQ(held, 11);  // 11 frames of 41.7 ms fit in 500 ms

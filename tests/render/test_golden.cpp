@@ -2,21 +2,20 @@
 // that do not depend on the stored pictures.
 #include <gtest/gtest.h>
 
-#include <memory>
-#include <thread>
-
 #include <cstdlib>
-#include <fstream>
-#include <nlohmann/json.hpp>
 #include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
 
 #include "alloc_counter.hpp"
-#include "fap/expressions.hpp"
+#include "eri/engine.hpp"
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/engine.hpp"
+#include "fap/expressions.hpp"
 #include "render/avatar_view.hpp"
 #include "render/debug_overlay.hpp"
 
@@ -209,11 +208,12 @@ OverlayScene& overlayScene() {
     input.setNeutral(rec);
     const nlohmann::json& ex = meta["frames"]["expression"];
     o.eyes = eyesOf(ex);
-    o.box = {static_cast<int>(ex["face_box"][0]), static_cast<int>(ex["face_box"][1]), static_cast<int>(ex["face_box"][2]),
-             static_cast<int>(ex["face_box"][3])};
+    o.box = {static_cast<int>(ex["face_box"][0]), static_cast<int>(ex["face_box"][1]),
+             static_cast<int>(ex["face_box"][2]), static_cast<int>(ex["face_box"][3])};
     std::vector<int16_t> input0(o.model.inputSize());
     input.compute({o.camera.data, o.camera.cols, o.camera.rows, o.camera.cols}, similarityFor(g, o.eyes), input0);
-    o.eri.assign(input0.begin(), input0.begin() + static_cast<std::ptrdiff_t>(o.model.mask.size()));  // the overlay shows the ERI
+    o.eri.assign(input0.begin(),
+                 input0.begin() + static_cast<std::ptrdiff_t>(o.model.mask.size()));  // the overlay shows the ERI
     EriEngine engine(o.model);
     o.list = o.model.faps();
     std::vector<float> est(o.list.size());
@@ -278,7 +278,8 @@ TEST(Overlay, ShowsWhatItIsGiven) {
   EXPECT_GT(edge[1], 200);
   EXPECT_LT(edge[0], 100);
   // An eye centre in red.
-  const cv::Vec4b eye = layer.at<cv::Vec4b>(6 + static_cast<int>(std::lround(s.eyes.leftY)), 6 + static_cast<int>(std::lround(s.eyes.leftX)));
+  const cv::Vec4b eye = layer.at<cv::Vec4b>(6 + static_cast<int>(std::lround(s.eyes.leftY)),
+                                            6 + static_cast<int>(std::lround(s.eyes.leftX)));
   EXPECT_GT(eye[0], 200);
   EXPECT_LT(eye[1], 100);
   // Transparent where nothing is drawn (between the panels).

@@ -38,21 +38,23 @@ class FakeV4l2 final : public V4l2Io {
   uint32_t caps = V4L2_CAP_VIDEO_CAPTURE | V4L2_CAP_STREAMING;
   std::vector<uint32_t> formats{V4L2_PIX_FMT_YUYV};
   std::vector<std::pair<int, int>> sizes{{320, 240}, {640, 480}};
-  int padding = 0;  // extra bytes per row (bytesperline > the row)
+  int padding = 0;            // extra bytes per row (bytesperline > the row)
   int inputs = 1, input = 0;  // VIDIOC_S_INPUT
   std::map<uint64_t, Fault> faults;
-  int failedOpensAfterUnplug = 3;  // opens that fail with ENOENT before the camera is back
+  int failedOpensAfterUnplug = 3;           // opens that fail with ENOENT before the camera is back
   std::vector<std::vector<uint8_t>> jpegs;  // MJPEG: frame n is jpegs[n % size]
 
   // What happened.
-  uint64_t produced = 0;         // frames the "sensor" made
-  int64_t lastDelivered = -1;    // frame number of the last good buffer dequeued
+  uint64_t produced = 0;       // frames the "sensor" made
+  int64_t lastDelivered = -1;  // frame number of the last good buffer dequeued
   int openFds = 0, mapped = 0, opens = 0;
   int backoffTotalMs = 0;
   bool unplugged = false;
 
   // The luma of frame n at (x, y); chroma is derived from it.
-  static uint8_t luma(uint64_t n, int x, int y) { return static_cast<uint8_t>((x * 3 + y * 5 + static_cast<int>(n) * 7) & 0xFF); }
+  static uint8_t luma(uint64_t n, int x, int y) {
+    return static_cast<uint8_t>((x * 3 + y * 5 + static_cast<int>(n) * 7) & 0xFF);
+  }
 
   int open(const char* path, int) override {
     ++opens;
@@ -100,14 +102,22 @@ class FakeV4l2 final : public V4l2Io {
     auto f = faults.find(produced);
     if (f != faults.end() && !consumed(produced)) {
       switch (f->second) {
-        case Fault::PollEintr: markConsumed(produced); return errno = EINTR, -1;
-        case Fault::Silent: markConsumed(produced); return 0;
-        case Fault::SpuriousWake: markConsumed(produced); spurious_ = true; return revents = POLLIN, 1;
+        case Fault::PollEintr:
+          markConsumed(produced);
+          return errno = EINTR, -1;
+        case Fault::Silent:
+          markConsumed(produced);
+          return 0;
+        case Fault::SpuriousWake:
+          markConsumed(produced);
+          spurious_ = true;
+          return revents = POLLIN, 1;
         case Fault::Unplug:
           markConsumed(produced);
           unplug();
           return revents = POLLERR | POLLHUP, 1;
-        default: break;
+        default:
+          break;
       }
     }
     const int n = f != faults.end() && f->second == Fault::Burst ? 3 : 1;
@@ -161,9 +171,9 @@ class FakeV4l2 final : public V4l2Io {
         p.field = V4L2_FIELD_NONE;
         const uint32_t bpp = p.pixelformat == V4L2_PIX_FMT_YUYV ? 2 : 1;
         p.bytesperline = p.pixelformat == V4L2_PIX_FMT_MJPEG ? 0 : p.width * bpp + static_cast<uint32_t>(padding);
-        p.sizeimage = p.pixelformat == V4L2_PIX_FMT_MJPEG ? p.width * p.height * 2
+        p.sizeimage = p.pixelformat == V4L2_PIX_FMT_MJPEG  ? p.width * p.height * 2
                       : p.pixelformat == V4L2_PIX_FMT_NV12 ? p.bytesperline * p.height * 3 / 2
-                                                             : p.bytesperline * p.height;
+                                                           : p.bytesperline * p.height;
         fmt_ = p;
         return 0;
       }
@@ -180,7 +190,8 @@ class FakeV4l2 final : public V4l2Io {
         if (streaming_ || mapped > 0) return errno = EBUSY, -1;
         freeBuffers();
         r->count = std::min<uint32_t>(r->count, 8);
-        for (uint32_t i = 0; i < r->count; ++i) bufs_.push_back(Buf{std::vector<uint8_t>(fmt_.sizeimage), false, 0, 0, false});
+        for (uint32_t i = 0; i < r->count; ++i)
+          bufs_.push_back(Buf{std::vector<uint8_t>(fmt_.sizeimage), false, 0, 0, false});
         return 0;
       }
       case VIDIOC_QUERYBUF: {
@@ -235,7 +246,8 @@ class FakeV4l2 final : public V4l2Io {
         done_.clear();
         for (Buf& b : bufs_) b.queued = false;
         return 0;
-      default: return errno = ENOTTY, -1;
+      default:
+        return errno = ENOTTY, -1;
     }
   }
 
@@ -248,7 +260,8 @@ class FakeV4l2 final : public V4l2Io {
   }
   // Writes frame n into `out` (sizeimage bytes; not MJPEG) without allocating.
   void fill(uint64_t n, uint8_t* out) const {
-    const int w = static_cast<int>(fmt_.width), h = static_cast<int>(fmt_.height), bpl = static_cast<int>(fmt_.bytesperline);
+    const int w = static_cast<int>(fmt_.width), h = static_cast<int>(fmt_.height),
+              bpl = static_cast<int>(fmt_.bytesperline);
     std::memset(out, 0xEE, fmt_.sizeimage);  // padding bytes are garbage
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
@@ -311,9 +324,7 @@ class FakeV4l2 final : public V4l2Io {
   }
   // Faults fire once; the list is reserved so that the fake does not allocate per frame.
   bool consumed(uint64_t k) const { return std::find(used_.begin(), used_.end(), k) != used_.end(); }
-  void markConsumed(uint64_t k) {
-    used_.push_back(k);
-  }
+  void markConsumed(uint64_t k) { used_.push_back(k); }
 
   v4l2_pix_format fmt_{};
   v4l2_fract tpf_{1, 30};

@@ -53,7 +53,7 @@ TEST(Avatar, LeftIsPlusX) {
   const Avatar& a = avatar();
   EXPECT_GT(a.fdpPosition({3, 5}).x, 0);  // left pupil
   EXPECT_LT(a.fdpPosition({3, 6}).x, 0);
-  EXPECT_GT(a.fdpPosition({2, 4}).x, 0);  // left lip corner
+  EXPECT_GT(a.fdpPosition({2, 4}).x, 0);                        // left lip corner
   EXPECT_GT(a.fdpPosition({4, 1}).y, a.fdpPosition({3, 1}).y);  // brow above the lid
   EXPECT_GT(a.fdpPosition({9, 3}).z, a.fdpPosition({3, 5}).z);  // nose tip in front of the eyes
 }
@@ -78,8 +78,8 @@ TEST(Avatar, EachFapMovesItsFeaturePointByValueTimesFapu) {
       // Across it: nothing, except the eyelids, which slide over the eyeball: their depth
       // follows the skin surface, bounded here by the slope of a sphere at 60 degrees.
       const Vec3 across = moved - dir * dot(moved, dir);
-      const float limit = (info.number >= 19 && info.number <= 22) ? 0.7f * std::fabs(expect) + 0.02f
-                                                                     : 0.01f * std::fabs(expect);
+      const float limit =
+          (info.number >= 19 && info.number <= 22) ? 0.7f * std::fabs(expect) + 0.02f : 0.01f * std::fabs(expect);
       EXPECT_LE(std::sqrt(dot(across, across)), limit) << info.name << " at " << value;
     }
   }
@@ -91,15 +91,18 @@ TEST(Avatar, VerticesOutsideAFapRegionStayAndDisplacementsAdd) {
   const auto neutral = std::vector<Vec3>(a.mesh.neutralPositions().begin(), a.mesh.neutralPositions().end());
   for (int fap : {3, 12, 19, 31, 41, 51}) {
     std::set<Index> region;
-    for (const auto& m : a.tables.byFap[static_cast<size_t>(fap)].meshes) region.insert(m.vertices.begin(), m.vertices.end());
+    for (const auto& m : a.tables.byFap[static_cast<size_t>(fap)].meshes)
+      region.insert(m.vertices.begin(), m.vertices.end());
     FapFrame f;
     f.set(fap, 400);
     d.apply(f, a.fapu);
     size_t moved = 0;
     for (size_t v = 0; v < neutral.size(); ++v) {
       Vec3 dv = a.mesh.positions()[v] - neutral[v];
-      if (!region.count(static_cast<Index>(v))) ASSERT_EQ(dot(dv, dv), 0.0f) << "FAP " << fap << " vertex " << v;
-      else moved += dot(dv, dv) > 0;
+      if (!region.count(static_cast<Index>(v)))
+        ASSERT_EQ(dot(dv, dv), 0.0f) << "FAP " << fap << " vertex " << v;
+      else
+        moved += dot(dv, dv) > 0;
     }
     EXPECT_GT(moved, 20u) << fap;
   }

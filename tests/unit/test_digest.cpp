@@ -7,9 +7,9 @@
 #include <cstdio>
 #include <cstring>
 
+#include "eri/engine.hpp"
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/engine.hpp"
 #include "util/rng.hpp"
 
 using namespace eriface;

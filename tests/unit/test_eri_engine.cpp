@@ -7,8 +7,8 @@
 
 #include "alloc_counter.hpp"
 #include "eri/dot.hpp"
-#include "eri/eri.hpp"
 #include "eri/engine.hpp"
+#include "eri/eri.hpp"
 #include "util/rng.hpp"
 
 using namespace eriface;
@@ -91,7 +91,8 @@ TEST(Warp, FixedMatchesFloatWithinOneGreyLevel) {
     warpToCanonical(v, s, g, fixed);
     warpToCanonicalFloat(v, s, g, ref);
     double worst = 0;
-    for (size_t i = 0; i < fixed.size(); ++i) worst = std::max(worst, static_cast<double>(std::fabs(fixed[i] - ref[i])));
+    for (size_t i = 0; i < fixed.size(); ++i)
+      worst = std::max(worst, static_cast<double>(std::fabs(fixed[i] - ref[i])));
     // Bound: Q8 weights and Q16 coordinates give <= 1 grey level (measured ~0.6).
     EXPECT_LE(worst, 1.0);
   }

@@ -18,14 +18,14 @@ TEST(Expressions, ScaleWithIntensity) {
 }
 
 TEST(Expressions, AnatomicalSigns) {
-  EXPECT_GT(expressionFaps(Expression::Joy, 63).get(12), 0);       // corners up
-  EXPECT_LT(expressionFaps(Expression::Sadness, 63).get(12), 0);   // corners down
-  EXPECT_GT(expressionFaps(Expression::Sadness, 63).get(31), 0);   // inner brows up
-  EXPECT_LT(expressionFaps(Expression::Anger, 63).get(31), 0);     // brows down
-  EXPECT_GT(expressionFaps(Expression::Anger, 63).get(37), 0);     // brows squeezed
-  EXPECT_GT(expressionFaps(Expression::Surprise, 63).get(3), 400); // jaw drop
-  EXPECT_GT(expressionFaps(Expression::Disgust, 63).get(63), 0);   // nose wrinkled
-  EXPECT_LT(expressionFaps(Expression::Fear, 63).get(19), 0);      // lids wide
+  EXPECT_GT(expressionFaps(Expression::Joy, 63).get(12), 0);        // corners up
+  EXPECT_LT(expressionFaps(Expression::Sadness, 63).get(12), 0);    // corners down
+  EXPECT_GT(expressionFaps(Expression::Sadness, 63).get(31), 0);    // inner brows up
+  EXPECT_LT(expressionFaps(Expression::Anger, 63).get(31), 0);      // brows down
+  EXPECT_GT(expressionFaps(Expression::Anger, 63).get(37), 0);      // brows squeezed
+  EXPECT_GT(expressionFaps(Expression::Surprise, 63).get(3), 400);  // jaw drop
+  EXPECT_GT(expressionFaps(Expression::Disgust, 63).get(63), 0);    // nose wrinkled
+  EXPECT_LT(expressionFaps(Expression::Fear, 63).get(19), 0);       // lids wide
 }
 
 TEST(Expressions, Fap2ExpandsIntoLowLevelFaps) {
@@ -34,8 +34,8 @@ TEST(Expressions, Fap2ExpandsIntoLowLevelFaps) {
   f.mask.set(2);
   f.expression = {1, 63, 6, 63, 0, 0};
   FapFrame x = expandHighLevel(f);
-  EXPECT_FLOAT_EQ(x.get(3), 100 + expressionFaps(Expression::Joy, 63).get(3) +
-                                 expressionFaps(Expression::Surprise, 63).get(3));
+  EXPECT_FLOAT_EQ(x.get(3),
+                  100 + expressionFaps(Expression::Joy, 63).get(3) + expressionFaps(Expression::Surprise, 63).get(3));
   EXPECT_FLOAT_EQ(x.get(12), expressionFaps(Expression::Joy, 63).get(12));
   FapFrame plain;
   plain.set(5, 7);

@@ -95,8 +95,7 @@ TEST(FapFile, ErrorsNameFileLineAndExpectation) {
   EXPECT_NE(errorOf("2.1 x 24 1\n" + mask({3}) + "0 x5\n").find("'x5' is not a number"), std::string::npos);
   EXPECT_NE(errorOf("2.1 x 24 2\n" + mask({3}) + "0 5\n").find("promises 2 frames but the file ends after 1"),
             std::string::npos);
-  EXPECT_NE(errorOf("2.1 x 24 1\n" + mask({3}, 69).replace(136, 1, "1") + "0 5 6\n").find("FAP 69"),
-            std::string::npos);
+  EXPECT_NE(errorOf("2.1 x 24 1\n" + mask({3}, 69).replace(136, 1, "1") + "0 5 6\n").find("FAP 69"), std::string::npos);
   EXPECT_NE(errorOf("2.1 x 24 1\n" + mask({3}).replace(0, 1, "2") + "0 5\n").find("expected 0 or 1"),
             std::string::npos);
   EXPECT_NE(errorOf("2.1 x fast 1\n").find("frame rate 'fast'"), std::string::npos);

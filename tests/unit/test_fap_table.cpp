@@ -64,20 +64,20 @@ TEST(FapTable, MirrorSwapsSidesAndReversesHorizontalMotion) {
   EXPECT_EQ(mirrorFap(12).number, 13);
   EXPECT_EQ(mirrorFap(12).sign, 1);
   EXPECT_EQ(mirrorFap(13).number, 12);
-  EXPECT_EQ(mirrorFap(6).number, 7);     // stretch: +left and +right, both outward
+  EXPECT_EQ(mirrorFap(6).number, 7);  // stretch: +left and +right, both outward
   EXPECT_EQ(mirrorFap(6).sign, 1);
-  EXPECT_EQ(mirrorFap(37).number, 38);   // squeeze: +right and +left, both inward
+  EXPECT_EQ(mirrorFap(37).number, 38);  // squeeze: +right and +left, both inward
   EXPECT_EQ(mirrorFap(37).sign, 1);
-  EXPECT_EQ(mirrorFap(23).number, 24);   // eyeball yaw: both +left, so a mirror flips it
+  EXPECT_EQ(mirrorFap(23).number, 24);  // eyeball yaw: both +left, so a mirror flips it
   EXPECT_EQ(mirrorFap(23).sign, -1);
-  EXPECT_EQ(mirrorFap(59).number, 60);   // outer lip corner
+  EXPECT_EQ(mirrorFap(59).number, 60);  // outer lip corner
   EXPECT_EQ(mirrorFap(3).number, 3);
   EXPECT_EQ(mirrorFap(3).sign, 1);
-  EXPECT_EQ(mirrorFap(48).sign, 1);      // pitch
-  EXPECT_EQ(mirrorFap(49).number, 49);   // yaw
+  EXPECT_EQ(mirrorFap(48).sign, 1);     // pitch
+  EXPECT_EQ(mirrorFap(49).number, 49);  // yaw
   EXPECT_EQ(mirrorFap(49).sign, -1);
-  EXPECT_EQ(mirrorFap(50).sign, -1);     // roll
-  EXPECT_EQ(mirrorFap(15).sign, -1);     // shift_jaw
+  EXPECT_EQ(mirrorFap(50).sign, -1);  // roll
+  EXPECT_EQ(mirrorFap(15).sign, -1);  // shift_jaw
   // A mirror of a mirror is the face itself, for every FAP.
   for (const FapInfo& f : allFaps()) {
     const MirroredFap m = mirrorFap(f.number);

@@ -7,9 +7,9 @@
 #include <sstream>
 
 #include "alloc_counter.hpp"
+#include "eri/engine.hpp"
 #include "eri/flow.hpp"
 #include "eri/frame_input.hpp"
-#include "eri/engine.hpp"
 #include "util/rng.hpp"
 
 using namespace eriface;
@@ -56,7 +56,8 @@ TEST(Flow, RecoversTranslations) {
   flow.setReference(ref);
   std::vector<float> f(2 * W * H);
   // Sub-pixel, a few pixels (the coarse level's job), and none at all.
-  for (auto [dx, dy] : {std::pair{0.4f, -0.3f}, std::pair{-1.3f, 0.8f}, std::pair{2.6f, -1.9f}, std::pair{0.0f, 0.0f}}) {
+  for (auto [dx, dy] :
+       {std::pair{0.4f, -0.3f}, std::pair{-1.3f, 0.8f}, std::pair{2.6f, -1.9f}, std::pair{0.0f, 0.0f}}) {
     auto field = [&](float, float) { return std::pair{dx, dy}; };
     flow.compute(texture(W, H, field), f);
     // Bound: 0.1 px mean end-point error inside a 10-pixel margin (measured 0.015-0.018).
@@ -170,7 +171,8 @@ TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
   Rng r(9);
   b.psiQ12.resize(P);
   for (size_t i = 0; i < P; ++i)
-    b.psiQ12[i] = static_cast<int16_t>(i < E ? std::lround((1 + 0.05 * r.normal()) * 4096) : std::lround(0.5 * r.normal() * kFlowOne));
+    b.psiQ12[i] = static_cast<int16_t>(i < E ? std::lround((1 + 0.05 * r.normal()) * 4096)
+                                             : std::lround(0.5 * r.normal() * kFlowOne));
   b.basisQ14.assign(P * 12, 0);
   for (int j = 0; j < 12; ++j) {
     const bool flowRow = j >= 8;
@@ -182,7 +184,8 @@ TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
     }
     b.basisScale.push_back(static_cast<float>(1 / std::sqrt(n2)));
     b.sigma.push_back(static_cast<float>(flowRow ? 2.0 : 0.1));
-    b.toFeature.push_back(Requant::of(65536.0 * b.basisScale.back() * (flowRow ? 4096.0 / kFlowOne : 1.0) / b.sigma.back()));
+    b.toFeature.push_back(
+        Requant::of(65536.0 * b.basisScale.back() * (flowRow ? 4096.0 / kFlowOne : 1.0) / b.sigma.back()));
   }
   SvrGroup g;
   g.gamma = 0.05f;
@@ -213,7 +216,8 @@ TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
     }
     engine.project(in, z);
     projectFloat(m, inF, zf);
-    for (int j = 0; j < 12; ++j) worst = std::max(worst, std::fabs(z[static_cast<size_t>(j)] / 4096.0 - zf[static_cast<size_t>(j)]));
+    for (int j = 0; j < 12; ++j)
+      worst = std::max(worst, std::fabs(z[static_cast<size_t>(j)] / 4096.0 - zf[static_cast<size_t>(j)]));
   }
   std::printf("largest fixed-float feature difference %.2e\n", worst);
   // Bound: the requantisation's rounding, 2^-12 per feature plus the >> 16 (measured 4.3e-4).

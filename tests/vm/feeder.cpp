@@ -183,7 +183,8 @@ void play(const std::string& capPath, const std::string& outPath, const std::str
   of.fmt.pix.pixelformat = fourcc;
   of.fmt.pix.field = cf.fmt.pix.field;
   if (xioctl(out, VIDIOC_S_FMT, &of) < 0) fail(outPath + ": VIDIOC_S_FMT");
-  if (of.fmt.pix.pixelformat != fourcc || of.fmt.pix.width != cf.fmt.pix.width || of.fmt.pix.height != cf.fmt.pix.height) {
+  if (of.fmt.pix.pixelformat != fourcc || of.fmt.pix.width != cf.fmt.pix.width ||
+      of.fmt.pix.height != cf.fmt.pix.height) {
     errno = 0;
     fail(outPath + ": the output does not take the capture's format");
   }
