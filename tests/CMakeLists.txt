@@ -148,8 +148,10 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.run_calibration_missing COMMAND ${CLI} 0 "no calibration yet .press the calibration button with a neutral face.; waiting for a calibration" ${TOOLS} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/empty-state)
   add_test(NAME cli.run_file_source COMMAND ${CLI} 0 "30 frames displayed" bash -c
            "rm -rf ${TMP}/fs && ${TOOLS} synth --out ${TMP}/fs --frames 30 --seed 6 >/dev/null && ${BIN} run --source file:${TMP}/fs/video.avi --display none --free-run --calibrate-from-start --state-dir ${TMP}/fs")
+  add_test(NAME cli.run_calibration_is_a_folder COMMAND ${CLI} 0 "calibration.eric: not a regular file .a directory.; give the calibration file itself; waiting for a calibration" bash -c
+           "rm -rf ${TMP}/folder-state && mkdir -p ${TMP}/folder-state/calibration.eric && ${TOOLS} run --source synth:seed=2 --display none --frames 5 --state-dir ${TMP}/folder-state")
   add_test(NAME cli.run_file_missing COMMAND ${CLI} 2 "file:/nonexistent.avi: no such file" ${BIN} run --source file:/nonexistent.avi --display none)
-  set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_file_source PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+  set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_calibration_is_a_folder cli.run_file_source PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
   add_test(NAME cli.run_example_config COMMAND ${CLI} 0 "1 frames displayed" ${TOOLS} run --config ${PROJECT_SOURCE_DIR}/systemd/eriface.toml.example --display none --frames 1 --state-dir ${TMP}/example-state)
   set_tests_properties(cli.run_example_config PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
@@ -162,6 +164,9 @@ if(NOT ERIFACE_CORE_ONLY)
   cli_test(model_info 0 "SVR .epsilon, RBF.: [0-9]+ groups" model info ${MODEL})
   cli_test(model_bad_magic 2 "bad_magic.erim: wrong magic" model info ${DATA}/bad_magic.erim)
   cli_test(model_missing 2 "cannot open the model file" model info ${DATA}/nope.erim)
+  # Inputs must be regular files: a device or a folder is a clear error, not a hang.
+  cli_test(model_is_a_device 2 "/dev/zero: not a regular file .a device, socket or pipe.; give the model file itself" model info /dev/zero)
+  cli_test(run_model_is_a_folder 2 "not a regular file .a directory.; give the model file itself" run --model ${DATA} --display none --frames 1)
   add_test(NAME cli.model_truncated COMMAND ${CLI} 2 "truncated.erim: CRC mismatch" bash -c
            "mkdir -p ${TMP} && head -c 20000 ${MODEL} > ${TMP}/truncated.erim && ${BIN} model info ${TMP}/truncated.erim")
   add_test(NAME cli.model_corrupt COMMAND ${CLI} 2 "corrupt.erim: CRC mismatch" bash -c

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace eriface {
 
@@ -71,6 +72,7 @@ bool VisionStage::warp(const GreyView& frame, const Affine* given) {
     align_.ok = true;
     align_.transform = *given;
   } else {
+    if (!aligner_) throw std::logic_error("VisionStage::warp: a stage without a cascade needs the frame's alignment");
     align_ = aligner_->align(frame);
   }
   if (align_.ok) input_.warp(frame, align_.transform);
@@ -78,6 +80,7 @@ bool VisionStage::warp(const GreyView& frame, const Affine* given) {
 }
 
 VisionStage::Event VisionStage::process(const VisionFrame& f, bool overlay, FapMessage& m) {
+  if (!engine_) throw std::logic_error("VisionStage::process needs the stage made from a model (it estimates FAPs)");
   warp(f.image);
   const FaceObservation& face = *align_.face;
   Event event = Event::None;

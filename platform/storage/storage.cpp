@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 
@@ -28,6 +29,23 @@ void writeAll(int fd, std::string_view data, const std::string& path) {
   }
 }
 
+// A writer killed between mkostemp and rename (a power cut) leaves its temporary behind.
+// Those of this file older than a minute are removed after a save: a temporary that
+// young may be another writer's in progress (two instances sharing a folder).
+void removeStaleTemporaries(const std::filesystem::path& dir, const std::string& prefix) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const auto now = fs::file_time_type::clock::now();
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string n = it->path().filename().string();
+    if (n.size() != prefix.size() + 6 || n.compare(0, prefix.size(), prefix) != 0) continue;
+    std::error_code e2;
+    if (!it->is_regular_file(e2) || it->is_symlink(e2)) continue;
+    const auto t = fs::last_write_time(it->path(), e2);
+    if (!e2 && now - t > std::chrono::minutes(1)) fs::remove(it->path(), e2);
+  }
+}
+
 }  // namespace
 
 void writeFileAtomically(const std::string& path, std::string_view bytes, unsigned mode) {
@@ -37,7 +55,7 @@ void writeFileAtomically(const std::string& path, std::string_view bytes, unsign
   std::error_code ec;
   fs::create_directories(dir, ec);
   // mkostemp opens with O_CREAT | O_EXCL: a name that exists (a planted symlink among
-  // them) is never opened, and each writer gets a name of its own.
+  // them) is never opened, and each writer gets a name of its own: .NAME.XXXXXX.
   std::string name = p.filename().string();
   name.insert(name.begin(), '.');
   name += ".XXXXXX";
@@ -70,6 +88,7 @@ void writeFileAtomically(const std::string& path, std::string_view bytes, unsign
     ::fsync(dfd);  // the rename itself is durable once the folder is
     ::close(dfd);
   }
+  removeStaleTemporaries(dir, name.substr(0, name.size() - 6));
 }
 
 void writeModelFile(const std::string& path, const EriModel& m) {

@@ -315,6 +315,31 @@ TEST(CalibrationStore, SurvivesSigkillAtAnyMoment) {
   EXPECT_GT(seenA, 10);
 }
 
+// The save never writes through a symlink: one planted where the calibration goes is
+// replaced by the file (its target untouched), one planted at the old fixed temporary name
+// is not used; temporaries a killed writer left are cleaned up once they are a minute old.
+TEST(CalibrationStore, NeverWritesThroughASymlinkAndCleansUpStaleTemporaries) {
+  const std::string dir = tmpDir("symlink");
+  const std::string path = dir + "/calibration.eric", victim = dir + "/victim.txt";
+  { std::ofstream(victim) << "precious"; }
+  ASSERT_EQ(symlink(victim.c_str(), path.c_str()), 0);
+  ASSERT_EQ(symlink(victim.c_str(), (path + ".tmp").c_str()), 0);
+  saveCalibration(path, uniformRecord(90));
+  std::ifstream in(victim);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, "precious");
+  EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(path))) << "the symlink was replaced by the file";
+  EXPECT_NO_THROW(loadCalibration(path, CanonicalGeometry{}));
+  const std::string stale = dir + "/.calibration.eric.AAAAAA", young = dir + "/.calibration.eric.BBBBBB";
+  { std::ofstream(stale) << "left by a killed writer"; }
+  { std::ofstream(young) << "another writer's, in progress"; }
+  fs::last_write_time(stale, fs::file_time_type::clock::now() - std::chrono::minutes(5));
+  saveCalibration(path, uniformRecord(91));
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_TRUE(fs::exists(young));
+  EXPECT_TRUE(fs::is_symlink(path + ".tmp")) << "not ours: left alone";
+}
+
 // Version 2 keeps the neutral mouth patch; a version-1 file (none) is still read, and a
 // cut or padded file is refused by name.
 TEST(CalibrationStore, KeepsTheMouthPatchAndReadsVersionOne) {
