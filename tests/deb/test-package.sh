@@ -20,7 +20,9 @@ fail() { echo "test-package: FAILED at step '$step': $*" >&2; exit 1; }
 check() { "$@" || fail "check failed: $*"; }
 
 # Depends without versions or alternatives: what the throwaway root needs first.
-deps=$(dpkg-deb -f "$old" Depends | tr ',' '\n' | sed -e 's/|.*//' -e 's/(.*)//' -e 's/ //g' | grep -v '^$' | sort -u | paste -sd, -)
+# With the tools package, its Depends too (but eriface itself, which the test installs).
+deps=$( { dpkg-deb -f "$old" Depends; [ -z "$tools" ] || { echo ","; dpkg-deb -f "$tools" Depends; }; } | tr ',' '\n' |
+  sed -e 's/|.*//' -e 's/(.*)//' -e 's/ //g' | grep -v -e '^$' -e '^eriface$' | sort -u | paste -sd, -)
 cache=build/deb-test-cache
 mkdir -p "$cache"
 key=$(echo "$deps" | sha256sum | cut -c1-16)
