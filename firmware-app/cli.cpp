@@ -9,40 +9,39 @@
 namespace eriface {
 
 void KioskCommands::add(CLI::App& app) {
-  KioskCommands& k = *this;
-  k.render = app.add_subcommand("render", "Render the avatar performing a .fap file");
-  k.render->add_option("--fap", k.ro.fapPath, "MPEG-4 FAP text file")->required();
-  k.render->add_option("--out", k.ro.out, "output .avi (MJPG) or a folder for PNG frames")->required();
-  k.render->add_option("--width", k.ro.width, "frame width")->check(CLI::Range(16, 4096));
-  k.render->add_option("--height", k.ro.height, "frame height")->check(CLI::Range(16, 4096));
-  k.render->add_option("--frames", k.ro.maxFrames, "render at most N frames")->check(CLI::NonNegativeNumber);
+  render = app.add_subcommand("render", "Render the avatar performing a .fap file");
+  render->add_option("--fap", ro.fapPath, "MPEG-4 FAP text file")->required();
+  render->add_option("--out", ro.out, "output .avi (MJPG) or a folder for PNG frames")->required();
+  render->add_option("--width", ro.width, "frame width")->check(CLI::Range(16, 4096));
+  render->add_option("--height", ro.height, "frame height")->check(CLI::Range(16, 4096));
+  render->add_option("--frames", ro.maxFrames, "render at most N frames")->check(CLI::NonNegativeNumber);
 
-  k.run = app.add_subcommand("run", "Run the pipeline: camera -> face -> FAPs -> avatar -> display");
-  k.run->add_option("--config", k.rn.config, "TOML config (default /etc/eriface/eriface.toml when it exists)");
-  k.run->add_option(
-      "--source", k.rn.source,
+  run = app.add_subcommand("run", "Run the pipeline: camera -> face -> FAPs -> avatar -> display");
+  run->add_option("--config", rn.config, "TOML config (default /etc/eriface/eriface.toml when it exists)");
+  run->add_option(
+      "--source", rn.source,
       "v4l2:/dev/videoN, libcamera[:ID], file:PATH, or synth:seed=N with eriface-tools (default synth:seed=1)");
-  k.run->add_option("--display", k.rn.display, "kms[:/dev/dri/cardN], headless or none (default headless)");
-  k.run->add_flag("--overlay", k.rn.overlay, "start with the debug overlay on (camera, face box, ERI, FAP bars)");
-  k.run->add_option("--record", k.rn.record, "record the avatar to this .avi");
-  k.run->add_option("--fap-out", k.rn.fapOut,
-                    "write the FAPs driving the avatar to this .fap (or .csv: with capture times)");
-  k.run->add_option("--stats-json", k.rn.statsJson, "write statistics to this JSON file at exit");
-  k.run->add_option("--model", k.rn.model, "ERI -> FAP model (.erim; default models/default.erim)");
-  k.run->add_option("--state-dir", k.rn.stateDir, "where the calibration lives (default /var/lib/eriface)");
-  k.run->add_option("--pid-file", k.rn.pidFile, "write the process id here (for eriface calibrate)");
-  k.run->add_flag("--calibrate-from-start", k.rn.calibrateFromStart,
-                  "take the first second of the source as the neutral face (recorded clips, tests)");
-  k.run->add_flag("--free-run", k.rn.freeRun, "file: sources: as fast as possible instead of the file's frame rate");
-  k.run->add_option("--frames", k.rn.frames, "stop after N frames (0 = until the source ends or a signal)")
+  run->add_option("--display", rn.display, "kms[:/dev/dri/cardN], headless or none (default headless)");
+  run->add_flag("--overlay", rn.overlay, "start with the debug overlay on (camera, face box, ERI, FAP bars)");
+  run->add_option("--record", rn.record, "record the avatar to this .avi");
+  run->add_option("--fap-out", rn.fapOut,
+                  "write the FAPs driving the avatar to this .fap (or .csv: with capture times)");
+  run->add_option("--stats-json", rn.statsJson, "write statistics to this JSON file at exit");
+  run->add_option("--model", rn.model, "ERI -> FAP model (.erim; default models/default.erim)");
+  run->add_option("--state-dir", rn.stateDir, "where the calibration lives (default /var/lib/eriface)");
+  run->add_option("--pid-file", rn.pidFile, "write the process id here (for eriface calibrate)");
+  run->add_flag("--calibrate-from-start", rn.calibrateFromStart,
+                "take the first second of the source as the neutral face (recorded clips, tests)");
+  run->add_flag("--free-run", rn.freeRun, "file: sources: as fast as possible instead of the file's frame rate");
+  run->add_option("--frames", rn.frames, "stop after N frames (0 = until the source ends or a signal)")
       ->check(CLI::NonNegativeNumber);
 
-  k.calibrate = app.add_subcommand("calibrate", "Ask the running eriface to calibrate the neutral face now");
-  k.calibrate->add_option("--pid-file", k.calPid, "the running instance's pid file")->capture_default_str();
+  calibrate = app.add_subcommand("calibrate", "Ask the running eriface to calibrate the neutral face now");
+  calibrate->add_option("--pid-file", calPid, "the running instance's pid file")->capture_default_str();
 
   auto* model = app.add_subcommand("model", "Inspect a model");
-  k.info = model->add_subcommand("info", "Print what a model holds");
-  k.info->add_option("model", k.modelPath, "model file (.erim)")->required();
+  info = model->add_subcommand("info", "Print what a model holds");
+  info->add_option("model", modelPath, "model file (.erim)")->required();
   model->require_subcommand(1);
 }
 

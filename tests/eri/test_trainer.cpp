@@ -56,8 +56,6 @@ Problem makeProblem() {
   return p;
 }
 
-std::string bytesOf(const EriModel& m, const std::string&) { return encodeModel(m); }
-
 }  // namespace
 
 TEST(Trainer, LearnsThePatternsWithOneGammaPerRegionAndTwinFapsOnce) {
@@ -104,7 +102,7 @@ TEST(Trainer, GivesTheSameModelEveryTime) {
   TrainReport r1, r2;
   const EriModel a = trainModel(p.g, p.mask, p.samples, p.cfg, r1);
   const EriModel b = trainModel(p.g, p.mask, p.samples, p.cfg, r2);
-  EXPECT_EQ(bytesOf(a, "eriface-trainer-a.erim"), bytesOf(b, "eriface-trainer-b.erim"));
+  EXPECT_EQ(encodeModel(a), encodeModel(b));
 }
 
 TEST(Trainer, ABoxRegionSeesOnlyItsOwnPixels) {
