@@ -26,7 +26,7 @@ for a in "${arches[@]}"; do
 done
 
 for a in "${arches[@]}"; do
-  if ! dpkg --print-foreign-architectures | grep -qx "$a"; then
+  if ! dpkg --print-foreign-architectures | grep -x "$a" >/dev/null; then
     echo "install-cross-deps: adding the $a architecture to dpkg"
     $SUDO dpkg --add-architecture "$a"
   fi

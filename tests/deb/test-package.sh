@@ -64,8 +64,12 @@ if [ -n "$tools" ]; then
   check test -f "$root/usr/share/doc/eriface-tools/copyright"
   info=$(in_root eriface-tools model info /usr/share/eriface/default.erim) || fail "eriface-tools model info: $info"
   grep -q "eigen-ERIs: J = " <<<"$info" || fail "eriface-tools model info printed: $info"
-  in_root ldd /usr/bin/eriface-tools | grep -q libsvm || fail "eriface-tools does not link libsvm?"
-  if in_root ldd /usr/bin/eriface | grep -E "libsvm|libEigen"; then fail "the kiosk's eriface links a training library"; fi
+  # ldd's output is taken whole first: with pipefail, `ldd | grep -q` fails when grep's early
+  # exit kills ldd with SIGPIPE.
+  libs=$(in_root ldd /usr/bin/eriface-tools) || fail "ldd eriface-tools"
+  grep -q libsvm <<<"$libs" || fail "eriface-tools does not link libsvm? ldd said: $libs"
+  libs=$(in_root ldd /usr/bin/eriface) || fail "ldd eriface"
+  if grep -E "libsvm|libEigen" <<<"$libs"; then fail "the kiosk's eriface links a training library"; fi
   msg=$(in_root eriface train --data x --out y.erim 2>&1) && fail "the kiosk's eriface ran train"
   grep -q "eriface-tools" <<<"$msg" || fail "eriface train said: $msg"
   step="remove $(basename "$tools")"
