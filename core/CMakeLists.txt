@@ -23,6 +23,7 @@ add_library(eriface_core STATIC
   pipeline/calibration.cpp
   pipeline/vision_stage.cpp
   pipeline/prompt.cpp
+  teacher/mesh_faps.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The allocation counter replaces global operator new: its own library, linked only into

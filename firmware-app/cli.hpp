@@ -29,6 +29,9 @@ struct ToolCommands {
   EvalOptions eo;
   DetectOptions dopt;
   BenchOptions bo;
+  LabelOptions lo;
+  CompareOptions co;
+  CLI::App *label = nullptr, *compare = nullptr;
   CLI::App *synth = nullptr, *train = nullptr, *eval = nullptr, *detect = nullptr, *bench = nullptr;
   void add(CLI::App& app);
   bool dispatch(int& rc) const;

@@ -48,6 +48,7 @@ void ToolCommands::add(CLI::App& app) {
       ->check(CLI::IsMember({"detector", "oracle"}))
       ->capture_default_str();
   eval->add_flag("--json", eo.json, "print JSON");
+  eval->add_option("--dump", eo.dump, "also write every scored label and estimate to this CSV (to pool runs)");
 
   detect = app.add_subcommand("detect", "Find faces (box, eye centres, confidence) in an image or a video");
   detect->add_option("--image", dopt.image, "an image file");
@@ -57,6 +58,39 @@ void ToolCommands::add(CLI::App& app) {
   detect->add_flag("--opencv", dopt.opencv, "also print what cv::CascadeClassifier finds (scale 1.1, minNeighbors 3)");
   detect->add_option("--frames", dopt.maxFrames, "video: stop after N frames");
   detect->add_flag("--json", dopt.json, "print JSON");
+
+  label = app.add_subcommand(
+      "label",
+      "Label a real person's video or stills with FAPs from a landmark teacher (a dataset for train and eval)");
+  label->add_option("--input", lo.input, "a video, a folder of images, or a text file listing images")->required();
+  label->add_option("--teacher", lo.teacher, "the Face Mesh V2 ONNX file (face_landmarks_detector_fp32_cv46.onnx)")
+      ->required();
+  label->add_option("--out", lo.outDir, "output folder (video.avi, labels.fap, meta.json)")->required();
+  label->add_option("--neutral", lo.neutral,
+                    "the neutral frames, A-B or A (0-based; default: a video's first second, the first still)");
+  label->add_option("--overlay", lo.overlayDir, "also write PNGs of the landmarks and FAPs to this folder");
+  label->add_option("--overlay-every", lo.overlayEvery, "one overlay per N frames")->check(CLI::Range(1, 100000));
+  label->add_option("--width", lo.width, "output frame width")->check(CLI::Range(64, 4096))->capture_default_str();
+  label->add_option("--height", lo.height, "output frame height")->check(CLI::Range(64, 4096))->capture_default_str();
+  label
+      ->add_option("--eye-distance", lo.eyeDistance,
+                   "the output is scaled so the neutral face's inter-ocular distance is this many pixels")
+      ->check(CLI::Range(16.0, 1000.0))
+      ->capture_default_str();
+  label->add_option("--frames", lo.maxFrames, "stop after N input frames");
+  label->add_flag("--raw", lo.raw,
+                  "the displacements in FAPU as measured, without the per-FAP scale that matches them to the "
+                  "synthetic truth (to measure that scale)");
+
+  compare = app.add_subcommand(
+      "compare", "Per-FAP r, RMSE and gain of a labelled folder's FAPs against a truth (e.g. the teacher on synth)");
+  compare->add_option("--truth", co.truthDirs, "a folder with the true labels.fap (e.g. from synth); repeatable")
+      ->required();
+  compare
+      ->add_option("--labels", co.labelDirs,
+                   "the labelled folder of the same frames (from label; its meta.json maps them); one per --truth")
+      ->required();
+  compare->add_flag("--json", co.json, "print JSON");
 
   bench = app.add_subcommand("bench", "Per-frame cost of the ERI engine, fixed point against float references");
   bench->add_option("--model", bo.model, "model file (.erim)");
@@ -75,6 +109,10 @@ bool ToolCommands::dispatch(int& rc) const {
     rc = runBench(bo);
   else if (*detect)
     rc = runDetect(dopt);
+  else if (*label)
+    rc = runLabel(lo);
+  else if (*compare)
+    rc = runCompare(co);
   else
     return false;
   return true;

@@ -70,9 +70,32 @@ struct EvalOptions {
   std::vector<std::string> dataDirs;
   std::string align = "detector";  // or "oracle" (meta.json eye centres)
   bool json = false;
+  std::string dump;  // a CSV of every scored (folder, frame, FAP, label, estimate)
 };
 int runEval(const EvalOptions& o);
 int runModelInfo(const std::string& path);
+
+// `eriface-tools label`: the landmark teacher labels a video or stills of one person.
+struct LabelOptions {
+  std::string input;    // a video, a folder of images, or a text file listing images
+  std::string teacher;  // Face Mesh V2 ONNX file
+  std::string outDir;
+  std::string neutral;  // "A-B" or "A" (0-based frames or stills); empty: the first second / the first still
+  std::string overlayDir;
+  int overlayEvery = 10;
+  int width = 320, height = 240;
+  float eyeDistance = 48;  // the neutral face's inter-ocular distance in the output, pixels
+  int maxFrames = 0;       // 0: all
+  bool raw = false;        // FAPU displacements without the teacher's per-FAP scale
+};
+int runLabel(const LabelOptions& o);
+
+// `eriface-tools compare`: a labelled folder's FAPs against a truth's, frame by frame.
+struct CompareOptions {
+  std::vector<std::string> truthDirs, labelDirs;  // in pairs; the frames of all pairs are pooled
+  bool json = false;
+};
+int runCompare(const CompareOptions& o);
 
 struct DetectOptions {
   std::string image, video;

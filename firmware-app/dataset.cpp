@@ -22,6 +22,49 @@
 #include "pipeline/vision_stage.hpp"
 
 namespace eriface {
+namespace {
+
+// A frame's [x, y] entry of meta.json, checked: two finite numbers.
+EyePair eyesOf(const nlohmann::json& fm, const std::string& metaPath, size_t i) {
+  auto point = [&](const char* key, float& x, float& y) {
+    const nlohmann::json& p = fm[key];
+    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+      throw UsageError(metaPath + ": frame " + std::to_string(i) + "'s " + key + " is not [x, y] (two numbers)");
+    x = p[0].get<float>();
+    y = p[1].get<float>();
+    if (!std::isfinite(x) || !std::isfinite(y))
+      throw UsageError(metaPath + ": frame " + std::to_string(i) + "'s " + key + " is not finite");
+  };
+  EyePair e;
+  point("eye_left", e.leftX, e.leftY);
+  point("eye_right", e.rightX, e.rightY);
+  return e;
+}
+
+// Per frame the eye centres meta.json gives; none for a frame the labeller found no face in
+// (label "no_face"). The oracle alignment needs them in every other frame.
+std::vector<std::optional<EyePair>> metaEyes(const nlohmann::json& meta, const std::string& metaPath, bool oracle) {
+  const nlohmann::json& frames = meta["frames"];
+  std::vector<std::optional<EyePair>> out(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const nlohmann::json& fm = frames[i];
+    if (!fm.is_object()) throw UsageError(metaPath + ": frame " + std::to_string(i) + " is not an object");
+    const bool noFace = fm.contains("label") && fm["label"].is_string() && fm["label"] == "no_face";
+    if (fm.contains("eye_left") || fm.contains("eye_right"))
+      out[i] = eyesOf(fm, metaPath, i);
+    else if (oracle && !noFace)
+      throw UsageError(metaPath + ": frame " + std::to_string(i) + " has no eye_left / eye_right");
+  }
+  return out;
+}
+
+// Where the canonical face's eye centres land in the frame under `a`.
+EyePair canonicalEyesIn(const CanonicalGeometry& g, const Affine& a) {
+  return {a.xu * g.eyeLeftX + a.xv * g.eyeY + a.tx, a.yu * g.eyeLeftX + a.yv * g.eyeY + a.ty,
+          a.xu * g.eyeRightX + a.xv * g.eyeY + a.tx, a.yu * g.eyeRightX + a.yv * g.eyeY + a.ty};
+}
+
+}  // namespace
 
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                             Alignment alignment, int neutralFrames, const FlowPatch* flow) {
@@ -38,14 +81,15 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
   s.dir = dir;
   s.labels = readFapFile(labels);
   nlohmann::json meta;
-  if (oracle) {
+  const bool haveMeta = fs::exists(metaPath);
+  if (haveMeta) {
     try {
       std::ifstream in(metaPath);
       meta = nlohmann::json::parse(in);
     } catch (const std::exception& e) {
       throw UsageError(metaPath + ": not valid JSON (" + e.what() + ")");
     }
-    if (!meta.contains("frames") || !meta["frames"].is_array())
+    if (!meta.is_object() || !meta.contains("frames") || !meta["frames"].is_array())
       throw UsageError(metaPath + ": no \"frames\" array with per-frame eye centres");
   }
   cv::VideoCapture cap(video);
@@ -61,7 +105,7 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
   if (n != static_cast<int>(s.labels.frames.size()))
     throw UsageError(labels + ": " + std::to_string(s.labels.frames.size()) + " frames, but " + video + " has " +
                      std::to_string(n));
-  if (oracle && n != static_cast<int>(meta["frames"].size()))
+  if (haveMeta && n != static_cast<int>(meta["frames"].size()))
     throw UsageError(metaPath + ": " + std::to_string(meta["frames"].size()) + " frames, but " + video + " has " +
                      std::to_string(n));
   if (n < neutralFrames + 1)
@@ -73,20 +117,27 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
         throw UsageError(labels + ": frame " + std::to_string(i) + " is not neutral (FAP " + std::to_string(fap) +
                          " = " + std::to_string(s.labels.frames[static_cast<size_t>(i)].get(fap)) +
                          "); sequences must open with " + std::to_string(neutralFrames) + " neutral frames");
-
-  // Alignment of every frame: the oracle's eye centres, or the detector (the face aligner
-  // for the neutral opening, then again from the start, registered to the neutral face it gave).
-  std::vector<Affine> oracleWhere;
-  if (oracle) {
-    for (int i = 0; i < n; ++i) {
-      const auto& fm = meta["frames"][static_cast<size_t>(i)];
-      if (!fm.contains("eye_left") || !fm.contains("eye_right"))
-        throw UsageError(metaPath + ": frame " + std::to_string(i) + " has no eye_left / eye_right");
-      const EyePair eyes{fm["eye_left"][0].get<float>(), fm["eye_left"][1].get<float>(),
-                         fm["eye_right"][0].get<float>(), fm["eye_right"][1].get<float>()};
-      oracleWhere.emplace_back(similarityFor(g, eyes));
+  s.eyeTruth.assign(static_cast<size_t>(n), std::nullopt);
+  if (haveMeta) {
+    s.eyeTruth = metaEyes(meta, metaPath, oracle);
+    if (meta.contains("neutral") && meta["neutral"].is_object() && meta["neutral"].contains("block")) {
+      const nlohmann::json& b = meta["neutral"]["block"];
+      if (!b.is_number_integer() || b.get<int>() < 0 || b.get<int>() > neutralFrames)
+        throw UsageError(metaPath + ": \"neutral\": {\"block\"} must be a frame count from 0 to " +
+                         std::to_string(neutralFrames));
+      s.repeatedNeutral = b.get<int>();
     }
+    s.realPerson = meta.contains("labelled_faps");
   }
+
+  // Alignment of every frame: the eye centres meta.json gives (synthetic truth, or the
+  // teacher's on real people), or the detector (the face aligner for the neutral opening,
+  // then again from the start, registered to the neutral face it gave).
+  std::vector<std::optional<Affine>> oracleWhere(static_cast<size_t>(n));
+  if (oracle)
+    for (int i = 0; i < n; ++i)
+      if (s.eyeTruth[static_cast<size_t>(i)])
+        oracleWhere[static_cast<size_t>(i)] = similarityFor(g, *s.eyeTruth[static_cast<size_t>(i)]);
   const LbpCascade* cascade = nullptr;
   if (!oracle) {
     static const LbpCascade loaded = loadLbpCascade(kDefaultFaceCascade);
@@ -98,10 +149,15 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
   };
   // The same vision stage as the device's: its alignment, warp and features.
   VisionStage stage(g, mask, flow, oracle ? nullptr : cascade, greys[0].cols, greys[0].rows);
-  auto given = [&](int i) { return oracle ? &oracleWhere[static_cast<size_t>(i)] : nullptr; };
+  // False: the oracle has no eye centres for frame i (the teacher found no face there).
+  auto warp = [&](int i) {
+    if (!oracle) return stage.warp(view(i));
+    const auto& w = oracleWhere[static_cast<size_t>(i)];
+    return w && stage.warp(view(i), &*w);
+  };
   NeutralAccumulator acc(g, stage.patchPixels());
   for (int i = 0; i < neutralFrames; ++i)
-    if (stage.warp(view(i), given(i))) acc.add(stage.canonical(), stage.patch());
+    if (warp(i)) acc.add(stage.canonical(), stage.patch());
   try {
     s.neutral = acc.finish(neutralFrames / 2, mask);
   } catch (const CalibrationError& e) {
@@ -112,9 +168,11 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
   stage.restartTracking();
   double resid = 0;
   int residFrames = 0;
+  s.eyesFound.assign(static_cast<size_t>(n), std::nullopt);
   for (int i = 0; i < n; ++i) {
     std::vector<int16_t> eri;
-    if (stage.warp(view(i), given(i))) {
+    if (warp(i)) {
+      s.eyesFound[static_cast<size_t>(i)] = canonicalEyesIn(g, stage.lastAlignment().transform);
       eri.resize(stage.featureSize());
       stage.features(eri);
       if (i < neutralFrames) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,10 +22,20 @@ struct LoadedSequence {
   FapSequence labels;
   NeutralRecord neutral;
   double neutralResidual = 0;  // mean |ERI - 1| inside the mask over the neutral frames
+  // Per frame: the eye centres meta.json gives (synthetic truth or the teacher's; none where
+  // it has none), and where the alignment put the canonical face's eyes (none: no face).
+  std::vector<std::optional<EyePair>> eyeTruth, eyesFound;
+  // Frames at the start that repeat the neutral frames (a labelled real person's neutral
+  // block, meta.json "neutral": {"block": N}): they calibrate but are not scored or learnt
+  // from, being copies of frames that come again in the sequence.
+  int repeatedNeutral = 0;
+  // A real person labelled by the landmark teacher (meta.json lists "labelled_faps"): only
+  // those FAPs are labelled, and only in frames where it found the face.
+  bool realPerson = false;
 };
 
 enum class Alignment {
-  Oracle,    // the eye centres meta.json gives (synthetic data: the truth); training uses it
+  Oracle,    // the eye centres meta.json gives (synthetic data: the truth; real: the teacher's)
   Detector,  // the product's: LBP face tracker, eye locator, registration to the neutral
 };
 

@@ -1,4 +1,5 @@
 // `eriface eval`: per-FAP RMSE (FAPU), MAE and Pearson r of a model on labelled sequences.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -9,8 +10,19 @@
 #include "eri/engine.hpp"
 #include "fap/fap_table.hpp"
 #include "pipeline/accuracy.hpp"
+#include "storage/storage.hpp"
 
 namespace eriface {
+namespace {
+
+double eyeErrorPct(const EyePair& truth, const EyePair& found) {
+  const double iod = std::hypot(truth.leftX - truth.rightX, truth.leftY - truth.rightY);
+  const double l = std::hypot(found.leftX - truth.leftX, found.leftY - truth.leftY);
+  const double r = std::hypot(found.rightX - truth.rightX, found.rightY - truth.rightY);
+  return iod > 0 ? 50.0 * (l + r) / iod : 0.0;
+}
+
+}  // namespace
 
 int runEval(const EvalOptions& o) {
   if (o.dataDirs.empty()) throw UsageError("eval: at least one --data DIR is needed");
@@ -20,19 +32,34 @@ int runEval(const EvalOptions& o) {
   std::vector<FapAccuracy> acc(faps.size());
   std::vector<float> est(faps.size());
   long frames = 0, noFace = 0;
+  // The alignment's eye centres against meta.json's (the truth, or the teacher's), per frame:
+  // the mean of the two eyes' distances in % of the inter-ocular distance.
+  std::vector<double> eyeErr;
+  std::string dump = "folder,frame,fap,label,estimate\n";
   const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
   forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.hasFlow() ? &m.flow : nullptr,
                   [&](size_t, LoadedSequence& s) {
-                    for (size_t i = 0; i < s.eriQ12.size(); ++i) {
+                    for (size_t i = static_cast<size_t>(s.repeatedNeutral); i < s.eriQ12.size(); ++i) {
                       if (s.eriQ12[i].empty()) {  // no face: nothing estimated, nothing scored
                         ++noFace;
                         continue;
                       }
                       engine.estimate(s.eriQ12[i], est);
-                      for (size_t f = 0; f < faps.size(); ++f) acc[f].add(s.labels.frames[i].get(faps[f]), est[f]);
+                      const FapFrame& truth = s.labels.frames[i];
+                      // Only the FAPs the frame's labels have (the teacher labels some).
+                      for (size_t f = 0; f < faps.size(); ++f) {
+                        if (!truth.has(faps[f])) continue;
+                        acc[f].add(truth.get(faps[f]), est[f]);
+                        if (!o.dump.empty())
+                          dump += s.dir + ',' + std::to_string(i) + ',' + std::to_string(faps[f]) + ',' +
+                                  std::to_string(truth.get(faps[f])) + ',' + std::to_string(est[f]) + '\n';
+                      }
                       ++frames;
+                      if (s.eyeTruth[i] && s.eyesFound[i])
+                        eyeErr.push_back(eyeErrorPct(*s.eyeTruth[i], *s.eyesFound[i]));
                     }
                   });
+  if (!o.dump.empty()) writeFileAtomically(o.dump, dump);
   nlohmann::json out;
   out["frames"] = frames;
   out["frames_without_face"] = noFace;
@@ -42,20 +69,37 @@ int runEval(const EvalOptions& o) {
   int rCount = 0;
   for (size_t f = 0; f < faps.size(); ++f) {
     const FapAccuracy& a = acc[f];
+    if (a.n == 0) continue;                                     // not labelled in these folders
     if (faps[f] < 48 || faps[f] > 50) rSum += a.r(), ++rCount;  // head pose is not an expression
-    fj[std::to_string(faps[f])] = {{"rmse", a.rmse()}, {"mae", a.mae()}, {"r", a.r()}};
+    fj[std::to_string(faps[f])] = {{"rmse", a.rmse()}, {"mae", a.mae()}, {"r", a.r()}, {"gain", a.gain()}};
   }
   out["faps"] = fj;
   out["mean_r"] = rCount == 0 ? 0.0 : rSum / rCount;
+  if (!eyeErr.empty()) {
+    std::sort(eyeErr.begin(), eyeErr.end());
+    double sum = 0;
+    long over10 = 0;
+    for (double e : eyeErr) sum += e, over10 += e > 10 ? 1 : 0;
+    out["eye_error_pct"] = {{"mean", sum / static_cast<double>(eyeErr.size())},
+                            {"median", eyeErr[eyeErr.size() / 2]},
+                            {"p90", eyeErr[eyeErr.size() * 9 / 10]},
+                            {"over_10_pct", static_cast<double>(over10) / static_cast<double>(eyeErr.size())},
+                            {"frames", eyeErr.size()}};
+  }
   if (o.json) {
     std::printf("%s\n", out.dump(1).c_str());
   } else {
-    std::printf("%-24s %8s %8s %6s\n", "FAP", "RMSE", "MAE", "r");
+    std::printf("%-24s %8s %8s %6s %6s\n", "FAP", "RMSE", "MAE", "r", "gain");
     for (int fap : faps) {
+      if (!fj.contains(std::to_string(fap))) continue;
       const auto& e = fj[std::to_string(fap)];
-      std::printf("%2d %-21s %8.1f %8.1f %6.3f\n", fap, std::string(fapInfo(fap).name).c_str(), e["rmse"].get<double>(),
-                  e["mae"].get<double>(), e["r"].get<double>());
+      std::printf("%2d %-21s %8.1f %8.1f %6.3f %6.2f\n", fap, std::string(fapInfo(fap).name).c_str(),
+                  e["rmse"].get<double>(), e["mae"].get<double>(), e["r"].get<double>(), e["gain"].get<double>());
     }
+    if (out.contains("eye_error_pct"))
+      std::printf("eyes against meta.json's: mean %.1f %%, median %.1f %%, p90 %.1f %% of the inter-ocular distance\n",
+                  out["eye_error_pct"]["mean"].get<double>(), out["eye_error_pct"]["median"].get<double>(),
+                  out["eye_error_pct"]["p90"].get<double>());
     std::printf(
         "frames %ld (%ld more without a face), alignment %s, mean r %.3f (expression FAPs; head pose "
         "48-50 not included)\n",

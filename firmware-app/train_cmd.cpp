@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -219,9 +220,11 @@ int runTrain(const TrainOptions& o) {
     std::fprintf(stderr, "train: [%zu/%zu] %s: %zu frames, neutral residual %.4f\n", d + 1, o.dataDirs.size(),
                  o.dataDirs[d].c_str(), s.eriQ12.size(), s.neutralResidual);
     for (int copy = 0; copy < (o.mirror ? 2 : 1); ++copy)
-      for (size_t i = 0; i < s.eriQ12.size(); ++i) {
+      for (size_t i = static_cast<size_t>(s.repeatedNeutral); i < s.eriQ12.size(); ++i) {
+        if (s.eriQ12[i].empty()) continue;  // no face in this frame (a real person's)
         TrainSample t;
         t.sequence = static_cast<int>(d);
+        t.always = s.realPerson;
         t.eri.resize(E + flowMirror.size());
         for (size_t k = 0; k < E; ++k) t.eri[k] = s.eriQ12[i][copy ? mirrorOf[k] : k] / 4096.0f;
         const size_t half = flowMirror.size() / 2;
@@ -230,7 +233,10 @@ int runTrain(const TrainOptions& o) {
                          static_cast<float>(kFlowOne);
         for (int f : faps) {
           const MirroredFap mf = copy ? mirrorFap(f) : MirroredFap{f, 1};
-          t.target.push_back(static_cast<float>(mf.sign) * s.labels.frames[i].get(mf.number));
+          const FapFrame& label = s.labels.frames[i];
+          // A FAP the frame does not label (the teacher's) trains on the synthetic people only.
+          t.target.push_back(label.has(mf.number) ? static_cast<float>(mf.sign) * label.get(mf.number)
+                                                  : std::numeric_limits<float>::quiet_NaN());
         }
         samples.push_back(std::move(t));
       }

@@ -15,7 +15,8 @@ add_executable(core_tests
   unit/test_avatar.cpp
   unit/test_eri_engine.cpp
   unit/test_flow.cpp
-  unit/test_digest.cpp)
+  unit/test_digest.cpp
+  teacher/test_mesh_faps.cpp)
 target_link_libraries(core_tests PRIVATE eriface_core eriface_test_support GTest::gtest_main)
 target_compile_definitions(core_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
@@ -173,10 +174,20 @@ if(NOT ERIFACE_CORE_ONLY)
            "mkdir -p ${TMP} && cp ${MODEL} ${TMP}/corrupt.erim && printf 'XXXX' | dd of=${TMP}/corrupt.erim bs=1 seek=5000 conv=notrunc 2>/dev/null && ${BIN} model info ${TMP}/corrupt.erim")
   tools_test(train_theta_count 2 "--theta takes one value or 4 .upper face, lower face, mouth, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --theta 0.9,0.9)
   tools_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face, lower face, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
+  tools_test(label_teacher_missing 2 "nope.onnx: no such file .the Face Mesh V2 teacher" label --input ${DATA}/good.fap --teacher ${DATA}/nope.onnx --out ${TMP}/label)
+  tools_test(label_teacher_not_onnx 2 "good.fap: OpenCV cannot read it as an ONNX network" label --input ${DATA}/good.fap --teacher ${DATA}/good.fap --out ${TMP}/label)
+  tools_test(compare_unpaired 2 "give --truth and --labels in pairs" compare --truth ${DATA} --truth ${DATA} --labels ${DATA})
   tools_test(dataset_missing_labels 2 "labels.fap: missing" eval --model ${MODEL} --data ${DATA}/dataset-missing-labels)
   add_test(NAME cli.dataset_frame_count COMMAND ${CLI} 2 "labels.fap: 29 frames, but .*video.avi has 30" bash -c
            "rm -rf ${TMP}/ds ${TMP}/ds29 && ${TOOLS} synth --out ${TMP}/ds --frames 30 --seed 3 >/dev/null && ${TOOLS} synth --out ${TMP}/ds29 --frames 29 --seed 3 >/dev/null && cp ${TMP}/ds29/labels.fap ${TMP}/ds/ && ${TOOLS} eval --model ${MODEL} --data ${TMP}/ds")
   # Sequences load in parallel, but the error is the first bad folder's in the order given.
+  # A meta.json whose eye entry is not [x, y] or not numbers: a clear error, no crash.
+  set(SETJSON ${CMAKE_CURRENT_SOURCE_DIR}/support/set_json.py)
+  foreach(bad "[]" "null" "\"x\"" "[1]")
+    string(MAKE_C_IDENTIFIER "${bad}" id)
+    add_test(NAME cli.dataset_bad_eye_entry${id} COMMAND ${CLI} 2 "meta.json: frame 3's eye_left is not .x, y." bash -c
+             "rm -rf ${TMP}/ds-eyes${id} && ${TOOLS} synth --out ${TMP}/ds-eyes${id} --frames 30 --seed 3 >/dev/null && ${SETJSON} ${TMP}/ds-eyes${id}/meta.json frames.3.eye_left '${bad}' && ${TOOLS} eval --model ${MODEL} --data ${TMP}/ds-eyes${id} --align oracle")
+  endforeach()
   add_test(NAME cli.dataset_first_error_in_order COMMAND ${CLI} 2 "dataset-missing-labels/labels.fap: missing" bash -c
            "rm -rf ${TMP}/ds-ok && ${TOOLS} synth --out ${TMP}/ds-ok --frames 30 --seed 3 >/dev/null && ${TOOLS} eval --model ${MODEL} --data ${TMP}/ds-ok --data ${DATA}/dataset-missing-labels --data ${DATA}/nope --data ${TMP}/ds-ok")
   set_tests_properties(cli.dataset_frame_count cli.dataset_first_error_in_order PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")

@@ -1,6 +1,7 @@
 // Per-FAP accuracy of estimates against a truth: RMSE, MAE and Pearson r (one pass).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 namespace eriface {
@@ -29,6 +30,14 @@ struct FapAccuracy {
     const double m = static_cast<double>(n);
     return (sxy / m - sx / m * sy / m) / std::sqrt(varX() * varY());
   }
+  // The least-squares slope of the estimate on the truth: 1 when the estimate moves as far
+  // as the truth does.
+  double gain() const {
+    if (!rDefined()) return 0.0;
+    const double m = static_cast<double>(n);
+    return (sxy / m - sx / m * sy / m) / varX();
+  }
+  double sdTruth() const { return n ? std::sqrt(std::max(0.0, varX())) : 0.0; }
 
  private:
   double varX() const { return sxx / n - (sx / n) * (sx / n); }

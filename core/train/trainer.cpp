@@ -61,6 +61,10 @@ svm_parameter baseParam(const std::string& type, double C, double gamma, double 
   return p;
 }
 
+// A FAP a sample does not label (NaN: e.g. one the landmark teacher does not see on a real
+// person) is left out of that FAP's SVR, its grid search and its spread.
+bool labelled(float target) { return !std::isnan(target); }
+
 // Indices spread evenly over [0, n): deterministic subsampling.
 std::vector<int> spread(int n, int k) {
   std::vector<int> out;
@@ -85,6 +89,7 @@ struct RegionBasis {
 struct Trained {
   svm_model* model = nullptr;
   SvmData data;
+  std::vector<int> rows;  // the sample behind each row of `data` (libsvm's support vector indices point here)
   FapReport rep;
   int region = 0;
 };
@@ -313,9 +318,20 @@ class ModelTrainer {
   // FAPs whose targets are the same in every sample (left and right of a symmetric motion,
   // as in synthetic data): they get one SVR, trained once.
   void pairTwins() {
+    // The samples marked `always` (real people: few beside the synthetic ones) join every
+    // subsample.
+    std::vector<int> always;
+    for (int k = 0; k < M; ++k)
+      if (samples_[static_cast<size_t>(k)].always) always.push_back(k);
+    auto withAlways = [&](std::vector<int> idx) {
+      idx.insert(idx.end(), always.begin(), always.end());
+      std::sort(idx.begin(), idx.end());
+      idx.erase(std::unique(idx.begin(), idx.end()), idx.end());
+      return idx;
+    };
     for (const FaceRegion& r : cfg_.regions)
-      svrIdx_.push_back(spread(M, r.svrSamples > 0 ? r.svrSamples : cfg_.svrSamples));
-    gridIdx_ = spread(M, cfg_.gridSamples);
+      svrIdx_.push_back(withAlways(spread(M, r.svrSamples > 0 ? r.svrSamples : cfg_.svrSamples)));
+    gridIdx_ = withAlways(spread(M, cfg_.gridSamples));
     const size_t F = cfg_.faps.size();
     trained_.resize(F);
     grid_.resize(F);
@@ -380,10 +396,14 @@ class ModelTrainer {
     std::vector<double> gammas;
     for (double gs : kGammaSteps) gammas.push_back(gs / meanD2);
     double mean = 0, var = 0;
-    for (const auto& s : samples_) mean += s.target[f];
-    mean /= M;
-    for (const auto& s : samples_) var += (s.target[f] - mean) * (s.target[f] - mean);
-    const double sd = std::max(std::sqrt(var / M), 1.0);
+    long count = 0;
+    for (const auto& s : samples_)
+      if (labelled(s.target[f])) mean += s.target[f], ++count;
+    if (count < 2) throw std::invalid_argument("train: FAP " + std::to_string(fap) + " is labelled in no frame");
+    mean /= static_cast<double>(count);
+    for (const auto& s : samples_)
+      if (labelled(s.target[f])) var += (s.target[f] - mean) * (s.target[f] - mean);
+    const double sd = std::max(std::sqrt(var / static_cast<double>(count)), 1.0);
     fapSd_[f] = sd;
     // Grid: C relative to the target's spread, gamma relative to the mean squared distance,
     // epsilon (or nu). The wider grid (C up to 32 sd, gamma up to 4 / mean d^2) gave the
@@ -410,6 +430,7 @@ class ModelTrainer {
       SvmData train;
       std::vector<int> test;
       for (int k : gridIdx_) {
+        if (!labelled(samples_[static_cast<size_t>(k)].target[f])) continue;
         if (samples_[static_cast<size_t>(k)].sequence % cfg_.folds == fold) {
           test.push_back(k);
           continue;
@@ -481,6 +502,8 @@ class ModelTrainer {
       const FapReport& rep = best->rep;
       const auto [fb, fc] = featureSlice(t.region);
       for (int k : svrIdx_[static_cast<size_t>(t.region)]) {
+        if (!labelled(samples_[static_cast<size_t>(k)].target[f])) continue;
+        t.rows.push_back(k);
         t.data.nodes.push_back(toNodes(&Z_[static_cast<size_t>(k) * J + fb], fc));
         t.data.y.push_back(samples_[static_cast<size_t>(k)].target[f]);
       }
@@ -496,6 +519,7 @@ class ModelTrainer {
       if (sameAs_[f] >= 0) {
         const Trained& twin = trained_[static_cast<size_t>(sameAs_[f])];
         trained_[f].model = twin.model;  // shared, freed once
+        trained_[f].rows = twin.rows;
         trained_[f].rep = twin.rep;
         trained_[f].rep.fap = cfg_.faps[f];
         say("SVR FAP " + std::to_string(cfg_.faps[f]) + ": the same targets as FAP " + std::to_string(twin.rep.fap) +
@@ -519,20 +543,19 @@ class ModelTrainer {
     gr.featureBegin = fb;
     gr.featureCount = fc;
     gr.gammaQ = Requant::of(gamma);  // t_q20 = d2_q20 * gamma
-    // Union of support vectors, identified by their training index.
+    // Union of support vectors, identified by their sample.
     std::map<int, int> slot;
     for (size_t f : members) {
       const svm_model* sm = trained_[f].model;
       std::vector<int> idx(static_cast<size_t>(svm_get_nr_sv(sm)));
       svm_get_sv_indices(const_cast<svm_model*>(sm), idx.data());
-      for (int i : idx) slot.emplace(i - 1, 0);
+      for (int i : idx) slot.emplace(trained_[f].rows[static_cast<size_t>(i - 1)], 0);
     }
     int n = 0;
     for (auto& [i, s] : slot) s = n++;
     gr.count = n;
     gr.svQ10.resize(static_cast<size_t>(n) * fc);
-    for (auto& [i, s] : slot) {
-      const int k = svrIdx_[static_cast<size_t>(region)][static_cast<size_t>(i)];
+    for (auto& [k, s] : slot) {
       for (int jj = 0; jj < fc; ++jj)
         gr.svQ10[static_cast<size_t>(s) * fc + jj] =
             static_cast<int16_t>(std::lround(Z_[static_cast<size_t>(k) * J + fb + jj] * 1024));
@@ -553,7 +576,7 @@ class ModelTrainer {
     double mx = 1e-12;
     for (int s = 0; s < nsv; ++s) {
       const double c = sm->sv_coef[0][s];
-      coef[static_cast<size_t>(slot[idx[static_cast<size_t>(s)] - 1])] = c;
+      coef[static_cast<size_t>(slot[t.rows[static_cast<size_t>(idx[static_cast<size_t>(s)] - 1)]])] = c;
       mx = std::max(mx, std::fabs(c));
     }
     sf.coefScale = static_cast<float>(mx / (1 << 23));

@@ -13,8 +13,9 @@ namespace eriface {
 
 struct TrainSample {
   std::vector<float> eri;     // masked ERI (ratio, 1 = neutral), then the flow features if any (patch px)
-  std::vector<float> target;  // one value per trained FAP (FAPU)
+  std::vector<float> target;  // one value per trained FAP (FAPU); NaN: not labelled in this frame
   int sequence = 0;           // which sequence it came from (folds keep sequences apart)
+  bool always = false;        // in every SVR's and the grid search's subsample (real people: few and precious)
 };
 
 // A band of canonical rows (or a box) with its own eigen-ERI space, and the FAPs regressed

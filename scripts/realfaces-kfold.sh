@@ -1,0 +1,96 @@
+#!/usr/bin/env bash
+# Person-disjoint k-fold evaluation on the labelled real people (scripts/label-realfaces.sh):
+# the people are dealt into K folds (sorted by name, in turn); for each fold a model is
+# trained on the synthetic people and the real people of the other folds whose licence
+# allows training (index.tsv's "train"), and evaluated on the fold's people with the
+# device's own alignment. No person is in both the training and the test of a fold. The
+# pooled per-frame r and RMSE against the teacher per FAP go to build/kfold/table.md, beside
+# the same protocol without real people (synthetic only) as the baseline.
+#
+#   scripts/realfaces-kfold.sh [K]          (default K = 4)
+#
+# Environment: ERIFACE_SHARED (default ../shared) as label-realfaces.sh takes it;
+# KFOLD_SYNTH_SEEDS (default "101-180 301-420", the default model's training people);
+# KFOLD_TRAIN_ARGS (default: the default model's training options). With the full synthetic
+# set, one fold trains in about 15 minutes here: K = 4 with the baseline is about 2 hours.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+K=${1:-4}
+bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
+[ -x "$bin" ] || [ -n "${ERIFACE_TOOLS:-}" ] || { cmake --preset default && cmake --build --preset default; }
+real=build/realfaces
+[ -f "$real/index.tsv" ] || ERIFACE_TOOLS="$bin" scripts/label-realfaces.sh
+data=build/data-v2
+out=build/kfold
+mkdir -p "$out" "$data"
+seeds=()
+for range in ${KFOLD_SYNTH_SEEDS:-101-180 301-420}; do
+  seeds+=($(seq "${range%-*}" "${range#*-}"))
+done
+export bin data
+synth() { [ -f "$data/seed$1/meta.json" ] || "$bin" synth --out "$data/seed$1" --frames 480 --seed "$1" >/dev/null; }
+export -f synth
+printf '%s\n' "${seeds[@]}" | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
+read -r -a train_args <<<"${KFOLD_TRAIN_ARGS:---theta 0.96,0.985,0.985,0.95 --max-j 160 --svr-samples 6000,6000,12000}"
+synth_args=()
+for s in "${seeds[@]}"; do synth_args+=(--data "$data/seed$s"); done
+
+synthetic_model=models/default.erim
+if [ -n "${KFOLD_SYNTH_SEEDS:-}${KFOLD_TRAIN_ARGS:-}" ]; then
+  synthetic_model="$out/synthetic.erim"
+  [ -f "$synthetic_model" ] || "$bin" train "${synth_args[@]}" "${train_args[@]}" --out "$synthetic_model" \
+    2> "$out/synthetic.train.log"
+fi
+
+mapfile -t people < <(tail -n +2 "$real/index.tsv" | cut -f2 | sort -u)
+fold_of() { # person -> fold
+  local i
+  for i in "${!people[@]}"; do [ "${people[$i]}" = "$1" ] && { echo $((i % K)); return; }; done
+}
+for ((f = 0; f < K; f++)); do
+  test_args=(); train_real=()
+  while IFS=$'\t' read -r folder person use src; do
+    if [ "$(fold_of "$person")" = "$f" ]; then test_args+=(--data "$real/$folder")
+    elif [ "$use" = "train" ]; then train_real+=(--data "$real/$folder"); fi
+  done < <(tail -n +2 "$real/index.tsv")
+  model="$out/fold$f-real.erim"
+  if [ ! -f "$model" ]; then
+    echo "kfold: fold $f/$K: training on ${#seeds[@]} synthetic people and $((${#train_real[@]} / 2)) real folders"
+    "$bin" train "${synth_args[@]}" "${train_real[@]}" "${train_args[@]}" --out "$model" 2> "$out/fold$f-real.train.log"
+  fi
+  "$bin" eval --model "$model" "${test_args[@]}" --json --dump "$out/fold$f-real.csv" > "$out/fold$f-real.json"
+  # The baseline: the same synthetic people alone (no real person in training: one model
+  # serves every fold; with the default seeds and options it is models/default.erim).
+  "$bin" eval --model "$synthetic_model" "${test_args[@]}" --json --dump "$out/fold$f-synthetic.csv" \
+    > "$out/fold$f-synthetic.json"
+done
+python3 - "$out" "$K" <<'PY'
+import csv, json, math, sys
+out, K = sys.argv[1], int(sys.argv[2])
+def pooled(variant):
+    by = {}
+    for f in range(K):
+        for row in csv.DictReader(open(f"{out}/fold{f}-{variant}.csv")):
+            by.setdefault(int(row["fap"]), []).append((float(row["label"]), float(row["estimate"])))
+    res = {}
+    for fap, xy in sorted(by.items()):
+        n = len(xy); mx = sum(x for x, _ in xy) / n; my = sum(y for _, y in xy) / n
+        sxx = sum((x - mx) ** 2 for x, _ in xy); syy = sum((y - my) ** 2 for _, y in xy)
+        sxy = sum((x - mx) * (y - my) for x, y in xy)
+        r = sxy / math.sqrt(sxx * syy) if sxx > 0 and syy > 0 else 0.0
+        rmse = math.sqrt(sum((y - x) ** 2 for x, y in xy) / n)
+        res[fap] = (r, rmse, n)
+    return res
+a, b = pooled("synthetic"), pooled("real")
+lines = ["| FAP | r synthetic only | r with real people | RMSE synthetic only | RMSE with real people | frames |",
+         "|---|---|---|---|---|---|"]
+for fap in sorted(b):
+    lines.append(f"| {fap} | {a[fap][0]:.3f} | {b[fap][0]:.3f} | {a[fap][1]:.1f} | {b[fap][1]:.1f} | {b[fap][2]} |")
+ma = sum(v[0] for v in a.values()) / len(a); mb = sum(v[0] for v in b.values()) / len(b)
+lines.append(f"| mean | {ma:.3f} | {mb:.3f} | | | |")
+open(f"{out}/table.md", "w").write("\n".join(lines) + "\n")
+json.dump({"synthetic": {str(k): v for k, v in a.items()}, "real": {str(k): v for k, v in b.items()}},
+          open(f"{out}/pooled.json", "w"), indent=1)
+print("\n".join(lines))
+PY
+echo "kfold: table in $out/table.md"
