@@ -240,8 +240,9 @@ int runTrain(const TrainOptions& o) {
         }
         samples.push_back(std::move(t));
       }
-    sequences.push_back(
-        {{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()}, {"frames", s.eriQ12.size()}});
+    sequences.push_back({{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()},
+                         {"frames", s.eriQ12.size()},
+                         {"kind", s.realPerson ? "real (teacher labels)" : "synthetic"}});
   });
   cfg.maxJ = o.maxJ;
   cfg.svrSamples = o.svrSamples[0];

@@ -181,6 +181,16 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.dataset_frame_count COMMAND ${CLI} 2 "labels.fap: 29 frames, but .*video.avi has 30" bash -c
            "rm -rf ${TMP}/ds ${TMP}/ds29 && ${TOOLS} synth --out ${TMP}/ds --frames 30 --seed 3 >/dev/null && ${TOOLS} synth --out ${TMP}/ds29 --frames 29 --seed 3 >/dev/null && cp ${TMP}/ds29/labels.fap ${TMP}/ds/ && ${TOOLS} eval --model ${MODEL} --data ${TMP}/ds")
   # Sequences load in parallel, but the error is the first bad folder's in the order given.
+  # The landmark teacher lives in the shared data (ERIFACE_SHARED, default ../shared), not in
+  # the project: this test is registered when configure finds it, and says so.
+  set(ERIFACE_SHARED "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "the shared data folder (realfaces, teacher models)")
+  set(MESH_TEACHER "${ERIFACE_SHARED}/models/teacher-mesh/face_landmarks_detector_fp32_cv46.onnx")
+  if(EXISTS "${MESH_TEACHER}")
+    add_test(NAME teacher.labels_a_synthetic_person COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/teacher/label_synthetic_person.sh
+             ${TOOLS} ${MESH_TEACHER} ${TMP}/teacher-synth)
+  else()
+    message(STATUS "teacher.labels_a_synthetic_person: not registered (${MESH_TEACHER} is missing)")
+  endif()
   # A meta.json whose eye entry is not [x, y] or not numbers: a clear error, no crash.
   set(SETJSON ${CMAKE_CURRENT_SOURCE_DIR}/support/set_json.py)
   foreach(bad "[]" "null" "\"x\"" "[1]")

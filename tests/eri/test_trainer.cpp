@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 
 #include "eri/engine.hpp"
 #include "train/trainer.hpp"
@@ -275,4 +276,50 @@ TEST(Trainer, ARegionTrainsItsSvrsOnItsOwnNumberOfSamples) {
     var += s.target[3] * s.target[3];
   }
   EXPECT_LT(se, 0.1 * var);
+}
+
+TEST(Trainer, AFapNotLabelledInSomeFramesLearnsFromTheOthersOnly) {
+  // Two sequences (a "real person" labelled by the teacher) do not label the brow: NaN. Had
+  // the trainer taken NaN (or 0) as a target, the brow would come out wrong there.
+  Problem p = makeProblem();
+  for (auto& s : p.samples)
+    if (s.sequence >= 4) s.target[3] = std::numeric_limits<float>::quiet_NaN(), s.always = true;
+  TrainReport report;
+  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report);
+  EriEngine engine(m);
+  std::vector<float> out(m.faps().size());
+  std::vector<int16_t> eri(p.mask.size());
+  const auto faps = m.faps();
+  const size_t brow = static_cast<size_t>(std::find(faps.begin(), faps.end(), 31) - faps.begin());
+  // On the unlabelled frames the brow still follows its pattern (learnt from the others):
+  // the truth is the weight the pattern was drawn with, recovered from the targets of the
+  // same pattern in makeProblem (150 x brow), so compare against a fresh problem's labels.
+  const Problem truth = makeProblem();
+  double se = 0, var = 0;
+  int n = 0;
+  for (size_t i = 0; i < p.samples.size(); ++i) {
+    if (p.samples[i].sequence < 4) continue;
+    for (size_t k = 0; k < eri.size(); ++k) eri[k] = static_cast<int16_t>(std::lround(p.samples[i].eri[k] * 4096));
+    engine.estimate(eri, out);
+    const double t = truth.samples[i].target[3];
+    se += (out[brow] - t) * (out[brow] - t);
+    var += t * t;
+    ++n;
+  }
+  ASSERT_GT(n, 0);
+  EXPECT_LT(se, 0.15 * var) << "the brow on frames that did not label it";
+  for (const auto& g : m.groups)
+    for (const auto& f : g.faps) EXPECT_TRUE(std::isfinite(f.bias)) << "FAP " << f.fap;
+}
+
+TEST(Trainer, AFapLabelledNowhereIsAClearError) {
+  Problem p = makeProblem();
+  for (auto& s : p.samples) s.target[3] = std::numeric_limits<float>::quiet_NaN();
+  TrainReport report;
+  try {
+    trainModel(p.g, p.mask, p.samples, p.cfg, report);
+    FAIL() << "trained a FAP without a single label";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("FAP 31 is labelled in no frame"), std::string::npos) << e.what();
+  }
 }
