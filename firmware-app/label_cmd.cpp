@@ -121,7 +121,17 @@ std::pair<int, int> neutralRange(const std::string& spec, const Frames& f, int f
 struct Labelled {
   std::optional<MeshResult> mesh;
   std::string name;
+  const char* foundBy = "";  // "tracking" (the last frame's square), "cascade", "whole picture"
 };
+
+// A face the mesh can have found: eyes apart by 8 % of the picture or more, level within
+// 45 degrees, the mouth below them.
+bool plausible(const MeshResult& m, cv::Size size) {
+  const Pt2 l = m.points[mesh::kLeftIris], r = m.points[mesh::kRightIris], mo = m.points[mesh::kInnerUpperLip];
+  const float dx = l.x - r.x, dy = l.y - r.y, d = std::hypot(dx, dy);
+  const float down = ((mo.x - 0.5f * (l.x + r.x)) * -dy + (mo.y - 0.5f * (l.y + r.y)) * dx) / std::max(d, 1e-3f);
+  return d >= 0.08f * static_cast<float>(std::max(size.width, size.height)) && dx > std::fabs(dy) && down > 0.5f * d;
+}
 
 // Pass 1: the teacher over every frame. A video tracks (the previous frame's square, two
 // passes) and detects again when the face is lost; each still is detected afresh.
@@ -136,10 +146,18 @@ std::vector<Labelled> runTeacher(FaceMeshTeacher& teacher, Frames& in, int maxFr
     l.name = name;
     if (in.video() && last) {
       MeshResult r = teacher.track(bgr, *last, 2);
-      if (r.presence >= 0.5f && r.next.side >= 16) l.mesh = r;
+      if (r.presence >= 0.5f && r.next.side >= 16) l.mesh = r, l.foundBy = "tracking";
     }
-    if (!l.mesh) l.mesh = teacher.detect(bgr, 3);
-    if (l.mesh && l.mesh->presence < 0.5f) l.mesh.reset();
+    if (!l.mesh && (l.mesh = teacher.detect(bgr, 3))) l.foundBy = "cascade";
+    if (!l.mesh && !in.video()) {
+      // A still cropped to the face (the cascades miss faces that fill the picture): the
+      // whole picture as the first square.
+      const MeshRoi whole{0.5f * static_cast<float>(bgr.cols), 0.5f * static_cast<float>(bgr.rows),
+                          1.1f * static_cast<float>(std::max(bgr.cols, bgr.rows)), 0.0f};
+      l.mesh = teacher.track(bgr, whole, 3);
+      l.foundBy = "whole picture";
+    }
+    if (l.mesh && (l.mesh->presence < 0.5f || !plausible(*l.mesh, bgr.size()))) l.mesh.reset();
     last = l.mesh ? std::optional<MeshRoi>(l.mesh->next) : std::nullopt;
     const int i = static_cast<int>(out.size());
     if (keep && i >= keepRange->first && i <= keepRange->second) keep->push_back(bgr.clone());
@@ -312,6 +330,7 @@ int runLabel(const LabelOptions& o) {
     const MeshFaps f = meshFaps(neutral, l.mesh->points, o.raw);
     labels.frames.push_back(f.faps);
     metaFrames.push_back(frameMeta(kNeutralBlock + i, i, "teacher", &*l.mesh, &f, a));
+    metaFrames.back()["found_by"] = l.foundBy;
     if (!o.overlayDir.empty() && i % o.overlayEvery == 0) {
       char file[32];
       std::snprintf(file, sizeof file, "frame_%05d.png", i);
