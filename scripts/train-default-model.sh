@@ -1,17 +1,23 @@
 #!/usr/bin/env bash
-# Trains models/default.erim from synthetic people, deterministically:
+# Trains models/default.erim from synthetic and real people, deterministically:
 #   training identities: synth seeds 101-180 and 301-420 (200 people, 480 frames each, 24 fps),
 #     each frame also mirrored (the trainer's default)
+#   real people: the GRID speakers and the ORL people (scripts/label-realfaces.sh labels them
+#     with the landmark teacher; the folders its index marks "train", whose licences allow a
+#     shipped model), each frame also mirrored; their unlabelled FAPs learn from the
+#     synthetic people only. Needs the shared data (ERIFACE_SHARED, default ../shared).
 #   evaluation identities: synth seeds 201-225 (never used for training; the README's table
 #     is on 201-205)
 # The lower face's eigen-ERIs keep 98.5 % of its variance (at most 160), so does the mouth
 # box the lip corners regress on: their cues are in the smaller components; the upper face's
 # keep 96 % (more did not help the brows and lids behind the product's own face tracker); the
 # mouth's flow features 95 % (98.5 % gave the corners about the same with twice the features).
-# The brows', lids', jaw's, mid lips', cheeks' and head pose's SVRs train on 6000 frames each,
-# the lip corners' on 12000 (on 25 held-out identities FAP 12 / 13 r 0.894 / 0.909 with
-# 6000, 0.912 / 0.923 with 12000); more would exceed the device's per-frame budget (eriface
-# bench: the lower face's group is the costliest). Data is cached in build/data-v2 (v2: pupils as
+# The brows', lids', jaw's, mid lips', cheeks' and head pose's SVRs train on 4500 synthetic
+# frames each, the lip corners' on 10500, and every real frame (about 1,740 with the mirror
+# copies) joins each: about the 6000 / 12000 of the synthetic-only model (on 25 held-out
+# identities FAP 12 / 13 r 0.894 / 0.909 with 6000, 0.912 / 0.923 with 12000). More would
+# exceed the device's per-frame budget (eriface bench: the lower face's group is the
+# costliest) and the model's 8 MB. Data is cached in build/data-v2 (v2: pupils as
 # eye truth, outer lips following the inner ones); the report goes to
 # build/model-report/index.html. On 2 cores: 35-50 minutes the first time (20-38 of them
 # rendering the people), 13 with the data cached.
@@ -28,10 +34,21 @@ export -f synth; export bin data
 train_seeds="$(seq 101 180) $(seq 301 420)"
 eval_seeds="$(seq 201 225)"
 echo $train_seeds $eval_seeds | tr ' ' '\n' | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
+ERIFACE_TOOLS="$bin" ./scripts/label-realfaces.sh
 args=()
 for s in $train_seeds; do args+=(--data "$data/seed$s"); done
-"$bin" train "${args[@]}" --theta 0.96,0.985,0.985,0.95 --max-j 160 --svr-samples 6000,6000,12000 --out models/default.erim --report build/model-report
+while IFS=$'\t' read -r folder person use src; do
+  if [ "$use" = train ]; then args+=(--data "build/realfaces/$folder"); fi
+done < <(tail -n +2 build/realfaces/index.tsv)
+"$bin" train "${args[@]}" --theta 0.96,0.985,0.985,0.95 --max-j 160 --svr-samples 4500,4500,10500 --out models/default.erim --report build/model-report
 eval_args=()
 for s in $eval_seeds; do eval_args+=(--data "$data/seed$s"); done
 "$bin" eval --model models/default.erim "${eval_args[@]}"
 "$bin" eval --model models/default.erim "${eval_args[@]}" --json > build/model-report/eval.json
+# The real people, all of them (the evaluation-only ones too): how the model does against
+# the teacher with the device's alignment. They are in its training data but the evaluation-
+# only ones: scripts/realfaces-kfold.sh gives the person-disjoint figures.
+real_args=()
+while IFS=$'\t' read -r folder person use src; do real_args+=(--data "build/realfaces/$folder"); done \
+  < <(tail -n +2 build/realfaces/index.tsv)
+"$bin" eval --model models/default.erim "${real_args[@]}" --json > build/model-report/eval-real.json
