@@ -58,12 +58,16 @@ struct RunShared {
   std::atomic<uint64_t> cameraReturns{0};     // capture -> report
   std::atomic<uint64_t> visionSeen{0};        // vision -> capture (lossless), supervisor (watchdog, end)
   std::atomic<bool> calibrationReady{false};  // vision sets, supervisor clears: save the record
-  std::atomic<int> calibState{0};             // vision -> render (no camera), supervisor: CalibrationState
-  std::atomic<int> faceState{0};              // vision -> supervisor: FaceState
-  std::atomic<bool> visionDone{false};        // supervisor -> render: vision has stopped
-  std::atomic<uint64_t> renderSeen{0};        // render -> vision (lossless): frames shown
-  std::atomic<bool> overlayOn{false};         // supervisor (long press) -> vision, render
-  std::atomic<bool> stallNow{false};          // supervisor -> vision: test-only [testing] stall_file
+  // vision sets (a CalibrationReject, why the last calibration was refused), supervisor
+  // takes it (exchange with None) and writes the journal line: the vision thread neither
+  // formats text nor calls the journal, both of which allocate.
+  std::atomic<int> calibrationRejected{0};
+  std::atomic<int> calibState{0};       // vision -> render (no camera), supervisor: CalibrationState
+  std::atomic<int> faceState{0};        // vision -> supervisor: FaceState
+  std::atomic<bool> visionDone{false};  // supervisor -> render: vision has stopped
+  std::atomic<uint64_t> renderSeen{0};  // render -> vision (lossless): frames shown
+  std::atomic<bool> overlayOn{false};   // supervisor (long press) -> vision, render
+  std::atomic<bool> stallNow{false};    // supervisor -> vision: test-only [testing] stall_file
   // Heap allocations of the frame threads after warm-up: render sets `warm` after the first
   // 48 shown frames (and stores the process's total in warmTotal first); each frame thread
   // then notes its own count and adds what it allocated since when it ends.

@@ -127,9 +127,7 @@ void visionLoop(RunContext& c) {
       if (ev == VisionStage::Event::CalibrationAccepted) {
         sh.calibrationReady.store(true, std::memory_order_release);  // the record is complete
       } else if (ev == VisionStage::Event::CalibrationRejected) {
-        const Calibrator& cal = c.stage.calibrator();
-        c.service.log(4, std::string("calibration rejected: ") + calibrationRejectName(cal.lastReject()) + " (" +
-                             calibrationPrompt(cal.state(), cal.lastReject()) + ")");
+        sh.calibrationRejected.store(static_cast<int>(c.stage.calibrator().lastReject()), std::memory_order_relaxed);
       }
       (m.face == FaceState::Tracking ? c.stats.faceTracking
        : m.face == FaceState::Lost   ? c.stats.faceLost
@@ -342,6 +340,14 @@ class Supervisor {
     }
   }
   void persistCalibration() {
+    const auto rejected = static_cast<CalibrationReject>(
+        c_.shared.calibrationRejected.exchange(static_cast<int>(CalibrationReject::None), std::memory_order_relaxed));
+    if (rejected != CalibrationReject::None)
+      c_.service.log(
+          4, std::string("calibration rejected: ") + calibrationRejectName(rejected) + " (" +
+                 calibrationPrompt(static_cast<CalibrationState>(c_.shared.calibState.load(std::memory_order_relaxed)),
+                                   rejected) +
+                 ")");
     if (!c_.shared.calibrationReady.load(std::memory_order_acquire)) return;
     const NeutralRecord& r = c_.stage.calibrator().record();
     try {

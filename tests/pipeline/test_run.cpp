@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -85,6 +86,30 @@ int waitExit(pid_t pid) {
 }
 
 }  // namespace
+
+// A calibration the visitor spoils (here: nobody in front of the camera) is refused with a
+// journal line, and the refusal allocates nothing on the frame path: the vision thread only
+// hands the reason to the supervisor, which writes the line.
+TEST(Run, ARefusedCalibrationIsLoggedAndAllocatesNothing) {
+  const std::string dir = tmpDir("refused");
+  const std::string clip = dir + "/empty.avi";
+  {
+    cv::VideoWriter w(clip, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 24, cv::Size(320, 240));
+    ASSERT_TRUE(w.isOpened());
+    cv::Mat grey(240, 320, CV_8UC3, cv::Scalar(120, 120, 120));
+    for (int i = 0; i < 200; ++i) w.write(grey);
+  }
+  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--source", "file:" + clip, "--display", "none", "--free-run",
+                           "--stats-json", dir + "/stats.json", "--state-dir", dir, "--calibrate-from-start"},
+                          {}, dir + "/stderr.txt");
+  ASSERT_EQ(waitExit(pid), 0);
+  std::ifstream err(dir + "/stderr.txt");
+  const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("calibration rejected: no face"), std::string::npos) << text;
+  const auto s = readJson(dir + "/stats.json");
+  EXPECT_EQ(s["allocations_after_warmup"].get<int>(), 0);
+  EXPECT_NE(s["calibration"].get<std::string>(), "calibrated");
+}
 
 // A live 24 fps camera, 1200 frames: every frame capture delivered reaches vision, nothing
 // is allocated after warm-up, and the statistics add up. The frame rate itself is a figure
