@@ -60,8 +60,8 @@ int runSynth(const SynthOptions& o) {
   meta["frames"] = frames;
   meta["frame_count"] = o.frames;
   meta["conventions"] = {
-      {"eye_left", "the face's own left eye (image right), midpoint of its corners FDP 3.7 and 3.11, pixels"},
-      {"eye_right", "the face's own right eye (image left), midpoint of FDP 3.8 and 3.12, pixels"},
+      {"eye_left", "the face's own left eye (image right): its pupil, FDP 3.5, pixels"},
+      {"eye_right", "the face's own right eye (image left): its pupil, FDP 3.6, pixels"},
       {"face_box",
        "[x, y, width, height] in pixels: a square centred between the eyes, side 1.6 x eye distance, "
        "top 0.57 x eye distance above the eye line (the framing of OpenCV's LBP frontal face cascade)"}};
