@@ -188,6 +188,8 @@ if(NOT ERIFACE_CORE_ONLY)
   if(EXISTS "${MESH_TEACHER}")
     add_test(NAME teacher.labels_a_synthetic_person COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/teacher/label_synthetic_person.sh
              ${TOOLS} ${MESH_TEACHER} ${TMP}/teacher-synth)
+    # synth renders through Mesa, whose driver's allocations LeakSanitizer cannot attribute.
+    set_tests_properties(teacher.labels_a_synthetic_person PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   else()
     message(STATUS "teacher.labels_a_synthetic_person: not registered (${MESH_TEACHER} is missing)")
   endif()
@@ -197,6 +199,7 @@ if(NOT ERIFACE_CORE_ONLY)
     string(MAKE_C_IDENTIFIER "${bad}" id)
     add_test(NAME cli.dataset_bad_eye_entry${id} COMMAND ${CLI} 2 "meta.json: frame 3's eye_left is not .x, y." bash -c
              "rm -rf ${TMP}/ds-eyes${id} && ${TOOLS} synth --out ${TMP}/ds-eyes${id} --frames 30 --seed 3 >/dev/null && ${SETJSON} ${TMP}/ds-eyes${id}/meta.json frames.3.eye_left '${bad}' && ${TOOLS} eval --model ${MODEL} --data ${TMP}/ds-eyes${id} --align oracle")
+    set_tests_properties(cli.dataset_bad_eye_entry${id} PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   endforeach()
   add_test(NAME cli.dataset_first_error_in_order COMMAND ${CLI} 2 "dataset-missing-labels/labels.fap: missing" bash -c
            "rm -rf ${TMP}/ds-ok && ${TOOLS} synth --out ${TMP}/ds-ok --frames 30 --seed 3 >/dev/null && ${TOOLS} eval --model ${MODEL} --data ${TMP}/ds-ok --data ${DATA}/dataset-missing-labels --data ${DATA}/nope --data ${TMP}/ds-ok")
