@@ -184,19 +184,21 @@ class Bench {
     warpEriFixed_ = time([&](int i) {
       warpToCanonical(f_.view(i), oracle(i), g_, canon_);
       computeEri(canon_, rec_, m_.mask, smooth_, std::span<int16_t>(eri_[static_cast<size_t>(i)]).first(E));
+      if (m_.light != EriLight::None) light_.apply(std::span<int16_t>(eri_[static_cast<size_t>(i)]).first(E));
     });
     warpEriFloat_ = time([&](int i) {
       warpToCanonicalFloat(f_.view(i), oracle(i), g_, canonF);
       computeEriFloat(canonF, neutralF_, g_, m_.mask, std::span<float>(eriF_[static_cast<size_t>(i)]).first(E));
+      if (m_.light != EriLight::None)
+        EriLightNormaliser::applyFloat(g_, m_.mask, std::span<float>(eriF_[static_cast<size_t>(i)]).first(E));
     });
   }
 
-  // The mouth's flow (a float kernel on both paths): the patch warp, our allocation-free
+  // The flow patches (a float kernel on both paths): the patch warps, our allocation-free
   // polynomial-expansion flow and the pooled features, against OpenCV's
   // calcOpticalFlowFarneback with the same parameters on the same patches.
   void flow() {
     if (!m_.hasFlow()) return;
-    const FlowPatch& fp = m_.flow;
     std::vector<int16_t> whole(P);
     flowUs_ = time([&](int i) {
       input_.compute(f_.view(i), oracle(i), whole);
@@ -209,20 +211,29 @@ class Bench {
     for (int i = 0; i < kFrames; ++i)
       for (size_t k = E; k < P; ++k)
         eriF_[static_cast<size_t>(i)][k] = eri_[static_cast<size_t>(i)][k] / static_cast<float>(kFlowOne);
-    const cv::Mat ref(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(rec_.flowReference.data()));
-    std::vector<cv::Mat> patches(kFrames);
+    const size_t K = m_.flows.size();
+    std::vector<cv::Mat> refs(K);
+    std::vector<std::vector<cv::Mat>> patches(K, std::vector<cv::Mat>(kFrames));
+    for (size_t k = 0, at = 0; k < K; ++k) {
+      const FlowPatch& fp = m_.flows[k];
+      refs[k] = cv::Mat(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(rec_.flowReference.data() + at));
+      at += static_cast<size_t>(fp.width * fp.height);
+    }
     for (int i = 0; i < kFrames; ++i) {
       input_.warp(f_.view(i), oracle(i));
-      cv::Mat(fp.height, fp.width, CV_8U, const_cast<uint8_t*>(input_.patch().data()))
-          .copyTo(patches[static_cast<size_t>(i)]);
+      for (size_t k = 0; k < K; ++k)
+        cv::Mat(m_.flows[k].height, m_.flows[k].width, CV_8U, const_cast<uint8_t*>(input_.patch(k).data()))
+            .copyTo(patches[k][static_cast<size_t>(i)]);
     }
     cv::Mat ocvFlow;
     const int threadsBefore = cv::getNumThreads();
     cv::setNumThreads(1);
     flowOpencvUs_ = time([&](int i) {
-      cv::calcOpticalFlowFarneback(ref, patches[static_cast<size_t>(i)], ocvFlow, 0.5, fp.params.levels,
-                                   fp.params.window, fp.params.iterations, 2 * fp.params.polyRadius + 1,
-                                   fp.params.polySigma, 0);
+      for (size_t k = 0; k < K; ++k) {
+        const FlowParams& fp = m_.flows[k].params;
+        cv::calcOpticalFlowFarneback(refs[k], patches[k][static_cast<size_t>(i)], ocvFlow, 0.5, fp.levels, fp.window,
+                                     fp.iterations, 2 * fp.polyRadius + 1, fp.polySigma, 0);
+      }
     });
     cv::setNumThreads(threadsBefore);
   }
@@ -360,6 +371,7 @@ class Bench {
   // P: the projection's input (mask pixels, then the flow features); E: the ERI's part.
   const size_t P, E, J, F;
   NeutralRecord rec_;
+  EriLightNormaliser light_{m_.geometry, m_.mask};  // applied when the model normalises the light
   std::vector<float> neutralF_;
   std::vector<uint8_t> canon_;
   std::vector<uint16_t> smooth_;
@@ -420,8 +432,9 @@ void Bench::print() const {
               svrLibsvm_ / svrFixed_);
   std::printf("engine            %9.1f  %9.1f   %6.2f\n", fixedTotal(), floatTotal(), floatTotal() / fixedTotal());
   if (m_.hasFlow())
-    std::printf("mouth flow        %9.1f us (patch warp, flow, features); OpenCV Farneback (1 thread) %.1f us, %.2fx\n",
-                flowUs_, flowOpencvUs_, flowOpencvUs_ / flowUs_);
+    std::printf(
+        "flow (%zu patches) %9.1f us (patch warps, flow, features); OpenCV Farneback (1 thread) %.1f us, %.2fx\n",
+        m_.flows.size(), flowUs_, flowOpencvUs_, flowOpencvUs_ / flowUs_);
   std::printf(
       "%zu masked pixels, %zu flow features, J = %zu, %zu FAPs, %zu support vectors; SVR paths agree within %.3f "
       "FAPU\n",

@@ -19,16 +19,16 @@ void ToolCommands::add(CLI::App& app) {
   train
       ->add_option(
           "--theta", to.theta,
-          "variance the eigen-ERIs keep (eq. 7): one value, or four: the upper face, the lower face, the mouth box, "
-          "the mouth's flow")
+          "variance the eigen-ERIs keep (eq. 7): one value, or one per face region: the upper face, its flow (unless "
+          "--no-upper-flow), the lower face, the mouth box, the mouth's flow")
       ->delimiter(',')
       ->check(CLI::Range(0.5, 0.9999));
   train->add_option("--max-j", to.maxJ, "at most this many eigen-ERIs")->check(CLI::Range(1, 400));
   train
-      ->add_option(
-          "--svr-samples", to.svrSamples,
-          "each SVR trains on at most this many frames (spread evenly): one value, or three: the upper face's, "
-          "the lower face's, the mouth flow's (lip corners') SVRs")
+      ->add_option("--svr-samples", to.svrSamples,
+                   "each SVR trains on at most this many frames (spread evenly): one value, or three: the upper face's "
+                   "(brows, lids), "
+                   "the lower face's, the mouth flow's (lip corners') SVRs")
       ->delimiter(',')
       ->check(CLI::Range(100, 100000));
   train
@@ -38,6 +38,19 @@ void ToolCommands::add(CLI::App& app) {
   train->add_option("--faps", to.faps, "train only these FAPs (default: the engine's 21 and head pitch, yaw 48-49)")
       ->delimiter(',');
   train->add_flag("!--no-mirror", to.mirror, "do not also train on each frame mirrored (left and right FAPs swapped)");
+  train
+      ->add_option("--light", to.light,
+                   "the ERI's light normalisation: none, or median-halves (each half of the face divided by its "
+                   "median ratio, against light changes since the neutral)")
+      ->check(CLI::IsMember({"none", "median-halves"}))
+      ->capture_default_str();
+  train
+      ->add_option("--real-weight", to.realWeight,
+                   "each frame of a real person (teacher labels) counts this many times in training")
+      ->check(CLI::Range(1, 20))
+      ->capture_default_str();
+  train->add_flag("!--no-upper-flow", to.upperFlow,
+                  "do not measure the upper face's flow (brows and lids then regress on its ERI alone)");
 
   eval = app.add_subcommand("eval", "Per-FAP RMSE, MAE and Pearson r of a model on labelled sequences");
   eval->add_option("--model", eo.model, "model file (.erim)")->required();

@@ -60,8 +60,11 @@ struct TrainOptions {
   std::vector<int> svrSamples = {
       2400};  // one for every SVR, or per region with SVRs: upper face, lower face, mouth flow
   int gridSamples = 900;
-  std::vector<int> faps;  // empty: the engine's default FAPs and head pitch / yaw
-  bool mirror = true;     // also train on every frame mirrored
+  std::vector<int> faps;                // empty: the engine's default FAPs and head pitch / yaw
+  bool mirror = true;                   // also train on every frame mirrored
+  bool upperFlow = true;                // measure the upper face's flow (brows, lids) too
+  int realWeight = 1;                   // each real person's frame enters training this many times
+  std::string light = "median-halves";  // the ERI's light normalisation: none or median-halves
 };
 int runTrain(const TrainOptions& o);
 

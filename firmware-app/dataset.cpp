@@ -67,7 +67,7 @@ EyePair canonicalEyesIn(const CanonicalGeometry& g, const Affine& a) {
 }  // namespace
 
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                            Alignment alignment, int neutralFrames, const FlowPatch* flow) {
+                            Alignment alignment, int neutralFrames, std::span<const FlowPatch> flows, EriLight light) {
   namespace fs = std::filesystem;
   const bool oracle = alignment == Alignment::Oracle;
   const std::string video = (fs::path(dir) / "video.avi").string(), labels = (fs::path(dir) / "labels.fap").string(),
@@ -148,7 +148,7 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
     return GreyView{m.data, m.cols, m.rows, static_cast<int>(m.step)};
   };
   // The same vision stage as the device's: its alignment, warp and features.
-  VisionStage stage(g, mask, flow, oracle ? nullptr : cascade, greys[0].cols, greys[0].rows);
+  VisionStage stage(g, mask, flows, oracle ? nullptr : cascade, greys[0].cols, greys[0].rows, light);
   // False: the oracle has no eye centres for frame i (the teacher found no face there).
   auto warp = [&](int i) {
     if (!oracle) return stage.warp(view(i));
@@ -187,8 +187,8 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
 }
 
 void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g,
-                     const std::vector<uint16_t>& mask, Alignment alignment, const FlowPatch* flow,
-                     const std::function<void(size_t, LoadedSequence&)>& use, unsigned threads) {
+                     const std::vector<uint16_t>& mask, Alignment alignment, std::span<const FlowPatch> flows,
+                     EriLight light, const std::function<void(size_t, LoadedSequence&)>& use, unsigned threads) {
   const size_t n = dirs.size();
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
   threads = static_cast<unsigned>(std::min<size_t>(threads, std::max<size_t>(n, 1)));
@@ -217,7 +217,7 @@ void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeomet
       }
       Slot r;
       try {
-        r.seq = loadSequence(dirs[i], g, mask, alignment, 24, flow);
+        r.seq = loadSequence(dirs[i], g, mask, alignment, 24, flows, light);
       } catch (...) {
         r.error = std::current_exception();
       }

@@ -16,8 +16,8 @@ namespace eriface {
 
 struct LoadedSequence {
   std::string dir;
-  // Per frame, the engine's input: the masked ERI (Q12), then the mouth's flow features (Q9)
-  // when a flow patch was given; empty where no face was found.
+  // Per frame, the engine's input: the masked ERI (Q12), then each flow patch's features
+  // (Q9) when patches were given; empty where no face was found.
   std::vector<std::vector<int16_t>> eriQ12;
   FapSequence labels;
   NeutralRecord neutral;
@@ -40,12 +40,13 @@ enum class Alignment {
 };
 
 // Aligns every frame and takes the first `neutralFrames` frames as the neutral face;
-// `flow` (nullptr: none) also measures the mouth's flow from the neutral patch.
+// `flows` (empty: none) also measures each patch's flow from the neutral patch; `light` is
+// the ERI's light normalisation.
 // Frames where the detector found no usable face get an empty ERI. Throws UsageError
 // naming the file when something is missing or the frame counts disagree.
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                             Alignment alignment = Alignment::Oracle, int neutralFrames = 24,
-                            const FlowPatch* flow = nullptr);
+                            std::span<const FlowPatch> flows = {}, EriLight light = EriLight::None);
 
 // Loads every folder of `dirs` (as loadSequence does) on up to `threads` threads (0: one
 // per core) and hands each to `use` on the calling thread, in the order of `dirs`, as soon
@@ -54,7 +55,8 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
 // Decoding and aligning a sequence is independent of the others, so a two-core machine
 // loads a training set in about half the time.
 void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeometry& g,
-                     const std::vector<uint16_t>& mask, Alignment alignment, const FlowPatch* flow,
-                     const std::function<void(size_t index, LoadedSequence& s)>& use, unsigned threads = 0);
+                     const std::vector<uint16_t>& mask, Alignment alignment, std::span<const FlowPatch> flows,
+                     EriLight light, const std::function<void(size_t index, LoadedSequence& s)>& use,
+                     unsigned threads = 0);
 
 }  // namespace eriface

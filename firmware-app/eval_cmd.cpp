@@ -37,28 +37,26 @@ int runEval(const EvalOptions& o) {
   std::vector<double> eyeErr;
   std::string dump = "folder,frame,fap,label,estimate\n";
   const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
-  forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.hasFlow() ? &m.flow : nullptr,
-                  [&](size_t, LoadedSequence& s) {
-                    for (size_t i = static_cast<size_t>(s.repeatedNeutral); i < s.eriQ12.size(); ++i) {
-                      if (s.eriQ12[i].empty()) {  // no face: nothing estimated, nothing scored
-                        ++noFace;
-                        continue;
-                      }
-                      engine.estimate(s.eriQ12[i], est);
-                      const FapFrame& truth = s.labels.frames[i];
-                      // Only the FAPs the frame's labels have (the teacher labels some).
-                      for (size_t f = 0; f < faps.size(); ++f) {
-                        if (!truth.has(faps[f])) continue;
-                        acc[f].add(truth.get(faps[f]), est[f]);
-                        if (!o.dump.empty())
-                          dump += s.dir + ',' + std::to_string(i) + ',' + std::to_string(faps[f]) + ',' +
-                                  std::to_string(truth.get(faps[f])) + ',' + std::to_string(est[f]) + '\n';
-                      }
-                      ++frames;
-                      if (s.eyeTruth[i] && s.eyesFound[i])
-                        eyeErr.push_back(eyeErrorPct(*s.eyeTruth[i], *s.eyesFound[i]));
-                    }
-                  });
+  forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.flows, m.light, [&](size_t, LoadedSequence& s) {
+    for (size_t i = static_cast<size_t>(s.repeatedNeutral); i < s.eriQ12.size(); ++i) {
+      if (s.eriQ12[i].empty()) {  // no face: nothing estimated, nothing scored
+        ++noFace;
+        continue;
+      }
+      engine.estimate(s.eriQ12[i], est);
+      const FapFrame& truth = s.labels.frames[i];
+      // Only the FAPs the frame's labels have (the teacher labels some).
+      for (size_t f = 0; f < faps.size(); ++f) {
+        if (!truth.has(faps[f])) continue;
+        acc[f].add(truth.get(faps[f]), est[f]);
+        if (!o.dump.empty())
+          dump += s.dir + ',' + std::to_string(i) + ',' + std::to_string(faps[f]) + ',' +
+                  std::to_string(truth.get(faps[f])) + ',' + std::to_string(est[f]) + '\n';
+      }
+      ++frames;
+      if (s.eyeTruth[i] && s.eyesFound[i]) eyeErr.push_back(eyeErrorPct(*s.eyeTruth[i], *s.eyesFound[i]));
+    }
+  });
   if (!o.dump.empty()) writeFileAtomically(o.dump, dump);
   nlohmann::json out;
   out["frames"] = frames;

@@ -13,16 +13,17 @@ int runModelInfo(const std::string& path) {
   std::printf("canonical face %dx%d, eyes at (%.0f, %.0f) and (%.0f, %.0f), %zu masked pixels\n", m.geometry.width,
               m.geometry.height, m.geometry.eyeRightX, m.geometry.eyeY, m.geometry.eyeLeftX, m.geometry.eyeY,
               m.mask.size());
-  if (m.hasFlow()) {
-    const FlowPatch& f = m.flow;
+  std::printf("light normalisation of the ERI: %s\n", eriLightName(m.light));
+  for (size_t k = 0; k < m.flows.size(); ++k) {
+    const FlowPatch& f = m.flows[k];
     std::printf(
-        "mouth flow: %dx%d patch at %.2f canonical px per pixel from (%.0f, %.0f); %d features (%dx%d cells of "
+        "flow patch %zu: %dx%d patch at %.2f canonical px per pixel from (%.0f, %.0f); %d features (%dx%d cells of "
         "%d px, x and y); %d levels, window %d, %d iterations\n",
-        f.width, f.height, f.step, f.u0, f.v0, f.dims(), f.cellsX(), f.cellsY(), f.pool, f.params.levels,
+        k, f.width, f.height, f.step, f.u0, f.v0, f.dims(), f.cellsX(), f.cellsY(), f.pool, f.params.levels,
         f.params.window, f.params.iterations);
   }
   std::printf("eigen-ERIs: J = %d (over the ERI%s), variance kept %.1f %% (per-region thresholds up to %.1f %%)\n",
-              m.basis.count, m.hasFlow() ? " and the mouth flow" : "", 100 * m.basis.varianceKept, 100 * m.basis.theta);
+              m.basis.count, m.hasFlow() ? " and the flow" : "", 100 * m.basis.varianceKept, 100 * m.basis.theta);
   std::printf("SVR (%s, RBF): %zu groups, %zu support vectors in all\n", m.svrType.c_str(), m.groups.size(),
               m.totalSupportVectors());
   for (const auto& g : m.groups) {

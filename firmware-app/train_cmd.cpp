@@ -127,6 +127,57 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
   writeFileAtomically((fs::path(dir) / "index.html").string(), html.str());
 }
 
+// The face regions (each its own eigen-ERI space) and the flow patches they measure.
+std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, bool upperFlow, FlowPatches& flows) {
+  std::vector<FaceRegion> regions;
+  // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
+  // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
+  // brows regress on the upper face alone (the lower face's variation only hides theirs);
+  // the jaw, mid lips, stretch and cheeks on both, whose co-occurring cues they use, and so
+  // do head pitch and yaw. The lip corners regress on a box around the mouth (rows 44-59,
+  // columns 18-45, symmetric about the midline for the mirror) and on the mouth's flow from
+  // the neutral face: without the face's outline, chin and cheeks, whose ratio changes with
+  // pose and light drown a corner's pixel of motion, and with the motion itself, which does
+  // not depend on the lips' and skin's brightness the way the ratio does. The held-out
+  // figures behind each choice are in docs/architecture.md.
+  // The upper face's flow (brows and lids) works the same way for FAPs 19-22 and 31-38:
+  // their regressors see the upper face's eigen-ERIs and the flow's.
+  flows = {mouthFlowPatch()};
+  const std::vector<int> upperFaps = {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38};
+  regions.push_back({"upper face", 0, 42, upperFlow ? std::vector<int>{} : upperFaps, false});
+  if (upperFlow) {
+    flows.push_back(upperFaceFlowPatch());
+    regions.push_back({"upper face flow", 0, 0, upperFaps, false});
+    regions.back().flowPatch = 1;
+    regions.back().withPrevious = true;
+  }
+  regions.push_back({"lower face", 38, g.height, {3, 4, 5, 6, 7, 41, 42, 48, 49}, true});
+  regions.push_back({"mouth", 44, 60, {}, false, 0, 18, 46});
+  regions.push_back({"mouth flow", 0, 0, {12, 13}, false});
+  regions.back().flowPatch = 0;
+  regions.back().withPrevious = true;  // the mouth box's eigen-ERIs and the flow's
+  return regions;
+}
+
+// Where each flow feature goes in the mirrored frame, and its sign there.
+void mirrorFlowFeatures(const CanonicalGeometry& g, const FlowPatches& flows, std::vector<size_t>& flowMirror,
+                        std::vector<float>& flowMirrorSign) {
+  // The flow features mirror too: in each patch, cell (i, j) trades with (cellsX - 1 - i, j)
+  // and the x component changes sign (the patch's feature window is centred on the midline).
+  for (const FlowPatch& p : flows) {
+    if (p.colBegin + p.colEnd != p.width || 2 * (p.u0 + p.step * p.width / 2) != static_cast<float>(g.width))
+      throw std::logic_error("train: a flow patch's feature window is not centred on the midline");
+    const size_t at = flowMirror.size();
+    const int cx = p.cellsX(), cy = p.cellsY();
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < cy; ++j)
+        for (int i = 0; i < cx; ++i) {
+          flowMirror.push_back(at + static_cast<size_t>((c * cy + j) * cx + (cx - 1 - i)));
+          flowMirrorSign.push_back(c == 0 ? -1.0f : 1.0f);
+        }
+  }
+}
+
 }  // namespace
 
 int runTrain(const TrainOptions& o) {
@@ -145,27 +196,13 @@ int runTrain(const TrainOptions& o) {
   }
   TrainConfig cfg;
   cfg.faps = faps;
-  // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
-  // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
-  // brows regress on the upper face alone (the lower face's variation only hides theirs);
-  // the jaw, mid lips, stretch and cheeks on both, whose co-occurring cues they use, and so
-  // do head pitch and yaw. The lip corners regress on a box around the mouth (rows 44-59,
-  // columns 18-45, symmetric about the midline for the mirror) and on the mouth's flow from
-  // the neutral face: without the face's outline, chin and cheeks, whose ratio changes with
-  // pose and light drown a corner's pixel of motion, and with the motion itself, which does
-  // not depend on the lips' and skin's brightness the way the ratio does. The held-out
-  // figures behind each choice are in docs/architecture.md.
-  const FlowPatch flowPatch;
-  const FlowPatch* flow = &flowPatch;
-  cfg.regions = {{"upper face", 0, 42, {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38}, false},
-                 {"lower face", 38, g.height, {3, 4, 5, 6, 7, 41, 42, 48, 49}, true},
-                 {"mouth", 44, 60, {}, false, 0, 18, 46},
-                 {"mouth flow", 0, 0, {12, 13}, false}};
-  cfg.regions[3].flow = true;
-  cfg.regions[3].withPrevious = true;  // the mouth box's eigen-ERIs and the flow's
+  FlowPatches flows;
+  cfg.regions = faceRegions(g, o.upperFlow, flows);
+  std::string regionNames;
+  for (const FaceRegion& r : cfg.regions) regionNames += (regionNames.empty() ? "" : ", ") + r.name;
   if (o.theta.size() != 1 && o.theta.size() != cfg.regions.size())
-    throw UsageError("train: --theta takes one value or " + std::to_string(cfg.regions.size()) +
-                     " (upper face, lower face, mouth, mouth flow), not " + std::to_string(o.theta.size()));
+    throw UsageError("train: --theta takes one value or " + std::to_string(cfg.regions.size()) + " (" + regionNames +
+                     "), not " + std::to_string(o.theta.size()));
   // --svr-samples: one value, or one per region with FAPs (those with SVRs), in order.
   std::vector<FaceRegion*> withSvrs;
   std::string svrNames;
@@ -198,25 +235,17 @@ int runTrain(const TrainOptions& o) {
       mirrorOf[k] = static_cast<size_t>(m);
     }
   }
-  // The flow features mirror too: cell (i, j) trades with (cellsX - 1 - i, j) and the x
-  // component changes sign (the patch's feature window is centred on the midline).
   const size_t E = mask.size();
-  std::vector<size_t> flowMirror;
-  if (flow) {
-    if (flow->colBegin + flow->colEnd != flow->width ||
-        2 * (flow->u0 + flow->step * flow->width / 2) != static_cast<float>(g.width))
-      throw std::logic_error("train: the flow patch's feature window is not centred on the midline");
-    const int cx = flow->cellsX(), cy = flow->cellsY();
-    for (int c = 0; c < 2; ++c)
-      for (int j = 0; j < cy; ++j)
-        for (int i = 0; i < cx; ++i) flowMirror.push_back(static_cast<size_t>((c * cy + j) * cx + (cx - 1 - i)));
-  }
+  std::vector<size_t> flowMirror;  // per flow feature, its mirror's index among the flow features
+  std::vector<float> flowMirrorSign;
+  mirrorFlowFeatures(g, flows, flowMirror, flowMirrorSign);
   // A box region must be symmetric too, or a mirrored frame would move pixels in or out of it.
   for (const FaceRegion& r : cfg.regions)
     if (r.colEnd > 0 && r.colBegin + r.colEnd != g.width)
       throw std::logic_error("train: face region '" + r.name + "' is not symmetric about the midline");
   nlohmann::json sequences = nlohmann::json::array();
-  forEachSequence(o.dataDirs, g, mask, Alignment::Oracle, flow, [&](size_t d, LoadedSequence& s) {
+  const EriLight light = o.light == "median-halves" ? EriLight::MedianHalves : EriLight::None;
+  forEachSequence(o.dataDirs, g, mask, Alignment::Oracle, flows, light, [&](size_t d, LoadedSequence& s) {
     std::fprintf(stderr, "train: [%zu/%zu] %s: %zu frames, neutral residual %.4f\n", d + 1, o.dataDirs.size(),
                  o.dataDirs[d].c_str(), s.eriQ12.size(), s.neutralResidual);
     for (int copy = 0; copy < (o.mirror ? 2 : 1); ++copy)
@@ -227,9 +256,8 @@ int runTrain(const TrainOptions& o) {
         t.always = s.realPerson;
         t.eri.resize(E + flowMirror.size());
         for (size_t k = 0; k < E; ++k) t.eri[k] = s.eriQ12[i][copy ? mirrorOf[k] : k] / 4096.0f;
-        const size_t half = flowMirror.size() / 2;
         for (size_t k = 0; k < flowMirror.size(); ++k)
-          t.eri[E + k] = static_cast<float>(copy && k < half ? -1 : 1) * s.eriQ12[i][E + (copy ? flowMirror[k] : k)] /
+          t.eri[E + k] = (copy ? flowMirrorSign[k] : 1.0f) * s.eriQ12[i][E + (copy ? flowMirror[k] : k)] /
                          static_cast<float>(kFlowOne);
         for (int f : faps) {
           const MirroredFap mf = copy ? mirrorFap(f) : MirroredFap{f, 1};
@@ -238,6 +266,9 @@ int runTrain(const TrainOptions& o) {
           t.target.push_back(label.has(mf.number) ? static_cast<float>(mf.sign) * label.get(mf.number)
                                                   : std::numeric_limits<float>::quiet_NaN());
         }
+        // A real person's frame counts `realWeight` times (the SVR's loss weighs it so): they
+        // are few beside the synthetic people, and they are the faces the kiosk will see.
+        for (int w = 1; w < (s.realPerson ? o.realWeight : 1); ++w) samples.push_back(t);
         samples.push_back(std::move(t));
       }
     sequences.push_back({{"dir", std::filesystem::path(o.dataDirs[d]).filename().string()},
@@ -250,7 +281,8 @@ int runTrain(const TrainOptions& o) {
   cfg.svr = o.svr;
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
-  EriModel m = trainModel(g, mask, samples, cfg, report, flow);
+  EriModel m = trainModel(g, mask, samples, cfg, report, flows);
+  m.light = light;
   m.summary = nlohmann::json({{"sequences", sequences},
                               {"samples", samples.size()},
                               {"svr", o.svr},
@@ -259,6 +291,9 @@ int runTrain(const TrainOptions& o) {
                               {"svr_samples", o.svrSamples},
                               {"grid_samples", o.gridSamples},
                               {"mirrored", o.mirror},
+                              {"upper_face_flow", o.upperFlow},
+                              {"light", eriLightName(light)},
+                              {"real_weight", o.realWeight},
                               {"alignment", "meta.json eye centres (oracle)"}})
                   .dump();
   auto parent = std::filesystem::path(o.out).parent_path();

@@ -11,7 +11,8 @@
 #
 # Environment: ERIFACE_SHARED (default ../shared) as label-realfaces.sh takes it;
 # KFOLD_SYNTH_SEEDS (default "101-180 301-420", the default model's training people);
-# KFOLD_TRAIN_ARGS (default: the default model's training options). With the full synthetic
+# KFOLD_TRAIN_ARGS (default: the default model's training options); KFOLD_OUT (default
+# build/kfold: a fold whose model is there is not trained again). With the full synthetic
 # set, one fold trains in about 15 minutes here: K = 4 with the baseline is about 2 hours.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,7 +22,7 @@ bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
 real=build/realfaces
 [ -f "$real/index.tsv" ] || ERIFACE_TOOLS="$bin" scripts/label-realfaces.sh
 data=build/data-v2
-out=build/kfold
+out=${KFOLD_OUT:-build/kfold}
 mkdir -p "$out" "$data"
 seeds=()
 for range in ${KFOLD_SYNTH_SEEDS:-101-180 301-420}; do
@@ -31,7 +32,7 @@ export bin data
 synth() { [ -f "$data/seed$1/meta.json" ] || "$bin" synth --out "$data/seed$1" --frames 480 --seed "$1" >/dev/null; }
 export -f synth
 printf '%s\n' "${seeds[@]}" | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
-read -r -a train_args <<<"${KFOLD_TRAIN_ARGS:---theta 0.96,0.985,0.985,0.95 --max-j 160 --svr-samples 6000,6000,12000}"
+read -r -a train_args <<<"${KFOLD_TRAIN_ARGS:---theta 0.96,0.95,0.985,0.985,0.95 --max-j 160 --svr-samples 6000,6000,12000}"
 synth_args=()
 for s in "${seeds[@]}"; do synth_args+=(--data "$data/seed$s"); done
 

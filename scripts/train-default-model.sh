@@ -11,7 +11,9 @@
 # The lower face's eigen-ERIs keep 98.5 % of its variance (at most 160), so does the mouth
 # box the lip corners regress on: their cues are in the smaller components; the upper face's
 # keep 96 % (more did not help the brows and lids behind the product's own face tracker); the
-# mouth's flow features 95 % (98.5 % gave the corners about the same with twice the features).
+# mouth's flow features 95 % (98.5 % gave the corners about the same with twice the features),
+# and so do the upper face's (brows and lids). The ERI is light-normalised (train's default,
+# --light median-halves): docs/architecture.md has the before / after of both.
 # The brows', lids', jaw's, mid lips', cheeks' and head pose's SVRs train on 4500 synthetic
 # frames each, the lip corners' on 10500, and every real frame (about 1,740 with the mirror
 # copies) joins each: about the 6000 / 12000 of the synthetic-only model (on 25 held-out
@@ -20,7 +22,7 @@
 # costliest) and the model's 8 MB. Data is cached in build/data-v2 (v2: pupils as
 # eye truth, outer lips following the inner ones); the report goes to
 # build/model-report/index.html. On 2 cores: 35-50 minutes the first time (20-38 of them
-# rendering the people), 13 with the data cached.
+# rendering the people), about 17 with the data cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=./build/default/firmware-app/eriface-tools
@@ -40,7 +42,7 @@ for s in $train_seeds; do args+=(--data "$data/seed$s"); done
 while IFS=$'\t' read -r folder person use src; do
   if [ "$use" = train ]; then args+=(--data "build/realfaces/$folder"); fi
 done < <(tail -n +2 build/realfaces/index.tsv)
-"$bin" train "${args[@]}" --theta 0.96,0.985,0.985,0.95 --max-j 160 --svr-samples 4500,4500,10500 --out models/default.erim --report build/model-report
+"$bin" train "${args[@]}" --theta 0.96,0.95,0.985,0.985,0.95 --max-j 160 --svr-samples 4500,4500,10500 --out models/default.erim --report build/model-report
 eval_args=()
 for s in $eval_seeds; do eval_args+=(--data "$data/seed$s"); done
 "$bin" eval --model models/default.erim "${eval_args[@]}"

@@ -15,6 +15,7 @@ add_executable(core_tests
   unit/test_avatar.cpp
   unit/test_eri_engine.cpp
   unit/test_flow.cpp
+  unit/test_eri_light.cpp
   unit/test_digest.cpp
   teacher/test_mesh_faps.cpp)
 target_link_libraries(core_tests PRIVATE eriface_core eriface_test_support GTest::gtest_main)
@@ -172,8 +173,8 @@ if(NOT ERIFACE_CORE_ONLY)
            "mkdir -p ${TMP} && head -c 20000 ${MODEL} > ${TMP}/truncated.erim && ${BIN} model info ${TMP}/truncated.erim")
   add_test(NAME cli.model_corrupt COMMAND ${CLI} 2 "corrupt.erim: CRC mismatch" bash -c
            "mkdir -p ${TMP} && cp ${MODEL} ${TMP}/corrupt.erim && printf 'XXXX' | dd of=${TMP}/corrupt.erim bs=1 seek=5000 conv=notrunc 2>/dev/null && ${BIN} model info ${TMP}/corrupt.erim")
-  tools_test(train_theta_count 2 "--theta takes one value or 4 .upper face, lower face, mouth, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --theta 0.9,0.9)
-  tools_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face, lower face, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
+  tools_test(train_theta_count 2 "--theta takes one value or 5 .upper face, upper face flow, lower face, mouth, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --theta 0.9,0.9)
+  tools_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face flow, lower face, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
   tools_test(label_teacher_missing 2 "nope.onnx: no such file .the Face Mesh V2 teacher" label --input ${DATA}/good.fap --teacher ${DATA}/nope.onnx --out ${TMP}/label)
   tools_test(label_teacher_not_onnx 2 "good.fap: OpenCV cannot read it as an ONNX network" label --input ${DATA}/good.fap --teacher ${DATA}/good.fap --out ${TMP}/label)
   tools_test(compare_unpaired 2 "give --truth and --labels in pairs" compare --truth ${DATA} --truth ${DATA} --labels ${DATA})

@@ -22,7 +22,7 @@ void NeutralAccumulator::add(std::span<const uint8_t> aligned, std::span<const u
   for (size_t i = 0; i < sum_.size(); ++i) sum_[i] += aligned[i];
   if (!patchSum_.empty()) {
     if (patch.size() != patchSum_.size())
-      throw CalibrationError("calibration: a mouth patch of " + std::to_string(patch.size()) + " bytes, expected " +
+      throw CalibrationError("calibration: flow patches of " + std::to_string(patch.size()) + " bytes, expected " +
                              std::to_string(patchSum_.size()));
     for (size_t i = 0; i < patchSum_.size(); ++i) patchSum_[i] += patch[i];
   }
@@ -122,6 +122,52 @@ void computeEriFloat(std::span<const float> aligned, std::span<const float> neut
     const float den = std::max(box(neutralMean, x, y), static_cast<float>(kNeutralFloorQ8) / 256.0f);
     eri[k] = std::min(num / den, static_cast<float>(kEriMax) / kEriOne);
   }
+}
+
+const char* eriLightName(EriLight l) { return l == EriLight::MedianHalves ? "median-halves" : "none"; }
+
+EriLightNormaliser::EriLightNormaliser(const CanonicalGeometry& g, std::span<const uint16_t> mask) {
+  half_.resize(mask.size());
+  for (size_t k = 0; k < mask.size(); ++k) {
+    half_[k] = static_cast<uint8_t>(2 * (mask[k] % g.width) >= g.width ? 1 : 0);
+    ++size_[half_[k]];
+  }
+  for (auto& h : hist_) h.assign(kEriMax / kBinQ12 + 1, 0u);
+}
+
+void EriLightNormaliser::apply(std::span<int16_t> eri) {
+  for (auto& h : hist_) std::fill(h.begin(), h.end(), 0u);
+  for (size_t k = 0; k < eri.size(); ++k) ++hist_[half_[k]][static_cast<size_t>(eri[k] / kBinQ12)];
+  std::array<uint32_t, 2> recipQ12{};
+  for (int h = 0; h < 2; ++h) {
+    // The bin holding the middle element (the lower middle for an even count).
+    const uint32_t want = static_cast<uint32_t>(size_[h] + 1) / 2;
+    uint32_t seen = 0;
+    size_t b = 0;
+    while (b + 1 < hist_[h].size() && seen + hist_[h][b] < want) seen += hist_[h][b++];
+    const int m = std::max(static_cast<int>(b) * kBinQ12 + kBinQ12 / 2, kMinMedianQ12);
+    last_[h] = m;
+    recipQ12[h] = static_cast<uint32_t>(((1u << 24) + static_cast<uint32_t>(m) / 2) / static_cast<uint32_t>(m));
+  }
+  // eri < 2^15 and recip <= 2^14: the product fits 32 bits.
+  for (size_t k = 0; k < eri.size(); ++k) {
+    const uint32_t v = (static_cast<uint32_t>(eri[k]) * recipQ12[half_[k]] + 2048u) >> 12;
+    eri[k] = static_cast<int16_t>(std::min<uint32_t>(v, kEriMax));
+  }
+}
+
+void EriLightNormaliser::applyFloat(const CanonicalGeometry& g, std::span<const uint16_t> mask, std::span<float> eri) {
+  std::array<std::vector<float>, 2> side;
+  for (size_t k = 0; k < mask.size(); ++k) side[2 * (mask[k] % g.width) >= g.width ? 1 : 0].push_back(eri[k]);
+  std::array<float, 2> med{};
+  for (int h = 0; h < 2; ++h) {
+    auto& v = side[static_cast<size_t>(h)];
+    const size_t mid = (v.size() + 1) / 2 - 1;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+    med[static_cast<size_t>(h)] = std::max(v[mid], static_cast<float>(kMinMedianQ12) / kEriOne);
+  }
+  for (size_t k = 0; k < mask.size(); ++k)
+    eri[k] = std::min(eri[k] / med[2 * (mask[k] % g.width) >= g.width ? 1 : 0], static_cast<float>(kEriMax) / kEriOne);
 }
 
 }  // namespace eriface

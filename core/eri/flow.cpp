@@ -109,6 +109,35 @@ void pool(const FlowPatch& p, std::span<const float> f, std::span<Out> out, Conv
 }
 }  // namespace
 
+FlowPatch mouthFlowPatch() { return FlowPatch{}; }
+
+FlowPatch upperFaceFlowPatch() {
+  FlowPatch p;
+  p.u0 = 6;
+  p.v0 = 10;
+  p.step = 1.0f;
+  p.width = 52;
+  p.height = 28;
+  p.rowBegin = 4;
+  p.rowEnd = 24;
+  p.colBegin = 4;
+  p.colEnd = 48;
+  p.pool = 2;
+  return p;
+}
+
+int flowDims(std::span<const FlowPatch> patches) {
+  int n = 0;
+  for (const FlowPatch& p : patches) n += p.dims();
+  return n;
+}
+
+int flowPixels(std::span<const FlowPatch> patches) {
+  int n = 0;
+  for (const FlowPatch& p : patches) n += p.width * p.height;
+  return n;
+}
+
 void flowFeatures(const FlowPatch& p, std::span<const float> flowXY, std::span<int16_t> out) {
   pool(p, flowXY, out, [](float v) { return static_cast<int16_t>(std::lround(v * kFlowOne)); });
 }

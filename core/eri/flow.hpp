@@ -30,10 +30,10 @@ struct FlowParams {
   float regulariser = 0;   // added to the 2x2 system's diagonal (grey^2 / pixel^2 units)
 };
 
-// Where the flow is measured: a patch over the mouth at twice the canonical resolution
+// Where the flow is measured: a patch (by default over the mouth at twice the canonical resolution
 // (the lip corners move 1-3 canonical pixels; at 0.5 canonical px per patch pixel the
 // flow resolves them, at the canonical scale it does not: docs/architecture.md has the
-// figures), warped straight from the camera frame.
+// figures), warped straight from the camera frame; a model may measure several.
 // Patch pixel centre (p + 0.5, q + 0.5) is canonical point (u0 + step (p + 0.5), v0 + ...).
 // The features are the flow inside [rowBegin, rowEnd) x [colBegin, colEnd), averaged over
 // pool x pool cells, x components then y components, in Q9 patch pixels clamped at
@@ -51,6 +51,19 @@ struct FlowPatch {
   // Empty when the patch is consistent, else what is wrong.
   std::string check() const;
 };
+// The patches a model measures, in order; their features follow one another in the input.
+using FlowPatches = std::vector<FlowPatch>;
+// The default mouth patch (the struct's defaults) and the upper face's: brows and eyelids at
+// the canonical resolution (rows 10-37, columns 6-57; a brow raise moves the brow 2-4
+// canonical pixels, a closing lid 3-5, so the canonical scale resolves them at a quarter of
+// the mouth patch's pixels), features from rows 14-33 (brows to the lower lids).
+FlowPatch mouthFlowPatch();
+FlowPatch upperFaceFlowPatch();
+// Sum of the patches' dims().
+int flowDims(std::span<const FlowPatch> patches);
+// Total pixels of the patches (the neutral record keeps them one after another).
+int flowPixels(std::span<const FlowPatch> patches);
+
 constexpr int kFlowOne = 512;        // Q9: 512 = one patch pixel
 constexpr float kFlowClamp = 12.0f;  // patch pixels
 

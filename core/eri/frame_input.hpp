@@ -1,7 +1,7 @@
 // One camera frame to the engine's input: the canonical warp and the ERI against the
-// neutral face, then, when the model measures it, the mouth patch's warp, its flow from the
-// neutral patch, and the pooled flow features. Every buffer is sized at construction;
-// warp() and compute() allocate nothing.
+// neutral face (light-normalised when the model says so), then, for each flow patch the model measures (the mouth, the
+// upper face), the patch's warp, its flow from the neutral patch, and the pooled flow features. Every buffer is sized
+// at construction; warp() and compute() allocate nothing.
 #pragma once
 
 #include <cstdint>
@@ -18,17 +18,24 @@ namespace eriface {
 
 class FrameInput {
  public:
-  FrameInput(const CanonicalGeometry& g, std::span<const uint16_t> mask, const FlowPatch* flow);
-  explicit FrameInput(const EriModel& m) : FrameInput(m.geometry, m.mask, m.hasFlow() ? &m.flow : nullptr) {}
-  // Entries of the input vector: mask pixels, then the flow features.
+  FrameInput(const CanonicalGeometry& g, std::span<const uint16_t> mask, std::span<const FlowPatch> flows,
+             EriLight light = EriLight::None);
+  explicit FrameInput(const EriModel& m) : FrameInput(m.geometry, m.mask, m.flows, m.light) {}
+  // Entries of the input vector: mask pixels, then the flow features, patch after patch.
   size_t inputSize() const { return mask_.size() + flowDims_; }
   bool hasFlow() const { return flowDims_ > 0; }
-  int patchPixels() const { return hasFlow() ? patch_.width * patch_.height : 0; }
+  // The patches' pixels, one after another (what the neutral record keeps).
+  int patchPixels() const { return static_cast<int>(patchImg_.size()); }
 
   // Warps a frame into canonical() and, with flow, patch().
   void warp(const GreyView& frame, const Affine& where);
   std::span<const uint8_t> canonical() const { return canon_; }
+  // Every patch's pixels, one after another; patch(k) is the k-th.
   std::span<const uint8_t> patch() const { return patchImg_; }
+  std::span<const uint8_t> patch(size_t k) const {
+    return std::span<const uint8_t>(patchImg_).subspan(patchAt_[k], patchSize(k));
+  }
+  size_t patchCount() const { return patches_.size(); }
 
   // The neutral face later frames are measured against (kept by reference). Throws
   // CalibrationError when the flow needs a neutral mouth patch the record does not have.
@@ -40,18 +47,25 @@ class FrameInput {
     warp(frame, where);
     computeWarped(out);
   }
-  // The flow field of the last computeWarped() (2 * patch pixels: x then y), for tests.
-  std::span<const float> flowField() const { return flowXY_; }
+  // The flow field of patch k in the last computeWarped() (2 * its pixels: x then y), for tests.
+  std::span<const float> flowField(size_t k = 0) const {
+    return std::span<const float>(flowXY_).subspan(2 * patchAt_[k], 2 * patchSize(k));
+  }
 
  private:
+  size_t patchSize(size_t k) const {
+    return static_cast<size_t>(patches_[k].width) * static_cast<size_t>(patches_[k].height);
+  }
   CanonicalGeometry g_;
   std::span<const uint16_t> mask_;
-  FlowPatch patch_;
+  FlowPatches patches_;
+  std::vector<size_t> patchAt_, featureAt_;  // each patch's first pixel, first feature
   size_t flowDims_ = 0;
   std::vector<uint8_t> canon_, patchImg_;
   std::vector<uint16_t> smooth_;
   std::vector<float> flowXY_;
-  std::optional<DenseFlow> flow_;
+  std::vector<DenseFlow> flows_;
+  std::optional<EriLightNormaliser> light_;
   const NeutralRecord* neutral_ = nullptr;
 };
 

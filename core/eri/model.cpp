@@ -58,9 +58,8 @@ std::string encodeModel(const EriModel& m) {
   o.put<int32_t>(g.height);
   for (float f : {g.eyeLeftX, g.eyeRightX, g.eyeY, g.maskCx, g.maskCy, g.maskRx, g.maskRy}) o.put<float>(f);
   o.vec(m.mask);
-  o.put<int32_t>(m.flowDims);
-  if (m.flowDims > 0) {
-    const FlowPatch& f = m.flow;
+  o.put<int32_t>(static_cast<int32_t>(m.flows.size()));
+  for (const FlowPatch& f : m.flows) {
     for (float v : {f.u0, f.v0, f.step}) o.put<float>(v);
     for (int v : {f.width, f.height, f.rowBegin, f.rowEnd, f.colBegin, f.colEnd, f.pool, f.params.levels,
                   f.params.window, f.params.iterations, f.params.polyRadius})
@@ -68,13 +67,27 @@ std::string encodeModel(const EriModel& m) {
     o.put<float>(f.params.polySigma);
     o.put<float>(f.params.regulariser);
   }
+  o.put<uint32_t>(static_cast<uint32_t>(m.light));
   const auto& b = m.basis;
   o.put<int32_t>(b.dims);
   o.put<int32_t>(b.count);
   o.put<float>(b.theta);
   o.put<float>(b.varianceKept);
   o.vec(b.psiQ12);
-  o.vec(b.basisQ14);
+  // Each basis row as its non-zero span (begin, end, the values in between): a region's row
+  // is zero outside the region, and dense rows would be two thirds zeros.
+  {
+    const size_t P = static_cast<size_t>(b.dims);
+    for (size_t j = 0; j < static_cast<size_t>(b.count); ++j) {
+      const int16_t* row = b.basisQ14.data() + j * P;
+      size_t begin = 0, end = P;
+      while (begin < P && row[begin] == 0) ++begin;
+      while (end > begin && row[end - 1] == 0) --end;
+      o.put<uint32_t>(static_cast<uint32_t>(begin));
+      o.put<uint32_t>(static_cast<uint32_t>(end));
+      if (end > begin) o.bytes(row + begin, (end - begin) * sizeof(int16_t));
+    }
+  }
   o.vec(b.basisScale);
   o.vec(b.sigma);
   for (const auto& r : b.toFeature) {
@@ -161,19 +174,24 @@ EriModel decodeBody(ByteReader& in) {
   m.mask = in.vec<uint16_t>(SIZE_MAX, "mask");
   for (uint16_t i : m.mask)
     if (i >= g.width * g.height) in.fail("mask index outside the canonical image");
-  m.flowDims = in.get<int32_t>();
-  if (m.flowDims < 0 || m.flowDims > 65536) in.fail("flow feature count out of range");
-  if (m.flowDims > 0) {
-    FlowPatch& f = m.flow;
+  const int32_t patches = in.get<int32_t>();
+  if (patches < 0 || patches > 4) in.fail("flow patch count out of range (0-4)");
+  m.flows.resize(static_cast<size_t>(patches));
+  for (size_t k = 0; k < m.flows.size(); ++k) {
+    FlowPatch& f = m.flows[k];
     for (float* v : {&f.u0, &f.v0, &f.step}) *v = in.get<float>();
     for (int* v : {&f.width, &f.height, &f.rowBegin, &f.rowEnd, &f.colBegin, &f.colEnd, &f.pool, &f.params.levels,
                    &f.params.window, &f.params.iterations, &f.params.polyRadius})
       *v = in.get<int32_t>();
     f.params.polySigma = in.get<float>();
     f.params.regulariser = in.get<float>();
-    if (const std::string why = f.check(); !why.empty()) in.fail("mouth flow patch: " + why);
-    if (f.dims() != m.flowDims) in.fail("flow feature count differs from the patch's");
+    if (const std::string why = f.check(); !why.empty()) in.fail("flow patch " + std::to_string(k) + ": " + why);
   }
+  m.flowDims = flowDims(m.flows);
+  const uint32_t light = in.get<uint32_t>();
+  if (light > static_cast<uint32_t>(EriLight::MedianHalves))
+    in.fail("unknown light normalisation " + std::to_string(light));
+  m.light = static_cast<EriLight>(light);
   auto& b = m.basis;
   b.dims = in.get<int32_t>();
   b.count = in.get<int32_t>();
@@ -184,7 +202,16 @@ EriModel decodeBody(ByteReader& in) {
   b.varianceKept = in.get<float>();
   const size_t P = static_cast<size_t>(b.dims), J = static_cast<size_t>(b.count);
   b.psiQ12 = in.vec<int16_t>(P, "psi");
-  b.basisQ14 = in.vec<int16_t>(P * J, "basis");
+  // The rows are stored sparse: bound the dense matrix before allocating it (the default
+  // model's is 1.4 M entries).
+  if (P * J > (size_t{1} << 24)) in.fail("basis of " + std::to_string(P) + " x " + std::to_string(J) + " is too large");
+  b.basisQ14.assign(P * J, 0);
+  for (size_t j = 0; j < J; ++j) {
+    const uint32_t begin = in.get<uint32_t>(), end = in.get<uint32_t>();
+    if (begin > end || end > P) in.fail("basis row " + std::to_string(j) + ": span outside the input");
+    const std::string_view v = in.bytes((end - begin) * sizeof(int16_t), "basis: unexpected end of file");
+    if (!v.empty()) std::memcpy(b.basisQ14.data() + j * P + begin, v.data(), v.size());
+  }
   b.basisScale = in.vec<float>(J, "basis scales");
   b.sigma = in.vec<float>(J, "feature scales");
   b.toFeature.resize(J);

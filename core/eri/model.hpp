@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "eri/canonical.hpp"
+#include "eri/eri.hpp"
 #include "eri/flow.hpp"
 
 namespace eriface {
@@ -71,17 +72,18 @@ struct SvrGroup {
 };
 
 struct EriModel {
-  static constexpr uint32_t kVersion = 5;
+  static constexpr uint32_t kVersion = 6;
   CanonicalGeometry geometry;
   std::vector<uint16_t> mask;
-  int flowDims = 0;  // 0: no flow; else flow.dims()
-  FlowPatch flow;    // where the mouth's flow is measured (when flowDims > 0)
+  FlowPatches flows;                // where the flow is measured (the mouth, the upper face); empty: none
+  int flowDims = 0;                 // flowDims(flows)
+  EriLight light = EriLight::None;  // the ERI's light normalisation (eri/eri.hpp)
   EigenBasis basis;
   std::vector<SvrGroup> groups;
   std::string svrType = "epsilon";  // or "nu"
   std::string summary;              // JSON: training data summary
 
-  bool hasFlow() const { return flowDims > 0; }
+  bool hasFlow() const { return !flows.empty(); }
   // Entries of the projection's input: mask pixels, then the flow features.
   size_t inputSize() const { return mask.size() + static_cast<size_t>(flowDims); }
   std::vector<int> faps() const;

@@ -62,8 +62,8 @@ Calibrator::Event Calibrator::start() {
 void Calibrator::adopt(const NeutralRecord& r) {
   if (r.flowReference.size() != record_.flowReference.size())
     throw CalibrationError(r.flowReference.empty()
-                               ? "the calibration has no neutral mouth patch, which this model's flow needs"
-                               : "the calibration's mouth patch is not the size this model uses");
+                               ? "the calibration has no neutral flow patches, which this model's flow needs"
+                               : "the calibration's flow patches are not the size this model uses");
   std::copy(r.flowReference.begin(), r.flowReference.end(), record_.flowReference.begin());
   record_.geometry = r.geometry;
   record_.frames = r.frames;

@@ -30,8 +30,8 @@ class Calibrator {
  public:
   enum class Event : uint8_t { None, Started, Accepted, Rejected };
 
-  // `patchPixels` > 0: the model measures the mouth's flow, and the record keeps the
-  // neutral mouth patch (FrameInput::patch()) as well.
+  // `patchPixels` > 0: the model measures flow, and the record keeps the neutral flow
+  // patches (FrameInput::patch(), one after another) as well.
   Calibrator(const CanonicalGeometry& g, std::span<const uint16_t> mask, const CalibrationParams& p = {},
              int patchPixels = 0);
   // A trigger: (re)starts a collection.

@@ -41,9 +41,9 @@ VisionStage::VisionStage(const EriModel& model, const LbpCascade& cascade, int f
   }
 }
 
-VisionStage::VisionStage(const CanonicalGeometry& g, std::span<const uint16_t> mask, const FlowPatch* flow,
-                         const LbpCascade* cascade, int frameWidth, int frameHeight)
-    : input_(g, mask, flow),
+VisionStage::VisionStage(const CanonicalGeometry& g, std::span<const uint16_t> mask, std::span<const FlowPatch> flows,
+                         const LbpCascade* cascade, int frameWidth, int frameHeight, EriLight light)
+    : input_(g, mask, flows, light),
       calibrator_(g, mask, {}, input_.patchPixels()),
       frameWidth_(frameWidth),
       frameHeight_(frameHeight) {

@@ -77,8 +77,8 @@ class VisionStage {
               const VisionParams& p = {});
   // Features only (training, evaluation): no engine. `cascade` may be null when every frame
   // comes with its alignment (the synthetic data's oracle).
-  VisionStage(const CanonicalGeometry& g, std::span<const uint16_t> mask, const FlowPatch* flow,
-              const LbpCascade* cascade, int frameWidth, int frameHeight);
+  VisionStage(const CanonicalGeometry& g, std::span<const uint16_t> mask, std::span<const FlowPatch> flows,
+              const LbpCascade* cascade, int frameWidth, int frameHeight, EriLight light = EriLight::None);
 
   // ---- the device: one call per frame (the model's stage only) ----------------------
   // Aligns, calibrates (while collecting), estimates and smooths one frame into `m`;

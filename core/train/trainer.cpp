@@ -107,16 +107,16 @@ struct Candidate {
 class ModelTrainer {
  public:
   ModelTrainer(const CanonicalGeometry& g, const std::vector<uint16_t>& mask, const std::vector<TrainSample>& samples,
-               const TrainConfig& cfg, TrainReport& report, const FlowPatch* flow)
+               const TrainConfig& cfg, TrainReport& report, std::span<const FlowPatch> flows)
       : g_(g),
         mask_(mask),
         samples_(samples),
         cfg_(cfg),
         report_(report),
-        flow_(flow),
+        flows_(flows.begin(), flows.end()),
         M(static_cast<int>(samples.size())),
         E(static_cast<int>(mask.size())),
-        D(flow ? flow->dims() : 0),
+        D(flowDims(flows)),
         P(E + D) {}
 
   EriModel run() {
@@ -152,8 +152,9 @@ class ModelTrainer {
         throw std::invalid_argument("train: a sample has " + std::to_string(s.eri.size()) + " inputs, expected " +
                                     std::to_string(P) + " (mask pixels plus flow features)");
     for (const auto& r : cfg_.regions)
-      if (r.flow && D == 0)
-        throw std::invalid_argument("train: region " + r.name + " is the flow, but no flow was measured");
+      if (r.isFlow() && static_cast<size_t>(r.flowPatch) >= flows_.size())
+        throw std::invalid_argument("train: region " + r.name + " is flow patch " + std::to_string(r.flowPatch) +
+                                    ", but " + std::to_string(flows_.size()) + " patches were measured");
   }
 
   // ---- PCA, eq. 4-7, per region -------------------------------------------------------
@@ -209,9 +210,10 @@ class ModelTrainer {
       keptSum += cum;
       totalSum += total;
       J += Jr;
-      say("PCA " + cfg_.regions[r].name + ": " + std::to_string(Mp) + (reg.flow ? " flow fields of " : " ERIs of ") +
-          std::to_string(Pr) + (reg.flow ? " features" : " pixels") + " (M x M trick): J = " + std::to_string(Jr) +
-          " keep " + std::to_string(100 * cum / total) + " % of the variance");
+      say("PCA " + cfg_.regions[r].name + ": " + std::to_string(Mp) +
+          (reg.isFlow() ? " flow fields of " : " ERIs of ") + std::to_string(Pr) +
+          (reg.isFlow() ? " features" : " pixels") + " (M x M trick): J = " + std::to_string(Jr) + " keep " +
+          std::to_string(100 * cum / total) + " % of the variance");
     }
     report_.J = J;
     report_.varianceKept = keptSum / std::max(totalSum, 1e-12);
@@ -221,8 +223,11 @@ class ModelTrainer {
   // The input entries a region covers: its mask pixels (rows and columns), or the flow's.
   std::vector<int> regionInputs(const FaceRegion& reg) const {
     std::vector<int> px;
-    if (reg.flow) {
-      for (int i = E; i < P; ++i) px.push_back(i);
+    if (reg.isFlow()) {
+      int begin = E;
+      for (int k = 0; k < reg.flowPatch; ++k) begin += flows_[static_cast<size_t>(k)].dims();
+      const int end = begin + flows_[static_cast<size_t>(reg.flowPatch)].dims();
+      for (int i = begin; i < end; ++i) px.push_back(i);
       return px;
     }
     for (int i = 0; i < E; ++i) {
@@ -238,7 +243,7 @@ class ModelTrainer {
     m.geometry = g_;
     m.mask = mask_;
     m.flowDims = D;
-    if (flow_) m.flow = *flow_;
+    m.flows = flows_;
     auto& b = m.basis;
     b.dims = P;
     b.count = J;
@@ -259,7 +264,7 @@ class ModelTrainer {
     for (size_t r = 0; r < rb_.size(); ++r) {
       const RegionBasis& reg = rb_[r];
       // The input's fixed-point unit: 4096 per ERI ratio, kFlowOne per patch pixel of flow.
-      const double inputOne = cfg_.regions[r].flow ? kFlowOne : 4096.0;
+      const double inputOne = cfg_.regions[r].isFlow() ? kFlowOne : 4096.0;
       regionBegin_.push_back(j);
       regionCount_.push_back(static_cast<int>(reg.u.size()));
       for (size_t k = 0; k < reg.u.size(); ++k, ++j) {
@@ -276,7 +281,7 @@ class ModelTrainer {
         //     4096 y / sigma = acc * scale * 4096 / (one * sigma); acc pre-shifted by 16.
         b.toFeature[static_cast<size_t>(j)] =
             Requant::of(65536.0 * scale * (4096.0 / inputOne) / b.sigma[static_cast<size_t>(j)]);
-        if (report_.eigenEris.size() < 8 && k < 4 && !cfg_.regions[r].flow)
+        if (report_.eigenEris.size() < 8 && k < 4 && !cfg_.regions[r].isFlow())
           report_.eigenEris.emplace_back(u.data(), u.data() + E);
       }
     }
@@ -600,7 +605,7 @@ class ModelTrainer {
   const std::vector<TrainSample>& samples_;
   const TrainConfig& cfg_;
   TrainReport& report_;
-  const FlowPatch* flow_;
+  const FlowPatches flows_;
   const int M, E, D, P;  // samples; ERI pixels, flow features after them, both
   int J = 0;             // eigen-ERIs of all regions
   Eigen::VectorXd psi_;
@@ -620,8 +625,8 @@ class ModelTrainer {
 
 EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                     const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report,
-                    const FlowPatch* flow) {
-  return ModelTrainer(g, mask, samples, cfg, report, flow).run();
+                    std::span<const FlowPatch> flows) {
+  return ModelTrainer(g, mask, samples, cfg, report, flows).run();
 }
 
 }  // namespace eriface

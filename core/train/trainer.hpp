@@ -27,9 +27,10 @@ struct FaceRegion {
   bool allFeatures = false;      // its FAPs also see the features of the regions before it
   float theta = 0;               // variance its eigen-ERIs keep; 0: TrainConfig::theta
   int colBegin = 0, colEnd = 0;  // a column range (colEnd 0: all columns)
-  bool flow = false;             // the region is the mouth's flow features, not ERI pixels
-  bool withPrevious = false;     // its FAPs also see the features of the region just before it
-  int svrSamples = 0;            // its SVRs train on at most this many samples; 0: TrainConfig::svrSamples
+  int flowPatch = -1;            // >= 0: the region is that flow patch's features, not ERI pixels
+  bool isFlow() const { return flowPatch >= 0; }
+  bool withPrevious = false;  // its FAPs also see the features of the region just before it
+  int svrSamples = 0;         // its SVRs train on at most this many samples; 0: TrainConfig::svrSamples
 };
 
 struct TrainConfig {
@@ -64,10 +65,10 @@ struct TrainReport {
   std::vector<FapReport> faps;
 };
 
-// `flow` (nullptr: none) is where the samples' flow features were measured; each sample
-// then holds mask.size() + flow->dims() values.
+// `flows` (empty: none) are where the samples' flow features were measured; each sample
+// then holds mask.size() + flowDims(flows) values.
 EriModel trainModel(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                     const std::vector<TrainSample>& samples, const TrainConfig& cfg, TrainReport& report,
-                    const FlowPatch* flow = nullptr);
+                    std::span<const FlowPatch> flows = {});
 
 }  // namespace eriface

@@ -50,7 +50,10 @@ TEST(EngineEndToEnd, FixedPointFollowsTheFloatReference) {
     input.computeWarped(eri);
     engine.estimate(eri, fixedOut);
     computeEriFloat(canonF, neutralF, g, m.mask, std::span<float>(eriF).first(E));
-    if (m.hasFlow()) flowFeaturesFloat(m.flow, input.flowField(), std::span<float>(eriF).subspan(E));
+    if (m.light == EriLight::MedianHalves) EriLightNormaliser::applyFloat(g, m.mask, std::span<float>(eriF).first(E));
+    for (size_t k = 0, at = E; k < m.flows.size(); at += static_cast<size_t>(m.flows[k].dims()), ++k)
+      flowFeaturesFloat(m.flows[k], input.flowField(k),
+                        std::span<float>(eriF).subspan(at, static_cast<size_t>(m.flows[k].dims())));
     projectFloat(m, eriF, zF);
     for (auto& z : zF) z = std::clamp(z, -7.99f, 7.99f);
     predictFloat(m, zF, floatOut);

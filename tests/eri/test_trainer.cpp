@@ -163,6 +163,64 @@ TEST(Trainer, ABoxRegionSeesOnlyItsOwnPixels) {
   EXPECT_LT(se, 0.1 * var);
 }
 
+// Two flow patches (the mouth's, the upper face's): a region of the second patch reads that
+// patch's features only, and a brow carried by them alone (the ERI's brow rows are noise)
+// is learned through the fixed-point engine.
+TEST(Trainer, ASecondFlowPatchIsItsOwnRegion) {
+  Problem p = makeProblem();
+  const FlowPatches fp = {mouthFlowPatch(), upperFaceFlowPatch()};
+  const int D0 = fp[0].dims(), D1 = fp[1].dims(), E = static_cast<int>(p.mask.size()), P = E + D0 + D1;
+  Rng r(12);
+  for (auto& s : p.samples) {
+    for (size_t k = 0; k < p.mask.size(); ++k)
+      if (p.mask[k] / p.g.width >= 18 && p.mask[k] / p.g.width < 24)
+        s.eri[k] = 1.0f + 0.01f * static_cast<float>(r.uniform(-1, 1));
+    for (int k = 0; k < D0; ++k) s.eri.push_back(0.05f * static_cast<float>(r.normal()));
+    const float brow = s.target[3] / 150.0f;
+    for (int k = 0; k < D1; ++k)  // the upper patch's y components move with the brow
+      s.eri.push_back((k >= D1 / 2 ? -2.0f * brow : 0.0f) + 0.05f * static_cast<float>(r.normal()));
+  }
+  p.cfg.regions = {{"upper face", 0, 42, {}, false},
+                   {"upper face flow", 0, 0, {31}, false},
+                   {"lower face", 38, p.g.height, {3, 12, 13}, true},
+                   {"mouth flow", 0, 0, {}, false}};
+  p.cfg.regions[1].flowPatch = 1;
+  p.cfg.regions[1].withPrevious = true;
+  p.cfg.regions[3].flowPatch = 0;
+  TrainReport report;
+  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report, fp);
+  ASSERT_EQ(m.flows.size(), 2u);
+  ASSERT_EQ(m.basis.dims, P);
+  const int upperBegin = report.regionJ[0], upperCount = report.regionJ[1];
+  ASSERT_GT(upperCount, 0);
+  for (int j = upperBegin; j < upperBegin + upperCount; ++j)
+    for (int i = 0; i < E + D0; ++i)  // the ERI's pixels and the mouth patch's features
+      ASSERT_EQ(m.basis.basisQ14[static_cast<size_t>(j) * static_cast<size_t>(P) + static_cast<size_t>(i)], 0)
+          << j << ", " << i;
+  // A region naming a patch that was not measured is refused.
+  FaceRegion bad = p.cfg.regions[3];
+  bad.flowPatch = 2;
+  TrainConfig badCfg = p.cfg;
+  badCfg.regions.push_back(bad);
+  report = {};
+  EXPECT_THROW(trainModel(p.g, p.mask, p.samples, badCfg, report, fp), std::invalid_argument);
+  EriEngine engine(m);
+  const auto faps = m.faps();
+  const size_t at = static_cast<size_t>(std::find(faps.begin(), faps.end(), 31) - faps.begin());
+  std::vector<float> out(faps.size());
+  std::vector<int16_t> in(static_cast<size_t>(P));
+  double se = 0, var = 0;
+  for (const auto& s : p.samples) {
+    for (int k = 0; k < P; ++k)
+      in[static_cast<size_t>(k)] =
+          static_cast<int16_t>(std::lround(s.eri[static_cast<size_t>(k)] * (k < E ? 4096 : kFlowOne)));
+    engine.estimate(in, out);
+    se += (out[at] - s.target[3]) * (out[at] - s.target[3]);
+    var += s.target[3] * s.target[3];
+  }
+  EXPECT_LT(se, 0.1 * var);
+}
+
 // The mouth's flow as a region: its eigenvectors read the flow features only, the corner's
 // group sees the box's features and the flow's, and a corner carried by the flow alone
 // (the box's pixels are noise here) is learned through the fixed-point engine.
@@ -185,12 +243,12 @@ TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
                    {"lower face", 38, p.g.height, {3}, true},
                    {"mouth", 50, 60, {}, false, 0, 20, 44},
                    {"mouth flow", 0, 0, {12, 13}, false}};
-  p.cfg.regions[3].flow = true;
+  p.cfg.regions[3].flowPatch = 0;
   p.cfg.regions[3].withPrevious = true;
   TrainReport report;
   EXPECT_THROW(trainModel(p.g, p.mask, p.samples, p.cfg, report), std::invalid_argument);  // inputs != mask size
   report = {};
-  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report, &fp);
+  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report, std::span<const FlowPatch>(&fp, 1));
   ASSERT_EQ(report.regionJ.size(), 4u);
   ASSERT_EQ(m.flowDims, D);
   ASSERT_EQ(m.basis.dims, E + D);

@@ -76,7 +76,7 @@ TEST(Calibrator, KeepsTheMouthPatchForTheFlow) {
     c.adopt(old);
     FAIL() << "a record without the mouth patch was adopted";
   } catch (const CalibrationError& e) {
-    EXPECT_NE(std::string(e.what()).find("mouth patch"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("flow patches"), std::string::npos) << e.what();
   }
 }
 

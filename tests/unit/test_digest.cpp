@@ -77,7 +77,7 @@ TEST(Digest, FixedPointInferenceIsBitIdenticalAcrossArchitectures) {
   for (int k = 0; k < 24; ++k) {
     const int shift = k % 3 - 1;
     const std::vector<uint8_t> f = frame(500 + static_cast<uint32_t>(k), k % 6, shift);
-    // The mouth's flow is float arithmetic: with -ffp-contract=off and no reassociation it
+    // The flow (both patches) is float arithmetic: with -ffp-contract=off and no reassociation it
     // rounds the same on every target, and so its Q9 features go into the digest too.
     input.compute({f.data(), 320, 240, 320}, similarityFor(g, eyesAt(shift, k)), eri);
     engine.project(eri, features);
@@ -93,7 +93,7 @@ TEST(Digest, FixedPointInferenceIsBitIdenticalAcrossArchitectures) {
   }
   // Measured on x86_64 (SSE2), and the same on arm64 (NEON) and armhf (scalar) under qemu.
   // A change of the model, the kernels or their rounding changes it: look at why first.
-  constexpr uint64_t kDigest = 0x3eaec977e294dc7cull;
+  constexpr uint64_t kDigest = 0xc2542c99e001062dull;
   char hex[32];
   std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(all.h));
   EXPECT_EQ(all.h, kDigest) << "digest " << hex;

@@ -139,23 +139,71 @@ TEST(Flow, PatchMapsOntoTheCanonicalMouth) {
   EXPECT_THROW(DenseFlow(72, 52, zero), std::invalid_argument);
 }
 
-TEST(Flow, FrameInputNeedsTheNeutralPatch) {
+TEST(Flow, FrameInputNeedsTheNeutralPatches) {
   CanonicalGeometry g;
   const auto mask = makeMask(g);
-  FlowPatch p;
-  FrameInput in(g, mask, &p);
-  EXPECT_EQ(in.inputSize(), mask.size() + static_cast<size_t>(p.dims()));
+  const FlowPatches p = {mouthFlowPatch(), upperFaceFlowPatch()};
+  FrameInput in(g, mask, p);
+  EXPECT_EQ(in.inputSize(), mask.size() + static_cast<size_t>(p[0].dims() + p[1].dims()));
+  EXPECT_EQ(in.patchPixels(), flowPixels(p));
   NeutralRecord r;
   r.meanQ8.assign(static_cast<size_t>(g.width * g.height), 100 * 256);
   finalizeNeutral(r, mask);
   try {
     in.setNeutral(r);
-    FAIL() << "a record without the mouth patch was accepted";
+    FAIL() << "a record without the flow patches was accepted";
   } catch (const CalibrationError& e) {
-    EXPECT_NE(std::string(e.what()).find("mouth patch"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no flow patches"), std::string::npos) << e.what();
   }
-  r.flowReference.assign(static_cast<size_t>(p.width * p.height), 100);
+  r.flowReference.assign(static_cast<size_t>(p[0].width * p[0].height), 100);  // the mouth's only
+  EXPECT_THROW(in.setNeutral(r), CalibrationError);
+  r.flowReference.assign(static_cast<size_t>(flowPixels(p)), 100);
   EXPECT_NO_THROW(in.setNeutral(r));
+}
+
+// Both patches of a frame: each one's features are those of its own flow from its own
+// neutral patch (the patches' pixels and features are laid out one after another), and the
+// upper face's patch sees a brow-sized upward shift of the upper face.
+TEST(Flow, FrameInputMeasuresEachPatchOnItsOwn) {
+  CanonicalGeometry g;
+  const auto mask = makeMask(g);
+  const FlowPatches p = {mouthFlowPatch(), upperFaceFlowPatch()};
+  FrameInput in(g, mask, p);
+  // A camera frame at twice the canonical scale: the neutral texture, then the same moved up
+  // by 4 camera pixels (2 canonical) everywhere.
+  const int W = 160, H = 200;
+  const Affine where{2, 0, 16, 0, 2, 20};
+  const auto neutral = texture(W, H, [](float, float) { return std::pair{0.0f, 0.0f}; });
+  const auto moved = texture(W, H, [](float, float) { return std::pair{0.0f, -4.0f}; });
+  in.warp(GreyView{neutral.data(), W, H, W}, where);
+  NeutralRecord r;
+  r.meanQ8.assign(static_cast<size_t>(g.width * g.height), 100 * 256);
+  finalizeNeutral(r, mask);
+  r.flowReference.assign(in.patch().begin(), in.patch().end());
+  in.setNeutral(r);
+  std::vector<int16_t> out(in.inputSize());
+  in.compute(GreyView{moved.data(), W, H, W}, where, out);
+  const size_t E = mask.size();
+  size_t at = E;
+  for (size_t k = 0; k < p.size(); ++k) {
+    DenseFlow alone(p[k]);
+    std::vector<uint8_t> ref(
+        r.flowReference.begin() + static_cast<std::ptrdiff_t>(k == 0 ? 0 : p[0].width * p[0].height),
+        r.flowReference.begin() + static_cast<std::ptrdiff_t>(k == 0 ? p[0].width * p[0].height : flowPixels(p)));
+    alone.setReference(ref);
+    std::vector<float> xy(static_cast<size_t>(2 * p[k].width * p[k].height));
+    alone.compute(in.patch(k), xy);
+    std::vector<int16_t> feat(static_cast<size_t>(p[k].dims()));
+    flowFeatures(p[k], xy, feat);
+    for (size_t i = 0; i < feat.size(); ++i) ASSERT_EQ(out[at + i], feat[i]) << "patch " << k << " feature " << i;
+    // The y components (the second half): the face moved up 2 canonical pixels, which is
+    // 2 / step patch pixels.
+    double meanY = 0;
+    for (size_t i = feat.size() / 2; i < feat.size(); ++i) meanY += feat[i] / static_cast<double>(kFlowOne);
+    meanY /= static_cast<double>(feat.size() / 2);
+    EXPECT_NEAR(meanY, -2.0 / p[k].step, 0.15 * 2.0 / p[k].step) << "patch " << k;
+    at += feat.size();
+  }
 }
 
 // A model whose last basis vectors read the flow features only; the engine's projection
@@ -163,7 +211,9 @@ TEST(Flow, FrameInputNeedsTheNeutralPatch) {
 TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
   EriModel m;
   m.mask = makeMask(m.geometry);
-  m.flowDims = m.flow.dims();
+  m.flows = {mouthFlowPatch(), upperFaceFlowPatch()};
+  m.flowDims = flowDims(m.flows);
+  m.light = EriLight::MedianHalves;
   const size_t E = m.mask.size(), P = m.inputSize();
   auto& b = m.basis;
   b.dims = static_cast<int>(P);
@@ -227,12 +277,18 @@ TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
   writeModel(ss, m);
   const EriModel back = readModel(ss, "flow.erim");
   EXPECT_EQ(back.flowDims, m.flowDims);
-  EXPECT_EQ(back.flow.width, m.flow.width);
-  EXPECT_FLOAT_EQ(back.flow.step, m.flow.step);
-  EXPECT_EQ(back.flow.params.levels, m.flow.params.levels);
-  // A flow section that disagrees with its feature count is refused by name.
+  EXPECT_EQ(back.light, EriLight::MedianHalves);
+  ASSERT_EQ(back.flows.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    EXPECT_EQ(back.flows[k].width, m.flows[k].width);
+    EXPECT_EQ(back.flows[k].rowEnd, m.flows[k].rowEnd);
+    EXPECT_FLOAT_EQ(back.flows[k].step, m.flows[k].step);
+    EXPECT_FLOAT_EQ(back.flows[k].v0, m.flows[k].v0);
+    EXPECT_EQ(back.flows[k].params.levels, m.flows[k].params.levels);
+  }
+  // A flow section that disagrees with the basis's size is refused by name.
   EriModel broken = m;
-  broken.flow.pool = 4;
+  broken.flows[1].pool = 4;
   std::stringstream bs;
   writeModel(bs, broken);
   try {
