@@ -35,7 +35,6 @@ class FrameInput {
   std::span<const uint8_t> patch(size_t k) const {
     return std::span<const uint8_t>(patchImg_).subspan(patchAt_[k], patchSize(k));
   }
-  size_t patchCount() const { return patches_.size(); }
 
   // The neutral face later frames are measured against (kept by reference). Throws
   // CalibrationError when the flow needs a neutral mouth patch the record does not have.

@@ -187,7 +187,6 @@ EriModel decodeBody(ByteReader& in) {
     f.params.regulariser = in.get<float>();
     if (const std::string why = f.check(); !why.empty()) in.fail("flow patch " + std::to_string(k) + ": " + why);
   }
-  m.flowDims = flowDims(m.flows);
   const uint32_t light = in.get<uint32_t>();
   if (light > static_cast<uint32_t>(EriLight::MedianHalves))
     in.fail("unknown light normalisation " + std::to_string(light));

@@ -76,7 +76,6 @@ struct EriModel {
   CanonicalGeometry geometry;
   std::vector<uint16_t> mask;
   FlowPatches flows;                // where the flow is measured (the mouth, the upper face); empty: none
-  int flowDims = 0;                 // flowDims(flows)
   EriLight light = EriLight::None;  // the ERI's light normalisation (eri/eri.hpp)
   EigenBasis basis;
   std::vector<SvrGroup> groups;
@@ -85,7 +84,8 @@ struct EriModel {
 
   bool hasFlow() const { return !flows.empty(); }
   // Entries of the projection's input: mask pixels, then the flow features.
-  size_t inputSize() const { return mask.size() + static_cast<size_t>(flowDims); }
+  size_t inputSize() const { return mask.size() + static_cast<size_t>(flowDims()); }
+  int flowDims() const { return eriface::flowDims(flows); }
   std::vector<int> faps() const;
   size_t totalSupportVectors() const;
 };

@@ -242,7 +242,6 @@ class ModelTrainer {
     EriModel m;
     m.geometry = g_;
     m.mask = mask_;
-    m.flowDims = D;
     m.flows = flows_;
     auto& b = m.basis;
     b.dims = P;

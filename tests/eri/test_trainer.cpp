@@ -30,6 +30,25 @@ struct Problem {
 // band and a chin band) weighted by FAP 12 = FAP 13 and, as a step, by FAP 3: a sharp
 // target whose own best gamma differs from the smooth corner's (without sharing the lower
 // face would need two groups).
+// The fixed-point engine over every sample (E ERI entries, then flow features): FAP `fap`'s
+// squared error against target `target` as a share of the targets' energy (their mean is ~0).
+double engineErrorShare(const EriModel& m, const std::vector<TrainSample>& samples, int E, int fap, size_t target) {
+  EriEngine engine(m);
+  const auto faps = m.faps();
+  const size_t at = static_cast<size_t>(std::find(faps.begin(), faps.end(), fap) - faps.begin());
+  std::vector<float> out(faps.size());
+  std::vector<int16_t> in(m.inputSize());
+  double se = 0, var = 0;
+  for (const auto& s : samples) {
+    for (size_t k = 0; k < in.size(); ++k)
+      in[k] = static_cast<int16_t>(std::lround(s.eri[k] * (static_cast<int>(k) < E ? 4096 : kFlowOne)));
+    engine.estimate(in, out);
+    se += (out[at] - s.target[target]) * (out[at] - s.target[target]);
+    var += s.target[target] * s.target[target];
+  }
+  return se / var;
+}
+
 Problem makeProblem() {
   Problem p;
   p.mask = makeMask(p.g);
@@ -204,21 +223,8 @@ TEST(Trainer, ASecondFlowPatchIsItsOwnRegion) {
   badCfg.regions.push_back(bad);
   report = {};
   EXPECT_THROW(trainModel(p.g, p.mask, p.samples, badCfg, report, fp), std::invalid_argument);
-  EriEngine engine(m);
-  const auto faps = m.faps();
-  const size_t at = static_cast<size_t>(std::find(faps.begin(), faps.end(), 31) - faps.begin());
-  std::vector<float> out(faps.size());
-  std::vector<int16_t> in(static_cast<size_t>(P));
-  double se = 0, var = 0;
-  for (const auto& s : p.samples) {
-    for (int k = 0; k < P; ++k)
-      in[static_cast<size_t>(k)] =
-          static_cast<int16_t>(std::lround(s.eri[static_cast<size_t>(k)] * (k < E ? 4096 : kFlowOne)));
-    engine.estimate(in, out);
-    se += (out[at] - s.target[3]) * (out[at] - s.target[3]);
-    var += s.target[3] * s.target[3];
-  }
-  EXPECT_LT(se, 0.1 * var);
+  // Through the fixed-point engine, FAP 31's squared error is under a tenth of its energy.
+  EXPECT_LT(engineErrorShare(m, p.samples, E, 31, 3), 0.1);
 }
 
 // The mouth's flow as a region: its eigenvectors read the flow features only, the corner's
@@ -250,7 +256,7 @@ TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
   report = {};
   const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report, std::span<const FlowPatch>(&fp, 1));
   ASSERT_EQ(report.regionJ.size(), 4u);
-  ASSERT_EQ(m.flowDims, D);
+  ASSERT_EQ(m.flowDims(), D);
   ASSERT_EQ(m.basis.dims, E + D);
   const int boxBegin = report.regionJ[0] + report.regionJ[1];
   const int flowBegin = boxBegin + report.regionJ[2], flowCount = report.regionJ[3];
@@ -271,21 +277,7 @@ TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
         EXPECT_EQ(g.featureCount, report.regionJ[2] + flowCount);
       }
   EXPECT_TRUE(sawCorner);
-  EriEngine engine(m);
-  const auto faps = m.faps();
-  const size_t at = static_cast<size_t>(std::find(faps.begin(), faps.end(), 12) - faps.begin());
-  std::vector<float> out(faps.size());
-  std::vector<int16_t> in(static_cast<size_t>(E + D));
-  double se = 0, var = 0;
-  for (const auto& s : p.samples) {
-    for (int k = 0; k < E + D; ++k)
-      in[static_cast<size_t>(k)] =
-          static_cast<int16_t>(std::lround(s.eri[static_cast<size_t>(k)] * (k < E ? 4096 : kFlowOne)));
-    engine.estimate(in, out);
-    se += (out[at] - s.target[1]) * (out[at] - s.target[1]);
-    var += s.target[1] * s.target[1];
-  }
-  EXPECT_LT(se, 0.1 * var);
+  EXPECT_LT(engineErrorShare(m, p.samples, E, 12, 1), 0.1);
 }
 
 TEST(Trainer, ARegionTrainsItsSvrsOnItsOwnNumberOfSamples) {

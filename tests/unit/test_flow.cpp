@@ -212,7 +212,6 @@ TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
   EriModel m;
   m.mask = makeMask(m.geometry);
   m.flows = {mouthFlowPatch(), upperFaceFlowPatch()};
-  m.flowDims = flowDims(m.flows);
   m.light = EriLight::MedianHalves;
   const size_t E = m.mask.size(), P = m.inputSize();
   auto& b = m.basis;
@@ -276,7 +275,7 @@ TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
   std::stringstream ss;
   writeModel(ss, m);
   const EriModel back = readModel(ss, "flow.erim");
-  EXPECT_EQ(back.flowDims, m.flowDims);
+  EXPECT_EQ(back.flowDims(), m.flowDims());
   EXPECT_EQ(back.light, EriLight::MedianHalves);
   ASSERT_EQ(back.flows.size(), 2u);
   for (size_t k = 0; k < 2; ++k) {
