@@ -7,6 +7,11 @@ add_library(eriface_core STATIC
   face/mesh.cpp
   face/face_def_table.cpp
   face/avatar.cpp
+  face/avatar_fdps.cpp
+  face/avatar_head.cpp
+  face/avatar_parts.cpp
+  face/avatar_shape.cpp
+  face/avatar_tables.cpp
   synth/synth_script.cpp
   eri/canonical.cpp
   eri/eri.cpp

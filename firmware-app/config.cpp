@@ -7,6 +7,7 @@
 #include <map>
 
 #include "cli_error.hpp"
+#include "util/read_file.hpp"
 
 namespace eriface {
 
@@ -38,10 +39,17 @@ std::string defaultModelPath() {
 
 Config loadConfig(const std::string& path) {
   Config c;
-  if (!std::filesystem::exists(path)) throw UsageError(path + ": no such config file");
+  // A config is a few hundred bytes; 1 MiB is a file that is not one.
+  std::string text;
+  try {
+    text = readFileCapped(path, 1u << 20, "config");
+  } catch (const FileReadError& e) {
+    if (e.kind() == FileReadError::Kind::Missing) throw UsageError(path + ": no such config file");
+    throw UsageError(e.what());
+  }
   toml::table t;
   try {
-    t = toml::parse_file(path);
+    t = toml::parse(text, path);
   } catch (const toml::parse_error& e) {
     throw UsageError(path + ":" + std::to_string(e.source().begin.line) +
                      ": not valid TOML: " + std::string(e.description()));

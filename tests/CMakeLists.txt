@@ -144,6 +144,8 @@ if(NOT ERIFACE_CORE_ONLY)
   cli_test(config_bad_display 2 "bad_display.toml:2: display.kind = .hologram. is not one of headless, none, kms" run --config ${CFG}/bad_display.toml --frames 1)
   cli_test(config_not_toml 2 "not_toml.toml:1: not valid TOML" run --config ${CFG}/not_toml.toml --frames 1)
   cli_test(config_missing 2 "nope.toml: no such config file" run --config ${CFG}/nope.toml --frames 1)
+  cli_test(config_is_a_folder 2 "config: not a regular file .a directory.; give the config file itself" run --config ${CFG} --frames 1)
+  cli_test(config_is_a_device 2 "/dev/zero: not a regular file .a device, socket or pipe.; give the config file itself" run --config /dev/zero --frames 1)
   cli_test(run_model_missing 2 "cannot open the model file" run --model ${DATA}/nope.erim --display none --frames 1)
   add_test(NAME cli.run_calibration_corrupt COMMAND ${CLI} 0 "calibration.eric: CRC mismatch: the file is corrupt; calibrate again; waiting for a calibration" bash -c
            "rm -rf ${TMP}/corrupt-state && ${TOOLS} run --source synth:seed=2 --display none --frames 30 --calibrate-from-start --state-dir ${TMP}/corrupt-state >/dev/null 2>&1 && printf 'XXXX' | dd of=${TMP}/corrupt-state/calibration.eric bs=1 seek=500 conv=notrunc 2>/dev/null && ${TOOLS} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/corrupt-state")
