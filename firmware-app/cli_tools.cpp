@@ -49,6 +49,12 @@ void ToolCommands::add(CLI::App& app) {
                    "each frame of a real person (teacher labels) counts this many times in training")
       ->check(CLI::Range(1, 20))
       ->capture_default_str();
+  train
+      ->add_option("--whiten", to.whiten,
+                   "how far the features are whitened: 1 gives each unit variance, 0 one scale per face region "
+                   "(the small components then weigh as little as they vary)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   train->add_flag("!--no-upper-flow", to.upperFlow,
                   "do not measure the upper face's flow (brows and lids then regress on its ERI alone)");
 
@@ -62,6 +68,8 @@ void ToolCommands::add(CLI::App& app) {
       ->capture_default_str();
   eval->add_flag("--json", eo.json, "print JSON");
   eval->add_option("--dump", eo.dump, "also write every scored label and estimate to this CSV (to pool runs)");
+  eval->add_option("--features-out", eo.featuresOut,
+                   "also write every frame's whitened features (what the SVRs see) to this CSV");
 
   detect = app.add_subcommand("detect", "Find faces (box, eye centres, confidence) in an image or a video");
   detect->add_option("--image", dopt.image, "an image file");

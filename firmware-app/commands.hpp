@@ -64,6 +64,7 @@ struct TrainOptions {
   bool mirror = true;                   // also train on every frame mirrored
   bool upperFlow = true;                // measure the upper face's flow (brows, lids) too
   int realWeight = 1;                   // each real person's frame enters training this many times
+  double whiten = 1.0;                  // how far the features are whitened (TrainConfig::whiten)
   std::string light = "median-halves";  // the ERI's light normalisation: none or median-halves
 };
 int runTrain(const TrainOptions& o);
@@ -73,7 +74,8 @@ struct EvalOptions {
   std::vector<std::string> dataDirs;
   std::string align = "detector";  // or "oracle" (meta.json eye centres)
   bool json = false;
-  std::string dump;  // a CSV of every scored (folder, frame, FAP, label, estimate)
+  std::string dump;         // a CSV of every scored (folder, frame, FAP, label, estimate)
+  std::string featuresOut;  // a CSV of every frame's whitened features (folder, frame, f0..)
 };
 int runEval(const EvalOptions& o);
 int runModelInfo(const std::string& path);

@@ -36,6 +36,12 @@ int runEval(const EvalOptions& o) {
   // the mean of the two eyes' distances in % of the inter-ocular distance.
   std::vector<double> eyeErr;
   std::string dump = "folder,frame,fap,label,estimate\n";
+  // The whitened eigen-ERI features the SVRs see, per frame (to compare real people's with
+  // the synthetic people's: how far outside the training distribution they fall).
+  std::string featureCsv = "folder,frame";
+  std::vector<int16_t> z(static_cast<size_t>(m.basis.count));
+  for (int j = 0; j < m.basis.count; ++j) featureCsv += ",f" + std::to_string(j);
+  featureCsv += '\n';
   const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
   forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.flows, m.light, [&](size_t, LoadedSequence& s) {
     for (size_t i = static_cast<size_t>(s.repeatedNeutral); i < s.eriQ12.size(); ++i) {
@@ -44,6 +50,16 @@ int runEval(const EvalOptions& o) {
         continue;
       }
       engine.estimate(s.eriQ12[i], est);
+      if (!o.featuresOut.empty()) {
+        engine.project(s.eriQ12[i], z);
+        featureCsv += s.dir + ',' + std::to_string(i);
+        char buf[24];
+        for (int16_t v : z) {
+          std::snprintf(buf, sizeof buf, ",%.4f", v / 4096.0);
+          featureCsv += buf;
+        }
+        featureCsv += '\n';
+      }
       const FapFrame& truth = s.labels.frames[i];
       // Only the FAPs the frame's labels have (the teacher labels some).
       for (size_t f = 0; f < faps.size(); ++f) {
@@ -58,6 +74,7 @@ int runEval(const EvalOptions& o) {
     }
   });
   if (!o.dump.empty()) writeFileAtomically(o.dump, dump);
+  if (!o.featuresOut.empty()) writeFileAtomically(o.featuresOut, featureCsv);
   nlohmann::json out;
   out["frames"] = frames;
   out["frames_without_face"] = noFace;

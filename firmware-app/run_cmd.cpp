@@ -93,15 +93,35 @@ std::unique_ptr<AvatarView> openAvatar(const Config& cfg, Devices& d) {
   return avatar;
 }
 
-std::string writePidFile(const RunOptions& opt) {
-  std::string pidFile = opt.pidFile;
-  if (pidFile.empty() && std::getenv("RUNTIME_DIRECTORY"))  // systemd's RuntimeDirectory=
-    pidFile = (std::filesystem::path(std::getenv("RUNTIME_DIRECTORY")) / "eriface.pid").string();
-  if (!pidFile.empty()) {
-    writeFileAtomically(pidFile, std::to_string(getpid()) + '\n');
+// The pid file `eriface calibrate` reads: written once the threads run, removed when the
+// run ends however it ends (a stale one would name whatever process gets the pid next).
+class PidFile {
+ public:
+  explicit PidFile(const RunOptions& opt) : path_(opt.pidFile) {
+    if (path_.empty() && std::getenv("RUNTIME_DIRECTORY"))  // systemd's RuntimeDirectory=
+      path_ = (std::filesystem::path(std::getenv("RUNTIME_DIRECTORY")) / "eriface.pid").string();
   }
-  return pidFile;
-}
+  void write() {
+    if (path_.empty()) return;
+    writeFileAtomically(path_, std::to_string(getpid()) + '\n');
+    written_ = true;
+  }
+  ~PidFile() {
+    if (!written_) return;
+    // Only our own: another instance may have written the same path since.
+    std::ifstream in(path_);
+    long pid = 0;
+    if (!(in >> pid) || pid != static_cast<long>(getpid())) return;
+    std::error_code ec;
+    std::filesystem::remove(path_, ec);
+  }
+  PidFile(const PidFile&) = delete;
+  PidFile& operator=(const PidFile&) = delete;
+
+ private:
+  std::string path_;
+  bool written_ = false;
+};
 
 // capture_ns,fap3,fap4,...: one row per displayed frame, a column for each FAP any frame set.
 void writeFapCsv(const std::string& path, const FapSequence& seq, const std::vector<int64_t>& times) {
@@ -244,7 +264,12 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   std::thread capture(captureLoop, std::ref(c));
   std::thread vision(visionLoop, std::ref(c));
   std::thread render(renderLoop, std::ref(c));
-  writePidFile(opt);
+  PidFile pidFile(opt);
+  try {
+    pidFile.write();
+  } catch (const std::exception& e) {
+    service.log(3, std::string("pid file: ") + e.what() + " (eriface calibrate cannot reach this run)");
+  }
   service.log(6, "source " + source.describe() + ", display " + (avatar ? avatar->target().describe() : cfg.display) +
                      ", model " + cfg.model + " (" + std::to_string(stage.faps().size()) + " FAPs)" +
                      (devices.button ? ", button " + devices.button->describe() : std::string()) + "; " +
@@ -274,6 +299,15 @@ int runCalibrate(const std::string& pidFile) {
   if (!(in >> pid) || pid <= 1)
     throw UsageError(pidFile + ": no running eriface found (start it with --pid-file, or the service writes " +
                      std::string(kDefaultPidFile) + ")");
+  // The pid must still be eriface's: a pid file a killed run left behind may name any process.
+  std::ifstream comm("/proc/" + std::to_string(pid) + "/comm");
+  std::string name;
+  if (!std::getline(comm, name))
+    throw UsageError(pidFile + ": process " + std::to_string(pid) +
+                     " is not running (a stale pid file: is eriface running?)");
+  if (name != "eriface" && name != "eriface-tools")
+    throw UsageError(pidFile + ": process " + std::to_string(pid) + " is '" + name +
+                     "', not eriface (a stale pid file: is eriface running?); nothing was signalled");
   if (::kill(static_cast<pid_t>(pid), SIGUSR1) != 0)
     throw std::runtime_error("cannot signal process " + std::to_string(pid) + " from " + pidFile + ": " +
                              std::strerror(errno) + " (is it still running? are you allowed to signal it?)");

@@ -123,7 +123,9 @@ struct RunContext {
   FrameSource& source() const { return *devices.source; }
 };
 
-// SIGINT, SIGTERM (stop) and SIGUSR1 (calibrate) are noted for the supervisor.
+// SIGINT, SIGTERM (stop), SIGUSR1 (calibrate), SIGHUP and SIGUSR2 (said to be without
+// effect) are noted for the supervisor, all that arrived; SIGPIPE is ignored. Installed
+// first thing, so a signal during start-up (the model, the synthetic render) is kept.
 void installSignalHandlers();
 void captureLoop(RunContext& c);
 void visionLoop(RunContext& c);

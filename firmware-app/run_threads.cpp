@@ -36,8 +36,13 @@ class AllocationWatch {
   uint64_t base_ = 0;
 };
 
-std::atomic<int> gSignal{0};
-extern "C" void onSignal(int s) { gSignal.store(s, std::memory_order_relaxed); }
+// The signals that arrived since the supervisor last looked, one bit each: a SIGTERM and a
+// SIGUSR1 in the same 50 ms are both kept (one slot lost the first). A lock-free atomic
+// fetch_or is async-signal-safe.
+std::atomic<uint32_t> gSignals{0};
+static_assert(std::atomic<uint32_t>::is_always_lock_free);
+constexpr uint32_t bitOf(int s) { return s > 0 && s < 32 ? 1u << s : 0u; }
+extern "C" void onSignal(int s) { gSignals.fetch_or(bitOf(s), std::memory_order_relaxed); }
 
 }  // namespace
 
@@ -318,12 +323,22 @@ class Supervisor {
     if (!c_.commands.tryPush(Command::Calibrate)) c_.service.log(4, "calibration request dropped: the queue is full");
   }
   bool signals() {
-    const int sig = gSignal.exchange(0, std::memory_order_relaxed);
-    if (sig == SIGINT || sig == SIGTERM) {
-      c_.service.log(6, std::string("stopping on ") + (sig == SIGINT ? "SIGINT" : "SIGTERM"));
+    const uint32_t pending = gSignals.exchange(0, std::memory_order_relaxed);
+    if (pending == 0) return true;
+    const bool stop = pending & (bitOf(SIGINT) | bitOf(SIGTERM));
+    if (pending & bitOf(SIGHUP))
+      c_.service.log(5, "SIGHUP: the config is read once, at start; restart the service to apply a changed one");
+    if (pending & bitOf(SIGUSR2)) c_.service.log(5, "SIGUSR2 has no meaning here; ignored");
+    if (pending & bitOf(SIGUSR1)) {
+      if (stop)
+        c_.service.log(5, "calibration requested (SIGUSR1) while stopping: not taken");
+      else
+        requestCalibration("SIGUSR1");
+    }
+    if (stop) {
+      c_.service.log(6, std::string("stopping on ") + ((pending & bitOf(SIGTERM)) ? "SIGTERM" : "SIGINT"));
       return false;
     }
-    if (sig == SIGUSR1) requestCalibration("SIGUSR1");
     return true;
   }
   void button() {
@@ -404,7 +419,10 @@ void installSignalHandlers() {
   struct sigaction sa {};
   sa.sa_handler = onSignal;
   sigemptyset(&sa.sa_mask);
-  for (int s : {SIGINT, SIGTERM, SIGUSR1}) sigaction(s, &sa, nullptr);
+  for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2, SIGHUP}) sigaction(s, &sa, nullptr);
+  // A reader gone from a pipe (a log or --fap-out to a closed pipe) is an EPIPE to report,
+  // not a reason to die.
+  signal(SIGPIPE, SIG_IGN);
 }
 
 void supervise(RunContext& c, const std::string& calibrationPath) {

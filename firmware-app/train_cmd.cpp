@@ -279,6 +279,7 @@ int runTrain(const TrainOptions& o) {
   cfg.svrSamples = o.svrSamples[0];
   cfg.gridSamples = o.gridSamples;
   cfg.svr = o.svr;
+  cfg.whiten = o.whiten;
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
   EriModel m = trainModel(g, mask, samples, cfg, report, flows);
@@ -294,6 +295,7 @@ int runTrain(const TrainOptions& o) {
                               {"upper_face_flow", o.upperFlow},
                               {"light", eriLightName(light)},
                               {"real_weight", o.realWeight},
+                              {"whiten", o.whiten},
                               {"alignment", "meta.json eye centres (oracle)"}})
                   .dump();
   auto parent = std::filesystem::path(o.out).parent_path();

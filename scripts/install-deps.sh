@@ -17,6 +17,8 @@ PKGS=(
   libtomlplusplus-dev nlohmann-json3-dev libcli11-dev
   # tests and benchmarks; the house rules (formatting, python3 for the function-length check)
   libgtest-dev libgmock-dev libbenchmark-dev clang-format python3
+  # systemd-analyze (the unit file check)
+  systemd
 )
 
 # Counted only when installed for this machine's architecture (a foreign libopencv-dev:arm64

@@ -287,6 +287,63 @@ TEST(Run, CalibrateCommandSignalsTheRunningInstance) {
   EXPECT_NO_THROW(loadCalibration(dir + "/calibration.eric", CanonicalGeometry{}));
 }
 
+// Signals that arrive together are all taken: SIGHUP and SIGUSR2 are said to do nothing and
+// the run goes on, SIGPIPE does not kill it, and a SIGTERM with a SIGUSR1 right behind it
+// still stops the run (one signal slot lost the SIGTERM, and the run went on to its frame
+// limit). The pid file goes with the run.
+TEST(Run, SignalsArrivingTogetherAreAllTaken) {
+  const std::string dir = tmpDir("signals");
+  const std::string pidFile = dir + "/eriface.pid";
+  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--source", "synth:seed=5", "--display", "none", "--frames", "480",
+                           "--stats-json", dir + "/stats.json", "--state-dir", dir, "--pid-file", pidFile},
+                          {}, dir + "/stderr.txt");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (!fs::exists(pidFile) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(fs::exists(pidFile));
+  for (int s : {SIGHUP, SIGUSR2, SIGPIPE}) kill(pid, s);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  int status = 0;
+  EXPECT_EQ(waitpid(pid, &status, WNOHANG), 0) << "SIGHUP, SIGUSR2 or SIGPIPE ended the run";
+  kill(pid, SIGTERM);
+  kill(pid, SIGUSR1);
+  ASSERT_EQ(waitExit(pid), 0);
+  const auto s = readJson(dir + "/stats.json");
+  // 480 frames are 20 s of a 24 fps camera: the run stopped on the SIGTERM, 1 s in.
+  EXPECT_LT(s["frames_captured"].get<int>(), 480);
+  std::ifstream err(dir + "/stderr.txt");
+  const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("SIGHUP: the config is read once"), std::string::npos) << text;
+  EXPECT_NE(text.find("SIGUSR2 has no meaning here"), std::string::npos) << text;
+  EXPECT_NE(text.find("stopping on SIGTERM"), std::string::npos) << text;
+  EXPECT_FALSE(fs::exists(pidFile)) << "the pid file outlived the run";
+}
+
+// A pid file naming a process that is not eriface (a stale file whose pid was reused) is
+// refused, and that process is not signalled: SIGUSR1 would have killed this `sleep`.
+TEST(Run, CalibrateRefusesAPidFileThatNamesAnotherProcess) {
+  const std::string dir = tmpDir("stalepid");
+  const pid_t sleeper = fork();
+  if (sleeper == 0) {
+    execl("/bin/sleep", "sleep", "30", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ASSERT_GT(sleeper, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // exec'd: its comm is "sleep"
+  const std::string pidFile = dir + "/eriface.pid";
+  std::ofstream(pidFile) << sleeper << '\n';
+  EXPECT_EQ(waitExit(spawn({ERIFACE_BINARY, "calibrate", "--pid-file", pidFile}, {}, dir + "/stderr.txt")), 2);
+  int status = 0;
+  EXPECT_EQ(waitpid(sleeper, &status, WNOHANG), 0) << "the unrelated process was signalled";
+  std::ifstream err(dir + "/stderr.txt");
+  const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("is 'sleep', not eriface"), std::string::npos) << text;
+  kill(sleeper, SIGKILL);
+  waitpid(sleeper, &status, 0);
+  // A pid that is gone: the process just reaped.
+  EXPECT_EQ(waitExit(spawn({ERIFACE_BINARY, "calibrate", "--pid-file", pidFile}, {}, dir + "/stderr2.txt")), 2);
+}
+
 // A calibration record of one grey level, with a mouth patch of the default flow's size.
 static NeutralRecord uniformRecord(int level) {
   NeutralRecord r;
