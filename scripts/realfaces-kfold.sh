@@ -5,7 +5,8 @@
 # allows training (index.tsv's "train"), and evaluated on the fold's people with the
 # device's own alignment. No person is in both the training and the test of a fold. The
 # pooled per-frame r and RMSE against the teacher per FAP go to build/kfold/table.md, beside
-# the same protocol without real people (synthetic only) as the baseline.
+# the same protocol without real people (synthetic only) as the baseline; with the gain, the
+# direction and a row per kind of recording (scripts/kfold-table.py, which reruns on OUT).
 #
 #   scripts/realfaces-kfold.sh [K]          (default K = 4)
 #
@@ -65,33 +66,5 @@ for ((f = 0; f < K; f++)); do
   "$bin" eval --model "$synthetic_model" "${test_args[@]}" --json --dump "$out/fold$f-synthetic.csv" \
     > "$out/fold$f-synthetic.json"
 done
-python3 - "$out" "$K" <<'PY'
-import csv, json, math, sys
-out, K = sys.argv[1], int(sys.argv[2])
-def pooled(variant):
-    by = {}
-    for f in range(K):
-        for row in csv.DictReader(open(f"{out}/fold{f}-{variant}.csv")):
-            by.setdefault(int(row["fap"]), []).append((float(row["label"]), float(row["estimate"])))
-    res = {}
-    for fap, xy in sorted(by.items()):
-        n = len(xy); mx = sum(x for x, _ in xy) / n; my = sum(y for _, y in xy) / n
-        sxx = sum((x - mx) ** 2 for x, _ in xy); syy = sum((y - my) ** 2 for _, y in xy)
-        sxy = sum((x - mx) * (y - my) for x, y in xy)
-        r = sxy / math.sqrt(sxx * syy) if sxx > 0 and syy > 0 else 0.0
-        rmse = math.sqrt(sum((y - x) ** 2 for x, y in xy) / n)
-        res[fap] = (r, rmse, n)
-    return res
-a, b = pooled("synthetic"), pooled("real")
-lines = ["| FAP | r synthetic only | r with real people | RMSE synthetic only | RMSE with real people | frames |",
-         "|---|---|---|---|---|---|"]
-for fap in sorted(b):
-    lines.append(f"| {fap} | {a[fap][0]:.3f} | {b[fap][0]:.3f} | {a[fap][1]:.1f} | {b[fap][1]:.1f} | {b[fap][2]} |")
-ma = sum(v[0] for v in a.values()) / len(a); mb = sum(v[0] for v in b.values()) / len(b)
-lines.append(f"| mean | {ma:.3f} | {mb:.3f} | | | |")
-open(f"{out}/table.md", "w").write("\n".join(lines) + "\n")
-json.dump({"synthetic": {str(k): v for k, v in a.items()}, "real": {str(k): v for k, v in b.items()}},
-          open(f"{out}/pooled.json", "w"), indent=1)
-print("\n".join(lines))
-PY
+python3 scripts/kfold-table.py "$out" "$K"
 echo "kfold: table in $out/table.md"

@@ -1,0 +1,95 @@
+#!/usr/bin/env python3
+"""The person-disjoint k-fold's tables from its per-frame dumps (scripts/realfaces-kfold.sh
+writes them; this reruns on an existing output folder).
+
+    scripts/kfold-table.py OUT [K]
+
+Per FAP, pooled over the folds' held-out people: r and RMSE against the teacher for the model
+trained on synthetic people only and for the one trained with the other folds' real people;
+for the latter also the gain (the least-squares slope of the estimate on the label: 1 is the
+right amount, below 1 the avatar moves too little) and the direction (of the quarter of
+frames with the largest |label|, the share whose estimate has the label's sign). A second
+table gives the mean r per kind of recording (the GRID clips, the ORL stills, the other
+clips), as the stills and the clips fail differently. Writes OUT/table.md and OUT/pooled.json.
+"""
+import csv
+import json
+import math
+import sys
+
+
+def stats(xy):
+    n = len(xy)
+    mx = sum(x for x, _ in xy) / n
+    my = sum(y for _, y in xy) / n
+    sxx = sum((x - mx) ** 2 for x, _ in xy)
+    syy = sum((y - my) ** 2 for _, y in xy)
+    sxy = sum((x - mx) * (y - my) for x, y in xy)
+    r = sxy / math.sqrt(sxx * syy) if sxx > 0 and syy > 0 else 0.0
+    rmse = math.sqrt(sum((y - x) ** 2 for x, y in xy) / n)
+    gain = sxy / sxx if sxx > 0 else 0.0
+    big = sorted(xy, key=lambda p: -abs(p[0]))[: max(1, n // 4)]
+    big = [p for p in big if p[0] != 0]
+    direction = sum(1 for x, y in big if x * y > 0) / len(big) if big else 0.0
+    return r, rmse, n, gain, direction
+
+
+def kind(folder):
+    name = folder.rstrip("/").split("/")[-1]
+    if name.startswith("grid_"):
+        return "GRID clips"
+    if name.startswith("orl_"):
+        return "ORL stills"
+    return "other clips"
+
+
+def load(out, k, variant):
+    rows = []
+    for f in range(k):
+        with open(f"{out}/fold{f}-{variant}.csv") as fh:
+            for row in csv.DictReader(fh):
+                rows.append((row["folder"], int(row["fap"]), float(row["label"]), float(row["estimate"])))
+    return rows
+
+
+def pooled(rows, keep=lambda folder: True):
+    by = {}
+    for folder, fap, label, est in rows:
+        if keep(folder):
+            by.setdefault(fap, []).append((label, est))
+    return {fap: stats(xy) for fap, xy in sorted(by.items())}
+
+
+def main():
+    out = sys.argv[1]
+    k = int(sys.argv[2]) if len(sys.argv) > 2 else 4
+    syn_rows, real_rows = load(out, k, "synthetic"), load(out, k, "real")
+    a, b = pooled(syn_rows), pooled(real_rows)
+    lines = [
+        "| FAP | r synthetic only | r with real people | RMSE synthetic only | RMSE with real people | gain | direction | frames |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for fap in sorted(b):
+        lines.append(f"| {fap} | {a[fap][0]:.3f} | {b[fap][0]:.3f} | {a[fap][1]:.1f} | {b[fap][1]:.1f} | "
+                     f"{b[fap][3]:.2f} | {b[fap][4]:.2f} | {b[fap][2]} |")
+    mean = lambda d, i: sum(v[i] for v in d.values()) / len(d)
+    lines.append(f"| mean | {mean(a, 0):.3f} | {mean(b, 0):.3f} | | | {mean(b, 3):.2f} | {mean(b, 4):.2f} | |")
+    lines += ["", "| recordings | frames | mean r synthetic only | mean r with real people | mean gain |", "|---|---|---|---|---|"]
+    kinds = {}
+    for name in sorted({kind(f) for f, *_ in real_rows}):
+        ka = pooled(syn_rows, lambda f: kind(f) == name)
+        kb = pooled(real_rows, lambda f: kind(f) == name)
+        frames = next(iter(kb.values()))[2]
+        kinds[name] = {"frames": frames, "r_synthetic": mean(ka, 0), "r_real": mean(kb, 0), "gain": mean(kb, 3)}
+        lines.append(f"| {name} | {frames} | {mean(ka, 0):.3f} | {mean(kb, 0):.3f} | {mean(kb, 3):.2f} |")
+    with open(f"{out}/table.md", "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    with open(f"{out}/pooled.json", "w") as fh:
+        json.dump({"synthetic": {str(f): v[:3] for f, v in a.items()},
+                   "real": {str(f): list(v) for f, v in b.items()},
+                   "fields_real": ["r", "rmse", "frames", "gain", "direction"], "by_recording": kinds}, fh, indent=1)
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
