@@ -20,6 +20,7 @@ const std::array<uint32_t, kExpTableSize>& expTable() {
 
 int32_t expQ22(int64_t tQ20) {
   if (tQ20 >= (int64_t{16} << 20)) return 0;
+  if (tQ20 < 0) tQ20 = 0;  // never from a valid model (the reader refuses gamma <= 0)
   const auto& exp = expTable();
   const auto idx = static_cast<size_t>(tQ20 >> 12);
   const int64_t frac = tQ20 & 4095;

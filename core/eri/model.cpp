@@ -171,6 +171,16 @@ EriModel decodeBody(ByteReader& in) {
   if (g.width < 8 || g.height < 8 || g.width > 512 || g.height > 512) in.fail("canonical size out of range");
   for (float* f : {&g.eyeLeftX, &g.eyeRightX, &g.eyeY, &g.maskCx, &g.maskCy, &g.maskRx, &g.maskRy})
     *f = in.get<float>();
+  // Every number the device computes with is checked, not only the checksum: a file that
+  // passes its CRC may still have been written wrong, and a NaN eye or a negative kernel
+  // multiplier must not reach the frame path.
+  const auto inside = [](float v, float lo, float hi) { return std::isfinite(v) && v >= lo && v <= hi; };
+  const float W = static_cast<float>(g.width), H = static_cast<float>(g.height);
+  if (!inside(g.eyeLeftX, 0, W) || !inside(g.eyeRightX, 0, W) || !inside(g.eyeY, 0, H) ||
+      std::fabs(g.eyeRightX - g.eyeLeftX) < 2)
+    in.fail("canonical eye positions outside the canonical face (or not two eyes)");
+  if (!inside(g.maskCx, 0, W) || !inside(g.maskCy, 0, H) || !inside(g.maskRx, 1, W) || !inside(g.maskRy, 1, H))
+    in.fail("face mask ellipse outside the canonical face");
   m.mask = in.vec<uint16_t>(SIZE_MAX, "mask");
   for (uint16_t i : m.mask)
     if (i >= g.width * g.height) in.fail("mask index outside the canonical image");
@@ -199,6 +209,8 @@ EriModel decodeBody(ByteReader& in) {
   if (b.count < 1 || b.count > 1024) in.fail("eigen-ERI count out of range");
   b.theta = in.get<float>();
   b.varianceKept = in.get<float>();
+  if (!(b.theta >= 0 && b.theta <= 1) || !(b.varianceKept >= 0 && b.varianceKept <= 1))
+    in.fail("variance threshold or variance kept outside 0-1");
   const size_t P = static_cast<size_t>(b.dims), J = static_cast<size_t>(b.count);
   b.psiQ12 = in.vec<int16_t>(P, "psi");
   // The rows are stored sparse: bound the dense matrix before allocating it (the default
@@ -213,13 +225,23 @@ EriModel decodeBody(ByteReader& in) {
   }
   b.basisScale = in.vec<float>(J, "basis scales");
   b.sigma = in.vec<float>(J, "feature scales");
+  for (size_t j = 0; j < J; ++j)
+    if (!(std::isfinite(b.basisScale[j]) && b.basisScale[j] > 0 && std::isfinite(b.sigma[j]) && b.sigma[j] > 0))
+      in.fail("eigen-ERI " + std::to_string(j) + ": its scale or its feature scale is not a positive number");
   b.toFeature.resize(J);
   for (auto& r : b.toFeature) {
     r.mult = in.get<int32_t>();
     r.shift = in.get<int32_t>();
+    // Requant::of's range: a multiplier in [2^30, 2^31) and a right shift of 1-62 (or 0).
+    if (r.shift < 0 || r.shift > 62 || (r.mult != 0 && (r.shift < 1 || std::abs(r.mult) < (1 << 30))))
+      in.fail("a feature requantiser outside its range (multiplier " + std::to_string(r.mult) + ", shift " +
+              std::to_string(r.shift) + ")");
   }
   b.eigenvalues = in.vec<float>(SIZE_MAX, "eigenvalues");
+  for (float e : b.eigenvalues)
+    if (!std::isfinite(e)) in.fail("an eigenvalue that is not a number");
   m.svrType = in.str();
+  if (m.svrType != "epsilon" && m.svrType != "nu") in.fail("unknown SVR type '" + m.svrType + "'");
   const uint32_t ng = in.get<uint32_t>();
   if (ng > 68) in.fail("too many SVR groups");
   for (uint32_t k = 0; k < ng; ++k) {
@@ -227,6 +249,13 @@ EriModel decodeBody(ByteReader& in) {
     gr.gamma = in.get<float>();
     gr.gammaQ.mult = in.get<int32_t>();
     gr.gammaQ.shift = in.get<int32_t>();
+    // The kernel's argument gamma * d^2 must be >= 0 (expQ22's table starts at 0) and the
+    // product of d^2 (< 2^32) and the multiplier must fit 64 bits.
+    if (!(std::isfinite(gr.gamma) && gr.gamma > 0) || gr.gammaQ.mult < (1 << 30) || gr.gammaQ.shift < 1 ||
+        gr.gammaQ.shift > 62)
+      in.fail("SVR group " + std::to_string(k) + ": gamma " + std::to_string(gr.gamma) + " (multiplier " +
+              std::to_string(gr.gammaQ.mult) + ", shift " + std::to_string(gr.gammaQ.shift) +
+              ") is not a valid kernel width");
     gr.featureBegin = in.get<int32_t>();
     gr.featureCount = in.get<int32_t>();
     if (gr.featureBegin < 0 || gr.featureCount < 1 || gr.featureCount > b.count ||
@@ -246,7 +275,14 @@ EriModel decodeBody(ByteReader& in) {
       SvrFap f;
       f.fap = in.get<int32_t>();
       if (f.fap < 1 || f.fap > 68) in.fail("FAP number " + std::to_string(f.fap) + " outside 1-68");
+      for (const SvrGroup& other : m.groups)
+        for (const SvrFap& o : other.faps)
+          if (o.fap == f.fap) in.fail("FAP " + std::to_string(f.fap) + " has two SVRs");
+      for (const SvrFap& o : gr.faps)
+        if (o.fap == f.fap) in.fail("FAP " + std::to_string(f.fap) + " has two SVRs");
       f.supportVectors = in.get<int32_t>();
+      if (f.supportVectors < 0 || f.supportVectors > gr.count)
+        in.fail("FAP " + std::to_string(f.fap) + ": support vector count outside its group's");
       f.coefQ = in.vec<int32_t>(static_cast<size_t>(gr.count), "coefficients");
       for (int32_t q : f.coefQ)
         if (q < -(1 << 23) || q > (1 << 23)) in.fail("FAP " + std::to_string(f.fap) + ": a coefficient outside +-2^23");
@@ -256,6 +292,12 @@ EriModel decodeBody(ByteReader& in) {
       f.epsilon = in.get<double>();
       f.nu = in.get<double>();
       f.cvRmse = in.get<float>();
+      // The output is acc * coefScale / 2^22 + bias with |acc| < 2^62: finite when these
+      // are, and FAP values (head rotations in 1e-5 rad the largest) stay within 1e6.
+      if (!(std::isfinite(f.coefScale) && std::fabs(f.coefScale) <= 1e3f) ||
+          !(std::isfinite(f.bias) && std::fabs(f.bias) <= 1e6f))
+        in.fail("FAP " + std::to_string(f.fap) + ": coefficient scale " + std::to_string(f.coefScale) + " or bias " +
+                std::to_string(f.bias) + " out of range");
       gr.faps.push_back(std::move(f));
     }
     m.groups.push_back(std::move(gr));

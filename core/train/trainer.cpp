@@ -266,6 +266,10 @@ class ModelTrainer {
       const double inputOne = cfg_.regions[r].isFlow() ? kFlowOne : 4096.0;
       regionBegin_.push_back(j);
       regionCount_.push_back(static_cast<int>(reg.u.size()));
+      // The region's constant: mean_k ev_k / sigma_k^2 = 1 (w = 1: every sigma^2 is ev).
+      double meanPow = 0;
+      for (double ev : reg.ev) meanPow += std::pow(std::max(ev, 1e-12), 1.0 - cfg_.whiten);
+      const double regionScale = reg.ev.empty() ? 1.0 : std::sqrt(meanPow / static_cast<double>(reg.ev.size()));
       for (size_t k = 0; k < reg.u.size(); ++k, ++j) {
         const Eigen::VectorXd& u = reg.u[k];
         const double mx = std::max(u.cwiseAbs().maxCoeff(), 1e-12);
@@ -273,9 +277,10 @@ class ModelTrainer {
         b.basisScale[static_cast<size_t>(j)] = static_cast<float>(scale);
         for (int i = 0; i < P; ++i)
           b.basisQ14[static_cast<size_t>(j) * P + i] = static_cast<int16_t>(std::lround(u[i] / scale));
-        // Whitened: each feature has unit variance over the training ERIs (better on
-        // held-out identities than one common scale).
-        b.sigma[static_cast<size_t>(j)] = static_cast<float>(std::sqrt(std::max(reg.ev[k], 1e-12)));
+        // Whitened (TrainConfig::whiten): with w = 1 each feature has unit variance over the
+        // training ERIs.
+        b.sigma[static_cast<size_t>(j)] =
+            static_cast<float>(std::pow(std::sqrt(std::max(reg.ev[k], 1e-12)), cfg_.whiten) * regionScale);
         // acc = sum(d_q * B_q14) = one / scale * y (one: the input's unit); feature_q12 =
         //     4096 y / sigma = acc * scale * 4096 / (one * sigma); acc pre-shifted by 16.
         b.toFeature[static_cast<size_t>(j)] =

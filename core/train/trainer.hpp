@@ -44,6 +44,11 @@ struct TrainConfig {
   int svrSamples = 2400;   // each SVR is trained on at most this many samples (unless its region says)
   int gridSamples = 900;   // the grid search uses at most this many
   bool shareGamma = true;  // one gamma per face region (its FAPs share kernel evaluations)
+  // How far the features are whitened: feature j is its projection over sigma_j = ev_j^(w/2)
+  // times the region's constant that keeps the mean feature variance 1. w = 1 gives every
+  // feature unit variance; w = 0 one scale per region (the small components, where a real
+  // face's texture and light leave most of their energy, are then not blown up).
+  double whiten = 1.0;
   std::function<void(const std::string&)> progress;
 };
 

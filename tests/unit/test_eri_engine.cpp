@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <sstream>
 
 #include "alloc_counter.hpp"
@@ -228,6 +230,52 @@ TEST(EriModel, RoundTripAndCorruptFiles) {
   EriModel bigCoef = m;
   bigCoef.groups[1].faps[0].coefQ[2] = (1 << 23) + 1;
   EXPECT_NE(errorOf(written(bigCoef)).find("a coefficient outside +-2^23"), std::string::npos);
+  // Every field the device computes with, not only the bounds above: each of these passed
+  // the reader before (a negative kernel multiplier crashed predict(); NaNs reached .fap).
+  const auto refused = [&](const char* what, const std::function<void(EriModel&)>& spoil, const std::string& msg) {
+    EriModel bad = m;
+    spoil(bad);
+    const std::string e = errorOf(written(bad));
+    EXPECT_NE(e.find(msg), std::string::npos) << what << ": " << e;
+    EXPECT_NE(e.find("bad.erim"), std::string::npos) << what << ": " << e;
+  };
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  refused(
+      "negative gamma multiplier", [](EriModel& b) { b.groups[0].gammaQ.mult = -(1 << 30); }, "kernel width");
+  refused(
+      "gamma NaN", [&](EriModel& b) { b.groups[1].gamma = nan; }, "kernel width");
+  refused(
+      "gamma shift 200", [](EriModel& b) { b.groups[0].gammaQ.shift = 200; }, "kernel width");
+  refused(
+      "feature shift 200", [](EriModel& b) { b.basis.toFeature[3].shift = 200; }, "feature requantiser");
+  refused(
+      "small feature multiplier", [](EriModel& b) { b.basis.toFeature[1].mult = 5; }, "feature requantiser");
+  refused(
+      "eye NaN", [&](EriModel& b) { b.geometry.eyeLeftX = nan; }, "canonical eye positions");
+  refused(
+      "eye outside", [](EriModel& b) { b.geometry.eyeY = 1e9f; }, "canonical eye positions");
+  refused(
+      "mask radius 0", [](EriModel& b) { b.geometry.maskRx = 0; }, "face mask ellipse");
+  refused(
+      "basis scale NaN", [&](EriModel& b) { b.basis.basisScale[2] = nan; }, "not a positive number");
+  refused(
+      "sigma negative", [](EriModel& b) { b.basis.sigma[0] = -1; }, "not a positive number");
+  refused(
+      "coefficient scale NaN", [&](EriModel& b) { b.groups[0].faps[1].coefScale = nan; }, "out of range");
+  refused(
+      "bias 1e30", [](EriModel& b) { b.groups[1].faps[0].bias = 1e30f; }, "out of range");
+  refused(
+      "duplicated FAP", [](EriModel& b) { b.groups[1].faps[0].fap = b.groups[0].faps[0].fap; }, "has two SVRs");
+  refused(
+      "SVR type", [](EriModel& b) { b.svrType = "linear"; }, "unknown SVR type");
+  refused(
+      "theta 7", [](EriModel& b) { b.basis.theta = 7; }, "outside 0-1");
+  refused(
+      "eigenvalue inf",
+      [](EriModel& b) {
+        b.basis.eigenvalues = {1, std::numeric_limits<float>::infinity()};
+      },
+      "eigenvalue");
 }
 
 TEST(ExpTable, ErrorWithinTheStatedBound) {
