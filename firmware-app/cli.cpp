@@ -16,20 +16,26 @@ void KioskCommands::add(CLI::App& app) {
   render->add_option("--height", ro.height, "frame height")->check(CLI::Range(16, 4096));
   render->add_option("--frames", ro.maxFrames, "render at most N frames")->check(CLI::NonNegativeNumber);
 
+  // A path option given as "" is a mistake, not a request for the default.
+  const auto nonEmpty = CLI::Validator(
+      [](const std::string& s) { return s.empty() ? std::string("must not be empty") : std::string(); }, "PATH");
   run = app.add_subcommand("run", "Run the pipeline: camera -> face -> FAPs -> avatar -> display");
-  run->add_option("--config", rn.config, "TOML config (default /etc/eriface/eriface.toml when it exists)");
+  run->add_option("--config", rn.config, "TOML config (default /etc/eriface/eriface.toml when it exists)")
+      ->check(nonEmpty);
   run->add_option(
       "--source", rn.source,
       "v4l2:/dev/videoN, libcamera[:ID], file:PATH, or synth:seed=N with eriface-tools (default synth:seed=1)");
   run->add_option("--display", rn.display, "kms[:/dev/dri/cardN], headless or none (default headless)");
   run->add_flag("--overlay", rn.overlay, "start with the debug overlay on (camera, face box, ERI, FAP bars)");
-  run->add_option("--record", rn.record, "record the avatar to this .avi");
+  run->add_option("--record", rn.record, "record the avatar to this .avi")->check(nonEmpty);
   run->add_option("--fap-out", rn.fapOut,
-                  "write the FAPs driving the avatar to this .fap (or .csv: with capture times)");
-  run->add_option("--stats-json", rn.statsJson, "write statistics to this JSON file at exit");
-  run->add_option("--model", rn.model, "ERI -> FAP model (.erim; default models/default.erim)");
-  run->add_option("--state-dir", rn.stateDir, "where the calibration lives (default /var/lib/eriface)");
-  run->add_option("--pid-file", rn.pidFile, "write the process id here (for eriface calibrate)");
+                  "write the FAPs driving the avatar to this .fap (or .csv: with capture times)")
+      ->check(nonEmpty);
+  run->add_option("--stats-json", rn.statsJson, "write statistics to this JSON file at exit")->check(nonEmpty);
+  run->add_option("--model", rn.model, "ERI -> FAP model (.erim; default models/default.erim)")->check(nonEmpty);
+  run->add_option("--state-dir", rn.stateDir, "where the calibration lives (default /var/lib/eriface)")
+      ->check(nonEmpty);
+  run->add_option("--pid-file", rn.pidFile, "write the process id here (for eriface calibrate)")->check(nonEmpty);
   run->add_flag("--calibrate-from-start", rn.calibrateFromStart,
                 "take the first second of the source as the neutral face (recorded clips, tests)");
   run->add_flag("--free-run", rn.freeRun, "file: sources: as fast as possible instead of the file's frame rate");

@@ -55,6 +55,14 @@ void ToolCommands::add(CLI::App& app) {
                    "(the small components then weigh as little as they vary)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  train->add_flag("--upper-flow-alone", to.upperFlowAlone,
+                  "brows and lids regress on the upper face's flow alone (not also its eigen-ERIs)");
+  train->add_flag(
+      "--lips-from-mouth", to.lipsFromMouth,
+      "the jaw, the mid upper lip and the stretch (3, 4, 6, 7) regress on the mouth box and its flow, as the "
+      "lip corners do, instead of the whole face");
+  train->add_flag("--jaw-sees-all", to.jawSeesAll,
+                  "the lower face's FAPs, the jaw among them, see every region's features (the mouth's flow too)");
   train->add_flag("!--no-upper-flow", to.upperFlow,
                   "do not measure the upper face's flow (brows and lids then regress on its ERI alone)");
 

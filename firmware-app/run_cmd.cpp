@@ -34,6 +34,41 @@ void ensureParent(const std::string& path) {
   if (!parent.empty()) std::filesystem::create_directories(parent);
 }
 
+// Proves a folder writable by making (and removing) a file in it: access() says yes to root
+// everywhere, /proc included.
+void probeWritable(const std::filesystem::path& dir, const std::string& what) {
+  std::string name = (dir / ".eriface-probe-XXXXXX").string();
+  const int fd = mkstemp(name.data());
+  if (fd < 0) throw UsageError(what + ": cannot write in " + dir.string() + ": " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(name.c_str());
+}
+
+// The run's outputs are checked before anything starts: a run whose results cannot be
+// written is refused at once, not found out after an hour (and never ends in exit 0).
+void checkOutputs(const RunOptions& opt, const Config& cfg) {
+  namespace fs = std::filesystem;
+  for (const auto& [path, flag] : {std::pair{opt.statsJson, "--stats-json"}, std::pair{opt.fapOut, "--fap-out"},
+                                   std::pair{opt.record, "--record"}, std::pair{opt.pidFile, "--pid-file"}}) {
+    if (path.empty()) continue;
+    const std::string what = std::string(flag) + " " + path;
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) throw UsageError(what + ": is a folder; give the path of a file to write");
+    fs::path parent = fs::path(path).parent_path();
+    if (parent.empty()) parent = ".";
+    fs::create_directories(parent, ec);
+    if (!fs::is_directory(parent, ec)) throw UsageError(what + ": " + parent.string() + " is not a folder");
+    probeWritable(parent, what);
+  }
+  const std::string what = "state_dir " + cfg.stateDir + " (where the calibration is saved; --state-dir)";
+  if (cfg.stateDir.empty()) throw UsageError("state_dir must not be empty (--state-dir or [calibration] state_dir)");
+  std::error_code ec;
+  if (fs::exists(cfg.stateDir, ec) && !fs::is_directory(cfg.stateDir, ec)) throw UsageError(what + ": is not a folder");
+  fs::create_directories(cfg.stateDir, ec);
+  if (ec) throw UsageError(what + ": cannot be made: " + ec.message());
+  probeWritable(cfg.stateDir, what);
+}
+
 // Defaults < config file < command line.
 Config resolveConfig(const RunOptions& opt) {
   Config cfg;
@@ -203,6 +238,7 @@ void report(const RunOptions& opt, RunContext& c, double secs) {
 int runRun(const RunOptions& opt, SynthOpener synth) {
   installSignalHandlers();
   Config cfg = resolveConfig(opt);
+  checkOutputs(opt, cfg);
   const DeviceKinds kinds = deviceKinds(cfg);
   if (!opt.record.empty() && cfg.display != "headless")
     throw UsageError("--record needs --display headless (the screen's picture is not read back)");

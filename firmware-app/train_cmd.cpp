@@ -128,7 +128,8 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
 }
 
 // The face regions (each its own eigen-ERI space) and the flow patches they measure.
-std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, bool upperFlow, FlowPatches& flows) {
+std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptions& o, FlowPatches& flows) {
+  const bool upperFlow = o.upperFlow;
   std::vector<FaceRegion> regions;
   // Canonical rows (eyes at row 30, mouth near row 55): the upper face to just below the
   // eyes, the lower face from the cheekbones down; they overlap by four rows. Lids and
@@ -149,11 +150,17 @@ std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, bool upperFlow, 
     flows.push_back(upperFaceFlowPatch());
     regions.push_back({"upper face flow", 0, 0, upperFaps, false});
     regions.back().flowPatch = 1;
-    regions.back().withPrevious = true;
+    regions.back().withPrevious = !o.upperFlowAlone;
   }
-  regions.push_back({"lower face", 38, g.height, {3, 4, 5, 6, 7, 41, 42, 48, 49}, true});
+  const std::vector<int> lips = o.jawSeesAll ? std::vector<int>{4, 6, 7} : std::vector<int>{3, 4, 6, 7};
+  std::vector<int> lower = {5, 41, 42, 48, 49}, mouth = {12, 13};
+  (o.lipsFromMouth ? mouth : lower).insert((o.lipsFromMouth ? mouth : lower).end(), lips.begin(), lips.end());
+  std::sort(lower.begin(), lower.end());
+  std::sort(mouth.begin(), mouth.end());
+  regions.push_back({"lower face", 38, g.height, lower, true});
+  regions.back().wholeFace = o.jawSeesAll;
   regions.push_back({"mouth", 44, 60, {}, false, 0, 18, 46});
-  regions.push_back({"mouth flow", 0, 0, {12, 13}, false});
+  regions.push_back({"mouth flow", 0, 0, mouth, false});
   regions.back().flowPatch = 0;
   regions.back().withPrevious = true;  // the mouth box's eigen-ERIs and the flow's
   return regions;
@@ -197,7 +204,7 @@ int runTrain(const TrainOptions& o) {
   TrainConfig cfg;
   cfg.faps = faps;
   FlowPatches flows;
-  cfg.regions = faceRegions(g, o.upperFlow, flows);
+  cfg.regions = faceRegions(g, o, flows);
   std::string regionNames;
   for (const FaceRegion& r : cfg.regions) regionNames += (regionNames.empty() ? "" : ", ") + r.name;
   if (o.theta.size() != 1 && o.theta.size() != cfg.regions.size())
@@ -293,6 +300,9 @@ int runTrain(const TrainOptions& o) {
                               {"grid_samples", o.gridSamples},
                               {"mirrored", o.mirror},
                               {"upper_face_flow", o.upperFlow},
+                              {"upper_face_flow_alone", o.upperFlowAlone},
+                              {"lips_from_mouth", o.lipsFromMouth},
+                              {"jaw_sees_all", o.jawSeesAll},
                               {"light", eriLightName(light)},
                               {"real_weight", o.realWeight},
                               {"whiten", o.whiten},

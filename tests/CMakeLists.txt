@@ -147,6 +147,13 @@ if(NOT ERIFACE_CORE_ONLY)
   cli_test(config_is_a_folder 2 "config: not a regular file .a directory.; give the config file itself" run --config ${CFG} --frames 1)
   cli_test(config_is_a_device 2 "/dev/zero: not a regular file .a device, socket or pipe.; give the config file itself" run --config /dev/zero --frames 1)
   cli_test(run_model_missing 2 "cannot open the model file" run --model ${DATA}/nope.erim --display none --frames 1)
+  # Outputs are checked at start: a run whose results cannot be written is refused at once.
+  cli_test(run_stats_json_is_a_folder 2 "--stats-json .*: is a folder; give the path of a file to write" run --display none --frames 1 --state-dir ${TMP}/out-state --stats-json ${DATA})
+  cli_test(run_fap_out_unwritable 2 "--fap-out /proc/eriface.fap: cannot write in /proc" run --display none --frames 1 --state-dir ${TMP}/out-state --fap-out /proc/eriface.fap)
+  cli_test(run_pid_file_unwritable 2 "--pid-file /proc/eriface.pid: cannot write in /proc" run --display none --frames 1 --state-dir ${TMP}/out-state --pid-file /proc/eriface.pid)
+  cli_test(run_state_dir_is_a_file 2 "state_dir .*good.fap .where the calibration is saved; --state-dir.: is not a folder" run --display none --frames 1 --state-dir ${DATA}/good.fap)
+  cli_test(run_state_dir_under_proc 2 "state_dir /proc/eriface .where the calibration is saved; --state-dir.: cannot be made" run --display none --frames 1 --state-dir /proc/eriface)
+  add_test(NAME cli.run_state_dir_empty COMMAND ${CLI} 2 "--state-dir: must not be empty" bash -c "$<TARGET_FILE:eriface> run --display none --frames 1 --state-dir ''")
   add_test(NAME cli.run_calibration_corrupt COMMAND ${CLI} 0 "calibration.eric: CRC mismatch: the file is corrupt; calibrate again; waiting for a calibration" bash -c
            "rm -rf ${TMP}/corrupt-state && ${TOOLS} run --source synth:seed=2 --display none --frames 30 --calibrate-from-start --state-dir ${TMP}/corrupt-state >/dev/null 2>&1 && printf 'XXXX' | dd of=${TMP}/corrupt-state/calibration.eric bs=1 seek=500 conv=notrunc 2>/dev/null && ${TOOLS} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/corrupt-state")
   add_test(NAME cli.run_calibration_missing COMMAND ${CLI} 0 "no calibration yet .press the calibration button with a neutral face.; waiting for a calibration" ${TOOLS} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/empty-state)

@@ -296,6 +296,7 @@ class ModelTrainer {
   // those of every region up to and including its own (regions are laid out in order).
   std::pair<int, int> featureSlice(int region) const {
     const auto r = static_cast<size_t>(region);
+    if (cfg_.regions[r].wholeFace) return {0, regionBegin_.back() + regionCount_.back()};
     if (cfg_.regions[r].allFeatures) return {0, regionBegin_[r] + regionCount_[r]};
     if (cfg_.regions[r].withPrevious && r > 0) return {regionBegin_[r - 1], regionCount_[r - 1] + regionCount_[r]};
     return {regionBegin_[r], regionCount_[r]};
