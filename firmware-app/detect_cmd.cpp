@@ -16,6 +16,17 @@ namespace eriface {
 
 namespace {
 
+// The detector's frame limits, said with the file's name (its own error does not know it).
+void checkFrameSize(const std::string& what, int w, int h, const LbpCascade& c) {
+  if (w < c.windowWidth || h < c.windowHeight)
+    throw UsageError(what + ": " + std::to_string(w) + "x" + std::to_string(h) +
+                     " pixels is smaller than the face detector's window (" + std::to_string(c.windowWidth) + "x" +
+                     std::to_string(c.windowHeight) + ")");
+  if (w > 4096 || h > 4096)
+    throw UsageError(what + ": " + std::to_string(w) + "x" + std::to_string(h) +
+                     " pixels is larger than the detector takes (4096x4096): scale it down");
+}
+
 nlohmann::json boxJson(const Box& b) { return {b.x, b.y, b.width, b.height}; }
 
 nlohmann::json opencvFaces(cv::CascadeClassifier& cc, const cv::Mat& grey) {
@@ -43,6 +54,7 @@ int runDetect(const DetectOptions& o) {
   if (!o.image.empty()) {
     const cv::Mat grey = cv::imread(o.image, cv::IMREAD_GRAYSCALE);
     if (grey.empty()) throw UsageError(o.image + ": cannot be read as an image");
+    checkFrameSize(o.image, grey.cols, grey.rows, cascade);
     LbpDetector det(cascade, grey.cols, grey.rows);
     EyeLocator eyes;
     const GreyView v{grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
@@ -82,7 +94,10 @@ int runDetect(const DetectOptions& o) {
   int i = 0, found = 0;
   while (cap.read(frame) && (o.maxFrames <= 0 || i < o.maxFrames)) {
     cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
-    if (!tracker) tracker = std::make_unique<FaceTracker>(cascade, grey.cols, grey.rows);
+    if (!tracker) {
+      checkFrameSize(o.video, grey.cols, grey.rows, cascade);
+      tracker = std::make_unique<FaceTracker>(cascade, grey.cols, grey.rows);
+    }
     const FaceObservation& f = tracker->update({grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)});
     nlohmann::json j = {{"frame", i},
                         {"state", faceStateName(f.state)},

@@ -9,7 +9,9 @@ namespace eriface::avatar_build {
 
 std::vector<float> HeadGrid::rowAngles(const FaceShape& shape) {
   const AvatarParams& p = shape.p;
-  rows = std::clamp(p.headRows, 40, 400);
+  // At most 201 x 240 grid vertices: with the other parts the mesh stays within its 16-bit
+  // indices and its capacity (Mesh(60000, ...)).
+  rows = std::clamp(p.headRows, 40, 200);
   std::vector<float> g(static_cast<size_t>(rows + 1));
   const float k = 0.62f;  // rows denser near the middle (s = 0.5, the face)
   for (int r = 0; r <= rows; ++r) {
@@ -41,7 +43,7 @@ std::vector<float> HeadGrid::rowAngles(const FaceShape& shape) {
 
 std::vector<float> HeadGrid::colAngles(const FaceShape& shape) {
   const AvatarParams& p = shape.p;
-  cols = std::clamp(p.headCols, 48, 480) / 4 * 4;
+  cols = std::clamp(p.headCols, 48, 240) / 4 * 4;
   std::vector<float> t(static_cast<size_t>(cols));
   const float k = 0.62f;
   for (int c = 0; c < cols; ++c) {

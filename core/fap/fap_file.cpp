@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "fap/fap_table.hpp"
+#include "util/read_file.hpp"
 
 namespace eriface {
 namespace {
@@ -64,8 +65,12 @@ FapSequence readFap(std::istream& in, const std::string& source) {
   const std::string& fpsTok = tok[tok.size() - 2];
   const std::string& countTok = tok[tok.size() - 1];
   if (!parseDouble(fpsTok, fps) || fps <= 0) r.fail("header: frame rate '" + fpsTok + "' is not a positive number");
+  // A player and a video writer need a rate they can keep: 1e-300 made a 0-byte video.
+  if (fps < 0.1 || fps > 1000) r.fail("header: frame rate " + fpsTok + " is outside 0.1-1000 frames per second");
   if (!parseDouble(countTok, count) || count < 0 || count != std::floor(count))
     r.fail("header: frame count '" + countTok + "' is not a non-negative integer");
+  // 10 million frames are four days at 24 fps: more is a corrupt header, not a recording.
+  if (count > 1e7) r.fail("header: frame count " + countTok + " is more than 10000000 frames");
   seq.fps = fps;
   seq.name.clear();
   for (size_t i = 1; i + 2 < tok.size(); ++i) seq.name += (i > 1 ? " " : "") + tok[i];
@@ -119,8 +124,17 @@ FapSequence readFap(std::istream& in, const std::string& source) {
 }
 
 FapSequence readFapFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw FapFormatError(path + ": cannot open for reading");
+  // A regular file of at most 1 GiB (four days of frames as text); a folder, a device or a
+  // pipe is named as such instead of read.
+  std::string bytes;
+  try {
+    bytes = readFileCapped(path, size_t{1} << 30, "FAP");
+  } catch (const FileReadError& e) {
+    if (e.kind() == FileReadError::Kind::Missing)
+      throw FapFormatError(path + ": cannot open for reading (no such file)");
+    throw FapFormatError(e.what());
+  }
+  std::istringstream in(bytes);
   return readFap(in, path);
 }
 

@@ -160,3 +160,18 @@ TEST(Avatar, IdentitiesBuild) {
   Avatar a = buildAvatar(p);
   EXPECT_NEAR(a.fapu.es * 1024, 5.8f, 0.02f);
 }
+
+// The largest head grid the config allows (head_rows 200, head_cols 240) builds within the
+// mesh's capacity and its 16-bit indices (250 x 300, then inside the range, failed with
+// "Mesh: vertex capacity 60000 exceeded").
+TEST(Avatar, TheLargestConfiguredGridFitsTheMesh) {
+  AvatarParams p;
+  p.headRows = 200;
+  p.headCols = 240;
+  const Avatar av = buildAvatar(p);
+  EXPECT_GT(av.mesh.vertexCount(), 48000u);
+  EXPECT_LE(av.mesh.vertexCount(), 65536u);
+  p.headRows = 400;  // beyond the range: clamped to it, not a crash
+  p.headCols = 480;
+  EXPECT_EQ(buildAvatar(p).mesh.vertexCount(), av.mesh.vertexCount());
+}
