@@ -128,6 +128,24 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
 }
 
 // The face regions (each its own eigen-ERI space) and the flow patches they measure.
+// Regions by field name (an aggregate initialiser by position broke when a field was added).
+FaceRegion band(const std::string& name, int rowBegin, int rowEnd, const std::vector<int>& faps) {
+  FaceRegion r;
+  r.name = name;
+  r.rowBegin = rowBegin;
+  r.rowEnd = rowEnd;
+  r.faps = faps;
+  return r;
+}
+FaceRegion flowOf(const std::string& name, int patch, const std::vector<int>& faps, bool withPrevious) {
+  FaceRegion r;
+  r.name = name;
+  r.faps = faps;
+  r.flowPatch = patch;
+  r.withPrevious = withPrevious;
+  return r;
+}
+
 std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptions& o, FlowPatches& flows) {
   const bool upperFlow = o.upperFlow;
   std::vector<FaceRegion> regions;
@@ -145,24 +163,24 @@ std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptio
   // their regressors see the upper face's eigen-ERIs and the flow's.
   flows = {mouthFlowPatch()};
   const std::vector<int> upperFaps = {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38};
-  regions.push_back({"upper face", 0, 42, upperFlow ? std::vector<int>{} : upperFaps, false});
+  regions.push_back(band("upper face", 0, 42, upperFlow ? std::vector<int>{} : upperFaps));
   if (upperFlow) {
     flows.push_back(upperFaceFlowPatch());
-    regions.push_back({"upper face flow", 0, 0, upperFaps, false});
-    regions.back().flowPatch = 1;
-    regions.back().withPrevious = !o.upperFlowAlone;
+    regions.push_back(flowOf("upper face flow", 1, upperFaps, !o.upperFlowAlone));
   }
-  const std::vector<int> lips = o.jawSeesAll ? std::vector<int>{4, 6, 7} : std::vector<int>{3, 4, 6, 7};
+  // The jaw, the mid upper lip and the stretch: on the lower face, or with the lip corners
+  // on the mouth (--lips-from-mouth), the jaw then maybe on every region (--jaw-sees-all).
   std::vector<int> lower = {5, 41, 42, 48, 49}, mouth = {12, 13};
-  (o.lipsFromMouth ? mouth : lower).insert((o.lipsFromMouth ? mouth : lower).end(), lips.begin(), lips.end());
+  for (int f : {3, 4, 6, 7}) (o.lipsFromMouth && !(f == 3 && o.jawSeesAll) ? mouth : lower).push_back(f);
   std::sort(lower.begin(), lower.end());
   std::sort(mouth.begin(), mouth.end());
-  regions.push_back({"lower face", 38, g.height, lower, true});
+  regions.push_back(band("lower face", 38, g.height, lower));
+  regions.back().allFeatures = true;
   regions.back().wholeFace = o.jawSeesAll;
-  regions.push_back({"mouth", 44, 60, {}, false, 0, 18, 46});
-  regions.push_back({"mouth flow", 0, 0, mouth, false});
-  regions.back().flowPatch = 0;
-  regions.back().withPrevious = true;  // the mouth box's eigen-ERIs and the flow's
+  regions.push_back(band("mouth", 44, 60, {}));
+  regions.back().colBegin = 18;
+  regions.back().colEnd = 46;
+  regions.push_back(flowOf("mouth flow", 0, mouth, true));  // the mouth box's eigen-ERIs and the flow's
   return regions;
 }
 

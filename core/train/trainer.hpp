@@ -25,13 +25,13 @@ struct FaceRegion {
   int rowBegin = 0, rowEnd = 0;
   std::vector<int> faps;
   bool allFeatures = false;      // its FAPs also see the features of the regions before it
-  bool wholeFace = false;        // its FAPs see the features of every region
   float theta = 0;               // variance its eigen-ERIs keep; 0: TrainConfig::theta
   int colBegin = 0, colEnd = 0;  // a column range (colEnd 0: all columns)
   int flowPatch = -1;            // >= 0: the region is that flow patch's features, not ERI pixels
   bool isFlow() const { return flowPatch >= 0; }
   bool withPrevious = false;  // its FAPs also see the features of the region just before it
   int svrSamples = 0;         // its SVRs train on at most this many samples; 0: TrainConfig::svrSamples
+  bool wholeFace = false;     // its FAPs see the features of every region
 };
 
 struct TrainConfig {
