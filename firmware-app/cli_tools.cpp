@@ -57,12 +57,18 @@ void ToolCommands::add(CLI::App& app) {
       ->capture_default_str();
   train->add_flag("--upper-flow-alone", to.upperFlowAlone,
                   "brows and lids regress on the upper face's flow alone (not also its eigen-ERIs)");
-  train->add_flag(
-      "--lips-from-mouth", to.lipsFromMouth,
-      "the jaw, the mid upper lip and the stretch (3, 4, 6, 7) regress on the mouth box and its flow, as the "
-      "lip corners do, instead of the whole face");
-  train->add_flag("--jaw-sees-all", to.jawSeesAll,
-                  "the lower face's FAPs, the jaw among them, see every region's features (the mouth's flow too)");
+  train
+      ->add_option("--lips-from", to.lipsFrom,
+                   "what the mid upper lip and the stretch (4, 6, 7) regress on: mouth (the mouth box and its flow, "
+                   "as the lip corners) or lower-face")
+      ->check(CLI::IsMember({"mouth", "lower-face"}))
+      ->capture_default_str();
+  train
+      ->add_option("--jaw-from", to.jawFrom,
+                   "what the jaw (3) regresses on: whole-face (the lower face with every region's features, the "
+                   "mouth's flow too; its other FAPs then as well), lower-face, or mouth")
+      ->check(CLI::IsMember({"whole-face", "lower-face", "mouth"}))
+      ->capture_default_str();
   train->add_flag("!--no-upper-flow", to.upperFlow,
                   "do not measure the upper face's flow (brows and lids then regress on its ERI alone)");
 

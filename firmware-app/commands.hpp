@@ -64,8 +64,8 @@ struct TrainOptions {
   bool mirror = true;                   // also train on every frame mirrored
   bool upperFlow = true;                // measure the upper face's flow (brows, lids) too
   bool upperFlowAlone = false;          // brows and lids regress on the upper face's flow alone
-  bool lipsFromMouth = false;           // jaw, mid lip and stretch regress on the mouth box and its flow
-  bool jawSeesAll = false;              // the lower face's FAPs (the jaw among them) see every region
+  std::string lipsFrom = "mouth";       // FAPs 4, 6, 7: "mouth" (box and flow) or "lower-face"
+  std::string jawFrom = "whole-face";   // FAP 3: "whole-face", "lower-face" or "mouth"
   int realWeight = 1;                   // each real person's frame enters training this many times
   double whiten = 1.0;                  // how far the features are whitened (TrainConfig::whiten)
   std::string light = "median-halves";  // the ERI's light normalisation: none or median-halves

@@ -38,7 +38,6 @@ std::string defaultModelPath() {
 }
 
 Config loadConfig(const std::string& path) {
-  Config c;
   // A config is a few hundred bytes; 1 MiB is a file that is not one.
   std::string text;
   try {
@@ -47,6 +46,11 @@ Config loadConfig(const std::string& path) {
     if (e.kind() == FileReadError::Kind::Missing) throw UsageError(path + ": no such config file");
     throw UsageError(e.what());
   }
+  return parseConfig(text, path);
+}
+
+Config parseConfig(std::string_view text, const std::string& path) {
+  Config c;
   toml::table t;
   try {
     t = toml::parse(text, path);

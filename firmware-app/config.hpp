@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 namespace eriface {
 
@@ -58,5 +59,7 @@ std::string defaultModelPath();
 
 // Reads `path` over the defaults. Throws ConfigError (a UsageError) naming file, line, key.
 Config loadConfig(const std::string& path);
+// The same from the file's text (`path` names it in the messages).
+Config parseConfig(std::string_view text, const std::string& path);
 
 }  // namespace eriface

@@ -168,15 +168,18 @@ std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptio
     flows.push_back(upperFaceFlowPatch());
     regions.push_back(flowOf("upper face flow", 1, upperFaps, !o.upperFlowAlone));
   }
-  // The jaw, the mid upper lip and the stretch: on the lower face, or with the lip corners
-  // on the mouth (--lips-from-mouth), the jaw then maybe on every region (--jaw-sees-all).
+  // The mid upper lip and the stretch (4, 6, 7) regress with the lip corners on the mouth box
+  // and its flow, or on the lower face (--lips-from); the jaw (3) on the mouth, the lower
+  // face, or the lower face with every region's features, the mouth's flow among them
+  // (--jaw-from whole-face, the lower face's other FAPs then too).
   std::vector<int> lower = {5, 41, 42, 48, 49}, mouth = {12, 13};
-  for (int f : {3, 4, 6, 7}) (o.lipsFromMouth && !(f == 3 && o.jawSeesAll) ? mouth : lower).push_back(f);
+  for (int f : {4, 6, 7}) (o.lipsFrom == "mouth" ? mouth : lower).push_back(f);
+  (o.jawFrom == "mouth" ? mouth : lower).push_back(3);
   std::sort(lower.begin(), lower.end());
   std::sort(mouth.begin(), mouth.end());
   regions.push_back(band("lower face", 38, g.height, lower));
   regions.back().allFeatures = true;
-  regions.back().wholeFace = o.jawSeesAll;
+  regions.back().wholeFace = o.jawFrom == "whole-face";
   regions.push_back(band("mouth", 44, 60, {}));
   regions.back().colBegin = 18;
   regions.back().colEnd = 46;
@@ -319,8 +322,8 @@ int runTrain(const TrainOptions& o) {
                               {"mirrored", o.mirror},
                               {"upper_face_flow", o.upperFlow},
                               {"upper_face_flow_alone", o.upperFlowAlone},
-                              {"lips_from_mouth", o.lipsFromMouth},
-                              {"jaw_sees_all", o.jawSeesAll},
+                              {"lips_from", o.lipsFrom},
+                              {"jaw_from", o.jawFrom},
                               {"light", eriLightName(light)},
                               {"real_weight", o.realWeight},
                               {"whiten", o.whiten},

@@ -19,6 +19,8 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev clang-format python3
   # systemd-analyze (the unit file check)
   systemd
+  # libFuzzer (the fuzz preset: clang's compiler-rt)
+  clang libclang-rt-14-dev
 )
 
 # Counted only when installed for this machine's architecture (a foreign libopencv-dev:arm64

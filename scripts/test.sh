@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set-up command (b): installs the Debian packages, builds and runs every test in the
 # "default" and "asan" (AddressSanitizer + UndefinedBehaviorSanitizer) presets, core with
-# the lock-free pipeline parts under "tsan" (ThreadSanitizer), and core's tests cross-built
+# the lock-free pipeline parts under "tsan" (ThreadSanitizer), every parser of outside input
+# fuzzed for 30 s a target ("fuzz": libFuzzer, scripts/fuzz.sh runs them longer), core's tests cross-built
 # for arm64 and armhf under qemu-user ("aarch64", "armhf": the digest test among them);
 # then the amd64 Debian package is built and tested (tests/deb/test-package.sh), and the
 # kiosk VM system test runs (tests/vm/vm-test.sh), once whole and once with the button
@@ -11,7 +12,7 @@ cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
 ./scripts/install-cross-deps.sh arm64 armhf
 ./scripts/fetch-test-images.sh
-for preset in default asan tsan aarch64 armhf; do
+for preset in default asan tsan fuzz aarch64 armhf; do
   echo "== preset $preset =="
   cmake --preset "$preset"
   cmake --build --preset "$preset"

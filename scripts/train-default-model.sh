@@ -13,10 +13,12 @@
 # keep 96 % (more did not help the brows and lids behind the product's own face tracker); the
 # mouth's flow features 95 % (98.5 % gave the corners about the same with twice the features),
 # and so do the upper face's (brows and lids). The ERI is light-normalised (train's default,
-# --light median-halves): docs/architecture.md has the before / after of both.
-# The brows', lids', jaw's, mid lips', cheeks' and head pose's SVRs train on 4500 synthetic
-# frames each, the lip corners' on 10500, and every real frame (about 1,740 with the mirror
-# copies) joins each: about the 6000 / 12000 of the synthetic-only model (on 25 held-out
+# --light median-halves): docs/architecture.md has the before / after of both. The mid upper
+# lip and the stretch regress with the lip corners on the mouth box and its flow, the jaw on
+# every region's features (train's defaults, --lips-from mouth, --jaw-from whole-face).
+# The brows' and lids', and the jaw's, cheeks' and head pose's SVRs train on 4500 synthetic
+# frames each, the mouth's (corners, stretch, mid upper lip) on 10500, and every real frame
+# (about 1,740 with the mirror copies) joins each: about the 6000 / 12000 of the synthetic-only model (on 25 held-out
 # identities FAP 12 / 13 r 0.894 / 0.909 with 6000, 0.912 / 0.923 with 12000). More would
 # exceed the device's per-frame budget (eriface bench: the lower face's group is the
 # costliest) and the model's 8 MB. Data is cached in build/data-v2 (v2: pupils as

@@ -1,0 +1,25 @@
+# libFuzzer targets for every parser of outside input, built by the "fuzz" preset (clang,
+# with AddressSanitizer and UndefinedBehaviorSanitizer over core). Each runs as a test for
+# ERIFACE_FUZZ_SECONDS from its seed corpus (tests/fuzz/corpus/NAME, valid files) after the
+# inputs of tests/fuzz/regressions/NAME (every finding kept as a regression);
+# scripts/fuzz.sh runs them for longer.
+set(ERIFACE_FUZZ_SECONDS 30 CACHE STRING "seconds each fuzz target runs as a test")
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+
+function(eriface_fuzz name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE eriface_core)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  add_test(NAME fuzz.${name}
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-fuzz.sh $<TARGET_FILE:${name}> ${ERIFACE_FUZZ_SECONDS}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name}
+                   ${CMAKE_CURRENT_BINARY_DIR}/work/${name})
+  set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 600)
+endfunction()
+
+eriface_fuzz(fuzz_fap_file fuzz_fap_file.cpp)
+eriface_fuzz(fuzz_model fuzz_model.cpp)
+eriface_fuzz(fuzz_calibration fuzz_calibration.cpp)
+eriface_fuzz(fuzz_config fuzz_config.cpp ${PROJECT_SOURCE_DIR}/firmware-app/config.cpp)
+target_include_directories(fuzz_config PRIVATE ${PROJECT_SOURCE_DIR}/firmware-app)
+target_link_libraries(fuzz_config PRIVATE PkgConfig::TOMLPP)
