@@ -179,6 +179,8 @@ if(NOT ERIFACE_CORE_ONLY)
   set(MODEL ${PROJECT_SOURCE_DIR}/models/default.erim)
   set(TMP ${CMAKE_CURRENT_BINARY_DIR}/cli-tmp)
   cli_test(model_info 0 "SVR .epsilon, RBF.: [0-9]+ groups" model info ${MODEL})
+  # The device's budget for the shipped model: at most 8 MB (8,000,000 bytes).
+  add_test(NAME house.default_model_within_8mb COMMAND bash -c "test $(stat -c %s ${MODEL}) -le 8000000")
   cli_test(model_bad_magic 2 "bad_magic.erim: wrong magic" model info ${DATA}/bad_magic.erim)
   cli_test(model_missing 2 "cannot open the model file" model info ${DATA}/nope.erim)
   # Inputs must be regular files: a device or a folder is a clear error, not a hang.
