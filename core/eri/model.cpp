@@ -233,7 +233,9 @@ EriModel decodeBody(ByteReader& in) {
     r.mult = in.get<int32_t>();
     r.shift = in.get<int32_t>();
     // Requant::of's range: a multiplier in [2^30, 2^31) and a right shift of 1-62 (or 0).
-    if (r.shift < 0 || r.shift > 62 || (r.mult != 0 && (r.shift < 1 || std::abs(r.mult) < (1 << 30))))
+    const int64_t magnitude = std::abs(int64_t{r.mult});
+    if (r.shift < 0 || r.shift > 62 ||
+        (r.mult != 0 && (r.shift < 1 || magnitude < (int64_t{1} << 30) || magnitude >= (int64_t{1} << 31))))
       in.fail("a feature requantiser outside its range (multiplier " + std::to_string(r.mult) + ", shift " +
               std::to_string(r.shift) + ")");
   }

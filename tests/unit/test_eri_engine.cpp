@@ -251,6 +251,9 @@ TEST(EriModel, RoundTripAndCorruptFiles) {
   refused(
       "small feature multiplier", [](EriModel& b) { b.basis.toFeature[1].mult = 5; }, "feature requantiser");
   refused(
+      "feature multiplier -2^31", [](EriModel& b) { b.basis.toFeature[2].mult = std::numeric_limits<int32_t>::min(); },
+      "feature requantiser");
+  refused(
       "eye NaN", [&](EriModel& b) { b.geometry.eyeLeftX = nan; }, "canonical eye positions");
   refused(
       "eye outside", [](EriModel& b) { b.geometry.eyeY = 1e9f; }, "canonical eye positions");
