@@ -29,11 +29,6 @@
 namespace eriface {
 namespace {
 
-void ensureParent(const std::string& path) {
-  auto parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty()) std::filesystem::create_directories(parent);
-}
-
 // Proves a folder writable by making (and removing) a file in it: access() says yes to root
 // everywhere, /proc included.
 void probeWritable(const std::filesystem::path& dir, const std::string& what) {
@@ -268,7 +263,6 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   DebugOverlay layer(screenW, screenH, model.geometry, model.mask);
   cv::VideoWriter writer;
   if (!opt.record.empty()) {
-    ensureParent(opt.record);
     writer.open(opt.record, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), source.fps(), cv::Size(screenW, screenH));
     if (!writer.isOpened()) throw std::runtime_error(opt.record + ": cannot open for writing an MJPG video");
   }

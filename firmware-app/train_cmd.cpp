@@ -127,25 +127,19 @@ void writeReport(const std::string& dir, const EriModel& m, const TrainReport& r
   writeFileAtomically((fs::path(dir) / "index.html").string(), html.str());
 }
 
-// The face regions (each its own eigen-ERI space) and the flow patches they measure.
-// Regions by field name (an aggregate initialiser by position broke when a field was added).
-FaceRegion band(const std::string& name, int rowBegin, int rowEnd, const std::vector<int>& faps) {
+// A region by field name (an aggregate initialiser by position broke when a field was
+// added): a band of canonical rows, or with patch >= 0 that flow patch's features.
+FaceRegion region(const std::string& name, const std::vector<int>& faps, int rowBegin, int rowEnd, int patch = -1) {
   FaceRegion r;
   r.name = name;
+  r.faps = faps;
   r.rowBegin = rowBegin;
   r.rowEnd = rowEnd;
-  r.faps = faps;
-  return r;
-}
-FaceRegion flowOf(const std::string& name, int patch, const std::vector<int>& faps, bool withPrevious) {
-  FaceRegion r;
-  r.name = name;
-  r.faps = faps;
   r.flowPatch = patch;
-  r.withPrevious = withPrevious;
   return r;
 }
 
+// The face regions (each its own eigen-ERI space) and the flow patches they measure.
 std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptions& o, FlowPatches& flows) {
   const bool upperFlow = o.upperFlow;
   std::vector<FaceRegion> regions;
@@ -163,10 +157,11 @@ std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptio
   // their regressors see the upper face's eigen-ERIs and the flow's.
   flows = {mouthFlowPatch()};
   const std::vector<int> upperFaps = {19, 20, 21, 22, 31, 32, 33, 34, 35, 36, 37, 38};
-  regions.push_back(band("upper face", 0, 42, upperFlow ? std::vector<int>{} : upperFaps));
+  regions.push_back(region("upper face", upperFlow ? std::vector<int>{} : upperFaps, 0, 42));
   if (upperFlow) {
     flows.push_back(upperFaceFlowPatch());
-    regions.push_back(flowOf("upper face flow", 1, upperFaps, !o.upperFlowAlone));
+    regions.push_back(region("upper face flow", upperFaps, 0, 0, 1));
+    regions.back().withPrevious = !o.upperFlowAlone;
   }
   // The mid upper lip and the stretch (4, 6, 7) regress with the lip corners on the mouth box
   // and its flow, or on the lower face (--lips-from); the jaw (3) on the mouth, the lower
@@ -177,13 +172,14 @@ std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptio
   (o.jawFrom == "mouth" ? mouth : lower).push_back(3);
   std::sort(lower.begin(), lower.end());
   std::sort(mouth.begin(), mouth.end());
-  regions.push_back(band("lower face", 38, g.height, lower));
+  regions.push_back(region("lower face", lower, 38, g.height));
   regions.back().allFeatures = true;
   regions.back().wholeFace = o.jawFrom == "whole-face";
-  regions.push_back(band("mouth", 44, 60, {}));
+  regions.push_back(region("mouth", {}, 44, 60));
   regions.back().colBegin = 18;
   regions.back().colEnd = 46;
-  regions.push_back(flowOf("mouth flow", 0, mouth, true));  // the mouth box's eigen-ERIs and the flow's
+  regions.push_back(region("mouth flow", mouth, 0, 0, 0));
+  regions.back().withPrevious = true;  // the mouth box's eigen-ERIs and the flow's
   return regions;
 }
 
