@@ -326,6 +326,25 @@ class Bench {
     FaceAligner aligner(cascade_, g_, SynthCamera::kWidth, SynthCamera::kHeight);
     aligner.setReference(rec_);
     alignUs_ = time([&](int i) { aligner.align(f_.view(i)); });
+    // Its parts: the tracker alone (detection in the window, every 24th frame the full
+    // search, and the eyes), the eye locator alone on the tracked boxes, and the
+    // registration to the neutral (both starts) from the tracker's eyes.
+    FaceTracker tracker(cascade_, SynthCamera::kWidth, SynthCamera::kHeight);
+    std::vector<FaceObservation> seen(static_cast<size_t>(kFrames));
+    alignTrackerUs_ = time([&](int i) { seen[static_cast<size_t>(i)] = tracker.update(f_.view(i)); });
+    EyeLocator eyes;
+    alignEyesUs_ = time([&](int i) {
+      const EyeEstimate e = eyes.locate(f_.view(i), seen[static_cast<size_t>(i)].box);
+      sink_ += e.leftScore;
+    });
+    NeutralRegistration reg(g_);
+    reg.setReference(rec_);
+    alignRegistrationUs_ = time([&](int i) {
+      const Affine start = similarityFor(g_, seen[static_cast<size_t>(i)].eyes);
+      const RegistrationResult a = reg.refine(f_.view(i), start);
+      const RegistrationResult b = reg.refine(f_.view(i), i > 0 ? a.transform : start);
+      sink_ += a.residual + b.residual;
+    });
     VisionStage stage(m_, cascade_, SynthCamera::kWidth, SynthCamera::kHeight);
     stage.adoptCalibration(rec_);
     FapMessage message;
@@ -381,7 +400,7 @@ class Bench {
   double warpEriFixed_ = 0, warpEriFloat_ = 0, flowUs_ = 0, flowOpencvUs_ = 0, projFixed_ = 0, projEigen_ = 0;
   double svrFixed_ = 0, svrLibsvm_ = 0, worst_ = 0, sink_ = 0;
   double detectFull_ = 0, detectTrack_ = 0, opencvThreads_ = 0, opencvOne_ = 0, alignUs_ = 0, stageUs_ = 0,
-         renderUs_ = 0;
+         renderUs_ = 0, alignTrackerUs_ = 0, alignEyesUs_ = 0, alignRegistrationUs_ = 0;
   long windowsFull_ = 0, windowsTrack_ = 0;
   int threads_ = 0;
 };
@@ -418,6 +437,9 @@ nlohmann::json Bench::results() const {
           {"detect_windows_full", windowsFull_},
           {"detect_windows_tracking", windowsTrack_},
           {"align_us", alignUs_},
+          {"align_tracker_us", alignTrackerUs_},
+          {"align_eyes_us", alignEyesUs_},
+          {"align_registration_us", alignRegistrationUs_},
           {"vision_us", visionUs()},
           {"vision_stage_us", stageUs_},
           {"render_us", renderUs_},
@@ -447,6 +469,8 @@ void Bench::print() const {
               opencvThreads_ / detectTrack_, opencvOne_ / detectFull_);
   std::printf("aligner           %9.1f us per frame (tracker, eyes, registration); vision total %.1f us\n", alignUs_,
               visionUs());
+  std::printf("                  tracker %.1f us (of which eyes %.1f us), registration %.1f us\n", alignTrackerUs_,
+              alignEyesUs_, alignRegistrationUs_);
   std::printf("vision stage      %9.1f us per frame (VisionStage::process, as the vision thread runs it)\n", stageUs_);
   std::printf(
       "render            %9.1f us per frame (640x480, llvmpipe); end to end %.1f us (vision + render, one core "

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace eriface {
 
@@ -19,9 +20,51 @@ float sample(const GreyView& f, float x, float y) {
   return top + ay * (bot - top);
 }
 
+// Four floats in one register (GCC's and Clang's vector extension).
+using F4 = float __attribute__((vector_size(16)));
+using I4 = int32_t __attribute__((vector_size(16)));
+F4 load4(const float* p) {
+  F4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+void store4(float* p, F4 v) { std::memcpy(p, &v, sizeof v); }
+F4 abs4(F4 v) {
+  const I4 mask = {0x7fffffff, 0x7fffffff, 0x7fffffff, 0x7fffffff};
+  return reinterpret_cast<F4>(reinterpret_cast<I4>(v) & mask);
+}
+
 }  // namespace
 
-EyeLocator::EyeLocator(const EyeLayout& layout) : layout_(layout) {}
+EyeLocator::EyeLocator(const EyeLayout& layout) : layout_(layout) {
+  constexpr int W = kGridW, H = kGridH;
+  for (int cj = 0; cj < H; ++cj)
+    for (int ci = 0; ci < W; ++ci) {
+      const float px = (static_cast<float>(ci) - 0.5f * (W - 1)) / (0.5f * W);
+      const float py = (static_cast<float>(cj) - 0.5f * (H - 1)) / (0.5f * H);
+      prior_[static_cast<size_t>(cj * W + ci)] = std::exp(-(px * px + py * py));
+    }
+}
+
+// The unit vector from a candidate to a gradient's pixel for every grid offset
+// (ci - gi, cj - gj), with the grid steps sx, sy in frame pixels; 0 at offset 0. Rebuilt
+// only when the window's aspect changes (never, for one layout: sx / sy is fixed by it).
+void EyeLocator::unitTable(float sx, float sy) {
+  constexpr int W = kGridW, H = kGridH, TW = 2 * W - 1;
+  const float aspect = sx / sy;
+  if (aspect == tableAspect_) return;
+  tableAspect_ = aspect;
+  for (int oj = -(H - 1); oj <= H - 1; ++oj)
+    for (int oi = -(W - 1); oi <= W - 1; ++oi) {
+      // From the candidate to the pixel: minus the offset. Scaled by 1/sy: only the
+      // direction counts.
+      const float dx = -static_cast<float>(oi) * aspect, dy = -static_cast<float>(oj);
+      const float n = std::sqrt(dx * dx + dy * dy);
+      const size_t t = static_cast<size_t>((oj + H - 1) * TW + oi + W - 1);
+      unitX_[t] = n > 0 ? dx / n : 0.f;
+      unitY_[t] = n > 0 ? dy / n : 0.f;
+    }
+}
 
 std::array<float, 3> EyeLocator::one(const GreyView& f, float cx, float cy, float w, float h) {
   constexpr int W = kGridW, H = kGridH, N = W * H;
@@ -75,26 +118,42 @@ std::array<float, 3> EyeLocator::one(const GreyView& f, float cx, float cy, floa
     }
   // Objective: weight(c) * mean over strong gradients of max(0, d.g)^2, d the unit vector
   // from c to the gradient's pixel (in frame-pixel units, so a resampled window stays round).
+  // The unit vectors depend only on the grid offset between c and the pixel and on the
+  // window's aspect: a table of them replaces a square root and a division per pair, and
+  // the loop runs over the candidates of a row for each gradient (contiguous in the table,
+  // so the compiler vectorises it). Each candidate still sums its gradients in order.
+  unitTable(sx, sy);
+  std::fill(acc_.begin(), acc_.end(), 0.f);
+  constexpr int TW = 2 * W - 1;
+  for (int s = 0; s < ns; ++s) {
+    const int k = strong_[static_cast<size_t>(s)];
+    const int gi = k % W, gj = k / W;
+    const float gxk = gx_[static_cast<size_t>(k)], gyk = gy_[static_cast<size_t>(k)];
+    for (int cj = 1; cj < H - 1; ++cj) {
+      // Offset (ci - gi, cj - gj) sits at (ci - gi + W - 1, cj - gj + H - 1) in the table.
+      const size_t t = static_cast<size_t>((cj - gj + H - 1) * TW + (W - 1) - gi);
+      const float* ux = unitX_.data() + t;
+      const float* uy = unitY_.data() + t;
+      float* a = acc_.data() + static_cast<size_t>(cj * W);
+      // The whole row (the border cells too, never candidates) in vectors of 4 (the
+      // compiler's vector extension: SSE2 or NEON), max(dot, 0) as (dot + |dot|) / 2,
+      // which is exact.
+      const F4 gx4 = {gxk, gxk, gxk, gxk}, gy4 = {gyk, gyk, gyk, gyk}, half = {0.5f, 0.5f, 0.5f, 0.5f};
+      for (int ci = 0; ci < W; ci += 4) {
+        const F4 dot = load4(ux + ci) * gx4 + load4(uy + ci) * gy4;
+        const F4 pos = half * (dot + abs4(dot));
+        store4(a + ci, load4(a + ci) + pos * pos);
+      }
+    }
+  }
   int best = 0;
   float bestScore = -1;
   for (int cj = 1; cj < H - 1; ++cj)
     for (int ci = 1; ci < W - 1; ++ci) {
-      float acc = 0;
-      for (int s = 0; s < ns; ++s) {
-        const int k = strong_[static_cast<size_t>(s)];
-        const float dx = static_cast<float>(k % W - ci) * sx, dy = static_cast<float>(k / W - cj) * sy;
-        const float d2 = dx * dx + dy * dy;
-        if (d2 == 0.f) continue;
-        const float dot = (dx * gx_[static_cast<size_t>(k)] + dy * gy_[static_cast<size_t>(k)]) / std::sqrt(d2);
-        if (dot > 0) acc += dot * dot;
-      }
       const size_t c = static_cast<size_t>(cj * W + ci);
       // A broad Gaussian prior around the expected position keeps a closed eye from
       // handing the optimum to the brow above it.
-      const float px = (static_cast<float>(ci) - 0.5f * (W - 1)) / (0.5f * W);
-      const float py = (static_cast<float>(cj) - 0.5f * (H - 1)) / (0.5f * H);
-      const float prior = std::exp(-(px * px + py * py));
-      score_[c] = ns > 0 ? prior * weight_[c] / 255.f * acc / static_cast<float>(ns) : 0.f;
+      score_[c] = ns > 0 ? prior_[c] * weight_[c] / 255.f * acc_[c] / static_cast<float>(ns) : 0.f;
       if (score_[c] > bestScore) bestScore = score_[c], best = static_cast<int>(c);
     }
   // Sub-cell refinement: a parabola through the optimum and its neighbours on each axis.

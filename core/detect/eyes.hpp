@@ -29,6 +29,7 @@ struct EyeEstimate {
 class EyeLocator {
  public:
   static constexpr int kGridW = 32, kGridH = 24;
+  static_assert(kGridW % 4 == 0, "the objective runs over rows in vectors of 4");
   explicit EyeLocator(const EyeLayout& layout = {});
   // No allocation.
   EyeEstimate locate(const GreyView& frame, const Box& face);
@@ -38,8 +39,13 @@ class EyeLocator {
   // frame pixels and the objective there.
   std::array<float, 3> one(const GreyView& frame, float cx, float cy, float w, float h);
 
+  void unitTable(float sx, float sy);
+
   EyeLayout layout_;
-  std::array<float, kGridW * kGridH> grey_{}, gx_{}, gy_{}, weight_{}, score_{};
+  std::array<float, kGridW * kGridH> grey_{}, gx_{}, gy_{}, weight_{}, score_{}, acc_{}, prior_{};
+  static constexpr size_t kTable = (2 * kGridW - 1) * (2 * kGridH - 1);
+  std::array<float, kTable> unitX_{}, unitY_{};
+  float tableAspect_ = -1;
   std::array<int, kGridW * kGridH> strong_{};
 };
 
