@@ -7,8 +7,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -24,6 +27,7 @@
 #include "pipeline/vision_stage.hpp"
 #include "render/avatar_view.hpp"
 #include "synth/synth_camera.hpp"
+#include "teacher/face_mesh.hpp"
 
 namespace eriface {
 namespace {
@@ -114,8 +118,9 @@ struct BenchFrames {
 // `eriface-tools bench`'s measurements, each one method; results() is the JSON.
 class Bench {
  public:
-  Bench(const EriModel& m, int reps)
-      : m_(m),
+  Bench(const EriModel& m, int reps, std::string teachers)
+      : teachers_(std::move(teachers)),
+        m_(m),
         g_(m.geometry),
         reps_(reps),
         input_(m),
@@ -142,6 +147,7 @@ class Bench {
     detection();
     alignment();
     render();
+    teachers();
   }
   nlohmann::json results() const;
   void print() const;
@@ -358,6 +364,54 @@ class Bench {
     });
   }
 
+  // The landmark CNNs the real-face work uses as teachers, one forward pass per frame in a
+  // crop around the face (what a landmark tracker costs per frame once it follows a face),
+  // on one thread like the vision stage: Face Mesh V2 (256x256 crop, its own pre-processing)
+  // and OpenSeeFace's lm_model0 (224x224, ImageNet normalisation). Left out when the
+  // files are not there (they are kept outside the project).
+  void teachers() {
+    namespace fs = std::filesystem;
+    if (teachers_.empty() || !fs::is_directory(teachers_)) return;
+    const int threadsBefore = cv::getNumThreads();
+    cv::setNumThreads(1);
+    const fs::path mesh = fs::path(teachers_) / "teacher-mesh" / "face_landmarks_detector_fp32_cv46.onnx";
+    if (fs::is_regular_file(mesh)) {
+      FaceMeshTeacher t(mesh.string());
+      std::vector<MeshRoi> rois(static_cast<size_t>(kFrames));
+      for (int i = 0; i < kFrames; ++i) {
+        const EyePair& e = f_.eyes[static_cast<size_t>(i)];
+        const float dx = e.leftX - e.rightX, dy = e.leftY - e.rightY;
+        rois[static_cast<size_t>(i)] = {0.5f * (e.leftX + e.rightX),
+                                        0.5f * (e.leftY + e.rightY) + 0.4f * std::hypot(dx, dy),
+                                        3.2f * std::hypot(dx, dy), std::atan2(dy, dx)};
+      }
+      meshUs_ =
+          time([&](int i) { sink_ += t.run(f_.grey[static_cast<size_t>(i)], rois[static_cast<size_t>(i)]).presence; });
+    }
+    const fs::path osf = fs::path(teachers_) / "teacher" / "lm_model0_opt_cv46.onnx";
+    if (fs::is_regular_file(osf)) {
+      cv::dnn::Net net = cv::dnn::readNetFromONNX(osf.string());
+      cv::Mat colour, crop, blob;
+      osfUs_ = time([&](int i) {
+        const EyePair& e = f_.eyes[static_cast<size_t>(i)];
+        const int side = static_cast<int>(3.0f * std::hypot(e.leftX - e.rightX, e.leftY - e.rightY));
+        const int cx = static_cast<int>(0.5f * (e.leftX + e.rightX)),
+                  cy = static_cast<int>(0.5f * (e.leftY + e.rightY));
+        const cv::Rect r = cv::Rect(cx - side / 2, cy - side / 3, side, side) &
+                           cv::Rect(0, 0, SynthCamera::kWidth, SynthCamera::kHeight);
+        cv::cvtColor(f_.grey[static_cast<size_t>(i)](r), colour, cv::COLOR_GRAY2RGB);
+        cv::resize(colour, crop, cv::Size(224, 224), 0, 0, cv::INTER_LINEAR);
+        crop.convertTo(crop, CV_32FC3, 1.0 / 255.0);
+        cv::subtract(crop, cv::Scalar(0.485, 0.456, 0.406), crop);
+        cv::divide(crop, cv::Scalar(0.229, 0.224, 0.225), crop);
+        blob = cv::dnn::blobFromImage(crop);
+        net.setInput(blob);
+        sink_ += net.forward().at<float>(0);
+      });
+    }
+    cv::setNumThreads(threadsBefore);
+  }
+
   // The render stage as `eriface run` configures it (640x480, supersampled 2x, the display's
   // 100x120 head grid), drawing the synthetic truth's FAPs.
   void render() {
@@ -380,6 +434,7 @@ class Bench {
   double floatTotal() const { return warpEriFloat_ + projEigen_ + svrLibsvm_; }
   double visionUs() const { return alignUs_ + fixedTotal() + flowUs_; }
 
+  const std::string teachers_;
   const EriModel& m_;
   const CanonicalGeometry& g_;
   const int reps_;
@@ -400,7 +455,7 @@ class Bench {
   double warpEriFixed_ = 0, warpEriFloat_ = 0, flowUs_ = 0, flowOpencvUs_ = 0, projFixed_ = 0, projEigen_ = 0;
   double svrFixed_ = 0, svrLibsvm_ = 0, worst_ = 0, sink_ = 0;
   double detectFull_ = 0, detectTrack_ = 0, opencvThreads_ = 0, opencvOne_ = 0, alignUs_ = 0, stageUs_ = 0,
-         renderUs_ = 0, alignTrackerUs_ = 0, alignEyesUs_ = 0, alignRegistrationUs_ = 0;
+         renderUs_ = 0, alignTrackerUs_ = 0, alignEyesUs_ = 0, alignRegistrationUs_ = 0, meshUs_ = 0, osfUs_ = 0;
   long windowsFull_ = 0, windowsTrack_ = 0;
   int threads_ = 0;
 };
@@ -443,7 +498,10 @@ nlohmann::json Bench::results() const {
           {"vision_us", visionUs()},
           {"vision_stage_us", stageUs_},
           {"render_us", renderUs_},
-          {"end_to_end_us", visionUs() + renderUs_}};
+          {"end_to_end_us", visionUs() + renderUs_},
+          {"teacher_mesh_us", meshUs_},
+          {"teacher_osf_us", osfUs_},
+          {"teacher_over_vision", meshUs_ > 0 || osfUs_ > 0 ? std::max(meshUs_, osfUs_) / visionUs() : 0.0}};
 }
 
 void Bench::print() const {
@@ -476,13 +534,25 @@ void Bench::print() const {
       "render            %9.1f us per frame (640x480, llvmpipe); end to end %.1f us (vision + render, one core "
       "each in the pipeline)\n",
       renderUs_, visionUs() + renderUs_);
+  if (meshUs_ > 0 || osfUs_ > 0)
+    std::printf(
+        "landmark CNNs     %9.1f us Face Mesh V2, %.1f us OpenSeeFace lm_model0 (one pass, one thread, OpenCV DNN); "
+        "%.1fx the vision stage\n",
+        meshUs_, osfUs_, std::max(meshUs_, osfUs_) / visionUs());
+  else
+    std::printf("landmark CNNs     not timed (no teacher models at --teachers)\n");
 }
 
 }  // namespace
 
 int runBench(const BenchOptions& o) {
   const EriModel m = readModelFile(o.model.empty() ? defaultModelPath() : o.model);
-  Bench bench(m, o.reps);
+  std::string teachers = o.teachers;
+  if (teachers.empty()) {
+    const char* shared = std::getenv("ERIFACE_SHARED");
+    teachers = (shared && *shared ? std::string(shared) : std::string("../shared")) + "/models";
+  }
+  Bench bench(m, o.reps, teachers);
   bench.measure();
   if (o.json)
     std::printf("%s\n", bench.results().dump(1).c_str());

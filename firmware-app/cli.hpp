@@ -31,10 +31,14 @@ struct ToolCommands {
   BenchOptions bo;
   LabelOptions lo;
   CompareOptions co;
-  CLI::App *label = nullptr, *compare = nullptr;
+  ReduceOptions ro;
+  CLI::App *label = nullptr, *compare = nullptr, *reduce = nullptr;
   CLI::App *synth = nullptr, *train = nullptr, *eval = nullptr, *detect = nullptr, *bench = nullptr;
   void add(CLI::App& app);
   bool dispatch(int& rc) const;
+
+ private:
+  void addReduce(CLI::App& app);
 };
 
 // Parses and runs, mapping errors to exit codes: 0 ok, 1 runtime failure, 2 usage or bad input.

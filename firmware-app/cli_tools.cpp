@@ -4,6 +4,50 @@
 
 namespace eriface {
 
+void ToolCommands::addReduce(CLI::App& app) {
+  reduce = app.add_subcommand(
+      "reduce",
+      "Keep at most a budget of support vectors per SVR group of a model, refitted to the full model's outputs");
+  reduce->add_option("--model", ro.model, "the trained model (.erim)")->required();
+  reduce->add_option("--data", ro.dataDirs, "a sequence folder the refit takes samples from; repeatable")->required();
+  reduce->add_option("--out", ro.out, "the reduced model to write (.erim)")->required();
+  reduce->add_option("--keep-data", ro.keepDirs,
+                     "a sequence folder (e.g. a real person's) whose frames the model holds as support vectors: "
+                     "those are always kept, and its frames join the fit; repeatable");
+  reduce->add_option("--keep-weight", ro.keepWeight, "how much a --keep-data frame weighs in the fit")
+      ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
+  reduce->add_option("--detector-data", ro.detectorDirs,
+                     "a sequence folder also taken as the device aligns it (face tracker, eyes, registration): "
+                     "the faces the kiosk will see; repeatable");
+  reduce
+      ->add_option("--noise", ro.noise,
+                   "each sample also enters with this much Gaussian noise on every (whitened) feature, so the "
+                   "reduced model follows the full one between and beyond the training faces too")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  reduce
+      ->add_option("--budget", ro.budgets,
+                   "support vectors per SVR group: one value, or one per group in the model's order (model info "
+                   "lists them); 0 keeps a group whole")
+      ->delimiter(',')
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  reduce->add_option("--every", ro.every, "every N-th frame of each sequence is a sample")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  reduce->add_option("--ridge", ro.ridge, "the least squares' regularisation, relative to the mean kernel energy")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  reduce
+      ->add_option("--select", ro.select,
+                   "how the kept support vectors are chosen: importance (largest coefficients over the group's "
+                   "FAPs) or spread")
+      ->check(CLI::IsMember({"importance", "spread"}))
+      ->capture_default_str();
+  reduce->add_flag("!--no-mirror", ro.mirror, "do not also take each frame mirrored");
+}
+
 void ToolCommands::add(CLI::App& app) {
   synth = app.add_subcommand("synth", "Render a synthetic person with known FAPs");
   synth->add_option("--out", so.outDir, "output folder (video.avi, labels.fap, meta.json)")->required();
@@ -72,6 +116,8 @@ void ToolCommands::add(CLI::App& app) {
   train->add_flag("!--no-upper-flow", to.upperFlow,
                   "do not measure the upper face's flow (brows and lids then regress on its ERI alone)");
 
+  addReduce(app);
+
   eval = app.add_subcommand("eval", "Per-FAP RMSE, MAE and Pearson r of a model on labelled sequences");
   eval->add_option("--model", eo.model, "model file (.erim)")->required();
   eval->add_option("--data", eo.dataDirs, "a sequence folder; repeatable")->required();
@@ -131,6 +177,9 @@ void ToolCommands::add(CLI::App& app) {
   bench->add_option("--model", bo.model, "model file (.erim)");
   bench->add_option("--reps", bo.reps, "repetitions (the median is reported)")->check(CLI::Range(1, 1000));
   bench->add_flag("--json", bo.json, "print JSON");
+  bench->add_option("--teachers", bo.teachers,
+                    "the folder holding teacher-mesh/ and teacher/ (the landmark CNNs timed beside the vision stage; "
+                    "default $ERIFACE_SHARED/models, else ../shared/models; left out when absent)");
 }
 
 bool ToolCommands::dispatch(int& rc) const {
@@ -148,6 +197,8 @@ bool ToolCommands::dispatch(int& rc) const {
     rc = runLabel(lo);
   else if (*compare)
     rc = runCompare(co);
+  else if (*reduce)
+    rc = runReduce(ro);
   else
     return false;
   return true;

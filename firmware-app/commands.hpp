@@ -72,6 +72,21 @@ struct TrainOptions {
 };
 int runTrain(const TrainOptions& o);
 
+struct ReduceOptions {
+  std::string model, out;
+  std::vector<std::string> dataDirs;
+  std::vector<std::string> detectorDirs;  // also taken as the product's alignment finds the face
+  std::vector<std::string> keepDirs;      // their frames' support vectors are always kept
+  float keepWeight = 10;                  // and their frames weigh this much in the fit
+  double noise = 0;                       // each sample also with this much noise on every feature
+  std::vector<int> budgets = {1500};      // support vectors per SVR group: one value, or one per group
+  int every = 4;                          // every N-th frame of each sequence is a sample
+  double ridge = 1e-4;
+  std::string select = "importance";
+  bool mirror = true;
+};
+int runReduce(const ReduceOptions& o);
+
 struct EvalOptions {
   std::string model;
   std::vector<std::string> dataDirs;
@@ -118,6 +133,9 @@ struct BenchOptions {
   std::string model;  // empty: the default model
   int reps = 7;
   bool json = false;
+  // The landmark CNNs timed beside the vision stage (the folder of teacher-mesh/ and
+  // teacher/); empty: $ERIFACE_SHARED/models, else ../shared/models; left out when absent.
+  std::string teachers;
 };
 int runBench(const BenchOptions& o);
 

@@ -259,4 +259,28 @@ void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeomet
   finish();
 }
 
+InputMirror::InputMirror(const CanonicalGeometry& g, const std::vector<uint16_t>& mask, const FlowPatches& flows) {
+  std::vector<int> pos(static_cast<size_t>(g.width * g.height), -1);
+  for (size_t k = 0; k < mask.size(); ++k) pos[mask[k]] = static_cast<int>(k);
+  for (size_t k = 0; k < mask.size(); ++k) {
+    const int y = mask[k] / g.width, x = mask[k] % g.width;
+    const int m = pos[static_cast<size_t>(y * g.width + (g.width - 1 - x))];
+    if (m < 0) throw std::logic_error("the canonical mask is not symmetric");
+    from.push_back(static_cast<size_t>(m));
+    sign.push_back(1.0f);
+  }
+  for (const FlowPatch& p : flows) {
+    if (p.colBegin + p.colEnd != p.width || 2 * (p.u0 + p.step * p.width / 2) != static_cast<float>(g.width))
+      throw std::logic_error("a flow patch's feature window is not centred on the midline");
+    const size_t at = from.size();
+    const int cx = p.cellsX(), cy = p.cellsY();
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < cy; ++j)
+        for (int i = 0; i < cx; ++i) {
+          from.push_back(at + static_cast<size_t>((c * cy + j) * cx + (cx - 1 - i)));
+          sign.push_back(c == 0 ? -1.0f : 1.0f);
+        }
+  }
+}
+
 }  // namespace eriface

@@ -59,4 +59,15 @@ void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeomet
                      EriLight light, const std::function<void(size_t index, LoadedSequence& s)>& use,
                      unsigned threads = 0);
 
+// The left-right mirror of an engine input (the canonical frame, its mask and the flow
+// patches' feature windows are symmetric about the face's midline): entry k of the mirrored
+// input is sign[k] times entry from[k] of the frame's. The ERI's pixels trade places; in
+// each flow patch, cell (i, j) trades with (cellsX - 1 - i, j) and the x component changes
+// sign. Throws std::logic_error when the mask or a patch is not symmetric.
+struct InputMirror {
+  InputMirror(const CanonicalGeometry& g, const std::vector<uint16_t>& mask, const FlowPatches& flows);
+  std::vector<size_t> from;
+  std::vector<float> sign;
+};
+
 }  // namespace eriface

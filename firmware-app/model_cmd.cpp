@@ -27,7 +27,8 @@ int runModelInfo(const std::string& path) {
   std::printf("SVR (%s, RBF): %zu groups, %zu support vectors in all\n", m.svrType.c_str(), m.groups.size(),
               m.totalSupportVectors());
   for (const auto& g : m.groups) {
-    std::printf("  gamma %.5f, %d shared support vectors:\n", g.gamma, g.count);
+    std::printf("  gamma %.5f, %d shared support vectors over features %d-%d:\n", g.gamma, g.count, g.featureBegin,
+                g.featureBegin + g.featureCount - 1);
     for (const auto& f : g.faps)
       std::printf("    FAP %2d %-22s %5d support vectors, CV RMSE %.1f FAPU\n", f.fap,
                   std::string(fapInfo(f.fap).name).c_str(), f.supportVectors, f.cvRmse);

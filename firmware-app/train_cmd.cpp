@@ -183,25 +183,6 @@ std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptio
   return regions;
 }
 
-// Where each flow feature goes in the mirrored frame, and its sign there.
-void mirrorFlowFeatures(const CanonicalGeometry& g, const FlowPatches& flows, std::vector<size_t>& flowMirror,
-                        std::vector<float>& flowMirrorSign) {
-  // The flow features mirror too: in each patch, cell (i, j) trades with (cellsX - 1 - i, j)
-  // and the x component changes sign (the patch's feature window is centred on the midline).
-  for (const FlowPatch& p : flows) {
-    if (p.colBegin + p.colEnd != p.width || 2 * (p.u0 + p.step * p.width / 2) != static_cast<float>(g.width))
-      throw std::logic_error("train: a flow patch's feature window is not centred on the midline");
-    const size_t at = flowMirror.size();
-    const int cx = p.cellsX(), cy = p.cellsY();
-    for (int c = 0; c < 2; ++c)
-      for (int j = 0; j < cy; ++j)
-        for (int i = 0; i < cx; ++i) {
-          flowMirror.push_back(at + static_cast<size_t>((c * cy + j) * cx + (cx - 1 - i)));
-          flowMirrorSign.push_back(c == 0 ? -1.0f : 1.0f);
-        }
-  }
-}
-
 }  // namespace
 
 int runTrain(const TrainOptions& o) {
@@ -248,21 +229,8 @@ int runTrain(const TrainOptions& o) {
   // mirrored person is another face with the light from the other side, and left and right
   // FAPs see the same number of examples. The mirror copy keeps its sequence number, so
   // cross-validation never sees a face's mirror image in another fold.
-  std::vector<size_t> mirrorOf(mask.size());
-  {
-    std::vector<int> pos(static_cast<size_t>(g.width * g.height), -1);
-    for (size_t k = 0; k < mask.size(); ++k) pos[mask[k]] = static_cast<int>(k);
-    for (size_t k = 0; k < mask.size(); ++k) {
-      const int y = mask[k] / g.width, x = mask[k] % g.width;
-      const int m = pos[static_cast<size_t>(y * g.width + (g.width - 1 - x))];
-      if (m < 0) throw std::logic_error("train: the canonical mask is not symmetric");
-      mirrorOf[k] = static_cast<size_t>(m);
-    }
-  }
+  const InputMirror mirror(g, mask, flows);
   const size_t E = mask.size();
-  std::vector<size_t> flowMirror;  // per flow feature, its mirror's index among the flow features
-  std::vector<float> flowMirrorSign;
-  mirrorFlowFeatures(g, flows, flowMirror, flowMirrorSign);
   // A box region must be symmetric too, or a mirrored frame would move pixels in or out of it.
   for (const FaceRegion& r : cfg.regions)
     if (r.colEnd > 0 && r.colBegin + r.colEnd != g.width)
@@ -278,11 +246,10 @@ int runTrain(const TrainOptions& o) {
         TrainSample t;
         t.sequence = static_cast<int>(d);
         t.always = s.realPerson;
-        t.eri.resize(E + flowMirror.size());
-        for (size_t k = 0; k < E; ++k) t.eri[k] = s.eriQ12[i][copy ? mirrorOf[k] : k] / 4096.0f;
-        for (size_t k = 0; k < flowMirror.size(); ++k)
-          t.eri[E + k] = (copy ? flowMirrorSign[k] : 1.0f) * s.eriQ12[i][E + (copy ? flowMirror[k] : k)] /
-                         static_cast<float>(kFlowOne);
+        t.eri.resize(mirror.from.size());
+        for (size_t k = 0; k < t.eri.size(); ++k)
+          t.eri[k] = (copy ? mirror.sign[k] * s.eriQ12[i][mirror.from[k]] : s.eriQ12[i][k]) /
+                     (k < E ? 4096.0f : static_cast<float>(kFlowOne));
         for (int f : faps) {
           const MirroredFap mf = copy ? mirrorFap(f) : MirroredFap{f, 1};
           const FapFrame& label = s.labels.frames[i];

@@ -67,15 +67,47 @@ int FaceTracker::pick(std::span<const Detection> dets, bool nearLast) const {
   return best;
 }
 
-const FaceObservation& FaceTracker::update(const GreyView& frame) {
-  FaceObservation o;
-  o.frame = frame_++;
-  // Frame level from a sparse grid (enough to tell a covered lens from a lamp).
+// Frame level from a sparse grid (enough to tell a covered lens from a lamp).
+float FaceTracker::frameLevel(const GreyView& frame) {
   long sum = 0;
   int cnt = 0;
   for (int y = 2; y < frame.height; y += 8)
     for (int x = 2; x < frame.width; x += 8) sum += frame.data[static_cast<ptrdiff_t>(y) * frame.stride + x], ++cnt;
-  o.frameLevel = cnt ? static_cast<float>(sum) / static_cast<float>(cnt) : 0.f;
+  return cnt ? static_cast<float>(sum) / static_cast<float>(cnt) : 0.f;
+}
+
+void FaceTracker::judge(const GreyView& frame, const Box& box, FaceObservation& o) const {
+  const float W = static_cast<float>(detector_.frameWidth()), H = static_cast<float>(detector_.frameHeight());
+  const float mx = p_.edgeMargin * W, my = p_.edgeMargin * H;
+  const bool atEdge = static_cast<float>(box.x) < mx || static_cast<float>(box.y) < my ||
+                      static_cast<float>(box.x + box.width) > W - mx || static_cast<float>(box.y + box.height) > H - my;
+  // A face found in a nearly black or washed-out picture still has no usable shading.
+  long fs = 0;
+  int fc = 0;
+  const int step = std::max(2, box.width / 16);
+  for (int y = std::max(box.y, 0); y < std::min(box.y + box.height, frame.height); y += step)
+    for (int x = std::max(box.x, 0); x < std::min(box.x + box.width, frame.width); x += step)
+      fs += frame.data[static_cast<ptrdiff_t>(y) * frame.stride + x], ++fc;
+  o.faceLevel = fc ? static_cast<float>(fs) / static_cast<float>(fc) : 0.f;
+  o.problem = o.faceLevel < p_.darkLevel     ? FaceProblem::TooDark
+              : o.faceLevel > p_.brightLevel ? FaceProblem::TooBright
+              : atEdge                       ? FaceProblem::AtEdge
+                                             : FaceProblem::None;
+  o.fresh = o.problem == FaceProblem::None;
+}
+
+const FaceObservation& FaceTracker::updateAt(const GreyView& frame, const Box& box) {
+  FaceObservation o;
+  o.frame = frame_++;
+  o.frameLevel = frameLevel(frame);
+  o.facesInFrame = std::max(obs_.facesInFrame, 1);
+  return observe(frame, box, obs_.neighbors, o);
+}
+
+const FaceObservation& FaceTracker::update(const GreyView& frame) {
+  FaceObservation o;
+  o.frame = frame_++;
+  o.frameLevel = frameLevel(frame);
 
   std::span<const Detection> dets;
   int chosen = -1;
@@ -111,6 +143,13 @@ const FaceObservation& FaceTracker::update(const GreyView& frame) {
   }
 
   const Detection& d = dets[static_cast<size_t>(chosen)];
+  return observe(frame, d.box, d.neighbors, o);
+}
+
+// The face is at `box`: its eyes (measured, or carried along with the box), its light and
+// edge checks; the next frame's search starts from it.
+const FaceObservation& FaceTracker::observe(const GreyView& frame, const Box& box, int neighbors, FaceObservation& o) {
+  const Detection d{box, neighbors};
   const Box prev = lastBox_;
   const bool hadPrev = haveLast_;
   o.box = d.box;
@@ -159,24 +198,7 @@ const FaceObservation& FaceTracker::update(const GreyView& frame) {
     o.eyes = {static_cast<float>(d.box.x) + l.leftX * side, static_cast<float>(d.box.y) + l.y * side,
               static_cast<float>(d.box.x) + l.rightX * side, static_cast<float>(d.box.y) + l.y * side};
   }
-  const float W = static_cast<float>(detector_.frameWidth()), H = static_cast<float>(detector_.frameHeight());
-  const float mx = p_.edgeMargin * W, my = p_.edgeMargin * H;
-  const bool atEdge = static_cast<float>(d.box.x) < mx || static_cast<float>(d.box.y) < my ||
-                      static_cast<float>(d.box.x + d.box.width) > W - mx ||
-                      static_cast<float>(d.box.y + d.box.height) > H - my;
-  // A face found in a nearly black or washed-out picture still has no usable shading.
-  long fs = 0;
-  int fc = 0;
-  const int step = std::max(2, d.box.width / 16);
-  for (int y = std::max(d.box.y, 0); y < std::min(d.box.y + d.box.height, frame.height); y += step)
-    for (int x = std::max(d.box.x, 0); x < std::min(d.box.x + d.box.width, frame.width); x += step)
-      fs += frame.data[static_cast<ptrdiff_t>(y) * frame.stride + x], ++fc;
-  o.faceLevel = fc ? static_cast<float>(fs) / static_cast<float>(fc) : 0.f;
-  o.problem = o.faceLevel < p_.darkLevel     ? FaceProblem::TooDark
-              : o.faceLevel > p_.brightLevel ? FaceProblem::TooBright
-              : atEdge                       ? FaceProblem::AtEdge
-                                             : FaceProblem::None;
-  o.fresh = o.problem == FaceProblem::None;
+  judge(frame, d.box, o);
   lastBox_ = d.box;
   lastEyes_ = o.eyes;
   haveLast_ = true;

@@ -52,12 +52,20 @@ class FaceTracker {
   FaceTracker(const LbpCascade& cascade, int frameWidth, int frameHeight, const TrackerParams& p = {},
               const DetectParams& d = {});
   const FaceObservation& update(const GreyView& frame);
+  // A frame where the face's box is known by other means (the aligner's registration to
+  // the neutral face): no cascade, the rest as update() does it (the eyes, the light and
+  // edge checks, the next search's start). The full-search schedule counts update() only.
+  const FaceObservation& updateAt(const GreyView& frame, const Box& box);
   const FaceObservation& last() const { return obs_; }
   void reset();
   const LbpDetector& detector() const { return detector_; }
 
  private:
   int pick(std::span<const Detection> dets, bool nearLast) const;
+  static float frameLevel(const GreyView& frame);
+  const FaceObservation& observe(const GreyView& frame, const Box& box, int neighbors, FaceObservation& o);
+  // The light and edge checks of a face at `box`; sets o.faceLevel, o.problem, o.fresh.
+  void judge(const GreyView& frame, const Box& box, FaceObservation& o) const;
 
   TrackerParams p_;
   LbpDetector detector_;

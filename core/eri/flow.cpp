@@ -335,8 +335,19 @@ void DenseFlow::update(Level& lv) {
       double s = 0;
       for (int i = -r; i <= r; ++i) s += row[clampi(i, 0, w - 1)];
       t[0] = static_cast<float>(s);
-      for (int x = 1; x < w; ++x) {
-        s += static_cast<double>(row[clampi(x + r, 0, w - 1)]) - row[clampi(x - 1 - r, 0, w - 1)];
+      // The same running sum in three stretches, so that only the ends clamp their index:
+      // x - 1 - r below 0 (the left edge repeated), both inside, x + r past the right edge.
+      const int a = std::min(r + 1, w), b = std::max(a, w - r);
+      for (int x = 1; x < a; ++x) {
+        s += static_cast<double>(row[std::min(x + r, w - 1)]) - row[0];
+        t[x] = static_cast<float>(s);
+      }
+      for (int x = a; x < b; ++x) {
+        s += static_cast<double>(row[x + r]) - row[x - 1 - r];
+        t[x] = static_cast<float>(s);
+      }
+      for (int x = std::max(b, 1); x < w; ++x) {
+        s += static_cast<double>(row[w - 1]) - row[std::max(x - 1 - r, 0)];
         t[x] = static_cast<float>(s);
       }
     }

@@ -1,9 +1,11 @@
 // Per-call cost of the vision stage's parts on the synthetic camera's frames (a developer's
 // tool beside `eriface-tools bench`, which reports the same stages in one run for the
 // README): the eye locator, the registration to the neutral, the tracker, the flow and the
-// engine's SVR. Google Benchmark repeats each until its time is stable.
+// engine's SVR. Google Benchmark repeats each until its time is stable. The model is the
+// default one, or the file ERIFACE_BENCH_MODEL names.
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <opencv2/imgproc.hpp>
 
 #include "cascade/cascade_file.hpp"
@@ -19,7 +21,8 @@ namespace {
 // Frames of synthetic person 1 with their oracle eyes, the default model and its neutral.
 struct Fixture {
   static constexpr int kFrames = 48;
-  EriModel model = readModelFile(ERIFACE_DEFAULT_MODEL);
+  EriModel model =
+      readModelFile(std::getenv("ERIFACE_BENCH_MODEL") ? std::getenv("ERIFACE_BENCH_MODEL") : ERIFACE_DEFAULT_MODEL);
   LbpCascade cascade = loadLbpCascade(kDefaultFaceCascade);
   std::vector<cv::Mat> grey = std::vector<cv::Mat>(kFrames);
   std::vector<EyePair> eyes = std::vector<EyePair>(kFrames);
@@ -98,6 +101,7 @@ void BM_Aligner(benchmark::State& state) {
   a.setReference(f.neutral);
   int i = 0;
   for (auto _ : state) benchmark::DoNotOptimize(a.align(f.view(i++)));
+  state.counters["followed"] = static_cast<double>(a.followed()) / i;
 }
 BENCHMARK(BM_Aligner)->Unit(benchmark::kMicrosecond);
 

@@ -12,6 +12,7 @@
 #include <limits>
 
 #include "eri/engine.hpp"
+#include "train/reduce.hpp"
 #include "train/trainer.hpp"
 #include "util/rng.hpp"
 
@@ -372,4 +373,88 @@ TEST(Trainer, AFapLabelledNowhereIsAClearError) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("FAP 31 is labelled in no frame"), std::string::npos) << e.what();
   }
+}
+
+// A trained model's groups cut to half their support vectors, refitted to the full model's
+// outputs: the reduced model follows the full one on samples the fit did not see, its
+// fixed point agrees with its float twin, and it still learns the patterns.
+TEST(Reduce, HalfTheSupportVectorsFollowTheFullModel) {
+  Problem p = makeProblem();
+  TrainReport report;
+  EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report);
+  // The engine's features of every sample, and a second set from new faces of the same kind.
+  EriEngine engine(m);
+  std::vector<int16_t> eri(p.mask.size()), z(static_cast<size_t>(m.basis.count));
+  auto features = [&](const std::vector<TrainSample>& set) {
+    std::vector<std::vector<float>> out;
+    for (const auto& s : set) {
+      for (size_t k = 0; k < eri.size(); ++k) eri[k] = static_cast<int16_t>(std::lround(s.eri[k] * 4096));
+      engine.project(eri, z);
+      std::vector<float> f(z.size());
+      for (size_t j = 0; j < z.size(); ++j) f[j] = z[j] / 4096.0f;
+      out.push_back(std::move(f));
+    }
+    return out;
+  };
+  const auto fit = features(p.samples);
+  Problem other = makeProblem();  // the same seed: rebuild with different draws below
+  Rng r(99);
+  for (auto& s : other.samples)
+    for (float& v : s.eri) v += static_cast<float>(0.01 * r.uniform(-1, 1));
+  const auto heldOut = features(other.samples);
+
+  const EriModel full = m;
+  std::vector<int> budgets;
+  for (const auto& g : m.groups) budgets.push_back(std::max(2, g.count / 2));
+  ReduceConfig cfg;
+  cfg.budgets = budgets;
+  cfg.ridge = 1e-7;
+  const auto rep = reduceSupportSets(m, fit, heldOut, cfg);
+  ASSERT_EQ(rep.size(), m.groups.size());
+  for (size_t gi = 0; gi < m.groups.size(); ++gi) {
+    EXPECT_EQ(m.groups[gi].count, budgets[gi]);
+    EXPECT_EQ(rep[gi].after, budgets[gi]);
+    EXPECT_EQ(rep[gi].before, full.groups[gi].count);
+    EXPECT_EQ(m.groups[gi].svQ10.size(), static_cast<size_t>(budgets[gi] * m.groups[gi].featureCount));
+    for (const auto& f : rep[gi].faps) {
+      std::printf("group %zu FAP %d: %d -> %d support vectors, held-out RMSE %.2f FAPU (output sd %.1f)\n", gi, f.fap,
+                  rep[gi].before, rep[gi].after, f.heldOutRmse, f.outputSd);
+      EXPECT_LT(f.heldOutRmse, 0.1 * f.outputSd + 1.0) << "FAP " << f.fap;
+    }
+  }
+  // Fixed point against float on the reduced model, and the patterns still learnt.
+  EriEngine reduced(m);
+  std::vector<float> fixed(m.faps().size()), ref(fixed.size());
+  std::vector<int16_t> zq(z.size());
+  double worst = 0;
+  for (const auto& f : heldOut) {
+    for (size_t j = 0; j < f.size(); ++j) zq[j] = static_cast<int16_t>(std::lround(f[j] * 4096));
+    reduced.predict(zq, fixed);
+    predictFloat(m, f, ref);
+    for (size_t k = 0; k < fixed.size(); ++k)
+      worst = std::max(worst, static_cast<double>(std::fabs(fixed[k] - ref[k])));
+  }
+  EXPECT_LT(worst, 2.0) << "FAPU";
+  EXPECT_LT(engineErrorShare(m, p.samples, static_cast<int>(p.mask.size()), 12, 1), 0.15);
+  EXPECT_LT(engineErrorShare(m, p.samples, static_cast<int>(p.mask.size()), 31, 3), 0.15);
+  // The reduced model survives its own file format.
+  EXPECT_EQ(encodeModel(decodeModel(encodeModel(m), "reduced")), encodeModel(m));
+}
+
+TEST(Reduce, RefusesABudgetListOfTheWrongLengthAndTooFewSamples) {
+  Problem p = makeProblem();
+  TrainReport report;
+  EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report);
+  const std::vector<std::vector<float>> few(3, std::vector<float>(static_cast<size_t>(m.basis.count), 0.f));
+  ReduceConfig cfg;
+  cfg.budgets = {1, 1, 1};
+  EXPECT_THROW(reduceSupportSets(m, few, few, cfg), std::invalid_argument);
+  cfg.budgets = {m.groups[0].count - 1};
+  EXPECT_THROW(reduceSupportSets(m, few, few, cfg), std::invalid_argument);  // 3 samples for many centres
+  cfg.budgets = {2};
+  cfg.select = "random";
+  EXPECT_THROW(reduceSupportSets(m, few, few, cfg), std::invalid_argument);
+  const std::vector<std::vector<float>> wrong(10, std::vector<float>(static_cast<size_t>(m.basis.count) + 1, 0.f));
+  cfg.select = "importance";
+  EXPECT_THROW(reduceSupportSets(m, wrong, wrong, cfg), std::invalid_argument);
 }

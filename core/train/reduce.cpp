@@ -1,0 +1,182 @@
+#include "train/reduce.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+namespace eriface {
+
+namespace {
+
+using Mat = Eigen::MatrixXd;
+
+// Rows of the samples' features of the group's slice.
+Mat featureRows(const std::vector<std::vector<float>>& z, const SvrGroup& g) {
+  Mat Z(static_cast<Eigen::Index>(z.size()), g.featureCount);
+  for (size_t i = 0; i < z.size(); ++i)
+    for (int j = 0; j < g.featureCount; ++j)
+      Z(static_cast<Eigen::Index>(i), j) = z[i][static_cast<size_t>(g.featureBegin + j)];
+  return Z;
+}
+
+// The group's support vectors (rows), as the engine reads them (Q10).
+Mat supportRows(const SvrGroup& g) {
+  Mat S(g.count, g.featureCount);
+  for (int s = 0; s < g.count; ++s)
+    for (int j = 0; j < g.featureCount; ++j)
+      S(s, j) = g.svQ10[static_cast<size_t>(s) * static_cast<size_t>(g.featureCount) + static_cast<size_t>(j)] / 1024.0;
+  return S;
+}
+
+// exp(-gamma |z_i - s_k|^2) for every sample row i and centre row k.
+Mat kernel(const Mat& Z, const Mat& S, double gamma) {
+  const Eigen::VectorXd zz = Z.rowwise().squaredNorm(), ss = S.rowwise().squaredNorm();
+  Mat K = -2.0 * Z * S.transpose();
+  K.colwise() += zz;
+  K.rowwise() += ss.transpose();
+  return (-gamma * K.array().max(0.0)).exp().matrix();
+}
+
+// Coefficients (count x FAPs) and biases of the group.
+Mat coefficients(const SvrGroup& g) {
+  Mat A(g.count, static_cast<Eigen::Index>(g.faps.size()));
+  for (size_t f = 0; f < g.faps.size(); ++f)
+    for (int s = 0; s < g.count; ++s)
+      A(s, static_cast<Eigen::Index>(f)) =
+          g.faps[f].coefQ[static_cast<size_t>(s)] * static_cast<double>(g.faps[f].coefScale);
+  return A;
+}
+
+// The kept support vectors, then the budget filled by importance or spread.
+std::vector<int> chooseCentres(const SvrGroup& g, const Mat& A, int budget, const std::string& how,
+                               const std::vector<int>& keep) {
+  std::vector<char> taken(static_cast<size_t>(g.count), 0);
+  std::vector<int> out;
+  for (int k : keep)
+    if (k >= 0 && k < g.count && !taken[static_cast<size_t>(k)]) taken[static_cast<size_t>(k)] = 1, out.push_back(k);
+  std::vector<int> order(static_cast<size_t>(g.count));
+  std::iota(order.begin(), order.end(), 0);
+  if (how == "spread") {
+    std::vector<int> spread;
+    const int rest = budget - static_cast<int>(out.size());
+    for (int k = 0; k < rest; ++k) spread.push_back(static_cast<int>(static_cast<long>(k) * g.count / rest));
+    order = spread;
+  } else {
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(g.count);
+    for (Eigen::Index f = 0; f < A.cols(); ++f) {
+      const double mx = std::max(A.col(f).cwiseAbs().maxCoeff(), 1e-300);
+      w += A.col(f).cwiseAbs() / mx;
+    }
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return w[a] > w[b]; });
+  }
+  for (int k : order) {
+    if (static_cast<int>(out.size()) >= budget) break;
+    if (!taken[static_cast<size_t>(k)]) taken[static_cast<size_t>(k)] = 1, out.push_back(k);
+  }
+  std::sort(out.begin(), out.end());  // keep the stored order
+  return out;
+}
+
+// The group with only `keep` as support vectors and coefficients beta (keep x FAPs).
+void rewriteGroup(SvrGroup& g, const std::vector<int>& keep, const Mat& beta) {
+  const size_t F = static_cast<size_t>(g.featureCount);
+  std::vector<int16_t> sv(keep.size() * F);
+  for (size_t k = 0; k < keep.size(); ++k)
+    std::copy_n(g.svQ10.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(keep[k]) * F), F,
+                sv.begin() + static_cast<std::ptrdiff_t>(k * F));
+  g.svQ10 = std::move(sv);
+  g.count = static_cast<int>(keep.size());
+  for (size_t f = 0; f < g.faps.size(); ++f) {
+    SvrFap& sf = g.faps[f];
+    const double mx = std::max(beta.col(static_cast<Eigen::Index>(f)).cwiseAbs().maxCoeff(), 1e-12);
+    sf.coefScale = static_cast<float>(mx / (1 << 23));
+    sf.coefQ.assign(keep.size(), 0);
+    sf.supportVectors = 0;
+    for (size_t k = 0; k < keep.size(); ++k) {
+      sf.coefQ[k] = static_cast<int32_t>(
+          std::lround(beta(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(f)) / sf.coefScale));
+      if (sf.coefQ[k] != 0) ++sf.supportVectors;
+    }
+  }
+}
+
+double rms(const Eigen::VectorXd& v) {
+  return v.size() ? std::sqrt(v.squaredNorm() / static_cast<double>(v.size())) : 0;
+}
+
+}  // namespace
+
+std::vector<ReduceGroupReport> reduceSupportSets(EriModel& m, const std::vector<std::vector<float>>& fit,
+                                                 const std::vector<std::vector<float>>& heldOut,
+                                                 const ReduceConfig& cfg, const std::vector<float>& fitWeight) {
+  if (!fitWeight.empty() && fitWeight.size() != fit.size())
+    throw std::invalid_argument("reduce: " + std::to_string(fitWeight.size()) + " weights for " +
+                                std::to_string(fit.size()) + " samples");
+  if (!cfg.keep.empty() && cfg.keep.size() != m.groups.size())
+    throw std::invalid_argument("reduce: kept support vectors for " + std::to_string(cfg.keep.size()) +
+                                " groups, the model has " + std::to_string(m.groups.size()));
+  if (cfg.budgets.size() != 1 && cfg.budgets.size() != m.groups.size())
+    throw std::invalid_argument("reduce: the budget takes one value or one per SVR group (" +
+                                std::to_string(m.groups.size()) + "), not " + std::to_string(cfg.budgets.size()));
+  if (cfg.select != "importance" && cfg.select != "spread")
+    throw std::invalid_argument("reduce: centres are chosen by importance or spread, not '" + cfg.select + "'");
+  for (const auto* set : {&fit, &heldOut})
+    for (const auto& z : *set)
+      if (static_cast<int>(z.size()) != m.basis.count)
+        throw std::invalid_argument("reduce: a sample has " + std::to_string(z.size()) + " features, the model " +
+                                    std::to_string(m.basis.count));
+  std::vector<ReduceGroupReport> out;
+  for (size_t gi = 0; gi < m.groups.size(); ++gi) {
+    SvrGroup& g = m.groups[gi];
+    const int budget = cfg.budgets.size() == 1 ? cfg.budgets[0] : cfg.budgets[gi];
+    ReduceGroupReport rep;
+    rep.before = g.count;
+    if (budget <= 0 || budget >= g.count) {
+      rep.after = g.count;
+      out.push_back(rep);
+      continue;
+    }
+    if (static_cast<int>(fit.size()) < 2 * budget)
+      throw std::invalid_argument("reduce: " + std::to_string(fit.size()) + " samples cannot fit " +
+                                  std::to_string(budget) + " centres (need at least twice as many)");
+    const Mat S = supportRows(g), A = coefficients(g);
+    const Mat Zf = featureRows(fit, g), Zh = featureRows(heldOut, g);
+    const Mat Yf = kernel(Zf, S, g.gamma) * A, Yh = kernel(Zh, S, g.gamma) * A;  // the full model, less its bias
+    const std::vector<int> none;
+    const std::vector<int>& must = cfg.keep.empty() ? none : cfg.keep[gi];
+    if (static_cast<int>(must.size()) > budget)
+      throw std::invalid_argument("reduce: group " + std::to_string(gi) + " must keep " + std::to_string(must.size()) +
+                                  " support vectors, more than its budget of " + std::to_string(budget));
+    const std::vector<int> keep = chooseCentres(g, A, budget, cfg.select, must);
+    Mat C(static_cast<Eigen::Index>(keep.size()), g.featureCount);
+    for (size_t k = 0; k < keep.size(); ++k) C.row(static_cast<Eigen::Index>(k)) = S.row(keep[k]);
+    const Mat Kf = kernel(Zf, C, g.gamma), Kh = kernel(Zh, C, g.gamma);
+    // Weighted least squares: K^T W K beta = K^T W y.
+    Eigen::VectorXd w = Eigen::VectorXd::Ones(Kf.rows());
+    for (size_t i = 0; i < fitWeight.size(); ++i) w[static_cast<Eigen::Index>(i)] = fitWeight[i];
+    const Mat WK = w.asDiagonal() * Kf;
+    Mat G = Kf.transpose() * WK;
+    const double lambda = cfg.ridge * G.diagonal().mean();
+    G.diagonal().array() += lambda;
+    const Mat beta = G.llt().solve(WK.transpose() * Yf);
+    const Mat Rf = Kf * beta - Yf, Rh = Kh * beta - Yh;
+    for (size_t f = 0; f < g.faps.size(); ++f) {
+      const auto c = static_cast<Eigen::Index>(f);
+      ReduceFapReport fr;
+      fr.fap = g.faps[f].fap;
+      fr.fitRmse = rms(Rf.col(c));
+      fr.heldOutRmse = rms(Rh.col(c));
+      const Eigen::VectorXd y = Yh.col(c).array() - Yh.col(c).mean();
+      fr.outputSd = rms(y);
+      rep.faps.push_back(fr);
+    }
+    rewriteGroup(g, keep, beta);
+    rep.after = g.count;
+    out.push_back(rep);
+  }
+  return out;
+}
+
+}  // namespace eriface
