@@ -21,10 +21,10 @@
 # (about 1,740 with the mirror copies) joins each: about the 6000 / 12000 of the synthetic-only model (on 25 held-out
 # identities FAP 12 / 13 r 0.894 / 0.909 with 6000, 0.912 / 0.923 with 12000). More would
 # exceed the device's per-frame budget (eriface bench: the lower face's group is the
-# costliest) and the model's 8 MB. Data is cached in build/data-v2 (v2: pupils as
+# costliest) and the model's 8 MB; the shipped model is then reduced (below). Data is cached in build/data-v2 (v2: pupils as
 # eye truth, outer lips following the inner ones); the report goes to
 # build/model-report/index.html. On 2 cores: 35-50 minutes the first time (20-38 of them
-# rendering the people), about 17 with the data cached.
+# rendering the people), about 23 with the data cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=./build/default/firmware-app/eriface-tools
@@ -44,7 +44,20 @@ for s in $train_seeds; do args+=(--data "$data/seed$s"); done
 while IFS=$'\t' read -r folder person use src; do
   if [ "$use" = train ]; then args+=(--data "build/realfaces/$folder"); fi
 done < <(tail -n +2 build/realfaces/index.tsv)
-"$bin" train "${args[@]}" --theta 0.96,0.95,0.985,0.985,0.95 --max-j 160 --svr-samples 4500,4500,10500 --out models/default.erim --report build/model-report
+"$bin" train "${args[@]}" --theta 0.96,0.95,0.985,0.985,0.95 --max-j 160 --svr-samples 4500,4500,10500 --out build/default-full.erim --report build/model-report
+# The device's budget: each SVR group keeps 2000 / 1300 / 3000 of its 5,900 / 5,500 /
+# 10,800 support vectors (the upper face's, the whole face's, the mouth's), refitted to the
+# full model's outputs on every 4th frame of the synthetic people (and its mirror image),
+# the real people's frames always kept where they are support vectors and weighing 10 in
+# the fit (eriface-tools reduce; 5-6 minutes). The engine's SVR then costs a quarter.
+keep=()
+while IFS=$'\t' read -r folder person use src; do
+  if [ "$use" = train ]; then keep+=(--keep-data "build/realfaces/$folder"); fi
+done < <(tail -n +2 build/realfaces/index.tsv)
+synth_only=()
+for s in $train_seeds; do synth_only+=(--data "$data/seed$s"); done
+"$bin" reduce --model build/default-full.erim "${synth_only[@]}" "${keep[@]}" --budget 2000,1300,3000 --every 4 \
+  --ridge 1e-7 --keep-weight 10 --out models/default.erim > build/model-report/reduce.txt
 eval_args=()
 for s in $eval_seeds; do eval_args+=(--data "$data/seed$s"); done
 "$bin" eval --model models/default.erim "${eval_args[@]}"

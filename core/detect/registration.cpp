@@ -88,6 +88,10 @@ NeutralRegistration::NeutralRegistration(const CanonicalGeometry& g) : g_(g) {
       if (w > 0) pix_.push_back(v * g.width + u);
     }
   sd_.assign(pix_.size() * kParams, 0.f);
+  // Rows the fit reads: to the last rigid pixel's, plus the one below it the 3x3 box
+  // average takes (the box average of fewer rows repeats its last row, which no rigid
+  // pixel then sees).
+  rows_ = pix_.empty() ? g.height : std::min(g.height, pix_.back() / g.width + 2);
 }
 
 void NeutralRegistration::setReference(const NeutralRecord& n) {
@@ -120,8 +124,8 @@ RegistrationResult NeutralRegistration::refine(const GreyView& frame, const Affi
   Affine m = start;
   constexpr float kHuber = 10.f;  // grey levels
   for (int it = 0; it < maxIterations; ++it) {
-    warpToCanonical(frame, m, g_, warped_);
-    boxAverageQ4(warped_, W, H, smooth_);
+    warpToCanonical(frame, m, g_, warped_, rows_);
+    boxAverageQ4(std::span<const uint8_t>(warped_).first(static_cast<size_t>(W * rows_)), W, rows_, smooth_);
     // Brightness offset between frame and reference (weighted mean), then Huber weights.
     double off = 0, wsum = 0;
     for (int i : pix_) {

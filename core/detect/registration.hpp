@@ -43,6 +43,7 @@ class NeutralRegistration {
   std::vector<float> sd_;     // steepest-descent images, 4 per pixel in pix_
   std::vector<uint8_t> warped_;
   std::vector<uint16_t> smooth_;
+  int rows_ = 0;  // canonical rows each iteration warps
 };
 
 // Eye centres in the frame that a map puts the canonical eyes at.

@@ -29,7 +29,8 @@ Similarity similarityFor(const CanonicalGeometry& g, const EyePair& e) {
   return s;
 }
 
-void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out) {
+void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out,
+                     int rows) {
   // Q16 coordinates of pixel centres; the sample point of canonical pixel (u, v) is at
   // (u + 0.5, v + 0.5) and lands at camera (x + 0.5, y + 0.5) convention-wise.
   const auto q16 = [](float v) { return static_cast<int32_t>(std::lround(v * 65536.0f)); };
@@ -37,7 +38,8 @@ void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeomet
   const int32_t x00 = q16(s.xu * 0.5f + s.xv * 0.5f + s.tx - 0.5f);
   const int32_t y00 = q16(s.yu * 0.5f + s.yv * 0.5f + s.ty - 0.5f);
   const int32_t maxX = (src.width - 1), maxY = (src.height - 1);
-  for (int v = 0; v < g.height; ++v) {
+  const int height = rows < 0 ? g.height : std::min(rows, g.height);
+  for (int v = 0; v < height; ++v) {
     int32_t x = x00 + v * dxdv, y = y00 + v * dydv;
     uint8_t* o = out.data() + static_cast<size_t>(v) * g.width;
     for (int u = 0; u < g.width; ++u, x += dxdu, y += dydu) {

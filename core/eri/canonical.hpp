@@ -29,7 +29,10 @@ Similarity similarityFor(const CanonicalGeometry& g, const EyePair& eyes);
 
 // Fixed-point bilinear warp: coordinates in Q16, weights in Q8; outside the frame the
 // edge pixels repeat. `out` holds width*height bytes.
-void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out);
+// `rows` (default all): only the first rows of the canonical face (what a caller that reads
+// no further needs).
+void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out,
+                     int rows = -1);
 // The float twin (the reference the fixed-point kernel is tested against).
 void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<float> out);
 

@@ -329,27 +329,40 @@ void DenseFlow::update(Level& lv) {
   double* col = colSum_.data();
   for (int k = 0; k < 5; ++k) {
     float* P = M + static_cast<size_t>(k) * n;
-    for (int y = 0; y < h; ++y) {
-      const float* row = P + static_cast<size_t>(y) * w;
-      float* t = tmp_.data() + static_cast<size_t>(y) * w;
-      double s = 0;
-      for (int i = -r; i <= r; ++i) s += row[clampi(i, 0, w - 1)];
-      t[0] = static_cast<float>(s);
-      // The same running sum in three stretches, so that only the ends clamp their index:
-      // x - 1 - r below 0 (the left edge repeated), both inside, x + r past the right edge.
+    // Horizontal running sums, four rows at a time: each row's sum is the same chain of
+    // double additions as alone, but four independent chains keep the adder busy.
+    for (int y0 = 0; y0 < h; y0 += 4) {
+      const int nr = std::min(4, h - y0);
+      const float* row[4];
+      float* t[4];
+      double s[4] = {0, 0, 0, 0};
+      for (int k = 0; k < 4; ++k) {
+        const int y = y0 + std::min(k, nr - 1);  // a short last block repeats its last row
+        row[k] = P + static_cast<size_t>(y) * w;
+        t[k] = tmp_.data() + static_cast<size_t>(y) * w;
+      }
+      for (int k = 0; k < 4; ++k) {
+        for (int i = -r; i <= r; ++i) s[k] += row[k][clampi(i, 0, w - 1)];
+        t[k][0] = static_cast<float>(s[k]);
+      }
+      // In three stretches, so that only the ends clamp their index: x - 1 - r below 0
+      // (the left edge repeated), both inside, x + r past the right edge.
       const int a = std::min(r + 1, w), b = std::max(a, w - r);
-      for (int x = 1; x < a; ++x) {
-        s += static_cast<double>(row[std::min(x + r, w - 1)]) - row[0];
-        t[x] = static_cast<float>(s);
-      }
-      for (int x = a; x < b; ++x) {
-        s += static_cast<double>(row[x + r]) - row[x - 1 - r];
-        t[x] = static_cast<float>(s);
-      }
-      for (int x = std::max(b, 1); x < w; ++x) {
-        s += static_cast<double>(row[w - 1]) - row[std::max(x - 1 - r, 0)];
-        t[x] = static_cast<float>(s);
-      }
+      for (int x = 1; x < a; ++x)
+        for (int k = 0; k < 4; ++k) {
+          s[k] += static_cast<double>(row[k][std::min(x + r, w - 1)]) - row[k][0];
+          t[k][x] = static_cast<float>(s[k]);
+        }
+      for (int x = a; x < b; ++x)
+        for (int k = 0; k < 4; ++k) {
+          s[k] += static_cast<double>(row[k][x + r]) - row[k][x - 1 - r];
+          t[k][x] = static_cast<float>(s[k]);
+        }
+      for (int x = std::max(b, 1); x < w; ++x)
+        for (int k = 0; k < 4; ++k) {
+          s[k] += static_cast<double>(row[k][w - 1]) - row[k][std::max(x - 1 - r, 0)];
+          t[k][x] = static_cast<float>(s[k]);
+        }
     }
     for (int x = 0; x < w; ++x) col[x] = 0;
     for (int j = -r; j <= r; ++j) {
