@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -42,6 +43,18 @@ inline int clampi(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v
 
 // Where a bilinear sample at (x, y) reads, the edge repeated outside; one tap serves every
 // plane of the same size.
+// Four floats in one register (GCC's and Clang's vector extension: SSE2 or NEON).
+using F4 = float __attribute__((vector_size(16)));
+inline F4 load4(const float* p) {
+  F4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(float* p, F4 v) { std::memcpy(p, &v, sizeof v); }
+
+// The frame's expansion is stored with its five coefficients per pixel padded to eight.
+constexpr size_t kStride = 8;
+
 struct Tap {
   size_t i00 = 0, i01 = 0, i10 = 0, i11 = 0;
   float fx = 0, fy = 0;
@@ -62,6 +75,17 @@ struct Tap {
     const float top = p[i00] + fx * (p[i01] - p[i00]);
     const float bot = p[i10] + fx * (p[i11] - p[i10]);
     return top + fy * (bot - top);
+  }
+  // The same for the five planes stored interleaved (kStride floats per pixel, the last
+  // three unused), in vectors of four: the same arithmetic per coefficient.
+  void five(const float* p, float out[8]) const {
+    const F4 wx = {fx, fx, fx, fx}, wy = {fy, fy, fy, fy};
+    for (int k = 0; k < 8; k += 4) {
+      const F4 a = load4(p + kStride * i00 + k), b = load4(p + kStride * i01 + k);
+      const F4 c = load4(p + kStride * i10 + k), d = load4(p + kStride * i11 + k);
+      const F4 top = a + wx * (b - a), bot = c + wx * (d - c);
+      store4(out + k, top + wy * (bot - top));
+    }
   }
 };
 
@@ -164,7 +188,7 @@ DenseFlow::DenseFlow(int width, int height, const FlowParams& p) : p_(p) {
     const size_t n = static_cast<size_t>(lv.w) * lv.h;
     lv.img.assign(n, 0.0f);
     lv.ref.assign(5 * n, 0.0f);
-    lv.cur.assign(5 * n, 0.0f);
+    lv.cur.assign(kStride * n, 0.0f);
     lv.flow.assign(2 * n, 0.0f);
   }
   const size_t n0 = static_cast<size_t>(width) * height;
@@ -223,7 +247,7 @@ void DenseFlow::pyramid(std::span<const uint8_t> img) {
 
 // The quadratic fit at every pixel, as separable correlations with g, x g and x^2 g
 // (horizontal, then vertical), then the inverse Gram matrix: out = b1, b2, a11, a22, a12.
-void DenseFlow::expand(const Level& lv, std::vector<float>& out) {
+void DenseFlow::expand(const Level& lv, std::vector<float>& out, bool interleaved) {
   const int w = lv.w, h = lv.h, r = p_.polyRadius;
   const size_t n = static_cast<size_t>(w) * h;
   float* h0 = rows_.data();
@@ -282,18 +306,23 @@ void DenseFlow::expand(const Level& lv, std::vector<float>& out) {
         m5 += c1 * b;  // xy
       }
       const size_t o = static_cast<size_t>(y) * w + x;
-      ob1[o] = g11 * m1;
-      ob2[o] = g22 * m2;
-      oa11[o] = g30 * m0 + g33 * m3 + g34 * m4;
-      oa22[o] = g40 * m0 + g43 * m3 + g44 * m4;
-      oa12[o] = g55 * m5;
+      const float v[5] = {g11 * m1, g22 * m2, g30 * m0 + g33 * m3 + g34 * m4, g40 * m0 + g43 * m3 + g44 * m4, g55 * m5};
+      if (interleaved) {
+        std::copy_n(v, 5, out.data() + kStride * o);
+      } else {
+        ob1[o] = v[0];
+        ob2[o] = v[1];
+        oa11[o] = v[2];
+        oa22[o] = v[3];
+        oa12[o] = v[4];
+      }
     }
   }
 }
 
 void DenseFlow::setReference(std::span<const uint8_t> img) {
   pyramid(img);
-  for (Level& lv : levels_) expand(lv, lv.ref);
+  for (Level& lv : levels_) expand(lv, lv.ref, false);
 }
 
 // One update: the displacement equations at the current flow, box-averaged, solved.
@@ -310,8 +339,12 @@ void DenseFlow::update(Level& lv) {
       const size_t o = static_cast<size_t>(y) * w + x;
       const float u = dx[o], v = dy[o];
       const float sx = static_cast<float>(x) + u, sy = static_cast<float>(y) + v;
+      // The frame's expansion at the displaced point: its five coefficients are stored
+      // together per pixel, so the four taps read four short runs.
       const Tap tap(w, h, sx, sy);
-      const float cb1 = tap(C), cb2 = tap(C + n), c11 = tap(C + 2 * n), c22 = tap(C + 3 * n), c12 = tap(C + 4 * n);
+      float c[8];
+      tap.five(C, c);
+      const float cb1 = c[0], cb2 = c[1], c11 = c[2], c22 = c[3], c12 = c[4];
       const float a11 = 0.5f * (R[2 * n + o] + c11), a22 = 0.5f * (R[3 * n + o] + c22);
       const float a12 = 0.25f * (R[4 * n + o] + c12);  // half the xy coefficient: A is symmetric
       const float db1 = -0.5f * (cb1 - R[o]) + a11 * u + a12 * v;
@@ -412,7 +445,7 @@ void DenseFlow::compute(std::span<const uint8_t> img, std::span<float> flowXY) {
           lv.flow[n + o] = 2.0f * sample(c.flow.data() + nc, c.w, c.h, cx, cy);
         }
     }
-    expand(lv, lv.cur);
+    expand(lv, lv.cur, true);
     for (int it = 0; it < p_.iterations; ++it) update(lv);
   }
   const Level& l0 = levels_[0];

@@ -88,11 +88,13 @@ class DenseFlow {
     int w = 0, h = 0;
     std::vector<float> img;   // this level's image
     std::vector<float> ref;   // reference expansion: 5 planes b1, b2, a11, a22, a12
-    std::vector<float> cur;   // frame expansion, same layout
+    std::vector<float> cur;   // frame expansion: the same five, interleaved per pixel (padded to 8)
     std::vector<float> flow;  // 2 planes dx, dy
   };
   void pyramid(std::span<const uint8_t> img);
-  void expand(const Level& lv, std::vector<float>& out);
+  // interleaved: the five coefficients of a pixel next to each other (the frame's, which
+  // update() samples at displaced points); else five planes (the reference's).
+  void expand(const Level& lv, std::vector<float>& out, bool interleaved);
   void update(Level& lv);
 
   FlowParams p_;
