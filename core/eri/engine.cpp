@@ -38,16 +38,33 @@ EriEngine::EriEngine(const EriModel& m)
   int maxCount = 0;
   for (const auto& g : m.groups) maxCount = std::max(maxCount, g.count);
   kernel_.resize(static_cast<size_t>(maxCount));
-  // |sv|^2 of every support vector (Q20), for the kernel's distance below.
+  // |sv|^2 of every support vector (Q20), for the kernel's distance below; the rows padded.
+  size_t widest = 0;
   for (const auto& g : m.groups) {
     const auto F = static_cast<size_t>(g.featureCount);
+    const size_t Fp = (F + 7) / 8 * 8;
+    widest = std::max(widest, Fp);
     std::vector<int64_t> norms(static_cast<size_t>(g.count));
+    std::vector<int16_t> rows(static_cast<size_t>(g.count) * Fp, 0);
     for (int s = 0; s < g.count; ++s) {
       const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * F;
       norms[static_cast<size_t>(s)] = dot(sv, sv, F);
+      std::copy_n(sv, F, rows.begin() + static_cast<std::ptrdiff_t>(static_cast<size_t>(s) * Fp));
     }
     svNorm_.push_back(std::move(norms));
+    svPadded_.push_back(std::move(rows));
+    padded_.push_back(Fp);
   }
+  zq_.assign(widest, 0);
+  for (const auto& g : m.groups)
+    for (size_t f = 0; f < g.faps.size(); ++f) {
+      int twin = -1;
+      for (size_t e = 0; e < f && twin < 0; ++e)
+        if (g.faps[e].coefQ == g.faps[f].coefQ && g.faps[e].coefScale == g.faps[f].coefScale &&
+            g.faps[e].bias == g.faps[f].bias)
+          twin = static_cast<int>(sameAs_.size() - f + e);
+      sameAs_.push_back(twin);
+    }
   // A region's basis vectors are zero outside it: the dot products only need the span
   // between the first and the last non-zero entry (the upper face's vectors stop half-way
   // down the mask, the flow's start after it).
@@ -92,16 +109,20 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
   for (size_t gi = 0; gi < m_.groups.size(); ++gi) {
     const SvrGroup& g = m_.groups[gi];
     // Kernel values shared by every FAP of the group.
-    const size_t F = static_cast<size_t>(g.featureCount);
-    const int16_t* zg = zq + g.featureBegin;
+    const size_t F = static_cast<size_t>(g.featureCount), Fp = padded_[gi];
+    int16_t* zg = zq_.data();
+    std::copy_n(zq + g.featureBegin, F, zg);
+    std::fill(zg + F, zg + Fp, int16_t{0});
     // |z - sv|^2 = |z|^2 + |sv|^2 - 2 z.sv, exactly in integers (the same d2 as summing the
     // squared differences, in one pass over each support vector instead of two; |z|, |sv|
-    // <= 2^13 in Q10, both clamp at +-8: the preconditions of dot()).
+    // <= 2^13 in Q10, both clamp at +-8: the preconditions of dot()). The zeros of the
+    // padding add nothing.
     const int64_t zz = dot(zg, zg, F);
     const int64_t* norms = svNorm_[gi].data();
+    const int16_t* rows = svPadded_[gi].data();
     for (int s = 0; s < g.count; ++s) {
-      const int16_t* sv = g.svQ10.data() + static_cast<size_t>(s) * F;
-      const int64_t d2 = zz + norms[s] - 2 * dot(zg, sv, F);  // Q20
+      const int16_t* sv = rows + static_cast<size_t>(s) * Fp;
+      const int64_t d2 = zz + norms[s] - 2 * dot(zg, sv, Fp);  // Q20
       // gamma * d^2 in Q20. The requantiser's multiplier is < 2^31, so d2 must stay below
       // 2^32 for the product to fit 64 bits; a larger d2 (a face far from every support
       // vector) loses its 8 low bits first, which a kernel argument that large never misses.
@@ -109,6 +130,11 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
       kernel_[static_cast<size_t>(s)] = expQ22(t);
     }
     for (const SvrFap& f : g.faps) {
+      if (sameAs_[out] >= 0) {  // a twin: the same coefficients, the same value
+        faps[out] = faps[static_cast<size_t>(sameAs_[out])];
+        ++out;
+        continue;
+      }
       int64_t acc = 0;
       for (int s = 0; s < g.count; ++s)
         acc += static_cast<int64_t>(f.coefQ[static_cast<size_t>(s)]) * kernel_[static_cast<size_t>(s)];

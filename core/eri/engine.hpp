@@ -43,7 +43,16 @@ class EriEngine {
   std::vector<int32_t> kernel_;  // per support vector of the largest group, Q22
   std::vector<int16_t> featuresQ10_;
   std::vector<std::vector<int64_t>> svNorm_;  // per group, |sv|^2 of each support vector (Q20)
-  std::vector<int16_t> centred_;              // eri - psi
+  // Per group, its support vectors with each row padded with zeros to a multiple of 8
+  // features (the dot product's SIMD block: no scalar tail per support vector), and the
+  // padded width; the features of a group are copied into zq_ padded the same way.
+  std::vector<std::vector<int16_t>> svPadded_;
+  std::vector<size_t> padded_;
+  std::vector<int16_t> zq_;
+  // Per model FAP, the earlier FAP of its group with the same coefficients and bias (twins
+  // trained once, e.g. left and right lower lids), whose value it takes; -1: its own.
+  std::vector<int> sameAs_;
+  std::vector<int16_t> centred_;  // eri - psi
 };
 
 // Float references of the projection and the SVR, computed from the same model; the
