@@ -49,7 +49,7 @@ done < <(tail -n +2 build/realfaces/index.tsv)
 # 10,800 support vectors (the upper face's, the whole face's, the mouth's), refitted to the
 # full model's outputs on every 4th frame of the synthetic people (and its mirror image),
 # the real people's frames always kept where they are support vectors and weighing 10 in
-# the fit (eriface-tools reduce; 5-6 minutes). The engine's SVR then costs a quarter.
+# the fit (eriface-tools reduce; 5-6 minutes, about 8 GB of memory). The engine's SVR then costs a quarter.
 keep=()
 while IFS=$'\t' read -r folder person use src; do
   if [ "$use" = train ]; then keep+=(--keep-data "build/realfaces/$folder"); fi
