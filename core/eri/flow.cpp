@@ -101,7 +101,9 @@ Affine FlowPatch::toCamera(const Affine& c) const {
 std::string FlowPatch::check() const {
   if (width < 8 || height < 8 || width > 512 || height > 512) return "patch size outside 8-512";
   if (!(step > 0) || step > 4) return "patch step outside (0, 4]";
-  if (pool < 1 || rowBegin < 0 || colBegin < 0 || rowEnd > height || colEnd > width || cellsX() < 1 || cellsY() < 1)
+  // The window's bounds first (then its sides cannot overflow), then whole cells in it.
+  if (pool < 1 || rowBegin < 0 || colBegin < 0 || rowEnd > height || colEnd > width || rowEnd <= rowBegin ||
+      colEnd <= colBegin || cellsX() < 1 || cellsY() < 1)
     return "feature window outside the patch";
   if (params.levels < 1 || params.levels > 8 || params.window < 1 || params.window > 63 || params.iterations < 1 ||
       params.iterations > 20 || params.polyRadius < 1 || params.polyRadius > 5 || !(params.polySigma > 0) ||

@@ -298,3 +298,20 @@ TEST(Flow, ModelWithFlowProjectsLikeTheFloatTwinAndRoundTrips) {
     EXPECT_NE(std::string(e.what()).find("flow"), std::string::npos) << e.what();
   }
 }
+
+// A feature window with bounds far apart (a corrupt model's) is refused before its sides
+// are computed: their difference would overflow (found by fuzz_model).
+TEST(FlowPatch, AWindowWithFarApartBoundsIsRefusedWithoutOverflow) {
+  FlowPatch p;
+  p.colBegin = 1929464320;
+  p.colEnd = -889115647;
+  EXPECT_EQ(p.check(), "feature window outside the patch");
+  FlowPatch q;
+  q.rowBegin = 2000000000;
+  q.rowEnd = -2000000000;
+  EXPECT_EQ(q.check(), "feature window outside the patch");
+  FlowPatch r;
+  r.colEnd = r.colBegin;  // empty
+  EXPECT_FALSE(r.check().empty());
+  EXPECT_TRUE(FlowPatch{}.check().empty());
+}
