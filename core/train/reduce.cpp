@@ -58,11 +58,14 @@ std::vector<int> chooseCentres(const SvrGroup& g, const Mat& A, int budget, cons
     if (k >= 0 && k < g.count && !taken[static_cast<size_t>(k)]) taken[static_cast<size_t>(k)] = 1, out.push_back(k);
   std::vector<int> order(static_cast<size_t>(g.count));
   std::iota(order.begin(), order.end(), 0);
-  if (how == "spread") {
-    std::vector<int> spread;
-    const int rest = budget - static_cast<int>(out.size());
-    for (int k = 0; k < rest; ++k) spread.push_back(static_cast<int>(static_cast<long>(k) * g.count / rest));
-    order = spread;
+  if (how == "spread") {  // evenly over the support vectors not already kept
+    std::vector<int> free;
+    for (int k = 0; k < g.count; ++k)
+      if (!taken[static_cast<size_t>(k)]) free.push_back(k);
+    const long rest = budget - static_cast<long>(out.size());
+    order.clear();
+    for (long k = 0; k < rest && !free.empty(); ++k)
+      order.push_back(free[static_cast<size_t>(k * static_cast<long>(free.size()) / rest)]);
   } else {
     Eigen::VectorXd w = Eigen::VectorXd::Zero(g.count);
     for (Eigen::Index f = 0; f < A.cols(); ++f) {

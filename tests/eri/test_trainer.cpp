@@ -458,3 +458,39 @@ TEST(Reduce, RefusesABudgetListOfTheWrongLengthAndTooFewSamples) {
   cfg.select = "importance";
   EXPECT_THROW(reduceSupportSets(m, wrong, wrong, cfg), std::invalid_argument);
 }
+
+// Centres chosen "spread" fill the budget besides the kept ones, without taking a kept one
+// twice.
+TEST(Reduce, SpreadFillsTheBudgetBesidesTheKeptSupportVectors) {
+  Problem p = makeProblem();
+  TrainReport report;
+  EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report);
+  EriEngine engine(m);
+  std::vector<int16_t> eri(p.mask.size()), z(static_cast<size_t>(m.basis.count));
+  std::vector<std::vector<float>> fit;
+  for (const auto& s : p.samples) {
+    for (size_t k = 0; k < eri.size(); ++k) eri[k] = static_cast<int16_t>(std::lround(s.eri[k] * 4096));
+    engine.project(eri, z);
+    fit.emplace_back(z.begin(), z.end());
+    for (float& v : fit.back()) v /= 4096.0f;
+  }
+  ReduceConfig cfg;
+  cfg.select = "spread";
+  cfg.ridge = 1e-7;
+  for (const auto& g : m.groups) {
+    ASSERT_GE(g.count, 3);
+    // Nearly all of them: an even spread over all would land on a kept one.
+    cfg.budgets.push_back(std::min(g.count - 1, static_cast<int>(fit.size()) / 2));
+    cfg.keep.push_back({0, 1});  // the first two of each group
+  }
+  const EriModel full = m;
+  reduceSupportSets(m, fit, fit, cfg);
+  for (size_t gi = 0; gi < m.groups.size(); ++gi) {
+    EXPECT_EQ(m.groups[gi].count, cfg.budgets[gi]);
+    const size_t F = static_cast<size_t>(m.groups[gi].featureCount);
+    for (size_t k = 0; k < 2; ++k)  // kept, and first in the stored order
+      EXPECT_TRUE(std::equal(full.groups[gi].svQ10.begin() + static_cast<std::ptrdiff_t>(k * F),
+                             full.groups[gi].svQ10.begin() + static_cast<std::ptrdiff_t>((k + 1) * F),
+                             m.groups[gi].svQ10.begin() + static_cast<std::ptrdiff_t>(k * F)));
+  }
+}
