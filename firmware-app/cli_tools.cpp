@@ -99,6 +99,17 @@ void ToolCommands::add(CLI::App& app) {
                    "(the small components then weigh as little as they vary)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  train->add_flag("!--no-linear", to.linear,
+                  "no linear term: each FAP is its SVR alone (by default a linear term on the flow features "
+                  "comes first and the SVR learns what it leaves)");
+  train->add_option("--linear-ridge", to.linearRidge, "the linear term's ridge, over the fit's summed weight")
+      ->check(CLI::Range(0.0, 1e3))
+      ->capture_default_str();
+  train
+      ->add_option("--linear-real-share", to.linearRealShare,
+                   "the share of the linear term's fit that the real people's frames weigh (0: each frame once)")
+      ->check(CLI::Range(0.0, 0.95))
+      ->capture_default_str();
   train->add_flag("--upper-flow-alone", to.upperFlowAlone,
                   "brows and lids regress on the upper face's flow alone (not also its eigen-ERIs)");
   train
@@ -130,6 +141,9 @@ void ToolCommands::add(CLI::App& app) {
   eval->add_option("--dump", eo.dump, "also write every scored label and estimate to this CSV (to pool runs)");
   eval->add_option("--features-out", eo.featuresOut,
                    "also write every frame's whitened features (what the SVRs see) to this CSV");
+  eval->add_option("--inputs-out", eo.inputsOut,
+                   "also write every scored frame's labels and the engine's raw input (the masked ERI, then the "
+                   "flow features) as float32 rows to PREFIX.f32, and which frame each row is to PREFIX.tsv");
 
   detect = app.add_subcommand("detect", "Find faces (box, eye centres, confidence) in an image or a video");
   detect->add_option("--image", dopt.image, "an image file");

@@ -68,6 +68,9 @@ struct TrainOptions {
   std::string jawFrom = "whole-face";   // FAP 3: "whole-face", "lower-face" or "mouth"
   int realWeight = 1;                   // each real person's frame enters training this many times
   double whiten = 1.0;                  // how far the features are whitened (TrainConfig::whiten)
+  bool linear = true;                   // a linear term per FAP on the flow features (TrainConfig::linear)
+  double linearRidge = 0.3;             // TrainConfig::linearRidge
+  double linearRealShare = 0.3;         // TrainConfig::linearRealShare
   std::string light = "median-halves";  // the ERI's light normalisation: none or median-halves
 };
 int runTrain(const TrainOptions& o);
@@ -94,6 +97,9 @@ struct EvalOptions {
   bool json = false;
   std::string dump;         // a CSV of every scored (folder, frame, FAP, label, estimate)
   std::string featuresOut;  // a CSV of every frame's whitened features (folder, frame, f0..)
+  // PREFIX.f32 and PREFIX.tsv: per scored frame its labels and the engine's raw input, for
+  // experiments outside the project (scripts/ or numpy): see docs/architecture.md.
+  std::string inputsOut;
 };
 int runEval(const EvalOptions& o);
 int runModelInfo(const std::string& path);

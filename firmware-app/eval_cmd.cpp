@@ -42,6 +42,19 @@ int runEval(const EvalOptions& o) {
   std::vector<int16_t> z(static_cast<size_t>(m.basis.count));
   for (int j = 0; j < m.basis.count; ++j) featureCsv += ",f" + std::to_string(j);
   featureCsv += '\n';
+  // --inputs-out: one float32 row per scored frame, the model's FAPs' labels (NaN: not
+  // labelled) then the input vector (ERI ratio, flow in patch pixels); the .tsv says which.
+  std::string inputRows, inputIndex = "folder\tframe\treal\n";
+  const auto addInputRow = [&](const LoadedSequence& s, size_t i) {
+    std::vector<float> row;
+    row.reserve(faps.size() + s.eriQ12[i].size());
+    for (int fap : faps) row.push_back(s.labels.frames[i].has(fap) ? s.labels.frames[i].get(fap) : NAN);
+    const size_t eri = m.mask.size();
+    for (size_t k = 0; k < s.eriQ12[i].size(); ++k)
+      row.push_back(static_cast<float>(s.eriQ12[i][k]) / (k < eri ? 4096.0f : static_cast<float>(kFlowOne)));
+    inputRows.append(reinterpret_cast<const char*>(row.data()), row.size() * sizeof(float));
+    inputIndex += s.dir + '\t' + std::to_string(i) + '\t' + (s.realPerson ? "1" : "0") + '\n';
+  };
   const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
   forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.flows, m.light, [&](size_t, LoadedSequence& s) {
     for (size_t i = static_cast<size_t>(s.repeatedNeutral); i < s.eriQ12.size(); ++i) {
@@ -50,6 +63,7 @@ int runEval(const EvalOptions& o) {
         continue;
       }
       engine.estimate(s.eriQ12[i], est);
+      if (!o.inputsOut.empty()) addInputRow(s, i);
       if (!o.featuresOut.empty()) {
         engine.project(s.eriQ12[i], z);
         featureCsv += s.dir + ',' + std::to_string(i);
@@ -75,6 +89,13 @@ int runEval(const EvalOptions& o) {
   });
   if (!o.dump.empty()) writeFileAtomically(o.dump, dump);
   if (!o.featuresOut.empty()) writeFileAtomically(o.featuresOut, featureCsv);
+  if (!o.inputsOut.empty()) {
+    std::string faplist;
+    for (int fap : faps) faplist += (faplist.empty() ? "" : ",") + std::to_string(fap);
+    writeFileAtomically(o.inputsOut + ".f32", inputRows);
+    writeFileAtomically(o.inputsOut + ".tsv", "# faps " + faplist + " eri " + std::to_string(m.mask.size()) + " flow " +
+                                                  std::to_string(m.flowDims()) + "\n" + inputIndex);
+  }
   nlohmann::json out;
   out["frames"] = frames;
   out["frames_without_face"] = noFace;

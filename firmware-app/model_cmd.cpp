@@ -1,4 +1,5 @@
 // `eriface model info`: what a model file holds.
+#include <algorithm>
 #include <cstdio>
 
 #include "commands.hpp"
@@ -9,7 +10,7 @@ namespace eriface {
 
 int runModelInfo(const std::string& path) {
   EriModel m = readModelFile(path);
-  std::printf("model %s (format version %u)\n", path.c_str(), EriModel::kVersion);
+  std::printf("model %s (format version %u)\n", path.c_str(), m.formatVersion);
   std::printf("canonical face %dx%d, eyes at (%.0f, %.0f) and (%.0f, %.0f), %zu masked pixels\n", m.geometry.width,
               m.geometry.height, m.geometry.eyeRightX, m.geometry.eyeY, m.geometry.eyeLeftX, m.geometry.eyeY,
               m.mask.size());
@@ -29,9 +30,12 @@ int runModelInfo(const std::string& path) {
   for (const auto& g : m.groups) {
     std::printf("  gamma %.5f, %d shared support vectors over features %d-%d:\n", g.gamma, g.count, g.featureBegin,
                 g.featureBegin + g.featureCount - 1);
-    for (const auto& f : g.faps)
-      std::printf("    FAP %2d %-22s %5d support vectors, CV RMSE %.1f FAPU\n", f.fap,
-                  std::string(fapInfo(f.fap).name).c_str(), f.supportVectors, f.cvRmse);
+    for (const auto& f : g.faps) {
+      const auto linear = std::count_if(f.linearQ.begin(), f.linearQ.end(), [](int32_t q) { return q != 0; });
+      std::printf("    FAP %2d %-22s %5d support vectors, CV RMSE %.1f FAPU%s\n", f.fap,
+                  std::string(fapInfo(f.fap).name).c_str(), f.supportVectors, f.cvRmse,
+                  linear ? (", and a linear term on " + std::to_string(linear) + " flow features").c_str() : "");
+    }
   }
   std::printf("training data: %s\n", m.summary.c_str());
   return 0;

@@ -61,7 +61,8 @@ EriEngine::EriEngine(const EriModel& m)
       int twin = -1;
       for (size_t e = 0; e < f && twin < 0; ++e)
         if (g.faps[e].coefQ == g.faps[f].coefQ && g.faps[e].coefScale == g.faps[f].coefScale &&
-            g.faps[e].bias == g.faps[f].bias)
+            g.faps[e].bias == g.faps[f].bias && g.faps[e].linearQ == g.faps[f].linearQ &&
+            g.faps[e].linearScale == g.faps[f].linearScale)
           twin = static_cast<int>(sameAs_.size() - f + e);
       sameAs_.push_back(twin);
     }
@@ -138,7 +139,14 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
       int64_t acc = 0;
       for (int s = 0; s < g.count; ++s)
         acc += static_cast<int64_t>(f.coefQ[static_cast<size_t>(s)]) * kernel_[static_cast<size_t>(s)];
-      faps[out++] = static_cast<float>(static_cast<double>(acc) * f.coefScale / 4194304.0) + f.bias;  // kernel Q22
+      float v = static_cast<float>(static_cast<double>(acc) * f.coefScale / 4194304.0) + f.bias;  // kernel Q22
+      if (f.hasLinear()) {  // the linear term over the group's features (Q12): |sum| < 2^50
+        int64_t lin = 0;
+        for (size_t j = 0; j < F; ++j)
+          lin += static_cast<int64_t>(f.linearQ[j]) * z[static_cast<size_t>(g.featureBegin) + j];
+        v += static_cast<float>(static_cast<double>(lin) * f.linearScale / 4096.0);
+      }
+      faps[out++] = v;
     }
   }
 }
@@ -178,6 +186,12 @@ void predictFloat(const EriModel& m, std::span<const float> z, std::span<float> 
       double acc = 0;
       for (int s = 0; s < g.count; ++s)
         acc += f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale) * k[static_cast<size_t>(s)];
+      // The linear term sees the features as the fixed path does: clamped to its Q12 range.
+      if (f.hasLinear())
+        for (size_t j = 0; j < F; ++j)
+          acc += f.linearQ[j] * static_cast<double>(f.linearScale) *
+                 std::clamp(static_cast<double>(z[static_cast<size_t>(g.featureBegin) + j]), -32767 / 4096.0,
+                            32767 / 4096.0);
       faps[out++] = static_cast<float>(acc + f.bias);
     }
   }

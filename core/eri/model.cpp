@@ -49,10 +49,12 @@ constexpr char kMagic[4] = {'E', 'R', 'I', 'M'};
 
 }  // namespace
 
-std::string encodeModel(const EriModel& m) {
+std::string encodeModel(const EriModel& m, uint32_t version) {
   ByteWriter o;
   o.bytes(kMagic, 4);
-  o.put<uint32_t>(EriModel::kVersion);
+  if (version != 6 && version != EriModel::kVersion)
+    throw std::invalid_argument("model format " + std::to_string(version) + " cannot be written");
+  o.put<uint32_t>(version);
   const auto& g = m.geometry;
   o.put<int32_t>(g.width);
   o.put<int32_t>(g.height);
@@ -116,6 +118,12 @@ std::string encodeModel(const EriModel& m) {
       o.put<double>(f.epsilon);
       o.put<double>(f.nu);
       o.put<float>(f.cvRmse);
+      if (version >= 7) {
+        o.vec(f.linearQ);
+        o.put<float>(f.linearScale);
+      } else if (f.hasLinear()) {
+        throw std::invalid_argument("model format 6 has no linear terms (FAP " + std::to_string(f.fap) + " has one)");
+      }
     }
   }
   o.str(m.summary);
@@ -129,7 +137,7 @@ void writeModel(std::ostream& os, const EriModel& m) {
 
 namespace {
 
-EriModel decodeBody(ByteReader& in);
+EriModel decodeBody(ByteReader& in, uint32_t version);
 
 }  // namespace
 
@@ -140,16 +148,17 @@ EriModel decodeModel(std::string_view buf, const std::string& source) {
     throw ModelError(source + ": wrong magic (expected \"ERIM\"): not an eriface model (.erim)");
   uint32_t version = 0;
   std::memcpy(&version, buf.data() + 4, 4);
-  if (version != EriModel::kVersion)
-    throw ModelError(source + ": model format version " + std::to_string(version) + ", this eriface reads version " +
-                     std::to_string(EriModel::kVersion) + ": retrain the model with this eriface");
+  if (version != EriModel::kVersion && version != 6)
+    throw ModelError(source + ": model format version " + std::to_string(version) +
+                     ", this eriface reads versions 6 and " + std::to_string(EriModel::kVersion) +
+                     ": retrain the model with this eriface");
   uint32_t stored = 0, actual = 0;
   if (!crcMatches(buf, &stored, &actual))
     throw ModelError(source + ": CRC mismatch (stored " + std::to_string(stored) + ", computed " +
                      std::to_string(actual) + "): the file is corrupt or truncated");
   ByteReader in(buf.substr(0, buf.size() - 4), 8);
   try {
-    return decodeBody(in);
+    return decodeBody(in, version);
   } catch (const DecodeError& e) {
     throw ModelError(source + ": " + e.what() + " (at byte " + std::to_string(e.at()) +
                      "); the model file is corrupt or truncated: retrain it or copy it again");
@@ -163,8 +172,25 @@ EriModel readModel(std::istream& is, const std::string& source) {
 
 namespace {
 
-EriModel decodeBody(ByteReader& in) {
+// A FAP's linear term (format 7): none, or one weight per feature of the group. The engine
+// sums |q| <= 2^23 times features below 2^15 over at most 2^12 features (2^50 in int64);
+// the scale keeps the term within the FAP range the bias check allows.
+void readLinear(ByteReader& in, const SvrGroup& gr, SvrFap& f) {
+  const std::string what = "FAP " + std::to_string(f.fap) + ": ";
+  f.linearQ = in.vec<int32_t>(SIZE_MAX, "linear weights");
+  if (!f.linearQ.empty() && f.linearQ.size() != static_cast<size_t>(gr.featureCount))
+    in.fail(what + std::to_string(f.linearQ.size()) + " linear weights for a group of " +
+            std::to_string(gr.featureCount) + " features");
+  for (int32_t q : f.linearQ)
+    if (q < -(1 << 23) || q > (1 << 23)) in.fail(what + "a linear weight outside +-2^23");
+  f.linearScale = in.get<float>();
+  if (!(std::isfinite(f.linearScale) && f.linearScale >= 0 && f.linearScale <= 1e-2f))
+    in.fail(what + "linear scale " + std::to_string(f.linearScale) + " out of range");
+}
+
+EriModel decodeBody(ByteReader& in, uint32_t version) {
   EriModel m;
+  m.formatVersion = version;
   auto& g = m.geometry;
   g.width = in.get<int32_t>();
   g.height = in.get<int32_t>();
@@ -300,6 +326,7 @@ EriModel decodeBody(ByteReader& in) {
           !(std::isfinite(f.bias) && std::fabs(f.bias) <= 1e6f))
         in.fail("FAP " + std::to_string(f.fap) + ": coefficient scale " + std::to_string(f.coefScale) + " or bias " +
                 std::to_string(f.bias) + " out of range");
+      if (version >= 7) readLinear(in, gr, f);
       gr.faps.push_back(std::move(f));
     }
     m.groups.push_back(std::move(gr));

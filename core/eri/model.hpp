@@ -61,6 +61,12 @@ struct SvrFap {
   float bias = 0;
   double C = 0, epsilon = 0, nu = 0;  // training hyper-parameters (report)
   float cvRmse = 0;                   // cross-validated RMSE (FAPU)
+  // A linear term beside the SVR (format 7; empty: none): one weight per feature of the
+  // group's slice, real = q * linearScale per feature unit, added to the SVR's value. The
+  // trainer fits it on the flow features alone and the SVR on what it leaves (docs/architecture.md).
+  std::vector<int32_t> linearQ;
+  float linearScale = 0;
+  bool hasLinear() const { return !linearQ.empty(); }
 };
 struct SvrGroup {
   float gamma = 0;
@@ -72,15 +78,16 @@ struct SvrGroup {
 };
 
 struct EriModel {
-  static constexpr uint32_t kVersion = 6;
+  static constexpr uint32_t kVersion = 7;  // 6: no linear terms (still read)
   CanonicalGeometry geometry;
   std::vector<uint16_t> mask;
   FlowPatches flows;                // where the flow is measured (the mouth, the upper face); empty: none
   EriLight light = EriLight::None;  // the ERI's light normalisation (eri/eri.hpp)
   EigenBasis basis;
   std::vector<SvrGroup> groups;
-  std::string svrType = "epsilon";  // or "nu"
-  std::string summary;              // JSON: training data summary
+  std::string svrType = "epsilon";    // or "nu"
+  std::string summary;                // JSON: training data summary
+  uint32_t formatVersion = kVersion;  // the version of the file it was read from
 
   bool hasFlow() const { return !flows.empty(); }
   // Entries of the projection's input: mask pixels, then the flow features.
@@ -90,8 +97,10 @@ struct EriModel {
   size_t totalSupportVectors() const;
 };
 
-// The file's bytes (the project's codec, util/codec.hpp), CRC-32 last.
-std::string encodeModel(const EriModel& m);
+// The file's bytes (the project's codec, util/codec.hpp), CRC-32 last. `version` 6 writes
+// the format before linear terms (for tools that read it; std::invalid_argument when a FAP
+// has one).
+std::string encodeModel(const EriModel& m, uint32_t version = EriModel::kVersion);
 // Decoding validates magic, version, sizes, ranges and CRC; errors name `source`.
 EriModel decodeModel(std::string_view bytes, const std::string& source);
 EriModel readModel(std::istream& in, const std::string& source);

@@ -124,6 +124,7 @@ class ModelTrainer {
     pca();
     EriModel m = quantiseBasis();
     projectSamples(m);
+    fitLinearTerms();
     pairTwins();
     gridSearch();
     chooseRegionGammas();
@@ -315,6 +316,75 @@ class ModelTrainer {
     }
   }
 
+  // ---- the linear term of each FAP (TrainConfig::linear) -------------------------------
+  // The SVR's target: the label less the FAP's linear term (the label itself without one).
+  float y(int k, size_t f) const { return resid_[static_cast<size_t>(k) * cfg_.faps.size() + f]; }
+
+  // Per FAP, a weighted ridge regression of its labels on the flow features inside the
+  // slice its SVR sees (whitened eigen-ERIs of the flow regions), with an intercept; the
+  // real people's frames together weigh linearRealShare of the fit. FAPs whose slice holds
+  // no flow feature get none. Then every label becomes its residual.
+  void fitLinearTerms() {
+    const size_t F = cfg_.faps.size();
+    resid_.resize(static_cast<size_t>(M) * F);
+    for (int k = 0; k < M; ++k)
+      for (size_t f = 0; f < F; ++f)
+        resid_[static_cast<size_t>(k) * F + f] = samples_[static_cast<size_t>(k)].target[f];
+    linear_.assign(F, {});
+    linearBias_.assign(F, 0.0);
+    if (!cfg_.linear) return;
+    std::vector<char> flowFeature(static_cast<size_t>(J), 0);
+    for (size_t r = 0; r < cfg_.regions.size(); ++r)
+      if (cfg_.regions[r].isFlow())
+        for (int j = 0; j < regionCount_[r]; ++j) flowFeature[static_cast<size_t>(regionBegin_[r] + j)] = 1;
+    parallelFapsAll([&](size_t f) { fitLinearTerm(f, flowFeature); });
+  }
+
+  void fitLinearTerm(size_t f, const std::vector<char>& flowFeature) {
+    const size_t F = cfg_.faps.size();
+    const int region = regionOf(cfg_.faps[f]);
+    if (region < 0) return;  // reported by pairTwins
+    const auto [fb, fc] = featureSlice(region);
+    std::vector<int> cols;
+    for (int j = fb; j < fb + fc; ++j)
+      if (flowFeature[static_cast<size_t>(j)]) cols.push_back(j);
+    if (cols.empty()) return;
+    std::vector<int> rows;
+    double nReal = 0, nSynth = 0;
+    for (int k = 0; k < M; ++k) {
+      if (!labelled(samples_[static_cast<size_t>(k)].target[f])) continue;
+      rows.push_back(k);
+      (samples_[static_cast<size_t>(k)].always ? nReal : nSynth) += 1;
+    }
+    if (rows.size() < 2 * cols.size() + 2) return;  // too few labels to fit it
+    const double share = cfg_.linearRealShare;
+    const double realWeight =
+        share > 0 && share < 1 && nReal > 0 && nSynth > 0 ? share / (1 - share) * nSynth / nReal : 1.0;
+    const auto d = static_cast<Eigen::Index>(cols.size());
+    Eigen::MatrixXd X(static_cast<Eigen::Index>(rows.size()), d + 1);
+    Eigen::VectorXd t(X.rows()), w(X.rows());
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const auto k = static_cast<size_t>(rows[i]);
+      for (Eigen::Index c = 0; c < d; ++c)
+        X(static_cast<Eigen::Index>(i), c) = Z_[k * J + cols[static_cast<size_t>(c)]];
+      X(static_cast<Eigen::Index>(i), d) = 1.0;
+      t[static_cast<Eigen::Index>(i)] = samples_[k].target[f];
+      w[static_cast<Eigen::Index>(i)] = samples_[k].always ? realWeight : 1.0;
+    }
+    Eigen::MatrixXd A = X.transpose() * w.asDiagonal() * X;
+    const Eigen::VectorXd b = X.transpose() * w.cwiseProduct(t);
+    A.diagonal().head(d).array() += cfg_.linearRidge * w.sum();  // the intercept is not shrunk
+    const Eigen::VectorXd v = A.ldlt().solve(b);
+    linear_[f].assign(static_cast<size_t>(fc), 0.0);
+    for (Eigen::Index c = 0; c < d; ++c) linear_[f][static_cast<size_t>(cols[static_cast<size_t>(c)] - fb)] = v[c];
+    linearBias_[f] = v[d];
+    const Eigen::VectorXd fit = X * v;
+    for (size_t i = 0; i < rows.size(); ++i)
+      resid_[static_cast<size_t>(rows[i]) * F + f] =
+          static_cast<float>(t[static_cast<Eigen::Index>(i)] - fit[static_cast<Eigen::Index>(i)]);
+    sayLocked("linear term FAP " + std::to_string(cfg_.faps[f]) + ": " + std::to_string(d) + " flow features");
+  }
+
   // The region whose features each FAP's SVR sees.
   int regionOf(int fap) const {
     for (size_t r = 0; r < cfg_.regions.size(); ++r)
@@ -365,12 +435,16 @@ class ModelTrainer {
   // The FAPs' SVRs are independent: they are trained on several threads (libsvm keeps no
   // shared state in svm_train / svm_predict), each FAP's result the same in any order.
   void parallelFaps(const std::function<void(size_t)>& work) {
+    parallelFapsAll([&](size_t f) {
+      if (sameAs_[f] < 0) work(f);
+    });
+  }
+  void parallelFapsAll(const std::function<void(size_t)>& work) {
     std::atomic<size_t> next{0};
     std::exception_ptr error;
     std::mutex errorMutex;
     auto worker = [&] {
       for (size_t f = next++; f < cfg_.faps.size(); f = next++) {
-        if (sameAs_[f] >= 0) continue;
         try {
           work(f);
         } catch (...) {
@@ -407,12 +481,12 @@ class ModelTrainer {
     for (double gs : kGammaSteps) gammas.push_back(gs / meanD2);
     double mean = 0, var = 0;
     long count = 0;
-    for (const auto& s : samples_)
-      if (labelled(s.target[f])) mean += s.target[f], ++count;
+    for (int k = 0; k < M; ++k)
+      if (labelled(y(k, f))) mean += y(k, f), ++count;
     if (count < 2) throw std::invalid_argument("train: FAP " + std::to_string(fap) + " is labelled in no frame");
     mean /= static_cast<double>(count);
-    for (const auto& s : samples_)
-      if (labelled(s.target[f])) var += (s.target[f] - mean) * (s.target[f] - mean);
+    for (int k = 0; k < M; ++k)
+      if (labelled(y(k, f))) var += (y(k, f) - mean) * (y(k, f) - mean);
     const double sd = std::max(std::sqrt(var / static_cast<double>(count)), 1.0);
     fapSd_[f] = sd;
     // Grid: C relative to the target's spread, gamma relative to the mean squared distance,
@@ -440,13 +514,13 @@ class ModelTrainer {
       SvmData train;
       std::vector<int> test;
       for (int k : gridIdx_) {
-        if (!labelled(samples_[static_cast<size_t>(k)].target[f])) continue;
+        if (!labelled(y(k, f))) continue;
         if (samples_[static_cast<size_t>(k)].sequence % cfg_.folds == fold) {
           test.push_back(k);
           continue;
         }
         train.nodes.push_back(toNodes(&Z_[static_cast<size_t>(k) * J + fb], fc));
-        train.y.push_back(samples_[static_cast<size_t>(k)].target[f]);
+        train.y.push_back(y(k, f));
       }
       if (train.nodes.empty() || test.empty()) continue;
       svm_problem prob = train.prob();
@@ -455,11 +529,13 @@ class ModelTrainer {
       for (int k : test) {
         auto nodes = toNodes(&Z_[static_cast<size_t>(k) * J + fb], fc);
         const double p = svm_predict(sm, nodes.data());
-        const double d = p - samples_[static_cast<size_t>(k)].target[f];
+        const double d = p - y(k, f);
         se += d * d;
         ++n;
+        // The plot shows the whole estimate: the linear term added back to label and SVR.
+        const double lin = samples_[static_cast<size_t>(k)].target[f] - y(k, f);
         tr.push_back(samples_[static_cast<size_t>(k)].target[f]);
-        pr.push_back(static_cast<float>(p));
+        pr.push_back(static_cast<float>(p + lin));
       }
       svm_free_and_destroy_model(&sm);
     }
@@ -512,10 +588,10 @@ class ModelTrainer {
       const FapReport& rep = best->rep;
       const auto [fb, fc] = featureSlice(t.region);
       for (int k : svrIdx_[static_cast<size_t>(t.region)]) {
-        if (!labelled(samples_[static_cast<size_t>(k)].target[f])) continue;
+        if (!labelled(y(k, f))) continue;
         t.rows.push_back(k);
         t.data.nodes.push_back(toNodes(&Z_[static_cast<size_t>(k) * J + fb], fc));
-        t.data.y.push_back(samples_[static_cast<size_t>(k)].target[f]);
+        t.data.y.push_back(y(k, f));
       }
       svm_problem prob = t.data.prob();
       svm_parameter par = baseParam(cfg_.svr, rep.C, rep.gamma, rep.epsilon, rep.nu);
@@ -535,6 +611,8 @@ class ModelTrainer {
         say("SVR FAP " + std::to_string(cfg_.faps[f]) + ": the same targets as FAP " + std::to_string(twin.rep.fap) +
             ", its SVR");
       }
+      trained_[f].rep.linearFeatures =
+          static_cast<int>(std::count_if(linear_[f].begin(), linear_[f].end(), [](double v) { return v != 0.0; }));
       report_.faps.push_back(trained_[f].rep);
     }
   }
@@ -570,7 +648,10 @@ class ModelTrainer {
         gr.svQ10[static_cast<size_t>(s) * fc + jj] =
             static_cast<int16_t>(std::lround(Z_[static_cast<size_t>(k) * J + fb + jj] * 1024));
     }
-    for (size_t f : members) gr.faps.push_back(quantiseFap(trained_[f], slot, n));
+    for (size_t f : members) {
+      gr.faps.push_back(quantiseFap(trained_[f], slot, n));
+      quantiseLinear(f, gr.faps.back());
+    }
     return gr;
   }
 
@@ -601,6 +682,19 @@ class ModelTrainer {
     return sf;
   }
 
+  // The linear term's weights as the engine reads them (|q| <= 2^23), its intercept into the
+  // bias.
+  void quantiseLinear(size_t f, SvrFap& sf) const {
+    if (linear_[f].empty()) return;
+    double mx = 1e-12;
+    for (double v : linear_[f]) mx = std::max(mx, std::fabs(v));
+    sf.linearScale = static_cast<float>(mx / (1 << 23));
+    sf.linearQ.resize(linear_[f].size());
+    for (size_t j = 0; j < linear_[f].size(); ++j)
+      sf.linearQ[j] = static_cast<int32_t>(std::lround(linear_[f][j] / sf.linearScale));
+    sf.bias = static_cast<float>(sf.bias + linearBias_[f]);
+  }
+
   // Gamma relative to the mean squared distance between two samples (2 x total variance;
   // whitened features have unit variance each).
   static constexpr std::array<double, 4> kGammaSteps = {0.5, 1.0, 2.0, 4.0};
@@ -616,7 +710,10 @@ class ModelTrainer {
   Eigen::VectorXd psi_;
   std::vector<RegionBasis> rb_;
   std::vector<int> regionBegin_, regionCount_;
-  std::vector<float> Z_;  // M x J features, as the device computes them
+  std::vector<float> Z_;                     // M x J features, as the device computes them
+  std::vector<float> resid_;                 // M x FAPs: the SVRs' targets (labels less the linear terms)
+  std::vector<std::vector<double>> linear_;  // per FAP, its linear term over its slice (empty: none)
+  std::vector<double> linearBias_;
   std::vector<std::vector<int>> svrIdx_;
   std::vector<int> gridIdx_;
   std::vector<Trained> trained_;

@@ -281,6 +281,74 @@ TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
   EXPECT_LT(engineErrorShare(m, p.samples, E, 12, 1), 0.1);
 }
 
+// A FAP of a flow region gets a linear term on the flow features. A face whose motion is
+// as in training but whose ERI is unlike any the training saw (a real face's texture and
+// shading against synthetic ones) then still gets the motion's value, where the SVR alone,
+// whose kernel sees the ERI's eigen-ERIs too, falls back towards its bias (its kernel values
+// all shrink away from the support vectors). On faces like the training's both fit.
+TEST(Trainer, ALinearTermOnTheFlowHoldsWhenTheEriIsUnlikeTheTrainings) {
+  Problem p = makeProblem();
+  const FlowPatch fp;
+  const int D = fp.dims(), E = static_cast<int>(p.mask.size());
+  Rng r(11);
+  auto flowOf = [&](float corner, TrainSample& s) {
+    for (int k = 0; k < D; ++k) {
+      const bool yCornerCell = k >= D / 2 && (k - D / 2) % fp.cellsX() < 4;
+      s.eri.push_back((yCornerCell ? -2.0f * corner : 0.0f) + 0.05f * static_cast<float>(r.normal()));
+    }
+  };
+  for (auto& s : p.samples) {
+    for (size_t k = 0; k < p.mask.size(); ++k)
+      if (p.mask[k] / p.g.width >= 52 && p.mask[k] / p.g.width < 58)
+        s.eri[k] = 1.0f + 0.01f * static_cast<float>(r.uniform(-1, 1));
+    flowOf(s.target[1] / 200.0f, s);
+  }
+  p.cfg.regions = {{"upper face", 0, 42, {31}, false},
+                   {"lower face", 38, p.g.height, {3}, true},
+                   {"mouth", 50, 60, {}, false, 0, 20, 44},
+                   {"mouth flow", 0, 0, {12, 13}, false}};
+  p.cfg.regions[3].flowPatch = 0;
+  p.cfg.regions[3].withPrevious = true;
+  // FAP 12 of a face with this corner motion whose mouth box's ERI is 1 + `texture` x noise.
+  auto corner12 = [&](const EriModel& m, float corner, float texture) {
+    TrainSample s;
+    Rng t(5);
+    for (uint16_t px : p.mask) {
+      const int y = px / p.g.width, x = px % p.g.width;
+      const bool box = y >= 50 && y < 60 && x >= 20 && x < 44;
+      s.eri.push_back(1.0f + (box ? texture * static_cast<float>(t.normal()) : 0.0f));
+    }
+    flowOf(corner, s);
+    std::vector<int16_t> in(m.inputSize());
+    for (size_t k = 0; k < in.size(); ++k)
+      in[k] = static_cast<int16_t>(std::lround(s.eri[k] * (static_cast<int>(k) < E ? 4096 : kFlowOne)));
+    EriEngine engine(m);
+    std::vector<float> out(m.faps().size());
+    engine.estimate(in, out);
+    const auto faps = m.faps();
+    return out[static_cast<size_t>(std::find(faps.begin(), faps.end(), 12) - faps.begin())];
+  };
+  TrainReport with, without;
+  const EriModel lin = trainModel(p.g, p.mask, p.samples, p.cfg, with, std::span<const FlowPatch>(&fp, 1));
+  p.cfg.linear = false;
+  const EriModel svr = trainModel(p.g, p.mask, p.samples, p.cfg, without, std::span<const FlowPatch>(&fp, 1));
+  for (const auto& g : lin.groups)
+    for (const auto& f : g.faps) EXPECT_EQ(f.hasLinear(), f.fap == 12 || f.fap == 13) << f.fap;
+  for (const auto& g : svr.groups)
+    for (const auto& f : g.faps) EXPECT_FALSE(f.hasLinear()) << f.fap;
+  for (const auto& f : with.faps) EXPECT_EQ(f.linearFeatures > 0, f.fap == 12 || f.fap == 13) << f.fap;
+  EXPECT_LT(engineErrorShare(lin, p.samples, E, 12, 1), 0.1);
+  EXPECT_LT(engineErrorShare(svr, p.samples, E, 12, 1), 0.1);
+  for (float texture : {0.0f, 0.1f, 0.2f, 0.4f})
+    std::printf("corner 0.8, mouth texture %.1f: with the linear term %.0f, SVR alone %.0f (label 160)\n", texture,
+                corner12(lin, 0.8f, texture), corner12(svr, 0.8f, texture));
+  EXPECT_NEAR(corner12(lin, 0.8f, 0.0f), 160.0f, 30.0f);
+  EXPECT_NEAR(corner12(svr, 0.8f, 0.0f), 160.0f, 30.0f);
+  const float linFar = corner12(lin, 0.8f, 0.4f), svrFar = corner12(svr, 0.8f, 0.4f);
+  EXPECT_GT(linFar, 110.0f);
+  EXPECT_LT(svrFar, 80.0f);
+}
+
 TEST(Trainer, ARegionTrainsItsSvrsOnItsOwnNumberOfSamples) {
   // The upper face's SVR on 60 of the 240 samples, the lower face's on all: the first can
   // have at most 60 support vectors, and its support vectors must still be the features of

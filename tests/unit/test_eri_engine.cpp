@@ -162,6 +162,59 @@ TEST(EriModel, ProjectionAndSvrMatchFloat) {
   EXPECT_LE(worstF, 0.6) << worstF;
 }
 
+// Linear terms beside the SVRs: the fixed path adds sum q z * scale over the group's Q12
+// features; the float twin agrees, and the term adds what its weights say.
+TEST(EriModel, LinearTermsMatchFloatAndAddTheirWeightedFeatures) {
+  EriModel m = randomModel(21);
+  const EriModel plain = m;
+  Rng r(22);
+  std::vector<std::vector<double>> w;
+  for (auto& g : m.groups)
+    for (size_t f = 0; f < g.faps.size(); f += 2) {  // every other FAP of each group
+      SvrFap& sf = g.faps[f];
+      std::vector<double> v(static_cast<size_t>(g.featureCount));
+      double mx = 1e-12;
+      for (double& x : v) mx = std::max(mx, std::fabs(x = 40 * r.normal()));
+      sf.linearScale = static_cast<float>(mx / (1 << 23));
+      for (double x : v) sf.linearQ.push_back(static_cast<int32_t>(std::lround(x / sf.linearScale)));
+    }
+  EriEngine engine(m), base(plain);
+  const size_t J = static_cast<size_t>(m.basis.count), F = m.faps().size();
+  std::vector<int16_t> z(J);
+  std::vector<float> zF(J), fix(F), ref(F), without(F);
+  double worstFloat = 0, worstTerm = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    for (size_t j = 0; j < J; ++j) {
+      z[j] = static_cast<int16_t>(std::clamp(std::lround(r.normal() * 2.5 * 4096), -32767L, 32767L));
+      zF[j] = z[j] / 4096.0f;
+    }
+    engine.predict(z, fix);
+    base.predict(z, without);
+    predictFloat(m, zF, ref);
+    size_t out = 0;
+    for (const auto& g : m.groups)
+      for (const auto& sf : g.faps) {
+        double term = 0;
+        for (size_t j = 0; j < sf.linearQ.size(); ++j)
+          term += sf.linearQ[j] * static_cast<double>(sf.linearScale) * zF[static_cast<size_t>(g.featureBegin) + j];
+        worstTerm = std::max(worstTerm, std::fabs(fix[out] - without[out] - term));
+        worstFloat = std::max(worstFloat, static_cast<double>(std::fabs(fix[out] - ref[out])));
+        ++out;
+      }
+  }
+  // The term itself is exact in int64 but for the float output's rounding (values ~1e3:
+  // 6e-5); the SVR part keeps ProjectionAndSvrMatchFloat's bound.
+  EXPECT_LE(worstTerm, 0.01) << worstTerm;
+  EXPECT_LE(worstFloat, 0.6) << worstFloat;
+  std::stringstream ss;
+  writeModel(ss, m);
+  std::istringstream in(ss.str());
+  const EriModel back = readModel(in, "lin.erim");
+  EXPECT_EQ(back.groups[0].faps[0].linearQ, m.groups[0].faps[0].linearQ);
+  EXPECT_EQ(back.groups[0].faps[0].linearScale, m.groups[0].faps[0].linearScale);
+  EXPECT_FALSE(back.groups[0].faps[1].hasLinear());
+}
+
 TEST(EriModel, InferenceAllocatesNothing) {
   EriModel m = randomModel(13);
   EriEngine engine(m);
@@ -224,6 +277,22 @@ TEST(EriModel, RoundTripAndCorruptFiles) {
     writeModel(o, bad);
     return o.str();
   };
+  EriModel shortLinear = m;
+  shortLinear.groups[0].faps[0].linearQ = {1, 2, 3};
+  shortLinear.groups[0].faps[0].linearScale = 1e-6f;
+  EXPECT_NE(errorOf(written(shortLinear)).find("3 linear weights for a group of 8 features"), std::string::npos);
+  EriModel nanLinear = m;
+  nanLinear.groups[0].faps[0].linearQ.assign(8, 1);
+  nanLinear.groups[0].faps[0].linearScale = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(errorOf(written(nanLinear)).find("linear scale nan out of range"), std::string::npos);
+  // A format 6 file (no linear terms) is still read.
+  {
+    std::string v6 = encodeModel(m, 6);
+    std::istringstream i6(v6);
+    const EriModel old = readModel(i6, "v6.erim");
+    EXPECT_EQ(old.groups[1].faps[0].coefQ, m.groups[1].faps[0].coefQ);
+    EXPECT_THROW(encodeModel(nanLinear, 6), std::invalid_argument);
+  }
   EriModel farSv = m;
   farSv.groups[0].svQ10[3] = 9000;
   EXPECT_NE(errorOf(written(farSv)).find("a support vector outside +-8"), std::string::npos);
