@@ -139,21 +139,45 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
       int64_t acc = 0;
       for (int s = 0; s < g.count; ++s)
         acc += static_cast<int64_t>(f.coefQ[static_cast<size_t>(s)]) * kernel_[static_cast<size_t>(s)];
-      float v = static_cast<float>(static_cast<double>(acc) * f.coefScale / 4194304.0) + f.bias;  // kernel Q22
-      if (f.hasLinear()) {  // the linear term over the group's features (Q12): |sum| < 2^50
-        int64_t lin = 0;
-        for (size_t j = 0; j < F; ++j)
-          lin += static_cast<int64_t>(f.linearQ[j]) * z[static_cast<size_t>(g.featureBegin) + j];
-        v += static_cast<float>(static_cast<double>(lin) * f.linearScale / 4096.0);
-      }
-      faps[out++] = v;
+      faps[out++] = static_cast<float>(static_cast<double>(acc) * f.coefScale / 4194304.0) + f.bias;  // kernel Q22
     }
   }
+}
+
+void EriEngine::addLinear(std::span<const int16_t> inputQ, std::span<float> faps) const {
+  const size_t E = m_.mask.size();
+  size_t out = 0;
+  for (const SvrGroup& g : m_.groups)
+    for (const SvrFap& f : g.faps) {
+      if (f.hasLinear() && sameAs_[out] < 0) {
+        // Flow features (Q9, |x| <= 6144) times weights (|q| <= 2^23): |sum| < 2^50.
+        int64_t lin = 0;
+        for (size_t i = 0; i < f.linearQ.size(); ++i) lin += static_cast<int64_t>(f.linearQ[i]) * inputQ[E + i];
+        faps[out] += static_cast<float>(static_cast<double>(lin) * f.linearScale / kFlowOne);
+      } else if (sameAs_[out] >= 0) {
+        faps[out] = faps[static_cast<size_t>(sameAs_[out])];
+      }
+      ++out;
+    }
 }
 
 void EriEngine::estimate(std::span<const int16_t> eriQ12, std::span<float> faps) {
   project(eriQ12, features_);
   predict(features_, faps);
+  addLinear(eriQ12, faps);
+}
+
+void addLinearFloat(const EriModel& m, std::span<const float> in, std::span<float> faps) {
+  const size_t E = m.mask.size();
+  size_t out = 0;
+  for (const SvrGroup& g : m.groups)
+    for (const SvrFap& f : g.faps) {
+      double lin = 0;
+      for (size_t i = 0; i < f.linearQ.size(); ++i)
+        lin += f.linearQ[i] * static_cast<double>(f.linearScale) *
+               std::clamp(static_cast<double>(in[E + i]), -double{kFlowClamp}, double{kFlowClamp});
+      faps[out++] += static_cast<float>(lin);
+    }
 }
 
 void projectFloat(const EriModel& m, std::span<const float> in, std::span<float> z) {
@@ -186,12 +210,6 @@ void predictFloat(const EriModel& m, std::span<const float> z, std::span<float> 
       double acc = 0;
       for (int s = 0; s < g.count; ++s)
         acc += f.coefQ[static_cast<size_t>(s)] * static_cast<double>(f.coefScale) * k[static_cast<size_t>(s)];
-      // The linear term sees the features as the fixed path does: clamped to its Q12 range.
-      if (f.hasLinear())
-        for (size_t j = 0; j < F; ++j)
-          acc += f.linearQ[j] * static_cast<double>(f.linearScale) *
-                 std::clamp(static_cast<double>(z[static_cast<size_t>(g.featureBegin) + j]), -32767 / 4096.0,
-                            32767 / 4096.0);
       faps[out++] = static_cast<float>(acc + f.bias);
     }
   }

@@ -33,7 +33,11 @@ class EriEngine {
   void project(std::span<const int16_t> inputQ, std::span<int16_t> featuresQ12);
   // One value per model FAP (FAPU), eq. 12.
   void predict(std::span<const int16_t> featuresQ12, std::span<float> faps);
+  // Adds each FAP's linear term over the input's flow features (Q9) to `faps` (predict's
+  // output).
+  void addLinear(std::span<const int16_t> inputQ, std::span<float> faps) const;
   const EriModel& model() const { return m_; }
+  // project, predict and addLinear: the FAPs of an input vector.
   void estimate(std::span<const int16_t> inputQ, std::span<float> faps);
 
  private:
@@ -59,6 +63,8 @@ class EriEngine {
 // projection's input is the ERI (ratio) then the flow features (patch pixels).
 void projectFloat(const EriModel& m, std::span<const float> eri, std::span<float> features);
 void predictFloat(const EriModel& m, std::span<const float> features, std::span<float> faps);
+// Adds the linear terms over the input's flow features (patch pixels) to predictFloat's output.
+void addLinearFloat(const EriModel& m, std::span<const float> input, std::span<float> faps);
 
 // The FAPs the engine estimates by default.
 const std::vector<int>& defaultEngineFaps();

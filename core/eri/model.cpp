@@ -172,15 +172,15 @@ EriModel readModel(std::istream& is, const std::string& source) {
 
 namespace {
 
-// A FAP's linear term (format 7): none, or one weight per feature of the group. The engine
-// sums |q| <= 2^23 times features below 2^15 over at most 2^12 features (2^50 in int64);
-// the scale keeps the term within the FAP range the bias check allows.
-void readLinear(ByteReader& in, const SvrGroup& gr, SvrFap& f) {
+// A FAP's linear term (format 7): none, or one weight per flow feature of the input. The
+// engine sums |q| <= 2^23 times flow features below 2^13 (Q9, clamped at 12 px) over at
+// most 2^14 features (2^50 in int64); the scale keeps the term finite and within range.
+void readLinear(ByteReader& in, int flowDims, SvrFap& f) {
   const std::string what = "FAP " + std::to_string(f.fap) + ": ";
   f.linearQ = in.vec<int32_t>(SIZE_MAX, "linear weights");
-  if (!f.linearQ.empty() && f.linearQ.size() != static_cast<size_t>(gr.featureCount))
-    in.fail(what + std::to_string(f.linearQ.size()) + " linear weights for a group of " +
-            std::to_string(gr.featureCount) + " features");
+  if (!f.linearQ.empty() && f.linearQ.size() != static_cast<size_t>(flowDims))
+    in.fail(what + std::to_string(f.linearQ.size()) + " linear weights for " + std::to_string(flowDims) +
+            " flow features");
   for (int32_t q : f.linearQ)
     if (q < -(1 << 23) || q > (1 << 23)) in.fail(what + "a linear weight outside +-2^23");
   f.linearScale = in.get<float>();
@@ -326,7 +326,7 @@ EriModel decodeBody(ByteReader& in, uint32_t version) {
           !(std::isfinite(f.bias) && std::fabs(f.bias) <= 1e6f))
         in.fail("FAP " + std::to_string(f.fap) + ": coefficient scale " + std::to_string(f.coefScale) + " or bias " +
                 std::to_string(f.bias) + " out of range");
-      if (version >= 7) readLinear(in, gr, f);
+      if (version >= 7) readLinear(in, m.flowDims(), f);
       gr.faps.push_back(std::move(f));
     }
     m.groups.push_back(std::move(gr));

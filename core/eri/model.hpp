@@ -61,9 +61,10 @@ struct SvrFap {
   float bias = 0;
   double C = 0, epsilon = 0, nu = 0;  // training hyper-parameters (report)
   float cvRmse = 0;                   // cross-validated RMSE (FAPU)
-  // A linear term beside the SVR (format 7; empty: none): one weight per feature of the
-  // group's slice, real = q * linearScale per feature unit, added to the SVR's value. The
-  // trainer fits it on the flow features alone and the SVR on what it leaves (docs/architecture.md).
+  // A linear term beside the SVR (format 7; empty: none): one weight per flow feature of
+  // the input (model.flowDims(), the pooled flow in Q9 patch pixels), real = q *
+  // linearScale per patch pixel, added to the SVR's value. The trainer fits it on the flow
+  // alone and the SVR on what it leaves (docs/architecture.md).
   std::vector<int32_t> linearQ;
   float linearScale = 0;
   bool hasLinear() const { return !linearQ.empty(); }

@@ -320,10 +320,13 @@ class ModelTrainer {
   // The SVR's target: the label less the FAP's linear term (the label itself without one).
   float y(int k, size_t f) const { return resid_[static_cast<size_t>(k) * cfg_.faps.size() + f]; }
 
-  // Per FAP, a weighted ridge regression of its labels on the flow features inside the
-  // slice its SVR sees (whitened eigen-ERIs of the flow regions), with an intercept; the
-  // real people's frames together weigh linearRealShare of the fit. FAPs whose slice holds
-  // no flow feature get none. Then every label becomes its residual.
+  // Per FAP, a weighted ridge regression of its labels on the pooled flow of the patches
+  // its SVR's features come from (the input's flow features, patch pixels), with an
+  // intercept; the ridge shrinks each weight by lambda times its feature's variance (ridge
+  // on standardised features), and the real people's frames together weigh
+  // linearRealShare of the fit. The normal equations are summed once per kind of sample
+  // (synthetic or real, and which FAPs it labels) and shared by the FAPs. FAPs whose
+  // features include no flow get none. Then every label becomes its residual.
   void fitLinearTerms() {
     const size_t F = cfg_.faps.size();
     resid_.resize(static_cast<size_t>(M) * F);
@@ -332,56 +335,108 @@ class ModelTrainer {
         resid_[static_cast<size_t>(k) * F + f] = samples_[static_cast<size_t>(k)].target[f];
     linear_.assign(F, {});
     linearBias_.assign(F, 0.0);
-    if (!cfg_.linear) return;
-    std::vector<char> flowFeature(static_cast<size_t>(J), 0);
-    for (size_t r = 0; r < cfg_.regions.size(); ++r)
-      if (cfg_.regions[r].isFlow())
-        for (int j = 0; j < regionCount_[r]; ++j) flowFeature[static_cast<size_t>(regionBegin_[r] + j)] = 1;
-    parallelFapsAll([&](size_t f) { fitLinearTerm(f, flowFeature); });
+    if (!cfg_.linear || D == 0) return;
+    // Kinds of sample: (real?, the FAPs it labels) -> the rows' [x 1]^T [x 1] and [x 1]^T y.
+    struct Kind {
+      Eigen::MatrixXd A;
+      Eigen::MatrixXd B;
+      double n = 0;
+    };
+    std::map<std::pair<bool, std::vector<bool>>, Kind> kinds;
+    constexpr int kBlock = 2048;
+    std::map<std::pair<bool, std::vector<bool>>, std::vector<int>> rowsOf;
+    for (int k = 0; k < M; ++k) {
+      const TrainSample& s = samples_[static_cast<size_t>(k)];
+      std::vector<bool> lab(F);
+      for (size_t f = 0; f < F; ++f) lab[f] = labelled(s.target[f]);
+      rowsOf[{s.always, lab}].push_back(k);
+    }
+    for (const auto& [key, rows] : rowsOf) {
+      Kind& kd = kinds[key];
+      kd.A = Eigen::MatrixXd::Zero(D + 1, D + 1);
+      kd.B = Eigen::MatrixXd::Zero(D + 1, static_cast<Eigen::Index>(F));
+      kd.n = static_cast<double>(rows.size());
+      for (size_t r0 = 0; r0 < rows.size(); r0 += kBlock) {
+        const auto n = static_cast<Eigen::Index>(std::min<size_t>(kBlock, rows.size() - r0));
+        Eigen::MatrixXd X(n, D + 1), T(n, static_cast<Eigen::Index>(F));
+        for (Eigen::Index i = 0; i < n; ++i) {
+          const TrainSample& s = samples_[static_cast<size_t>(rows[r0 + static_cast<size_t>(i)])];
+          for (int d = 0; d < D; ++d) X(i, d) = s.eri[static_cast<size_t>(E + d)];
+          X(i, D) = 1.0;
+          for (size_t f = 0; f < F; ++f) T(i, static_cast<Eigen::Index>(f)) = labelled(s.target[f]) ? s.target[f] : 0.0;
+        }
+        kd.A.selfadjointView<Eigen::Lower>().rankUpdate(X.transpose());
+        kd.B += X.transpose() * T;
+      }
+      kd.A = kd.A.selfadjointView<Eigen::Lower>();
+    }
+    const std::vector<std::vector<int>> cols = linearColumns();
+    parallelFapsAll([&](size_t f) { fitLinearTerm(f, kinds, cols[f]); });
   }
 
-  void fitLinearTerm(size_t f, const std::vector<char>& flowFeature) {
-    const size_t F = cfg_.faps.size();
-    const int region = regionOf(cfg_.faps[f]);
-    if (region < 0) return;  // reported by pairTwins
-    const auto [fb, fc] = featureSlice(region);
-    std::vector<int> cols;
-    for (int j = fb; j < fb + fc; ++j)
-      if (flowFeature[static_cast<size_t>(j)]) cols.push_back(j);
-    if (cols.empty()) return;
-    std::vector<int> rows;
-    double nReal = 0, nSynth = 0;
-    for (int k = 0; k < M; ++k) {
-      if (!labelled(samples_[static_cast<size_t>(k)].target[f])) continue;
-      rows.push_back(k);
-      (samples_[static_cast<size_t>(k)].always ? nReal : nSynth) += 1;
+  // Per FAP, the input's flow features (0-based within the flow) of the patches whose
+  // regions its SVR sees.
+  std::vector<std::vector<int>> linearColumns() const {
+    std::vector<int> patchBegin;
+    int at = 0;
+    for (const FlowPatch& p : flows_) patchBegin.push_back(at), at += p.dims();
+    std::vector<std::vector<int>> cols(cfg_.faps.size());
+    for (size_t f = 0; f < cfg_.faps.size(); ++f) {
+      const int region = regionOf(cfg_.faps[f]);
+      if (region < 0) continue;  // reported by pairTwins
+      const auto [fb, fc] = featureSlice(region);
+      for (size_t r = 0; r < cfg_.regions.size(); ++r) {
+        const FaceRegion& reg = cfg_.regions[r];
+        if (!reg.isFlow() || regionCount_[r] == 0 || regionBegin_[r] < fb || regionBegin_[r] >= fb + fc) continue;
+        const int b = patchBegin[static_cast<size_t>(reg.flowPatch)];
+        for (int d = 0; d < flows_[static_cast<size_t>(reg.flowPatch)].dims(); ++d) cols[f].push_back(b + d);
+      }
     }
-    if (rows.size() < 2 * cols.size() + 2) return;  // too few labels to fit it
+    return cols;
+  }
+
+  template <class Kinds>
+  void fitLinearTerm(size_t f, const Kinds& kinds, const std::vector<int>& cols) {
+    if (cols.empty()) return;
+    const size_t F = cfg_.faps.size();
+    double nReal = 0, nSynth = 0;
+    for (const auto& [key, kd] : kinds)
+      if (key.second[f]) (key.first ? nReal : nSynth) += kd.n;
+    const auto d = static_cast<Eigen::Index>(cols.size());
+    if (nReal + nSynth < 20) return;  // too few labels to fit it (the ridge copes with more features than frames)
     const double share = cfg_.linearRealShare;
     const double realWeight =
         share > 0 && share < 1 && nReal > 0 && nSynth > 0 ? share / (1 - share) * nSynth / nReal : 1.0;
-    const auto d = static_cast<Eigen::Index>(cols.size());
-    Eigen::MatrixXd X(static_cast<Eigen::Index>(rows.size()), d + 1);
-    Eigen::VectorXd t(X.rows()), w(X.rows());
-    for (size_t i = 0; i < rows.size(); ++i) {
-      const auto k = static_cast<size_t>(rows[i]);
-      for (Eigen::Index c = 0; c < d; ++c)
-        X(static_cast<Eigen::Index>(i), c) = Z_[k * J + cols[static_cast<size_t>(c)]];
-      X(static_cast<Eigen::Index>(i), d) = 1.0;
-      t[static_cast<Eigen::Index>(i)] = samples_[k].target[f];
-      w[static_cast<Eigen::Index>(i)] = samples_[k].always ? realWeight : 1.0;
+    std::vector<int> idx(cols.begin(), cols.end());
+    idx.push_back(D);  // the intercept
+    const auto n = static_cast<Eigen::Index>(idx.size());
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
+    for (const auto& [key, kd] : kinds) {
+      if (!key.second[f]) continue;
+      const double w = key.first ? realWeight : 1.0;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        b[i] += w * kd.B(idx[static_cast<size_t>(i)], static_cast<Eigen::Index>(f));
+        for (Eigen::Index j = 0; j < n; ++j)
+          A(i, j) += w * kd.A(idx[static_cast<size_t>(i)], idx[static_cast<size_t>(j)]);
+      }
     }
-    Eigen::MatrixXd A = X.transpose() * w.asDiagonal() * X;
-    const Eigen::VectorXd b = X.transpose() * w.cwiseProduct(t);
-    A.diagonal().head(d).array() += cfg_.linearRidge * w.sum();  // the intercept is not shrunk
+    const double W = A(d, d);  // the summed weight
+    for (Eigen::Index i = 0; i < d; ++i) {
+      const double mean = A(i, d) / W, var = std::max(A(i, i) / W - mean * mean, 1e-6);
+      A(i, i) += cfg_.linearRidge * W * var;
+    }
     const Eigen::VectorXd v = A.ldlt().solve(b);
-    linear_[f].assign(static_cast<size_t>(fc), 0.0);
-    for (Eigen::Index c = 0; c < d; ++c) linear_[f][static_cast<size_t>(cols[static_cast<size_t>(c)] - fb)] = v[c];
+    linear_[f].assign(static_cast<size_t>(D), 0.0);
+    for (Eigen::Index i = 0; i < d; ++i) linear_[f][static_cast<size_t>(cols[static_cast<size_t>(i)])] = v[i];
     linearBias_[f] = v[d];
-    const Eigen::VectorXd fit = X * v;
-    for (size_t i = 0; i < rows.size(); ++i)
-      resid_[static_cast<size_t>(rows[i]) * F + f] =
-          static_cast<float>(t[static_cast<Eigen::Index>(i)] - fit[static_cast<Eigen::Index>(i)]);
+    for (int k = 0; k < M; ++k) {
+      const TrainSample& s = samples_[static_cast<size_t>(k)];
+      if (!labelled(s.target[f])) continue;
+      double p = v[d];
+      for (Eigen::Index i = 0; i < d; ++i) p += v[i] * s.eri[static_cast<size_t>(E + cols[static_cast<size_t>(i)])];
+      resid_[static_cast<size_t>(k) * F + f] = static_cast<float>(s.target[f] - p);
+    }
     sayLocked("linear term FAP " + std::to_string(cfg_.faps[f]) + ": " + std::to_string(d) + " flow features");
   }
 

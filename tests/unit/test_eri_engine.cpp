@@ -162,54 +162,72 @@ TEST(EriModel, ProjectionAndSvrMatchFloat) {
   EXPECT_LE(worstF, 0.6) << worstF;
 }
 
-// Linear terms beside the SVRs: the fixed path adds sum q z * scale over the group's Q12
-// features; the float twin agrees, and the term adds what its weights say.
-TEST(EriModel, LinearTermsMatchFloatAndAddTheirWeightedFeatures) {
+// Linear terms beside the SVRs, over the input's flow features: the fixed path adds
+// sum q x * scale over the Q9 flow; the float twin agrees, and the term adds what its weights
+// say. The model gets the mouth's flow patch (zero basis entries there: the projection is
+// as before).
+TEST(EriModel, LinearTermsMatchFloatAndAddTheirWeightedFlow) {
   EriModel m = randomModel(21);
+  m.flows = {mouthFlowPatch()};
+  const size_t E = m.mask.size(), D = static_cast<size_t>(m.flowDims()), J = static_cast<size_t>(m.basis.count);
+  const size_t P0 = static_cast<size_t>(m.basis.dims);
+  std::vector<int16_t> basis(J * (P0 + D), 0);
+  for (size_t j = 0; j < J; ++j)
+    std::copy_n(m.basis.basisQ14.begin() + static_cast<std::ptrdiff_t>(j * P0), P0,
+                basis.begin() + static_cast<std::ptrdiff_t>(j * (P0 + D)));
+  m.basis.basisQ14 = basis;
+  m.basis.dims = static_cast<int>(P0 + D);
+  m.basis.psiQ12.resize(P0 + D, 0);
   const EriModel plain = m;
   Rng r(22);
-  std::vector<std::vector<double>> w;
   for (auto& g : m.groups)
     for (size_t f = 0; f < g.faps.size(); f += 2) {  // every other FAP of each group
       SvrFap& sf = g.faps[f];
-      std::vector<double> v(static_cast<size_t>(g.featureCount));
+      std::vector<double> v(D);
       double mx = 1e-12;
-      for (double& x : v) mx = std::max(mx, std::fabs(x = 40 * r.normal()));
+      for (double& x : v) mx = std::max(mx, std::fabs(x = 3 * r.normal()));
       sf.linearScale = static_cast<float>(mx / (1 << 23));
       for (double x : v) sf.linearQ.push_back(static_cast<int32_t>(std::lround(x / sf.linearScale)));
     }
   EriEngine engine(m), base(plain);
-  const size_t J = static_cast<size_t>(m.basis.count), F = m.faps().size();
-  std::vector<int16_t> z(J);
-  std::vector<float> zF(J), fix(F), ref(F), without(F);
+  const size_t F = m.faps().size();
+  std::vector<int16_t> in(E + D), z(J);
+  std::vector<float> inF(E + D), zF(J), fix(F), ref(F), without(F);
   double worstFloat = 0, worstTerm = 0;
   for (int trial = 0; trial < 20; ++trial) {
-    for (size_t j = 0; j < J; ++j) {
-      z[j] = static_cast<int16_t>(std::clamp(std::lround(r.normal() * 2.5 * 4096), -32767L, 32767L));
-      zF[j] = z[j] / 4096.0f;
+    for (size_t i = 0; i < E; ++i) {
+      in[i] = static_cast<int16_t>(std::clamp(std::lround((1.0 + 0.15 * r.normal()) * 4096), 0L, 16384L));
+      inF[i] = in[i] / 4096.0f;
     }
-    engine.predict(z, fix);
-    base.predict(z, without);
+    for (size_t i = E; i < E + D; ++i) {
+      in[i] = static_cast<int16_t>(std::clamp(std::lround(2.0 * r.normal() * kFlowOne), -6144L, 6144L));
+      inF[i] = static_cast<float>(in[i]) / kFlowOne;
+    }
+    engine.estimate(in, fix);
+    base.estimate(in, without);
+    engine.project(in, z);
+    for (size_t j = 0; j < J; ++j) zF[j] = z[j] / 4096.0f;
     predictFloat(m, zF, ref);
+    addLinearFloat(m, inF, ref);
     size_t out = 0;
     for (const auto& g : m.groups)
       for (const auto& sf : g.faps) {
         double term = 0;
-        for (size_t j = 0; j < sf.linearQ.size(); ++j)
-          term += sf.linearQ[j] * static_cast<double>(sf.linearScale) * zF[static_cast<size_t>(g.featureBegin) + j];
+        for (size_t i = 0; i < sf.linearQ.size(); ++i)
+          term += sf.linearQ[i] * static_cast<double>(sf.linearScale) * inF[E + i];
         worstTerm = std::max(worstTerm, std::fabs(fix[out] - without[out] - term));
         worstFloat = std::max(worstFloat, static_cast<double>(std::fabs(fix[out] - ref[out])));
         ++out;
       }
   }
   // The term itself is exact in int64 but for the float output's rounding (values ~1e3:
-  // 6e-5); the SVR part keeps ProjectionAndSvrMatchFloat's bound.
+  // 1e-4); the SVR part keeps ProjectionAndSvrMatchFloat's bound.
   EXPECT_LE(worstTerm, 0.01) << worstTerm;
   EXPECT_LE(worstFloat, 0.6) << worstFloat;
   std::stringstream ss;
   writeModel(ss, m);
-  std::istringstream in(ss.str());
-  const EriModel back = readModel(in, "lin.erim");
+  std::istringstream is(ss.str());
+  const EriModel back = readModel(is, "lin.erim");
   EXPECT_EQ(back.groups[0].faps[0].linearQ, m.groups[0].faps[0].linearQ);
   EXPECT_EQ(back.groups[0].faps[0].linearScale, m.groups[0].faps[0].linearScale);
   EXPECT_FALSE(back.groups[0].faps[1].hasLinear());
@@ -280,9 +298,8 @@ TEST(EriModel, RoundTripAndCorruptFiles) {
   EriModel shortLinear = m;
   shortLinear.groups[0].faps[0].linearQ = {1, 2, 3};
   shortLinear.groups[0].faps[0].linearScale = 1e-6f;
-  EXPECT_NE(errorOf(written(shortLinear)).find("3 linear weights for a group of 8 features"), std::string::npos);
+  EXPECT_NE(errorOf(written(shortLinear)).find("3 linear weights for 0 flow features"), std::string::npos);
   EriModel nanLinear = m;
-  nanLinear.groups[0].faps[0].linearQ.assign(8, 1);
   nanLinear.groups[0].faps[0].linearScale = std::numeric_limits<float>::quiet_NaN();
   EXPECT_NE(errorOf(written(nanLinear)).find("linear scale nan out of range"), std::string::npos);
   // A format 6 file (no linear terms) is still read.
@@ -291,7 +308,7 @@ TEST(EriModel, RoundTripAndCorruptFiles) {
     std::istringstream i6(v6);
     const EriModel old = readModel(i6, "v6.erim");
     EXPECT_EQ(old.groups[1].faps[0].coefQ, m.groups[1].faps[0].coefQ);
-    EXPECT_THROW(encodeModel(nanLinear, 6), std::invalid_argument);
+    EXPECT_THROW(encodeModel(shortLinear, 6), std::invalid_argument);
   }
   EriModel farSv = m;
   farSv.groups[0].svQ10[3] = 9000;
