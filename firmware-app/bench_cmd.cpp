@@ -265,9 +265,13 @@ class Bench {
     });
   }
 
-  // The fixed-point SVR, and libsvm's svm_predict over the same support vectors.
+  // The fixed-point SVR (with the FAPs' linear terms on the flow, when the model has them),
+  // and libsvm's svm_predict over the same support vectors.
   void svr() {
-    svrFixed_ = time([&](int i) { engine_.predict(z_[static_cast<size_t>(i)], faps_); });
+    svrFixed_ = time([&](int i) {
+      engine_.predict(z_[static_cast<size_t>(i)], faps_);
+      engine_.addLinear(eri_[static_cast<size_t>(i)], faps_);
+    });
     LibsvmBank bank(m_);
     // Per model, the node list starts at its group's first feature (libsvm indices are
     // renumbered from 1 within the slice).

@@ -110,6 +110,19 @@ void ToolCommands::add(CLI::App& app) {
                    "the share of the linear term's fit that the real people's frames weigh (0: each frame once)")
       ->check(CLI::Range(0.0, 0.95))
       ->capture_default_str();
+  train
+      ->add_option("--linear-faps", to.linearFaps,
+                   "which FAPs get a linear term: upper-and-mouth (the brows', lids' and mouth's, whose motion "
+                   "the flow patches cover; not the jaw's and the other whole-face FAPs'), all, or a list such "
+                   "as 12,13")
+      ->capture_default_str();
+  train
+      ->add_option("--align", to.align,
+                   "how the training frames are aligned: detector (the device's own face tracker and "
+                   "registration, so the model learns the alignment it will get) or oracle (meta.json's eye "
+                   "centres)")
+      ->check(CLI::IsMember({"detector", "oracle"}))
+      ->capture_default_str();
   train->add_flag("--upper-flow-alone", to.upperFlowAlone,
                   "brows and lids regress on the upper face's flow alone (not also its eigen-ERIs)");
   train

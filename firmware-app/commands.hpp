@@ -60,17 +60,19 @@ struct TrainOptions {
   std::vector<int> svrSamples = {
       2400};  // one for every SVR, or per region with SVRs: upper face, lower face, mouth flow
   int gridSamples = 900;
-  std::vector<int> faps;                // empty: the engine's default FAPs and head pitch / yaw
-  bool mirror = true;                   // also train on every frame mirrored
-  bool upperFlow = true;                // measure the upper face's flow (brows, lids) too
-  bool upperFlowAlone = false;          // brows and lids regress on the upper face's flow alone
-  std::string lipsFrom = "mouth";       // FAPs 4, 6, 7: "mouth" (box and flow) or "lower-face"
-  std::string jawFrom = "whole-face";   // FAP 3: "whole-face", "lower-face" or "mouth"
-  int realWeight = 1;                   // each real person's frame enters training this many times
-  double whiten = 1.0;                  // how far the features are whitened (TrainConfig::whiten)
-  bool linear = true;                   // a linear term per FAP on the flow features (TrainConfig::linear)
-  double linearRidge = 0.3;             // TrainConfig::linearRidge
-  double linearRealShare = 0.3;         // TrainConfig::linearRealShare
+  std::vector<int> faps;                       // empty: the engine's default FAPs and head pitch / yaw
+  bool mirror = true;                          // also train on every frame mirrored
+  bool upperFlow = true;                       // measure the upper face's flow (brows, lids) too
+  bool upperFlowAlone = false;                 // brows and lids regress on the upper face's flow alone
+  std::string lipsFrom = "mouth";              // FAPs 4, 6, 7: "mouth" (box and flow) or "lower-face"
+  std::string jawFrom = "whole-face";          // FAP 3: "whole-face", "lower-face" or "mouth"
+  int realWeight = 1;                          // each real person's frame enters training this many times
+  double whiten = 1.0;                         // how far the features are whitened (TrainConfig::whiten)
+  bool linear = true;                          // a linear term per FAP on the flow features (TrainConfig::linear)
+  double linearRidge = 0.3;                    // TrainConfig::linearRidge
+  double linearRealShare = 0.3;                // TrainConfig::linearRealShare
+  std::string linearFaps = "upper-and-mouth";  // which FAPs get one: that, "all", or a list
+  std::string align = "detector";       // the training frames' alignment: the device's ("detector") or meta.json's
   std::string light = "median-halves";  // the ERI's light normalisation: none or median-halves
 };
 int runTrain(const TrainOptions& o);

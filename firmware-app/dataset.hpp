@@ -34,6 +34,11 @@ struct LoadedSequence {
   bool realPerson = false;
 };
 
+// How a model's training frames were aligned, as its summary's "alignment" says (reduce
+// aligns the frames it refits on the same way).
+inline constexpr const char* kOracleAlignment = "meta.json eye centres (oracle)";
+inline constexpr const char* kDeviceAlignment = "the device's face tracker and registration (detector)";
+
 enum class Alignment {
   Oracle,    // the eye centres meta.json gives (synthetic data: the truth; real: the teacher's)
   Detector,  // the product's: LBP face tracker, eye locator, registration to the neutral

@@ -20,6 +20,16 @@ namespace eriface {
 
 namespace {
 
+// The alignment the model's training frames had (its summary says; models before the
+// option were trained on meta.json's eye centres): the real people's frames are found among
+// the support vectors, and the refit's frames aligned, the same way.
+Alignment trainedAlignment(const EriModel& m) {
+  const nlohmann::json summary = nlohmann::json::parse(m.summary.empty() ? "{}" : m.summary, nullptr, false);
+  if (summary.is_object() && summary.contains("alignment") && summary["alignment"] == kDeviceAlignment)
+    return Alignment::Detector;
+  return Alignment::Oracle;
+}
+
 constexpr float kFeatureMax = 32767.0f / 4096.0f;
 
 // The engine's features of one input, as floats (Q12 / 4096).
@@ -70,7 +80,7 @@ std::vector<std::vector<int>> keptSupportVectors(const EriModel& m, const Reduce
   EriEngine engine(m);
   std::vector<int16_t> zq(z.size()), flipped(m.inputSize());
   forEachSequence(
-      o.keepDirs, m.geometry, m.mask, Alignment::Oracle, m.flows, m.light, [&](size_t d, LoadedSequence& s) {
+      o.keepDirs, m.geometry, m.mask, trainedAlignment(m), m.flows, m.light, [&](size_t d, LoadedSequence& s) {
         std::fprintf(stderr, "reduce: kept [%zu/%zu] %s\n", d + 1, o.keepDirs.size(), o.keepDirs[d].c_str());
         for (size_t i = static_cast<size_t>(s.repeatedNeutral); i < s.eriQ12.size(); ++i) {
           if (s.eriQ12[i].empty()) continue;
@@ -139,7 +149,7 @@ int runReduce(const ReduceOptions& o) {
       }
     });
   };
-  use(o.dataDirs, Alignment::Oracle);
+  use(o.dataDirs, trainedAlignment(m));
   if (!o.detectorDirs.empty()) use(o.detectorDirs, Alignment::Detector);
   std::vector<float> weights(fit.size(), 1.0f);
   const std::vector<std::vector<int>> keep = keptSupportVectors(m, o, mirror, fit, weights);

@@ -1,6 +1,7 @@
 // `eriface train`: labelled sequences -> .erim model (float training, quantised output),
 // with an optional HTML report of the PCA and the SVRs.
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "cli_error.hpp"
 #include "commands.hpp"
@@ -183,6 +185,34 @@ std::vector<FaceRegion> faceRegions(const CanonicalGeometry& g, const TrainOptio
   return regions;
 }
 
+// --linear-faps: "all" (every FAP whose SVR sees a flow region: empty), "upper-and-mouth"
+// (the FAPs of the flow regions themselves: brows, lids and the mouth's, whose motion the
+// patches cover; the jaw, the cheeks, the lower mid lip and head pose, on the whole face, are
+// left to their SVRs), or a comma-separated list of the trained FAPs.
+std::vector<int> linearFaps(const std::string& spec, const TrainConfig& cfg) {
+  if (spec == "all") return {};
+  std::vector<int> out;
+  if (spec == "upper-and-mouth") {
+    for (const FaceRegion& r : cfg.regions)
+      if (r.isFlow()) out.insert(out.end(), r.faps.begin(), r.faps.end());
+    if (out.empty()) throw UsageError("train: --linear-faps upper-and-mouth: no flow region has FAPs");
+    return out;
+  }
+  std::stringstream ss(spec);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    int f = 0;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), f);
+    if (ec != std::errc() || end != item.data() + item.size() ||
+        std::find(cfg.faps.begin(), cfg.faps.end(), f) == cfg.faps.end())
+      throw UsageError("train: --linear-faps: '" + item +
+                       "' is not a trained FAP (give all, upper-and-mouth, or a list such as 12,13)");
+    out.push_back(f);
+  }
+  if (out.empty()) throw UsageError("train: --linear-faps: an empty list (use --no-linear for none)");
+  return out;
+}
+
 }  // namespace
 
 int runTrain(const TrainOptions& o) {
@@ -237,7 +267,8 @@ int runTrain(const TrainOptions& o) {
       throw std::logic_error("train: face region '" + r.name + "' is not symmetric about the midline");
   nlohmann::json sequences = nlohmann::json::array();
   const EriLight light = o.light == "median-halves" ? EriLight::MedianHalves : EriLight::None;
-  forEachSequence(o.dataDirs, g, mask, Alignment::Oracle, flows, light, [&](size_t d, LoadedSequence& s) {
+  const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
+  forEachSequence(o.dataDirs, g, mask, align, flows, light, [&](size_t d, LoadedSequence& s) {
     std::fprintf(stderr, "train: [%zu/%zu] %s: %zu frames, neutral residual %.4f\n", d + 1, o.dataDirs.size(),
                  o.dataDirs[d].c_str(), s.eriQ12.size(), s.neutralResidual);
     for (int copy = 0; copy < (o.mirror ? 2 : 1); ++copy)
@@ -274,6 +305,7 @@ int runTrain(const TrainOptions& o) {
   cfg.linear = o.linear;
   cfg.linearRidge = o.linearRidge;
   cfg.linearRealShare = o.linearRealShare;
+  cfg.linearFaps = linearFaps(o.linearFaps, cfg);
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
   EriModel m = trainModel(g, mask, samples, cfg, report, flows);

@@ -384,6 +384,8 @@ class ModelTrainer {
     for (size_t f = 0; f < cfg_.faps.size(); ++f) {
       const int region = regionOf(cfg_.faps[f]);
       if (region < 0) continue;  // reported by pairTwins
+      const auto& only = cfg_.linearFaps;
+      if (!only.empty() && std::find(only.begin(), only.end(), cfg_.faps[f]) == only.end()) continue;
       const auto [fb, fc] = featureSlice(region);
       for (size_t r = 0; r < cfg_.regions.size(); ++r) {
         const FaceRegion& reg = cfg_.regions[r];

@@ -58,6 +58,7 @@ struct TrainConfig {
   bool linear = true;
   double linearRidge = 0.3;      // lambda over the fit's summed weight (whitened features)
   double linearRealShare = 0.3;  // share of the fit's weight on the real people's frames (0: weight 1 each)
+  std::vector<int> linearFaps;   // the FAPs that get one (empty: every FAP whose SVR sees a flow region)
   std::function<void(const std::string&)> progress;
 };
 

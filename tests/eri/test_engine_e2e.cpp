@@ -57,6 +57,7 @@ TEST(EngineEndToEnd, FixedPointFollowsTheFloatReference) {
     projectFloat(m, eriF, zF);
     for (auto& z : zF) z = std::clamp(z, -7.99f, 7.99f);
     predictFloat(m, zF, floatOut);
+    addLinearFloat(m, eriF, floatOut);
     for (size_t f = 0; f < faps.size(); ++f) {
       worst[f] = std::max(worst[f], static_cast<double>(std::fabs(fixedOut[f] - floatOut[f])));
       lo[f] = std::min(lo[f], static_cast<double>(truth.fap.get(faps[f])));
