@@ -251,6 +251,7 @@ int runTrain(const TrainOptions& o) {
                      "), not " + std::to_string(o.svrSamples.size()));
   if (o.svrSamples.size() > 1)
     for (size_t r = 0; r < withSvrs.size(); ++r) withSvrs[r]->svrSamples = o.svrSamples[r];
+  cfg.linearFaps = linearFaps(o.linearFaps, cfg);
   cfg.theta = *std::max_element(o.theta.begin(), o.theta.end());
   if (o.theta.size() > 1)
     for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];
@@ -305,7 +306,6 @@ int runTrain(const TrainOptions& o) {
   cfg.linear = o.linear;
   cfg.linearRidge = o.linearRidge;
   cfg.linearRealShare = o.linearRealShare;
-  cfg.linearFaps = linearFaps(o.linearFaps, cfg);
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
   EriModel m = trainModel(g, mask, samples, cfg, report, flows);

@@ -191,6 +191,7 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.model_corrupt COMMAND ${CLI} 2 "corrupt.erim: CRC mismatch" bash -c
            "mkdir -p ${TMP} && cp ${MODEL} ${TMP}/corrupt.erim && printf 'XXXX' | dd of=${TMP}/corrupt.erim bs=1 seek=5000 conv=notrunc 2>/dev/null && ${BIN} model info ${TMP}/corrupt.erim")
   tools_test(train_theta_count 2 "--theta takes one value or 5 .upper face, upper face flow, lower face, mouth, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --theta 0.9,0.9)
+  tools_test(train_linear_faps_unknown 2 "--linear-faps: '99' is not a trained FAP" train --data ${DATA}/nope --out ${TMP}/x.erim --linear-faps 12,99)
   tools_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face flow, lower face, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
   tools_test(label_teacher_missing 2 "nope.onnx: no such file .the Face Mesh V2 teacher" label --input ${DATA}/good.fap --teacher ${DATA}/nope.onnx --out ${TMP}/label)
   tools_test(label_teacher_not_onnx 2 "good.fap: OpenCV cannot read it as an ONNX network" label --input ${DATA}/good.fap --teacher ${DATA}/good.fap --out ${TMP}/label)
