@@ -27,8 +27,10 @@
 # rendering the people), about 23 with the data cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=./build/default/firmware-app/eriface-tools
-[ -x "$bin" ] || { cmake --preset default && cmake --build --preset default; }
+# The tools as built from this checkout (an incremental build: a stale binary would train
+# with old code), or ERIFACE_TOOLS.
+bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
+[ -n "${ERIFACE_TOOLS:-}" ] || { cmake --preset default >/dev/null && cmake --build --preset default; }
 data=build/data-v2
 mkdir -p "$data" models
 synth() {
