@@ -39,6 +39,7 @@ struct ToolCommands {
 
  private:
   void addReduce(CLI::App& app);
+  void addTrain(CLI::App& app);
 };
 
 // Parses and runs, mapping errors to exit codes: 0 ok, 1 runtime failure, 2 usage or bad input.

@@ -48,12 +48,7 @@ void ToolCommands::addReduce(CLI::App& app) {
   reduce->add_flag("!--no-mirror", ro.mirror, "do not also take each frame mirrored");
 }
 
-void ToolCommands::add(CLI::App& app) {
-  synth = app.add_subcommand("synth", "Render a synthetic person with known FAPs");
-  synth->add_option("--out", so.outDir, "output folder (video.avi, labels.fap, meta.json)")->required();
-  synth->add_option("--frames", so.frames, "number of frames (24 per second)")->check(CLI::Range(1, 100000));
-  synth->add_option("--seed", so.seed, "identity, environment and motion seed");
-
+void ToolCommands::addTrain(CLI::App& app) {
   train = app.add_subcommand("train", "Train an ERI -> FAP model from labelled sequences");
   train->add_option("--data", to.dataDirs, "a sequence folder (video.avi, labels.fap, meta.json); repeatable")
       ->required();
@@ -141,6 +136,15 @@ void ToolCommands::add(CLI::App& app) {
                   "do not measure the upper face's flow (brows and lids then regress on its ERI alone)");
 
   addReduce(app);
+}
+
+void ToolCommands::add(CLI::App& app) {
+  synth = app.add_subcommand("synth", "Render a synthetic person with known FAPs");
+  synth->add_option("--out", so.outDir, "output folder (video.avi, labels.fap, meta.json)")->required();
+  synth->add_option("--frames", so.frames, "number of frames (24 per second)")->check(CLI::Range(1, 100000));
+  synth->add_option("--seed", so.seed, "identity, environment and motion seed");
+
+  addTrain(app);
 
   eval = app.add_subcommand("eval", "Per-FAP RMSE, MAE and Pearson r of a model on labelled sequences");
   eval->add_option("--model", eo.model, "model file (.erim)")->required();
