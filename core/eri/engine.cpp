@@ -65,6 +65,13 @@ EriEngine::EriEngine(const EriModel& m)
             g.faps[e].linearScale == g.faps[f].linearScale)
           twin = static_cast<int>(sameAs_.size() - f + e);
       sameAs_.push_back(twin);
+      // The linear term's non-zero span (a mouth FAP's weights are zero over the upper
+      // face's patch, and the other way round).
+      const auto& q = g.faps[f].linearQ;
+      size_t a = 0, e = q.size();
+      while (a < e && q[a] == 0) ++a;
+      while (e > a && q[e - 1] == 0) --e;
+      linearSpan_.emplace_back(a, e);
     }
   // A region's basis vectors are zero outside it: the dot products only need the span
   // between the first and the last non-zero entry (the upper face's vectors stop half-way
@@ -152,7 +159,8 @@ void EriEngine::addLinear(std::span<const int16_t> inputQ, std::span<float> faps
       if (f.hasLinear() && sameAs_[out] < 0) {
         // Flow features (Q9, |x| <= 6144) times weights (|q| <= 2^23): |sum| < 2^50.
         int64_t lin = 0;
-        for (size_t i = 0; i < f.linearQ.size(); ++i) lin += static_cast<int64_t>(f.linearQ[i]) * inputQ[E + i];
+        for (size_t i = linearSpan_[out].first; i < linearSpan_[out].second; ++i)
+          lin += static_cast<int64_t>(f.linearQ[i]) * inputQ[E + i];
         faps[out] += static_cast<float>(static_cast<double>(lin) * f.linearScale / kFlowOne);
       } else if (sameAs_[out] >= 0) {
         faps[out] = faps[static_cast<size_t>(sameAs_[out])];
