@@ -328,7 +328,7 @@ int runTrain(const TrainOptions& o) {
                    {"whiten", o.whiten},
                    {"linear", o.linear ? nlohmann::json({{"ridge", o.linearRidge}, {"real_share", o.linearRealShare}})
                                        : nlohmann::json(false)},
-                   {"alignment", "meta.json eye centres (oracle)"}})
+                   {"alignment", o.align == "oracle" ? kOracleAlignment : kDeviceAlignment}})
                   .dump();
   auto parent = std::filesystem::path(o.out).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);
