@@ -82,6 +82,7 @@ TEST(Digest, FixedPointInferenceIsBitIdenticalAcrossArchitectures) {
     input.compute({f.data(), 320, 240, 320}, similarityFor(g, eyesAt(shift, k)), eri);
     engine.project(eri, features);
     engine.predict(features, faps);
+    engine.addLinear(eri, faps);  // the flow's linear terms
     all.add(input.canonical().data(), input.canonical().size());
     all.add(eri.data(), eri.size() * 2);
     all.add(features.data(), features.size() * 2);
@@ -93,7 +94,7 @@ TEST(Digest, FixedPointInferenceIsBitIdenticalAcrossArchitectures) {
   }
   // Measured on x86_64 (SSE2), and the same on arm64 (NEON) and armhf (scalar) under qemu.
   // A change of the model, the kernels or their rounding changes it: look at why first.
-  constexpr uint64_t kDigest = 0x0b6266f2ed60a46dull;
+  constexpr uint64_t kDigest = 0x8497c26d89cba44bull;
   char hex[32];
   std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(all.h));
   EXPECT_EQ(all.h, kDigest) << "digest " << hex;
