@@ -121,6 +121,9 @@ class ModelTrainer {
 
   EriModel run() {
     checkInputs();
+    std::set<int> seen;
+    for (const auto& s : samples_) seen.insert(s.sequence);
+    sequences_ = static_cast<int>(seen.size());
     pca();
     EriModel m = quantiseBasis();
     projectSamples(m);
@@ -442,6 +445,14 @@ class ModelTrainer {
     sayLocked("linear term FAP " + std::to_string(cfg_.faps[f]) + ": " + std::to_string(d) + " flow features");
   }
 
+  // The cross-validation fold of sample k: by sequence, so identities stay apart; with fewer
+  // sequences than folds (one person's recording), by contiguous blocks of frames instead
+  // (neighbouring frames stay together), so that there is something to validate on.
+  int foldOf(int k) const {
+    if (sequences_ >= cfg_.folds) return samples_[static_cast<size_t>(k)].sequence % cfg_.folds;
+    return static_cast<int>(static_cast<long>(k) * cfg_.folds / M);
+  }
+
   // The region whose features each FAP's SVR sees.
   int regionOf(int fap) const {
     for (size_t r = 0; r < cfg_.regions.size(); ++r)
@@ -572,7 +583,7 @@ class ModelTrainer {
       std::vector<int> test;
       for (int k : gridIdx_) {
         if (!labelled(y(k, f))) continue;
-        if (samples_[static_cast<size_t>(k)].sequence % cfg_.folds == fold) {
+        if (foldOf(k) == fold) {
           test.push_back(k);
           continue;
         }
@@ -768,6 +779,7 @@ class ModelTrainer {
   std::vector<RegionBasis> rb_;
   std::vector<int> regionBegin_, regionCount_;
   std::vector<float> Z_;                     // M x J features, as the device computes them
+  int sequences_ = 0;                        // distinct sequences among the samples (foldOf)
   std::vector<float> resid_;                 // M x FAPs: the SVRs' targets (labels less the linear terms)
   std::vector<std::vector<double>> linear_;  // per FAP, its linear term over its slice (empty: none)
   std::vector<double> linearBias_;

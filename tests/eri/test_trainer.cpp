@@ -349,6 +349,19 @@ TEST(Trainer, ALinearTermOnTheFlowHoldsWhenTheEriIsUnlikeTheTrainings) {
   EXPECT_LT(svrFar, 80.0f);
 }
 
+// One person's recording (a single sequence) still cross-validates: by blocks of frames.
+TEST(Trainer, OneSequenceCrossValidatesByBlocksOfFrames) {
+  Problem p = makeProblem();
+  for (auto& s : p.samples) s.sequence = 0;
+  TrainReport report;
+  trainModel(p.g, p.mask, p.samples, p.cfg, report);
+  ASSERT_FALSE(report.faps.empty());
+  for (const auto& f : report.faps) {
+    EXPECT_LT(f.cvRmse, 1e6) << "FAP " << f.fap;
+    EXPECT_FALSE(f.cvTrue.empty()) << "FAP " << f.fap;
+  }
+}
+
 TEST(Trainer, ARegionTrainsItsSvrsOnItsOwnNumberOfSamples) {
   // The upper face's SVR on 60 of the 240 samples, the lower face's on all: the first can
   // have at most 60 support vectors, and its support vectors must still be the features of
