@@ -72,6 +72,16 @@ EriEngine::EriEngine(const EriModel& m)
       while (a < e && q[a] == 0) ++a;
       while (e > a && q[e - 1] == 0) --e;
       linearSpan_.emplace_back(a, e);
+      // Each weight (|q| <= 2^23) as hi * 2^12 + lo with |hi| <= 2^11 and |lo| <= 2^11: two
+      // int16 dot products (SIMD, dot()'s precondition) give the same integer as one int64 sum.
+      std::vector<int16_t> hi(e - a), lo(e - a);
+      for (size_t i = a; i < e; ++i) {
+        const int32_t h = (q[i] + (q[i] >= 0 ? 2048 : -2048)) / 4096;
+        hi[i - a] = static_cast<int16_t>(h);
+        lo[i - a] = static_cast<int16_t>(q[i] - h * 4096);
+      }
+      linearHi_.push_back(std::move(hi));
+      linearLo_.push_back(std::move(lo));
     }
   // A region's basis vectors are zero outside it: the dot products only need the span
   // between the first and the last non-zero entry (the upper face's vectors stop half-way
@@ -157,10 +167,11 @@ void EriEngine::addLinear(std::span<const int16_t> inputQ, std::span<float> faps
   for (const SvrGroup& g : m_.groups)
     for (const SvrFap& f : g.faps) {
       if (f.hasLinear() && sameAs_[out] < 0) {
-        // Flow features (Q9, |x| <= 6144) times weights (|q| <= 2^23): |sum| < 2^50.
-        int64_t lin = 0;
-        for (size_t i = linearSpan_[out].first; i < linearSpan_[out].second; ++i)
-          lin += static_cast<int64_t>(f.linearQ[i]) * inputQ[E + i];
+        // Flow features (Q9, |x| <= 6144, the input's precondition as for the projection)
+        // times weights (|q| <= 2^23): |sum| < 2^50, exactly as sum q x.
+        const int16_t* x = inputQ.data() + E + linearSpan_[out].first;
+        const size_t n = linearHi_[out].size();
+        const int64_t lin = dot(linearHi_[out].data(), x, n) * 4096 + dot(linearLo_[out].data(), x, n);
         faps[out] += static_cast<float>(static_cast<double>(lin) * f.linearScale / kFlowOne);
       } else if (sameAs_[out] >= 0) {
         faps[out] = faps[static_cast<size_t>(sameAs_[out])];

@@ -57,8 +57,9 @@ class EriEngine {
   // Per model FAP, the earlier FAP of its group with the same coefficients and bias (twins
   // trained once, e.g. left and right lower lids), whose value it takes; -1: its own.
   std::vector<int> sameAs_;
-  std::vector<std::pair<size_t, size_t>> linearSpan_;  // per model FAP, its linear weights' non-zero span
-  std::vector<int16_t> centred_;                       // eri - psi
+  std::vector<std::pair<size_t, size_t>> linearSpan_;      // per model FAP, its linear weights' non-zero span
+  std::vector<std::vector<int16_t>> linearHi_, linearLo_;  // those weights as hi * 2^12 + lo (addLinear)
+  std::vector<int16_t> centred_;                           // eri - psi
 };
 
 // Float references of the projection and the SVR, computed from the same model; the
