@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Soak: the pipeline runs for a long stretch on the synthetic camera (headless display),
+# recalibrated by the same signal the button sends every CALIBRATE_EVERY seconds, while its
+# resident memory is sampled every 10 s. It passes when the run exits 0 having shown every
+# frame it captured, calibrated, allocated nothing on its frame path after warm-up, dropped
+# no vision frame, and its memory after the first 90 s grew by at most RSS_SLACK_KB (the
+# synthetic camera fills its 60 s frame cache in the first minute: 170 MB, then flat).
+#
+#   scripts/soak.sh [SECONDS] [OUT]      (default 3600 s, OUT build/soak)
+#
+# The hour is not part of the test command; its ctest `soak.four_minutes` (label soak, run
+# alone) is. Uses the
+# tools from build/default (or ERIFACE_TOOLS). Writes OUT/stats.json (the run's
+# --stats-json), OUT/rss.tsv (seconds, VmRSS kB) and OUT/summary.txt.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=${1:-3600}
+out=${2:-build/soak}
+bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
+every=${CALIBRATE_EVERY:-60}
+slack=${RSS_SLACK_KB:-2048}
+[ -x "$bin" ] || { echo "soak: $bin is missing: build first (cmake --preset default && cmake --build --preset default)" >&2; exit 2; }
+rm -rf "$out"
+mkdir -p "$out/state"
+frames=$((seconds * 24))
+"$bin" run --source synth:seed=3 --display headless --frames "$frames" --calibrate-from-start \
+  --state-dir "$out/state" --stats-json "$out/stats.json" --pid-file "$out/eriface.pid" > "$out/run.log" 2>&1 &
+pid=$!
+printf 'seconds\trss_kb\n' > "$out/rss.tsv"
+start=$(date +%s)
+calibrations=0
+next_cal=$every
+while kill -0 "$pid" 2>/dev/null; do
+  sleep 10
+  now=$(($(date +%s) - start))
+  rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
+  [ -n "$rss" ] && printf '%s\t%s\n' "$now" "$rss" >> "$out/rss.tsv"
+  if [ "$now" -ge "$next_cal" ] && kill -0 "$pid" 2>/dev/null; then
+    kill -USR1 "$pid" 2>/dev/null && calibrations=$((calibrations + 1))
+    next_cal=$((next_cal + every))
+  fi
+done
+rc=0
+wait "$pid" || rc=$?
+fail() { echo "soak FAILED: $*" | tee -a "$out/summary.txt" >&2; exit 1; }
+: > "$out/summary.txt"
+[ "$rc" -eq 0 ] || fail "the run exited $rc (see $out/run.log)"
+[ -s "$out/stats.json" ] || fail "no statistics were written"
+python3 - "$out" "$slack" "$calibrations" "$frames" <<'EOF' | tee -a "$out/summary.txt"
+import json, sys
+out, slack, calibrations, frames = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+s = json.load(open(f"{out}/stats.json"))
+rows = [l.split("\t") for l in open(f"{out}/rss.tsv").read().split("\n")[1:] if l]
+rss = [(int(a), int(b)) for a, b in rows]
+after = [kb for t, kb in rss if t >= 90]
+growth = (max(after) - after[0]) if len(after) > 1 else 0
+print(f"frames captured {s['frames_captured']} of {frames}, displayed {s['frames_displayed']}, fps {s['fps']['capture']:.2f}")
+print(f"drops: vision {s['dropped']['vision']}, render {s['dropped']['render']}; allocations after warm-up {s['allocations_after_warmup']}")
+print(f"latency p50 {s['latency_ms']['p50']:.1f} ms, p99 {s['latency_ms']['p99']:.1f} ms; calibration {s['calibration']}, {calibrations} recalibration signals")
+print(f"memory: {rss[0][1] if rss else 0} kB at {rss[0][0] if rss else 0} s, growth after the first 90 s {growth} kB (at most {slack})")
+bad = []
+if s["frames_captured"] != frames or s["frames_displayed"] != s["frames_captured"]:
+    bad.append("not every frame was captured and shown")
+if s["allocations_after_warmup"] != 0:
+    bad.append("the frame path allocated after warm-up")
+if s["dropped"]["vision"] != 0:
+    bad.append("vision dropped frames")
+if s["calibration"] != "calibrated":
+    bad.append("not calibrated at the end")
+if growth > slack:
+    bad.append(f"memory grew by {growth} kB")
+if bad:
+    print("soak FAILED: " + "; ".join(bad))
+    sys.exit(1)
+print("soak passed")
+EOF
