@@ -50,13 +50,14 @@ struct TrainConfig {
   // feature unit variance; w = 0 one scale per region (the small components, where a real
   // face's texture and light leave most of their energy, are then not blown up).
   double whiten = 1.0;
-  // A linear term per FAP over the flow features its SVR sees (weighted ridge, Eigen), the
+  // A linear term per FAP over the pooled flow of the patches its SVR sees (the input's flow
+  // features, not their eigen-ERIs; weighted ridge, Eigen), the
   // SVR then trained on what the term leaves. Motion measured against the neutral carries
   // over from the synthetic people to real ones where the ERI's intensities do not, and a
   // face far from every support vector (an RBF kernel's values all near 0) still gets the
   // linear term's estimate instead of the SVR's bias (docs/architecture.md).
   bool linear = true;
-  double linearRidge = 0.3;      // lambda over the fit's summed weight (whitened features)
+  double linearRidge = 0.3;      // lambda over the fit's summed weight, on standardised features
   double linearRealShare = 0.3;  // share of the fit's weight on the real people's frames (0: weight 1 each)
   std::vector<int> linearFaps;   // the FAPs that get one (empty: every FAP whose SVR sees a flow region)
   std::function<void(const std::string&)> progress;
