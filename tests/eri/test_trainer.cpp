@@ -77,6 +77,37 @@ Problem makeProblem() {
   return p;
 }
 
+// The lip corner's motion (FAP 12's label / 200) as a flow patch's features: y motion in the
+// patch's four image-left columns, noise elsewhere, appended to the sample's input.
+void appendCornerFlow(const FlowPatch& fp, float corner, Rng& r, TrainSample& s) {
+  const int D = fp.dims();
+  for (int k = 0; k < D; ++k) {
+    const bool yCornerCell = k >= D / 2 && (k - D / 2) % fp.cellsX() < 4;  // y motion at the image-left end
+    s.eri.push_back((yCornerCell ? -2.0f * corner : 0.0f) + 0.05f * static_cast<float>(r.normal()));
+  }
+}
+
+// makeProblem with the corner taken out of the ERI and put into the mouth patch's flow, and
+// the regions of a model that measures it: upper face, lower face, mouth box, mouth flow
+// (the lip corners' region, with the box's eigen-ERIs).
+Problem makeFlowProblem(const FlowPatch& fp) {
+  Problem p = makeProblem();
+  Rng r(11);
+  for (auto& s : p.samples) {
+    for (size_t k = 0; k < p.mask.size(); ++k)  // no corner in the ERI
+      if (p.mask[k] / p.g.width >= 52 && p.mask[k] / p.g.width < 58)
+        s.eri[k] = 1.0f + 0.01f * static_cast<float>(r.uniform(-1, 1));
+    appendCornerFlow(fp, s.target[1] / 200.0f, r, s);
+  }
+  p.cfg.regions = {{"upper face", 0, 42, {31}, false},
+                   {"lower face", 38, p.g.height, {3}, true},
+                   {"mouth", 50, 60, {}, false, 0, 20, 44},
+                   {"mouth flow", 0, 0, {12, 13}, false}};
+  p.cfg.regions[3].flowPatch = 0;
+  p.cfg.regions[3].withPrevious = true;
+  return p;
+}
+
 }  // namespace
 
 TEST(Trainer, LearnsThePatternsWithOneGammaPerRegionAndTwinFapsOnce) {
@@ -232,26 +263,9 @@ TEST(Trainer, ASecondFlowPatchIsItsOwnRegion) {
 // group sees the box's features and the flow's, and a corner carried by the flow alone
 // (the box's pixels are noise here) is learned through the fixed-point engine.
 TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
-  Problem p = makeProblem();
   const FlowPatch fp;
+  Problem p = makeFlowProblem(fp);
   const int D = fp.dims(), E = static_cast<int>(p.mask.size());
-  Rng r(11);
-  for (auto& s : p.samples) {
-    for (size_t k = 0; k < p.mask.size(); ++k)  // no corner in the ERI
-      if (p.mask[k] / p.g.width >= 52 && p.mask[k] / p.g.width < 58)
-        s.eri[k] = 1.0f + 0.01f * static_cast<float>(r.uniform(-1, 1));
-    const float corner = s.target[1] / 200.0f;
-    for (int k = 0; k < D; ++k) {
-      const bool yCornerCell = k >= D / 2 && (k - D / 2) % fp.cellsX() < 4;  // y motion at the image-left end
-      s.eri.push_back((yCornerCell ? -2.0f * corner : 0.0f) + 0.05f * static_cast<float>(r.normal()));
-    }
-  }
-  p.cfg.regions = {{"upper face", 0, 42, {31}, false},
-                   {"lower face", 38, p.g.height, {3}, true},
-                   {"mouth", 50, 60, {}, false, 0, 20, 44},
-                   {"mouth flow", 0, 0, {12, 13}, false}};
-  p.cfg.regions[3].flowPatch = 0;
-  p.cfg.regions[3].withPrevious = true;
   TrainReport report;
   EXPECT_THROW(trainModel(p.g, p.mask, p.samples, p.cfg, report), std::invalid_argument);  // inputs != mask size
   report = {};
@@ -287,28 +301,10 @@ TEST(Trainer, AFlowRegionLearnsFromTheFlowFeatures) {
 // whose kernel sees the ERI's eigen-ERIs too, falls back towards its bias (its kernel values
 // all shrink away from the support vectors). On faces like the training's both fit.
 TEST(Trainer, ALinearTermOnTheFlowHoldsWhenTheEriIsUnlikeTheTrainings) {
-  Problem p = makeProblem();
   const FlowPatch fp;
-  const int D = fp.dims(), E = static_cast<int>(p.mask.size());
-  Rng r(11);
-  auto flowOf = [&](float corner, TrainSample& s) {
-    for (int k = 0; k < D; ++k) {
-      const bool yCornerCell = k >= D / 2 && (k - D / 2) % fp.cellsX() < 4;
-      s.eri.push_back((yCornerCell ? -2.0f * corner : 0.0f) + 0.05f * static_cast<float>(r.normal()));
-    }
-  };
-  for (auto& s : p.samples) {
-    for (size_t k = 0; k < p.mask.size(); ++k)
-      if (p.mask[k] / p.g.width >= 52 && p.mask[k] / p.g.width < 58)
-        s.eri[k] = 1.0f + 0.01f * static_cast<float>(r.uniform(-1, 1));
-    flowOf(s.target[1] / 200.0f, s);
-  }
-  p.cfg.regions = {{"upper face", 0, 42, {31}, false},
-                   {"lower face", 38, p.g.height, {3}, true},
-                   {"mouth", 50, 60, {}, false, 0, 20, 44},
-                   {"mouth flow", 0, 0, {12, 13}, false}};
-  p.cfg.regions[3].flowPatch = 0;
-  p.cfg.regions[3].withPrevious = true;
+  Problem p = makeFlowProblem(fp);
+  const int E = static_cast<int>(p.mask.size());
+  Rng r(12);
   // FAP 12 of a face with this corner motion whose mouth box's ERI is 1 + `texture` x noise.
   auto corner12 = [&](const EriModel& m, float corner, float texture) {
     TrainSample s;
@@ -318,7 +314,7 @@ TEST(Trainer, ALinearTermOnTheFlowHoldsWhenTheEriIsUnlikeTheTrainings) {
       const bool box = y >= 50 && y < 60 && x >= 20 && x < 44;
       s.eri.push_back(1.0f + (box ? texture * static_cast<float>(t.normal()) : 0.0f));
     }
-    flowOf(corner, s);
+    appendCornerFlow(fp, corner, r, s);
     std::vector<int16_t> in(m.inputSize());
     for (size_t k = 0; k < in.size(); ++k)
       in[k] = static_cast<int16_t>(std::lround(s.eri[k] * (static_cast<int>(k) < E ? 4096 : kFlowOne)));
