@@ -90,11 +90,20 @@ int runEval(const EvalOptions& o) {
   if (!o.dump.empty()) writeFileAtomically(o.dump, dump);
   if (!o.featuresOut.empty()) writeFileAtomically(o.featuresOut, featureCsv);
   if (!o.inputsOut.empty()) {
-    std::string faplist;
-    for (int fap : faps) faplist += (faplist.empty() ? "" : ",") + std::to_string(fap);
+    // Built by appends: GCC 12's -O3 warns (-Wrestrict, a false positive) on `"" + std::string&&`.
+    std::string header = "# faps ";
+    for (std::size_t i = 0; i < faps.size(); ++i) {
+      if (i > 0) header += ',';
+      header += std::to_string(faps[i]);
+    }
+    header += " eri ";
+    header += std::to_string(m.mask.size());
+    header += " flow ";
+    header += std::to_string(m.flowDims());
+    header += '\n';
+    header += inputIndex;
     writeFileAtomically(o.inputsOut + ".f32", inputRows);
-    writeFileAtomically(o.inputsOut + ".tsv", "# faps " + faplist + " eri " + std::to_string(m.mask.size()) + " flow " +
-                                                  std::to_string(m.flowDims()) + "\n" + inputIndex);
+    writeFileAtomically(o.inputsOut + ".tsv", header);
   }
   nlohmann::json out;
   out["frames"] = frames;
