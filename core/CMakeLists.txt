@@ -20,6 +20,7 @@ add_library(eriface_core STATIC
   eri/calibration_file.cpp
   eri/flow.cpp
   eri/frame_input.cpp
+  eri/personal.cpp
   detect/lbp_detector.cpp
   detect/eyes.cpp
   detect/face_tracker.cpp
@@ -28,6 +29,7 @@ add_library(eriface_core STATIC
   pipeline/calibration.cpp
   pipeline/vision_stage.cpp
   pipeline/prompt.cpp
+  pipeline/enrollment.cpp
   teacher/mesh_faps.cpp
 )
 target_include_directories(eriface_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -37,6 +39,7 @@ add_library(eriface_alloc_count STATIC util/alloc_count.cpp)
 target_include_directories(eriface_alloc_count PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 if(NOT ERIFACE_CORE_ONLY)
   add_subdirectory(train)
+  add_subdirectory(enroll)
 endif()
 # The fixed-point kernels are written to auto-vectorise; -O3 turns the vectoriser fully on.
 set_source_files_properties(eri/engine.cpp eri/eri.cpp eri/canonical.cpp eri/flow.cpp PROPERTIES COMPILE_OPTIONS "-O3")

@@ -143,6 +143,9 @@ void ToolCommands::add(CLI::App& app) {
   synth->add_option("--out", so.outDir, "output folder (video.avi, labels.fap, meta.json)")->required();
   synth->add_option("--frames", so.frames, "number of frames (24 per second)")->check(CLI::Range(1, 100000));
   synth->add_option("--seed", so.seed, "identity, environment and motion seed");
+  synth->add_option("--imitate", so.imitate,
+                    "GAIN,DELAY: first copy the avatar through the enrollment at GAIN of its size (e.g. 0.6-1.2), "
+                    "DELAY seconds late (e.g. 0.2-0.6), then perform --frames of one's own");
 
   addTrain(app);
 
@@ -155,6 +158,19 @@ void ToolCommands::add(CLI::App& app) {
       ->check(CLI::IsMember({"detector", "oracle"}))
       ->capture_default_str();
   eval->add_flag("--json", eo.json, "print JSON");
+  eval->add_flag("--enroll", eo.enroll,
+                 "sequences that open with an enrollment (synth --imitate): enroll on it, then score the rest with "
+                 "the generic and the personal model");
+  eval->add_option(
+          "--enroll-features", eo.enrollFeatures,
+          "with --enroll: the leading eigen-ERI features the personal model reads beside the generic estimates")
+      ->check(CLI::Range(0, 400))
+      ->capture_default_str();
+  eval->add_option("--enroll-fit", eo.enrollFit,
+                   "with --enroll: ridge (a correction on the features and estimates where cross-validation finds one, "
+                   "else the rescale) or rescale (each generic estimate's gain and offset only)")
+      ->check(CLI::IsMember({"ridge", "rescale"}))
+      ->capture_default_str();
   eval->add_option("--dump", eo.dump, "also write every scored label and estimate to this CSV (to pool runs)");
   eval->add_option("--features-out", eo.featuresOut,
                    "also write every frame's whitened features (what the SVRs see) to this CSV");

@@ -22,6 +22,10 @@ struct SynthOptions {
   std::string outDir;
   int frames = 240;
   uint32_t seed = 1;
+  // "GAIN,DELAY" (e.g. "0.8,0.4"): the person first copies the avatar through the default
+  // enrollment (after the neutral opening), then performs `frames` frames of their own;
+  // meta.json's "enrollment" says where.
+  std::string imitate;
 };
 int runSynth(const SynthOptions& o);
 
@@ -102,8 +106,14 @@ struct EvalOptions {
   // PREFIX.f32 and PREFIX.tsv: per scored frame its labels and the engine's raw input, for
   // experiments outside the project (scripts/ or numpy): see docs/architecture.md.
   std::string inputsOut;
+  // Sequences with an enrollment (synth --imitate): enroll on it, then score what follows
+  // with the generic model and with the personal model.
+  bool enroll = false;
+  int enrollFeatures = 10;          // eigen-ERI features the personal model reads
+  std::string enrollFit = "ridge";  // or "rescale" (gain and offset of the generic estimate only)
 };
 int runEval(const EvalOptions& o);
+int runEvalEnroll(const EvalOptions& o);  // eval --enroll (enroll_eval.cpp)
 int runModelInfo(const std::string& path);
 
 // `eriface-tools label`: the landmark teacher labels a video or stills of one person.

@@ -26,6 +26,7 @@ double eyeErrorPct(const EyePair& truth, const EyePair& found) {
 
 int runEval(const EvalOptions& o) {
   if (o.dataDirs.empty()) throw UsageError("eval: at least one --data DIR is needed");
+  if (o.enroll) return runEvalEnroll(o);
   EriModel m = readModelFile(o.model);
   EriEngine engine(m);
   const std::vector<int> faps = m.faps();

@@ -38,6 +38,8 @@ class EriEngine {
   // output).
   void addLinear(std::span<const int16_t> inputQ, std::span<float> faps) const;
   const EriModel& model() const { return m_; }
+  // The eigen-ERI features (Q12) of the last project() or estimate().
+  std::span<const int16_t> features() const { return features_; }
   // project, predict and addLinear: the FAPs of an input vector.
   void estimate(std::span<const int16_t> inputQ, std::span<float> faps);
 

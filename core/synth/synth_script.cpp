@@ -193,4 +193,45 @@ std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps) 
   return out;
 }
 
+std::vector<SynthFrame> imitationPerformance(uint32_t seed, const EnrollmentPlan& plan, const ImitationParams& ip,
+                                             int freeFrames, double fps) {
+  const int lead = static_cast<int>(std::lround(kImitationLeadFrames * fps / 24.0));
+  const int enroll = static_cast<int>(std::ceil(plan.durationS() * fps));
+  std::vector<SynthFrame> out = synthPerformance(seed, lead + enroll + std::max(0, freeFrames), fps);
+  Rng r(seed, 11);
+  std::vector<double> gain, delay;
+  for (size_t s = 0; s < plan.steps.size(); ++s) {
+    gain.push_back(ip.gain * r.uniform(0.9, 1.1));
+    delay.push_back(std::max(0.0, ip.delayS * r.uniform(0.8, 1.2)));
+  }
+  std::vector<double> blinks;
+  for (double b = r.uniform(0.5, 2.5); b < plan.durationS(); b += r.uniform(2.5, 5.0)) blinks.push_back(b);
+  const double step = plan.timing.stepS();
+  FapFrame shown;
+  for (int i = lead; i < lead + enroll; ++i) {
+    const double t = (i - lead) / fps;
+    SynthFrame& sf = out[static_cast<size_t>(i)];
+    // The step the avatar showed `delay` ago, at the performer's gain.
+    const int s = std::clamp(static_cast<int>(t / step), 0, static_cast<int>(plan.steps.size()) - 1);
+    const size_t si = static_cast<size_t>(s);
+    const EnrollmentCue cue = enrollmentCue(plan, t - delay[si]);
+    shown = FapFrame{};
+    enrollmentShown(plan, cue, shown);
+    for (int n : synthFaps()) {
+      if (n >= 48 && n <= 50) continue;
+      sf.fap.set(n, static_cast<float>(std::lround(gain[si] * shown.get(n))));
+    }
+    for (double b : blinks) {
+      const double w = envelope(t - b, 0.25, 0.1);
+      if (w > 0)
+        for (int n : {19, 20})
+          sf.fap.set(n, static_cast<float>(std::lround(sf.fap.get(n) + w * (1024 - sf.fap.get(n)))));
+    }
+    for (int n : {48, 49, 50}) sf.fap.set(n, static_cast<float>(std::lround(0.4 * sf.fap.get(n))));
+    sf.translation = {0.4f * sf.translation.x, 0.4f * sf.translation.y, 0.4f * sf.translation.z};
+    sf.label = cue.step < static_cast<int>(plan.steps.size()) ? "enroll:" + plan.steps[si].name : "enroll";
+  }
+  return out;
+}
+
 }  // namespace eriface

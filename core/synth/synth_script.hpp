@@ -8,6 +8,7 @@
 
 #include "face/avatar.hpp"
 #include "fap/fap_frame.hpp"
+#include "pipeline/enrollment.hpp"
 
 namespace eriface {
 
@@ -27,5 +28,18 @@ struct SynthFrame {
 // expressions in a random order and mixed low-level FAP segments, with blinks and head
 // motion (rotation within +-15 degrees, translation within a few cm).
 std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps);
+
+// A visitor who copies the avatar through an enrollment (issue 21): the seed's person
+// still and neutral for the opening of synthPerformance (kImitationLeadFrames at 24 fps),
+// then each step of `plan` as the avatar shows it, `delayS` late and at `gain` of its size
+// (each step's own delay and gain vary by +-20 % and +-10 % about them), blinking every few
+// seconds, the head moving at 40 % of its usual range; then `freeFrames` of the person's
+// own performance (synthPerformance's frames from there on).
+struct ImitationParams {
+  double gain = 1.0, delayS = 0.4;
+};
+inline constexpr int kImitationLeadFrames = 30;
+std::vector<SynthFrame> imitationPerformance(uint32_t seed, const EnrollmentPlan& plan, const ImitationParams& ip,
+                                             int freeFrames, double fps);
 
 }  // namespace eriface

@@ -40,11 +40,10 @@ cv::Mat makeBackground(Rng& r) {
 
 }  // namespace
 
-SynthCamera::SynthCamera(uint32_t seed, int frames)
-    : seed_(seed),
-      identity_(randomIdentity(seed)),
-      script_(synthPerformance(seed, frames, kFps)),
-      view_(identity_, kWidth, kHeight, 2) {
+SynthCamera::SynthCamera(uint32_t seed, int frames) : SynthCamera(seed, synthPerformance(seed, frames, kFps)) {}
+
+SynthCamera::SynthCamera(uint32_t seed, std::vector<SynthFrame> script)
+    : seed_(seed), identity_(randomIdentity(seed)), script_(std::move(script)), view_(identity_, kWidth, kHeight, 2) {
   Rng r(seed, 3);
   // Light: a key light from the front hemisphere, its colour from warm to cool.
   const double az = r.uniform(-55, 55) * 3.14159265 / 180, el = r.uniform(5, 55) * 3.14159265 / 180;

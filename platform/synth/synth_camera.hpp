@@ -28,6 +28,8 @@ class SynthCamera {
 
   // `frames` is the length of the performance; render(i) wraps around past it.
   SynthCamera(uint32_t seed, int frames);
+  // The seed's person, environment and camera performing `script` (e.g. imitationPerformance()).
+  SynthCamera(uint32_t seed, std::vector<SynthFrame> script);
   // Renders frame i into `bgr` (8-bit, kWidth x kHeight); returns its truth.
   const Frame& render(int i, cv::Mat& bgr);
   nlohmann::json describe() const;
