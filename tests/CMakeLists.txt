@@ -47,7 +47,7 @@ if(NOT ERIFACE_CORE_ONLY)
 
   add_executable(synth_tests synth/test_synth.cpp)
   target_link_libraries(synth_tests PRIVATE eriface_synth eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
-  target_compile_definitions(synth_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface-tools>"
+  target_compile_definitions(synth_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface-tools>" ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim"
     ERIFACE_CASCADE="/usr/share/opencv4/lbpcascades/lbpcascade_frontalface_improved.xml")
   gtest_discover_tests(synth_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS synth TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
@@ -56,6 +56,11 @@ if(NOT ERIFACE_CORE_ONLY)
   target_link_libraries(vision_tests PRIVATE eriface_cascade eriface_synth eriface_test_support GTest::gtest_main)
   target_compile_definitions(vision_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
   gtest_discover_tests(vision_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline ENVIRONMENT "${EGL_TEST_ENV}")
+
+  # The personal model's fit (enrollment).
+  add_executable(enroll_tests eri/test_personal_fit.cpp)
+  target_link_libraries(enroll_tests PRIVATE eriface_enroll eriface_test_support GTest::gtest_main)
+  gtest_discover_tests(enroll_tests DISCOVERY_TIMEOUT 60)
 
   add_executable(train_tests eri/test_trainer.cpp)
   target_link_libraries(train_tests PRIVATE eriface_train GTest::gtest_main)

@@ -119,3 +119,39 @@ TEST(Synth, RealFaceDetectorFindsTheSyntheticPeople) {
   EXPECT_GE(rate, 0.90);
   EXPECT_GE(iouSum / std::max(found, 1), 0.5);
 }
+
+// Enrollment end to end on the product's path: a synthetic visitor who copies the avatar at
+// 70 % of its size, 0.4 s late (synth --imitate), is enrolled by `eval --enroll` (the device's
+// detector alignment, recorder and fit, the fixed-point personal model through its file's
+// bytes), and the two seconds after are scored.
+TEST(Synth, AnImitatingVisitorEnrollsAndThePersonalModelWidensTheAvatarsRange) {
+  fs::path d = tempDir("imitate");
+  const std::string synth = std::string(ERIFACE_BINARY) + " synth --out " + d.string() +
+                            " --frames 240 --seed 211 --imitate 0.7,0.4 > /dev/null 2>&1";
+  ASSERT_EQ(std::system(synth.c_str()), 0);
+  auto meta = nlohmann::json::parse(slurp(d / "meta.json"));
+  ASSERT_TRUE(meta.contains("enrollment"));
+  const int start = meta["enrollment"]["start_frame"], frames = meta["enrollment"]["frames"];
+  EXPECT_EQ(meta["frame_count"].get<int>(), start + frames + 240);
+  FapSequence labels = readFapFile((d / "labels.fap").string());
+  // In the smile's hold (step 1 of 3 s, the hold from 0.4 s) the visitor's corners are at
+  // about 70 % of the avatar's 320.
+  const float corner = labels.frames[static_cast<size_t>(start + 24 * 3 + 36)].get(12);
+  EXPECT_NEAR(corner, 0.7f * 320, 0.12f * 320);
+
+  const fs::path out = d / "enroll.json";
+  const std::string eval = std::string(ERIFACE_BINARY) + " eval --model " + ERIFACE_DEFAULT_MODEL + " --data " +
+                           d.string() + " --enroll --json > " + out.string() + " 2>/dev/null";
+  ASSERT_EQ(std::system(eval.c_str()), 0);
+  auto r = nlohmann::json::parse(slurp(out));
+  const auto& s = r["sequences"][0];
+  EXPECT_EQ(s["end"], "done");
+  EXPECT_GE(s["expressions_taken"].size(), 9u);
+  EXPECT_GT(s["fit"]["outputs"].get<int>(), 10);
+  // The personal model brings the visitor's range towards the avatar's (1), and costs no
+  // correlation.
+  const double rg = s["generic_mean_range"], rp = s["personal_mean_range"];
+  EXPECT_LT(std::fabs(rp - 1), std::fabs(rg - 1) - 0.1) << "generic " << rg << ", personal " << rp;
+  EXPECT_GT(s["personal_mean_r"].get<double>(), s["generic_mean_r"].get<double>() - 0.02);
+  fs::remove_all(d);
+}
