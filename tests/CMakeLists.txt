@@ -53,7 +53,7 @@ if(NOT ERIFACE_CORE_ONLY)
 
   # The vision stage called directly (no program started): the default model on synthetic frames.
   add_executable(vision_tests pipeline/test_vision_stage.cpp)
-  target_link_libraries(vision_tests PRIVATE eriface_cascade eriface_synth eriface_test_support GTest::gtest_main)
+  target_link_libraries(vision_tests PRIVATE eriface_cascade eriface_synth eriface_enroll eriface_test_support GTest::gtest_main)
   target_compile_definitions(vision_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
   gtest_discover_tests(vision_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline ENVIRONMENT "${EGL_TEST_ENV}")
 

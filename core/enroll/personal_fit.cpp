@@ -61,15 +61,6 @@ Vec solve(const Mat& gram, const Vec& rhs, const std::vector<int>& cols, int fre
 
 }  // namespace
 
-PersonalModel personalLayout(const EriModel& generic, int features) {
-  PersonalModel p;
-  p.modelKey = personalModelKey(generic);
-  p.featureCount = std::clamp(features, 0, generic.basis.count);
-  for (int fap : generic.faps())
-    if (fap < 48 || fap > 50) p.inputFaps.push_back(fap);
-  return p;
-}
-
 PersonalModel fitPersonal(const PersonalModel& layout, const EnrollmentRecorder& rec, const PersonalFitParams& p,
                           PersonalFitReport* report) {
   const auto t0 = std::chrono::steady_clock::now();

@@ -32,10 +32,6 @@ struct PersonalFitReport {
   double cvRmse = 0, rescaleCvRmse = 0, genericCvRmse = 0;  // mean over the outputs (FAPU)
 };
 
-// The inputs a personal model for `generic` reads: its leading `features` eigen-ERI
-// features (at most J) and the generic estimates of its FAPs but head pose (48-50).
-PersonalModel personalLayout(const EriModel& generic, int features = 10);
-
 // Fits `layout`'s outputs from the recorder's frames (which it must have recorded with
 // PersonalApplier::input() of that layout). Throws std::runtime_error when there is
 // nothing to fit (no expression taken).

@@ -34,6 +34,15 @@ uint32_t personalModelKey(const EriModel& m) {
   return key;
 }
 
+PersonalModel personalLayout(const EriModel& generic, int features) {
+  PersonalModel p;
+  p.modelKey = personalModelKey(generic);
+  p.featureCount = std::clamp(features, 0, generic.basis.count);
+  for (int fap : generic.faps())
+    if (fap < 48 || fap > 50) p.inputFaps.push_back(fap);
+  return p;
+}
+
 int32_t personalFapQ4(float fap) {
   if (!std::isfinite(fap)) return 0;
   const float c = std::clamp(fap, -kPersonalMaxFap, kPersonalMaxFap);

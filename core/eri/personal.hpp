@@ -62,6 +62,11 @@ struct PersonalModel {
 // The key a personal model records of the generic model it corrects.
 uint32_t personalModelKey(const EriModel& m);
 
+// The inputs a personal model for `generic` reads (no outputs yet): its leading `features`
+// eigen-ERI features (at most J) and the generic estimates of its FAPs but head pose (48-50).
+inline constexpr int kPersonalFeatures = 10;
+PersonalModel personalLayout(const EriModel& generic, int features = kPersonalFeatures);
+
 // Applies a personal model inside the engine's frame: fixed, after construction nothing
 // allocates. Built for one generic model (throws PersonalModelError when the personal model
 // was fitted on another, or names FAPs or features the model lacks).

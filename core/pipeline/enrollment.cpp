@@ -150,6 +150,10 @@ const char* enrollmentEndName(EnrollmentEnd e) {
       return "no face";
     case EnrollmentEnd::NotFollowing:
       return "not following";
+    case EnrollmentEnd::NoNeutral:
+      return "no neutral face";
+    case EnrollmentEnd::Cancelled:
+      return "cancelled";
   }
   return "?";
 }

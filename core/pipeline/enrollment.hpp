@@ -63,7 +63,7 @@ struct EnrollmentParams {
                               // neutral step's spreads from the neutral's median in some input
 };
 
-enum class EnrollmentEnd : uint8_t { Running, Done, NoFace, NotFollowing };
+enum class EnrollmentEnd : uint8_t { Running, Done, NoFace, NotFollowing, NoNeutral, Cancelled };
 const char* enrollmentEndName(EnrollmentEnd e);
 
 // The accepted frames: per frame, its step, its integer input (the personal model's z:
@@ -80,6 +80,8 @@ class EnrollmentRecorder {
   // Running, or how it ended.
   EnrollmentEnd feed(double t, bool face, std::span<const int32_t> z);
   EnrollmentEnd end() const { return end_; }
+  // Ends it from outside (no neutral face to start from, a new calibration).
+  void abort(EnrollmentEnd why) { end_ = why; }
   const EnrollmentPlan& plan() const { return plan_; }
   size_t inputs() const { return inputs_; }
   int frames() const { return count_; }

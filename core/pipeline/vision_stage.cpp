@@ -33,6 +33,9 @@ VisionStage::VisionStage(const EriModel& model, const LbpCascade& cascade, int f
       est_(faps_.size()),
       frameWidth_(frameWidth),
       frameHeight_(frameHeight) {
+  layout_ = eriface::personalLayout(model);
+  inputOf_.emplace(model, layout_);
+  recorder_.emplace(p.enrollment, layout_.inputs(), layout_.featureCount, p.fps, p.enrollmentParams);
   filters_.reserve(faps_.size());
   for (int f : faps_) {
     OneEuroParams fp = p.filter;
@@ -117,6 +120,7 @@ VisionStage::Event VisionStage::process(const VisionFrame& f, bool overlay, FapM
   lastNs_ = f.timeNs;
   haveLast_ = true;
   const bool calibrated = calibrator_.state() == CalibrationState::Calibrated && aligner_->hasReference();
+  enrollFresh_ = false;
   if (calibrated && align_.ok) {
     estimateInto(f, dt, m);
   } else if (calibrated && haveFresh_ && f.timeNs - lastFreshNs_ < p_.holdNs) {
@@ -124,12 +128,67 @@ VisionStage::Event VisionStage::process(const VisionFrame& f, bool overlay, FapM
   } else {
     idleFaps(static_cast<double>(f.timeNs) * 1e-9, m.faps);
   }
+  m.enrollStep = -1;
+  m.enrollEnd = EnrollmentEnd::Running;
+  if (enrollPhase_ != EnrollPhase::Off) event = enrollFrame(f, event, m);
   return event;
+}
+
+void VisionStage::cancelEnrollment() {
+  if (enrollPhase_ == EnrollPhase::Off) return;
+  recorder_->abort(EnrollmentEnd::Cancelled);
+  enrollPhase_ = EnrollPhase::Off;
+}
+
+void VisionStage::startEnrollment() {
+  personal_.clear();  // the generic model while the visitor is measured
+  recorder_->reset();
+  calibrator_.start();
+  enrollPhase_ = EnrollPhase::Calibrating;
+}
+
+VisionStage::Event VisionStage::enrollFrame(const VisionFrame& f, Event calibration, FapMessage& m) {
+  if (enrollPhase_ == EnrollPhase::Calibrating) {
+    if (calibration == Event::CalibrationAccepted) {
+      enrollPhase_ = EnrollPhase::Performing;
+      enrollStartNs_ = f.timeNs;
+    } else if (calibration == Event::CalibrationRejected || calibrator_.state() != CalibrationState::Collecting) {
+      enrollPhase_ = EnrollPhase::Off;  // no neutral face: it ends before it began
+      recorder_->abort(EnrollmentEnd::NoNeutral);
+      m.enrollEnd = EnrollmentEnd::NoNeutral;
+      return Event::EnrollmentEnded;
+    }
+    return calibration;
+  }
+  const double t = static_cast<double>(f.timeNs - enrollStartNs_) * 1e-9;
+  const EnrollmentEnd end = recorder_->feed(
+      t, enrollFresh_, enrollFresh_ ? inputOf_->input(engine_->features(), est_) : std::span<const int32_t>());
+  if (end != EnrollmentEnd::Running) {
+    enrollPhase_ = EnrollPhase::Off;
+    m.enrollEnd = end;
+    return calibration == Event::None ? Event::EnrollmentEnded : calibration;
+  }
+  // The avatar performs the plan; the visitor's own estimate is not shown meanwhile.
+  const EnrollmentCue cue = enrollmentCue(p_.enrollment, t);
+  m.faps = FapFrame{};
+  enrollmentShown(p_.enrollment, cue, m.faps);
+  m.enrollStep = cue.step;
+  m.enrollLeftS = static_cast<float>(cue.leftS);
+  return calibration;
 }
 
 void VisionStage::estimateInto(const VisionFrame& f, float dt, FapMessage& m) {
   input_.computeWarped(eri_);
   engine_->estimate(eri_, est_);
+  enrollFresh_ = enrollPhase_ == EnrollPhase::Performing && align_.face->state == FaceState::Tracking;
+  if (enrollFresh_) {
+    // The recorder reads the generic estimate (enrollFrame): no personal model meanwhile.
+  } else if (PersonalApplier* personal = personal_.acquire()) {
+    personal->apply(engine_->features(), est_);
+    personal_.release();
+  } else {
+    personal_.release();
+  }
   if (m.overlay) {
     std::copy_n(eri_.begin(), m.eri.size(), m.eri.begin());  // the ERI part
     m.hasEri = true;

@@ -21,7 +21,9 @@
 #include "fap/fap_frame.hpp"
 #include "pipeline/accuracy.hpp"
 #include "pipeline/calibration.hpp"
+#include "pipeline/enrollment.hpp"
 #include "pipeline/one_euro.hpp"
+#include "pipeline/personal_slots.hpp"
 
 namespace eriface {
 
@@ -36,6 +38,11 @@ struct FapMessage {
   bool estimated = false;  // the FAPs are this frame's estimate (else idle or held)
   CalibrationState calibration = CalibrationState::Uncalibrated;
   CalibrationReject reject = CalibrationReject::None;
+  // Enrollment: the plan's step the avatar is performing (-1: none) and the seconds left in
+  // it; on the frame it ended, how (else Running).
+  int enrollStep = -1;
+  float enrollLeftS = 0;
+  EnrollmentEnd enrollEnd = EnrollmentEnd::Running;
   // For the debug overlay (filled only while it is on; VisionStage::sizeMessage() sizes the
   // buffers at start-up).
   bool overlay = false, faceFound = false, hasEri = false;
@@ -61,6 +68,8 @@ struct VisionParams {
   CalibrationParams calibration;
   int64_t holdNs = 500000000;  // after the face is lost, the last FAPs stay this long
   double fps = 24;             // the first frame's time step
+  EnrollmentPlan enrollment = makeEnrollmentPlan();
+  EnrollmentParams enrollmentParams;
 };
 
 // The avatar when nobody is calibrated (or nobody is there): neutral, with a blink every
@@ -69,7 +78,7 @@ void idleFaps(double t, FapFrame& f);
 
 class VisionStage {
  public:
-  enum class Event : uint8_t { None, CalibrationAccepted, CalibrationRejected };
+  enum class Event : uint8_t { None, CalibrationAccepted, CalibrationRejected, EnrollmentEnded };
 
   // The device's stage: the model's features, engine and FAPs; `cascade` finds the face.
   // The model and the cascade must outlive the stage.
@@ -89,6 +98,24 @@ class VisionStage {
   // A record loaded at start-up. Throws CalibrationError when it does not fit the model.
   void adoptCalibration(const NeutralRecord& r);
   const Calibrator& calibrator() const { return calibrator_; }
+
+  // ---- enrollment (the model's stage only) --------------------------------------------
+  // A trigger: a neutral calibration, then the plan performed by the avatar and copied by
+  // the visitor, on the generic model (a personal model in use is put aside). process()
+  // returns EnrollmentEnded on the frame it ends; recorder() then holds the frames until
+  // the next start.
+  enum class EnrollPhase : uint8_t { Off, Calibrating, Performing };
+  void startEnrollment();
+  // Ends a running enrollment without an event (a new calibration was asked for).
+  void cancelEnrollment();
+  EnrollPhase enrollPhase() const { return enrollPhase_; }
+  EnrollmentEnd enrollmentEnd() const { return recorder_->end(); }
+  const EnrollmentRecorder& recorder() const { return *recorder_; }
+  const EnrollmentPlan& enrollmentPlan() const { return p_.enrollment; }
+  // The inputs a personal model for this stage's model reads.
+  const PersonalModel& personalLayout() const { return layout_; }
+  // The personal model the estimates go through (publish and clear from any thread).
+  PersonalSlots& personal() { return personal_; }
   // Sizes a message's overlay buffers for this stage (before the threads start).
   void sizeMessage(FapMessage& m) const;
   const std::vector<int>& faps() const { return faps_; }
@@ -120,6 +147,7 @@ class VisionStage {
 
  private:
   void estimateInto(const VisionFrame& f, float dt, FapMessage& m);
+  Event enrollFrame(const VisionFrame& f, Event calibration, FapMessage& m);
 
   const EriModel* model_ = nullptr;
   std::optional<FaceAligner> aligner_;  // none: every frame comes with its alignment
@@ -135,6 +163,13 @@ class VisionStage {
   AlignResult align_;
   FapFrame held_;
   int frameWidth_ = 0, frameHeight_ = 0;
+  PersonalModel layout_;
+  std::optional<PersonalApplier> inputOf_;  // z of a frame (the layout has no outputs)
+  std::optional<EnrollmentRecorder> recorder_;
+  PersonalSlots personal_;
+  EnrollPhase enrollPhase_ = EnrollPhase::Off;
+  int64_t enrollStartNs_ = 0;
+  bool enrollFresh_ = false;  // this frame has a generic estimate of a tracked face
   int64_t lastNs_ = 0, lastFreshNs_ = 0;
   bool haveLast_ = false, haveFresh_ = false;
 };

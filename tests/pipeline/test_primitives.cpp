@@ -9,6 +9,7 @@
 
 #include "pipeline/mailbox.hpp"
 #include "pipeline/one_euro.hpp"
+#include "pipeline/personal_slots.hpp"
 #include "pipeline/spsc_queue.hpp"
 #include "pipeline/stats.hpp"
 
@@ -144,4 +145,58 @@ TEST(OneEuro, StillSignalSmoothedStepFollowedQuickly) {
   float y = 0;
   for (int i = 0; i < 3; ++i) y = g.filter(1000, dt);
   EXPECT_GT(y, 800.0f);
+}
+
+// The personal model swapped while the vision thread reads it: every published model sets
+// all three FAPs to its own number, so a frame that sees two models mixed (a slot rebuilt
+// while read) shows different values. Under ThreadSanitizer in the tsan preset.
+TEST(PersonalSlots, AReaderNeverSeesAModelBeingReplaced) {
+  eriface::EriModel m;
+  m.basis.count = 2;
+  eriface::SvrGroup g;
+  for (int fap : {3, 12, 19}) {
+    eriface::SvrFap f;
+    f.fap = fap;
+    g.faps.push_back(f);
+  }
+  m.groups.push_back(g);
+  eriface::PersonalModel base;
+  base.modelKey = eriface::personalModelKey(m);
+  base.featureCount = 2;
+  base.inputFaps = {3, 12, 19};
+  eriface::PersonalSlots slots;
+  std::atomic<bool> done{false};
+  std::atomic<long> mixed{0}, seen{0};
+  std::thread reader([&] {
+    std::array<int16_t, 2> features{};
+    std::array<float, 3> faps{};
+    while (!done.load()) {
+      faps = {0, 0, 0};
+      if (eriface::PersonalApplier* p = slots.acquire()) {
+        p->apply(features, faps);
+        if (faps[0] != faps[1] || faps[1] != faps[2]) mixed.fetch_add(1);
+        seen.fetch_add(1);
+      }
+      slots.release();
+    }
+  });
+  for (int k = 1; k <= 300; ++k) {
+    eriface::PersonalModel p = base;
+    for (int fap : {3, 12, 19}) {
+      eriface::PersonalOutput o;
+      o.fap = fap;
+      o.bias = static_cast<float>(k);
+      o.weightQ.assign(p.inputs(), 0);
+      p.outputs.push_back(o);
+    }
+    slots.publish(m, p);
+    // Let the reader take this one a few times before the next replaces it.
+    const long s0 = seen.load();
+    for (int spin = 0; spin < 100000 && seen.load() < s0 + 3; ++spin) std::this_thread::yield();
+    if (k % 50 == 0) slots.clear();
+  }
+  done.store(true);
+  reader.join();
+  EXPECT_EQ(mixed.load(), 0);
+  EXPECT_GT(seen.load(), 300);
 }

@@ -3,15 +3,19 @@
 // the face is lost, the idle avatar, scoring against a known truth, and no allocation.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "alloc_counter.hpp"
 #include "cascade/cascade_file.hpp"
+#include "enroll/personal_fit.hpp"
 #include "eri/model.hpp"
 #include "pipeline/prompt.hpp"
 #include "pipeline/vision_stage.hpp"
 #include "synth/synth_camera.hpp"
+#include "synth/synth_script.hpp"
+#include "util/alloc_count.hpp"
 
 using namespace eriface;
 
@@ -220,4 +224,80 @@ TEST(VisitorPrompt, SaysWhatToDoAndChangesOnlyWhenTheStateDoes) {
   // Painted over by the debug overlay: the caption comes back.
   p.invalidate();
   EXPECT_TRUE(p.update(CalibrationState::Uncalibrated, CalibrationReject::TooDark, false, 16 * s));
+}
+
+// Enrollment through the stage as the vision thread drives it: a synthetic visitor copies
+// the avatar (at 80 % of its size, 0.4 s late); the stage calibrates, the avatar performs the
+// plan (the message carries the plan's FAPs, not the visitor's), the recorder takes the
+// settled frames, the end is reported; the personal model fitted from them is published and
+// the estimates go through it. Nothing allocates on the frame path meanwhile.
+TEST(VisionStage, EnrollsAVisitorWhoCopiesTheAvatarAndSwapsInTheirModel) {
+  const EnrollmentPlan plan = makeEnrollmentPlan();
+  const int free = 48;
+  SynthCamera cam(212, imitationPerformance(212, plan, {0.8, 0.4}, free, 24.0));
+  const int total = kImitationLeadFrames + static_cast<int>(std::ceil(plan.durationS() * 24)) + free;
+  VisionStage s(model(), cascade(), SynthCamera::kWidth, SynthCamera::kHeight);
+  FapMessage m = message(s);
+  cv::Mat bgr, grey;
+  auto frame = [&](int i) {
+    cam.render(i, bgr);
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    VisionFrame f;
+    f.image = {grey.data, grey.cols, grey.rows, static_cast<int>(grey.step)};
+    f.sequence = static_cast<uint64_t>(i);
+    f.timeNs = f.captureNs = i * kFrameNs;
+    return f;
+  };
+  // The visitor's neutral opening: the enrollment starts a few frames in, calibrates on it,
+  // and the plan starts when the calibration is accepted (about the imitation's start).
+  int i = 0;
+  for (; i < 4; ++i) s.process(frame(i), false, m);
+  s.startEnrollment();
+  EXPECT_EQ(s.enrollPhase(), VisionStage::EnrollPhase::Calibrating);
+  bool sawSmileShown = false, ended = false;
+  uint64_t allocations = 0;
+  for (; i < total && !ended; ++i) {
+    const VisionFrame f = frame(i);
+    const uint64_t before = threadHeapAllocations();
+    const auto ev = s.process(f, false, m);
+    allocations += threadHeapAllocations() - before;
+    if (m.enrollStep == 1 && m.enrollLeftS > plan.timing.rampS + 0.05 && m.enrollLeftS < 1.5) {
+      // Held: the avatar shows the plan's smile, whatever the visitor does.
+      EXPECT_FLOAT_EQ(m.faps.get(12), plan.steps[1].target.get(12));
+      sawSmileShown = true;
+    }
+    ended = ev == VisionStage::Event::EnrollmentEnded;
+  }
+  EXPECT_EQ(allocations, 0u) << "the frame path allocated during the enrollment";
+  ASSERT_TRUE(ended);
+  EXPECT_TRUE(sawSmileShown);
+  EXPECT_EQ(m.enrollEnd, EnrollmentEnd::Done) << enrollmentEndName(m.enrollEnd);
+  EXPECT_EQ(s.enrollPhase(), VisionStage::EnrollPhase::Off);
+  EXPECT_GE(s.recorder().stepsTaken(), static_cast<int>(plan.steps.size()) - 1);
+
+  const PersonalModel p = fitPersonal(s.personalLayout(), s.recorder());
+  ASSERT_FALSE(p.empty());
+  EXPECT_FALSE(s.personal().active());
+  s.personal().publish(model(), p);
+  EXPECT_TRUE(s.personal().active());
+  // The visitor's free performance goes through the personal model: next to a stage with the
+  // same neutral and the generic model alone, the smile (12) and the jaw (3) differ (the
+  // personal model rescales them) on nearly every frame. (What it gains is measured on whole
+  // performances by eval --enroll.)
+  int n = 0, differ = 0;
+  VisionStage g(model(), cascade(), SynthCamera::kWidth, SynthCamera::kHeight);
+  g.adoptCalibration(s.calibrator().record());
+  FapMessage mg = message(g);
+  for (; i < total; ++i) {
+    const VisionFrame f = frame(i);
+    const uint64_t before = threadHeapAllocations();
+    s.process(f, false, m);
+    EXPECT_EQ(threadHeapAllocations(), before);
+    g.process(f, false, mg);
+    if (!m.estimated || !mg.estimated) continue;
+    ++n;
+    if (std::fabs(m.faps.get(12) - mg.faps.get(12)) > 1 && std::fabs(m.faps.get(3) - mg.faps.get(3)) > 1) ++differ;
+  }
+  ASSERT_GT(n, 24);
+  EXPECT_GE(differ, n * 8 / 10) << differ << " of " << n;
 }
