@@ -20,6 +20,10 @@ out=${2:-build/soak}
 bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
 every=${CALIBRATE_EVERY:-60}
 slack=${RSS_SLACK_KB:-2048}
+# Render drops allowed per thousand frames: 1 for the hour on a quiet machine; the test
+# command's four minutes share the host with whatever else runs there and allow 50 (they
+# still count every frame as shown or dropped: the accounting is the check).
+drops_per_mille=${MAX_RENDER_DROPS_PER_MILLE:-1}
 [ -x "$bin" ] || { echo "soak: $bin is missing: build first (cmake --preset default && cmake --build --preset default)" >&2; exit 2; }
 rm -rf "$out"
 mkdir -p "$out/state"
@@ -47,9 +51,9 @@ fail() { echo "soak FAILED: $*" | tee -a "$out/summary.txt" >&2; exit 1; }
 : > "$out/summary.txt"
 [ "$rc" -eq 0 ] || fail "the run exited $rc (see $out/run.log)"
 [ -s "$out/stats.json" ] || fail "no statistics were written"
-python3 - "$out" "$slack" "$calibrations" "$frames" <<'EOF' | tee -a "$out/summary.txt"
+python3 - "$out" "$slack" "$calibrations" "$frames" "$drops_per_mille" <<'EOF' | tee -a "$out/summary.txt"
 import json, sys
-out, slack, calibrations, frames = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+out, slack, calibrations, frames, per_mille = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
 s = json.load(open(f"{out}/stats.json"))
 rows = [l.split("\t") for l in open(f"{out}/rss.tsv").read().split("\n")[1:] if l]
 rss = [(int(a), int(b)) for a, b in rows]
@@ -61,8 +65,8 @@ print(f"latency p50 {s['latency_ms']['p50']:.1f} ms, p99 {s['latency_ms']['p99']
 print(f"memory: {rss[0][1] if rss else 0} kB at {rss[0][0] if rss else 0} s, growth after the first 90 s {growth} kB (at most {slack})")
 bad = []
 # Every frame captured, and each shown or counted as a render drop; the render (llvmpipe
-# here, 17 ms of the 41.7 ms a frame has) may miss one frame in a thousand on a loaded host.
-render_budget = max(1, frames // 1000)
+# here, 17 ms of the 41.7 ms a frame has) may miss `per_mille` frames in a thousand.
+render_budget = max(1, frames * per_mille // 1000)
 if s["frames_captured"] != frames:
     bad.append("not every frame was captured")
 if s["frames_displayed"] + s["dropped"]["render"] != s["frames_captured"]:
