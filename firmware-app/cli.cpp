@@ -38,12 +38,19 @@ void KioskCommands::add(CLI::App& app) {
   run->add_option("--pid-file", rn.pidFile, "write the process id here (for eriface calibrate)")->check(nonEmpty);
   run->add_flag("--calibrate-from-start", rn.calibrateFromStart,
                 "take the first second of the source as the neutral face (recorded clips, tests)");
+  run->add_flag("--enroll-from-start", rn.enrollFromStart,
+                "start an enrollment at once: a neutral calibration, then the avatar's expressions to copy (tests)");
   run->add_flag("--free-run", rn.freeRun, "file: sources: as fast as possible instead of the file's frame rate");
   run->add_option("--frames", rn.frames, "stop after N frames (0 = until the source ends or a signal)")
       ->check(CLI::NonNegativeNumber);
 
   calibrate = app.add_subcommand("calibrate", "Ask the running eriface to calibrate the neutral face now");
   calibrate->add_option("--pid-file", calPid, "the running instance's pid file")->capture_default_str();
+
+  enroll = app.add_subcommand(
+      "enroll", "Ask the running eriface to enroll the visitor: copy the avatar's expressions for half a minute");
+  enroll->add_option("--pid-file", enrollPid, "the running instance's pid file")->capture_default_str();
+  enroll->add_flag("--forget", forget, "forget the personal model instead: back to the generic model");
 
   auto* model = app.add_subcommand("model", "Inspect a model");
   info = model->add_subcommand("info", "Print what a model holds");
@@ -58,6 +65,8 @@ bool KioskCommands::dispatch(int& rc, SynthOpener synth) const {
     rc = runRun(rn, synth);
   else if (*calibrate)
     rc = runCalibrate(calPid);
+  else if (*enroll)
+    rc = runEnroll(enrollPid, forget);
   else if (*info)
     rc = runModelInfo(modelPath);
   else

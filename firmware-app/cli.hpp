@@ -1,4 +1,4 @@
-// The command lines of the two programs: `eriface`, the kiosk's (run, calibrate, render,
+// The command lines of the two programs: `eriface`, the kiosk's (run, calibrate, enroll, render,
 // model info), and `eriface-tools`, the developer's (the same, plus synth, train, eval,
 // bench, detect, and the synthetic camera as a run source). Each subcommand and its options
 // are defined once, here.
@@ -15,8 +15,10 @@ struct KioskCommands {
   RenderOptions ro;
   RunOptions rn;
   std::string calPid = kDefaultPidFile;
+  std::string enrollPid = kDefaultPidFile;
+  bool forget = false;
   std::string modelPath;
-  CLI::App *render = nullptr, *run = nullptr, *calibrate = nullptr, *info = nullptr;
+  CLI::App *render = nullptr, *run = nullptr, *calibrate = nullptr, *enroll = nullptr, *info = nullptr;
   void add(CLI::App& app);
   // Runs the chosen subcommand; false when it is none of these. `synth`: the synthetic
   // camera for run (eriface-tools), null in the kiosk program.

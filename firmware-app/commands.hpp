@@ -42,16 +42,28 @@ struct RunOptions {
   std::string stateDir;
   std::string pidFile;
   bool calibrateFromStart = false;
+  bool enrollFromStart = false;
   bool freeRun = false;
   int frames = 0;
 };
 // Opens the synthetic person `seed` as a live source of `frames` frames (eriface-tools has
 // one; the kiosk program passes none and refuses synth: sources).
-using SynthOpener = std::unique_ptr<FrameSource> (*)(uint32_t seed, int frames);
+// What a `synth:` source asks for: seed=N, and imitate=GAIN/DELAY (a visitor who copies
+// the default enrollment from the end of the neutral opening, then performs).
+struct SynthSpec {
+  uint32_t seed = 1;
+  int frames = 1200;
+  bool imitate = false;
+  double gain = 1, delayS = 0.4;
+};
+using SynthOpener = std::unique_ptr<FrameSource> (*)(const SynthSpec& spec);
 int runRun(const RunOptions& o, SynthOpener synth = nullptr);
 
 // Asks the running `eriface run` (by its pid file) to calibrate: SIGUSR1.
 int runCalibrate(const std::string& pidFile);
+// `eriface enroll [--forget]`: SIGUSR2 to the running instance (with --forget, queued with
+// the value kForgetSignalValue).
+int runEnroll(const std::string& pidFile, bool forget);
 inline constexpr const char* kDefaultPidFile = "/run/eriface/eriface.pid";
 
 struct TrainOptions {

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "cli_error.hpp"
+#include "pipeline/enrollment.hpp"
 #include "util/read_file.hpp"
 
 namespace eriface {
@@ -95,6 +96,22 @@ Config parseConfig(std::string_view text, const std::string& path) {
       dst = v;
     };
   };
+  // A list of enrollment step names, each checked against the built-in steps.
+  auto steps = [&](std::vector<std::string>& dst) {
+    return [&dst](const toml::node& n, const std::string& w) {
+      if (!n.is_array()) throw UsageError(w + " must be a list of expression names");
+      dst.clear();
+      for (const auto& e : *n.as_array()) {
+        if (!e.is_string()) throw UsageError(w + " must be a list of expression names (strings)");
+        dst.push_back(e.as_string()->get());
+      }
+      try {
+        (void)makeEnrollmentPlan(dst);
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(w + ": " + e.what());
+      }
+    };
+  };
   auto oneOf = [&](std::string& dst, std::vector<std::string> allowed) {
     return [&dst, allowed](const toml::node& n, const std::string& w) {
       if (!n.is_string()) throw UsageError(w + " must be a string");
@@ -134,7 +151,12 @@ Config parseConfig(std::string_view text, const std::string& path) {
         {"active_low", {boolean(c.gpioActiveLow)}},
         {"bias", {oneOf(c.gpioBias, {"pull-up", "pull-down", "disable", "as-is"})}},
         {"long_press_s", {real(c.longPress, 0.5, 30)}},
+        {"double_press_ms", {integer(c.doublePressMs, 0, 1000)}},
         {"debounce_ms", {integer(c.debounceMs, 1, 200)}}}},
+      {"enrollment",
+       {{"enabled", {boolean(c.enrollmentEnabled)}},
+        {"expressions", {steps(c.enrollmentSteps)}},
+        {"hold_s", {real(c.enrollmentHold, 1, 6)}}}},
       {"model", {{"path", {str(c.model)}}}},
       {"calibration",
        {{"state_dir", {str(c.stateDir)}},

@@ -6,6 +6,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace eriface {
 
@@ -32,6 +33,11 @@ struct Config {
   std::string gpioBias = "pull-up";
   double longPress = 2.0;  // seconds: toggles the debug overlay
   int debounceMs = 20;
+  int doublePressMs = 400;  // a second press this soon: the double press (enrollment); 0: off
+  // [enrollment]
+  bool enrollmentEnabled = true;             // false: no enrollment, and a saved personal model is removed at start
+  std::vector<std::string> enrollmentSteps;  // empty: every built-in expression
+  double enrollmentHold = 2.2;               // seconds each expression is held
   // [model]
   std::string model;  // empty: defaultModelPath()
   // [calibration]
@@ -39,6 +45,7 @@ struct Config {
   int calibrationFrames = 24;
   double calibrationTimeout = 5.0;  // seconds
   bool calibrateFromStart = false;
+  bool enrollFromStart = false;  // --enroll-from-start (tests, measurements)
   // [filter]
   double minCutoff = 1.5, beta = 0.02, eyelidBeta = 0.5;
   // [stats]

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <thread>
 #include <vector>
 
@@ -12,17 +13,41 @@
 namespace eriface {
 namespace {
 
-uint32_t parseSeed(const std::string& s) {
-  const std::string args = s.substr(6);
-  if (args.rfind("seed=", 0) != 0) throw UsageError("--source " + s + ": expected synth:seed=N");
+// "synth:seed=N" or "synth:seed=N,imitate=GAIN/DELAY".
+SynthSpec parseSynth(const std::string& s) {
+  SynthSpec spec;
+  if (s == "synth") return spec;
+  std::string args = s.substr(6), imitate;
+  if (const size_t comma = args.find(','); comma != std::string::npos) {
+    imitate = args.substr(comma + 1);
+    args = args.substr(0, comma);
+  }
+  if (args.rfind("seed=", 0) != 0) throw UsageError("--source " + s + ": expected synth:seed=N[,imitate=GAIN/DELAY]");
   try {
     size_t used = 0;
     const unsigned long v = std::stoul(args.substr(5), &used);
     if (used != args.size() - 5 || v > 0xFFFFFFFFul) throw std::invalid_argument("");
-    return static_cast<uint32_t>(v);
+    spec.seed = static_cast<uint32_t>(v);
   } catch (const std::exception&) {
     throw UsageError("--source " + s + ": the seed must be a non-negative integer");
   }
+  if (imitate.empty()) return spec;
+  char* end = nullptr;
+  const char* g = imitate.c_str() + 8;
+  if (imitate.rfind("imitate=", 0) == 0) {
+    spec.gain = std::strtod(g, &end);
+    if (end != g && *end == '/') {
+      const char* d = end + 1;
+      spec.delayS = std::strtod(d, &end);
+      if (end != d && *end == '\0' && spec.gain >= 0 && spec.gain < 3 && spec.delayS >= 0 && spec.delayS < 3) {
+        spec.imitate = true;
+        return spec;
+      }
+    }
+  }
+  throw UsageError("--source " + s +
+                   ": imitate=GAIN/DELAY, a gain in 0-3 (0: a visitor who does not move) and a delay in 0-3 s (e.g. "
+                   "imitate=0.8/0.4)");
 }
 
 // Test-only fault injection ([testing] camera_lost_after_frames): the source reports Lost
@@ -79,6 +104,7 @@ std::unique_ptr<GpioButton> openButton(const Config& cfg) {
   go.bias = cfg.gpioBias;
   go.debounce.settleNs = static_cast<int64_t>(cfg.debounceMs) * 1000000;
   go.debounce.longPressNs = static_cast<int64_t>(cfg.longPress * 1e9);
+  go.debounce.doublePressNs = static_cast<int64_t>(cfg.doublePressMs) * 1000000;
   return std::make_unique<GpioButton>(go);
 }
 
@@ -148,10 +174,11 @@ void finishSource(Devices& d, const Config& cfg, const DeviceKinds& k, int frame
       throw UsageError("--source " + cfg.source +
                        ": the synthetic camera is part of eriface-tools (eriface-tools run --source " + cfg.source +
                        "); the kiosk program takes v4l2:, libcamera or file: sources");
-    const uint32_t seed = cfg.source == "synth" ? 1u : parseSeed(cfg.source);
-    const int n = frames > 0 ? std::min(frames, 2400) : 1200;
-    std::fprintf(stderr, "eriface: rendering the synthetic camera's %d frames (seed %u) before starting\n", n, seed);
-    d.source = synth(seed, n);
+    SynthSpec spec = parseSynth(cfg.source);
+    spec.frames = frames > 0 ? std::min(frames, 2400) : 1200;
+    std::fprintf(stderr, "eriface: rendering the synthetic camera's %d frames (seed %u) before starting\n", spec.frames,
+                 spec.seed);
+    d.source = synth(spec);
   }
   if (cfg.cameraLostAfterFrames > 0)
     d.source = std::make_unique<UnpluggingSource>(std::move(d.source), cfg.cameraLostAfterFrames, cfg.cameraLostForS);

@@ -23,6 +23,7 @@
 #include "commands.hpp"
 #include "eri/model.hpp"
 #include "fap/fap_file.hpp"
+#include "run_enroll.hpp"
 #include "run_pipeline.hpp"
 #include "util/alloc_count.hpp"
 
@@ -77,6 +78,7 @@ Config resolveConfig(const RunOptions& opt) {
   if (cfg.model.empty()) cfg.model = defaultModelPath();
   if (!opt.stateDir.empty()) cfg.stateDir = opt.stateDir;
   if (opt.calibrateFromStart) cfg.calibrateFromStart = true;
+  if (opt.enrollFromStart) cfg.enrollFromStart = true;
   if (opt.freeRun) cfg.freeRun = true;
   if (opt.overlay) cfg.overlay = true;
   return cfg;
@@ -90,6 +92,7 @@ VisionParams visionParams(const Config& cfg, double fps) {
   p.calibration.frames = cfg.calibrationFrames;
   p.calibration.timeoutFrames = static_cast<int>(cfg.calibrationTimeout * fps);
   p.fps = fps;
+  p.enrollment = makeEnrollmentPlan(cfg.enrollmentSteps, cfg.enrollmentHold);
   return p;
 }
 
@@ -258,6 +261,8 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   VisionStage stage(model, cascade, source.width(), source.height(), visionParams(cfg, source.fps()));
   const std::string calibrationPath = (std::filesystem::path(cfg.stateDir) / kCalibrationFileName).string();
   const std::string calibrationNote = adoptSavedCalibration(cfg, calibrationPath, model.geometry, stage);
+  const std::string personalPath = (std::filesystem::path(cfg.stateDir) / kPersonalFileName).string();
+  const std::string personalNote = PersonalKeeper::loadAtStart(cfg, personalPath, stage);
   std::unique_ptr<AvatarView> avatar = openAvatar(cfg, devices);
   const int screenW = avatar ? avatar->width() : cfg.width, screenH = avatar ? avatar->height() : cfg.height;
   DebugOverlay layer(screenW, screenH, model.geometry, model.mask);
@@ -289,6 +294,7 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   c.shared.overlayOn.store(cfg.overlay);
   c.shared.calibState.store(static_cast<int>(stage.calibrator().state()));
   if (cfg.calibrateFromStart) c.commands.tryPush(Command::Calibrate);
+  if (cfg.enrollFromStart) c.commands.tryPush(Command::Enroll);
 
   // ---- the threads ------------------------------------------------------------------
   std::thread capture(captureLoop, std::ref(c));
@@ -303,10 +309,10 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   service.log(6, "source " + source.describe() + ", display " + (avatar ? avatar->target().describe() : cfg.display) +
                      ", model " + cfg.model + " (" + std::to_string(stage.faps().size()) + " FAPs)" +
                      (devices.button ? ", button " + devices.button->describe() : std::string()) + "; " +
-                     calibrationNote);
+                     calibrationNote + "; " + personalNote);
   service.ready(std::string(calibrationPrompt(stage.calibrator().state(), CalibrationReject::None)));
   const auto start = std::chrono::steady_clock::now();
-  supervise(c, calibrationPath);
+  supervise(c, calibrationPath, personalPath);
   service.stopping();
   c.shared.stop.store(true);
   capture.join();
@@ -323,7 +329,10 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   return 0;
 }
 
-int runCalibrate(const std::string& pidFile) {
+namespace {
+
+// The running eriface the pid file names (checked: a stale file may name any process).
+pid_t runningInstance(const std::string& pidFile) {
   std::ifstream in(pidFile);
   long pid = 0;
   if (!(in >> pid) || pid <= 1)
@@ -338,10 +347,39 @@ int runCalibrate(const std::string& pidFile) {
   if (name != "eriface" && name != "eriface-tools")
     throw UsageError(pidFile + ": process " + std::to_string(pid) + " is '" + name +
                      "', not eriface (a stale pid file: is eriface running?); nothing was signalled");
-  if (::kill(static_cast<pid_t>(pid), SIGUSR1) != 0)
-    throw std::runtime_error("cannot signal process " + std::to_string(pid) + " from " + pidFile + ": " +
-                             std::strerror(errno) + " (is it still running? are you allowed to signal it?)");
-  std::printf("eriface calibrate: asked process %ld to calibrate: look at the camera with a neutral face\n", pid);
+  return static_cast<pid_t>(pid);
+}
+
+[[noreturn]] void signalFailed(pid_t pid, const std::string& pidFile) {
+  throw std::runtime_error("cannot signal process " + std::to_string(pid) + " from " + pidFile + ": " +
+                           std::strerror(errno) + " (is it still running? are you allowed to signal it?)");
+}
+
+}  // namespace
+
+int runCalibrate(const std::string& pidFile) {
+  const pid_t pid = runningInstance(pidFile);
+  if (::kill(pid, SIGUSR1) != 0) signalFailed(pid, pidFile);
+  std::printf("eriface calibrate: asked process %ld to calibrate: look at the camera with a neutral face\n",
+              static_cast<long>(pid));
+  return 0;
+}
+
+int runEnroll(const std::string& pidFile, bool forget) {
+  const pid_t pid = runningInstance(pidFile);
+  if (forget) {
+    union sigval v {};
+    v.sival_int = kForgetSignalValue;
+    if (::sigqueue(pid, SIGUSR2, v) != 0) signalFailed(pid, pidFile);
+    std::printf("eriface enroll: asked process %ld to forget the personal model (the generic model from now on)\n",
+                static_cast<long>(pid));
+    return 0;
+  }
+  if (::kill(pid, SIGUSR2) != 0) signalFailed(pid, pidFile);
+  std::printf(
+      "eriface enroll: asked process %ld to enroll: look at the camera with a neutral face, then do as the avatar "
+      "does\n",
+      static_cast<long>(pid));
   return 0;
 }
 

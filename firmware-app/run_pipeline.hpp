@@ -31,7 +31,7 @@
 
 namespace eriface {
 
-enum class Command : uint8_t { Calibrate };
+enum class Command : uint8_t { Calibrate, Enroll, Forget };
 
 struct RunStats {
   Counter captured, captureDrops, visionFrames, visionDrops, rendered, estimated;
@@ -62,7 +62,11 @@ struct RunShared {
   // takes it (exchange with None) and writes the journal line: the vision thread neither
   // formats text nor calls the journal, both of which allocate.
   std::atomic<int> calibrationRejected{0};
-  std::atomic<int> calibState{0};       // vision -> render (no camera), supervisor: CalibrationState
+  std::atomic<int> calibState{0};  // vision -> render (no camera), supervisor: CalibrationState
+  // vision sets (an EnrollmentEnd, how the enrollment ended; release: the recorder is
+  // complete), supervisor takes it (exchange with Running, acquire).
+  std::atomic<int> enrollEnded{0};
+  std::atomic<bool> fitBusy{false};     // supervisor -> vision: a fit reads the recorder; no new enrollment
   std::atomic<int> faceState{0};        // vision -> supervisor: FaceState
   std::atomic<bool> visionDone{false};  // supervisor -> render: vision has stopped
   std::atomic<uint64_t> renderSeen{0};  // render -> vision (lossless): frames shown
@@ -123,15 +127,17 @@ struct RunContext {
   FrameSource& source() const { return *devices.source; }
 };
 
-// SIGINT, SIGTERM (stop), SIGUSR1 (calibrate), SIGHUP and SIGUSR2 (said to be without
-// effect) are noted for the supervisor, all that arrived; SIGPIPE is ignored. Installed
+// SIGINT, SIGTERM (stop), SIGUSR1 (calibrate), SIGUSR2 (enroll; with the value
+// kForgetSignalValue from sigqueue: forget the personal model) and SIGHUP (said to be
+// without effect) are noted for the supervisor, all that arrived; SIGPIPE is ignored. Installed
 // first thing, so a signal during start-up (the model, the synthetic render) is kept.
 void installSignalHandlers();
+inline constexpr int kForgetSignalValue = 2;
 void captureLoop(RunContext& c);
 void visionLoop(RunContext& c);
 void renderLoop(RunContext& c);
 // The main thread: signals, the button, saving an accepted calibration, STATUS, WATCHDOG,
 // the journal's statistics line; returns when the run should end.
-void supervise(RunContext& c, const std::string& calibrationPath);
+void supervise(RunContext& c, const std::string& calibrationPath, const std::string& personalPath);
 
 }  // namespace eriface

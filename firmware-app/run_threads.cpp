@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "pipeline/prompt.hpp"
+#include "run_enroll.hpp"
 #include "run_pipeline.hpp"
 #include "storage/storage.hpp"
 #include "util/alloc_count.hpp"
@@ -42,7 +43,13 @@ class AllocationWatch {
 std::atomic<uint32_t> gSignals{0};
 static_assert(std::atomic<uint32_t>::is_always_lock_free);
 constexpr uint32_t bitOf(int s) { return s > 0 && s < 32 ? 1u << s : 0u; }
-extern "C" void onSignal(int s) { gSignals.fetch_or(bitOf(s), std::memory_order_relaxed); }
+// Bit 0 (no signal has number 0): SIGUSR2 sent with kForgetSignalValue (eriface enroll --forget).
+constexpr uint32_t kForgetBit = 1u;
+extern "C" void onSignal(int s, siginfo_t* info, void*) {
+  const bool forget =
+      s == SIGUSR2 && info && info->si_code == SI_QUEUE && info->si_value.sival_int == kForgetSignalValue;
+  gSignals.fetch_or(forget ? kForgetBit : bitOf(s), std::memory_order_relaxed);
+}
 
 }  // namespace
 
@@ -104,9 +111,18 @@ void visionLoop(RunContext& c) {
     uint64_t frames = 0;
     while (!sh.stop.load(std::memory_order_relaxed)) {
       watch.poll();
-      if (auto cmd = c.commands.tryPop();
-          cmd && *cmd == Command::Calibrate && !sh.calibrationReady.load(std::memory_order_acquire))
-        c.stage.startCalibration();
+      if (auto cmd = c.commands.tryPop(); cmd && !sh.calibrationReady.load(std::memory_order_acquire)) {
+        if (*cmd == Command::Calibrate) {
+          // Another visitor: the generic model, and an enrollment under way is dropped.
+          c.stage.cancelEnrollment();
+          c.stage.personal().clear();
+          c.stage.startCalibration();
+        } else if (*cmd == Command::Enroll && !sh.fitBusy.load(std::memory_order_acquire)) {
+          c.stage.startEnrollment();
+        } else if (*cmd == Command::Forget) {
+          c.stage.personal().clear();
+        }
+      }
       if (!c.frames.take()) {
         if (sh.captureDone.load(std::memory_order_acquire) && !c.frames.take()) break;
         std::this_thread::sleep_for(std::chrono::microseconds(300));
@@ -133,6 +149,10 @@ void visionLoop(RunContext& c) {
         sh.calibrationReady.store(true, std::memory_order_release);  // the record is complete
       } else if (ev == VisionStage::Event::CalibrationRejected) {
         sh.calibrationRejected.store(static_cast<int>(c.stage.calibrator().lastReject()), std::memory_order_relaxed);
+      } else if (ev == VisionStage::Event::EnrollmentEnded) {
+        // The recorder is complete; a fit will read it, so no enrollment starts meanwhile.
+        if (m.enrollEnd == EnrollmentEnd::Done) sh.fitBusy.store(true, std::memory_order_release);
+        sh.enrollEnded.store(static_cast<int>(m.enrollEnd), std::memory_order_release);
       }
       (m.face == FaceState::Tracking ? c.stats.faceTracking
        : m.face == FaceState::Lost   ? c.stats.faceLost
@@ -166,7 +186,8 @@ class Renderer {
   // Draws one message (`lost`: the camera is away) and returns when it was shown.
   int64_t show(const FapMessage& m, bool lost) {
     const int64_t t0 = monotonicNs();
-    const bool promptChanged = prompt_.update(m.calibration, m.reject, lost, t0);
+    const bool promptChanged = prompt_.update(m.calibration, m.reject, lost, t0, &c_.stage.enrollmentPlan(),
+                                              m.enrollStep, m.enrollLeftS, m.enrollEnd);
     bool layerChanged = false;  // repainted this frame: the texture needs the new picture
     if (c_.shared.overlayOn.load(std::memory_order_relaxed)) {
       paintOverlay(m, lost);
@@ -283,7 +304,8 @@ namespace {
 
 class Supervisor {
  public:
-  Supervisor(RunContext& c, const std::string& calibrationPath) : c_(c), calibrationPath_(calibrationPath) {
+  Supervisor(RunContext& c, const std::string& calibrationPath, const std::string& personalPath)
+      : c_(c), calibrationPath_(calibrationPath), keeper_(c, personalPath) {
     const auto& s = c.service;
     watchdogPeriod_ = std::chrono::microseconds(s.watchdogEnabled() ? s.watchdogUs() / 3 : 1000000);
   }
@@ -301,6 +323,7 @@ class Supervisor {
     if (!signals()) return false;
     button();
     persistCalibration();
+    keeper_.poll();
     const int cs = sh.calibState.load(std::memory_order_relaxed);
     const bool lostNow = sh.cameraLost.load(std::memory_order_acquire);
     if (cs != lastCalib_ || lostNow != wasLost_) {
@@ -320,6 +343,7 @@ class Supervisor {
  private:
   void requestCalibration(const char* by) {
     c_.service.log(6, std::string("calibration requested (") + by + "): look at the camera and keep still");
+    keeper_.forgetFile(by);  // a new visitor: the last one's personal model goes
     if (!c_.commands.tryPush(Command::Calibrate)) c_.service.log(4, "calibration request dropped: the queue is full");
   }
   bool signals() {
@@ -328,7 +352,8 @@ class Supervisor {
     const bool stop = pending & (bitOf(SIGINT) | bitOf(SIGTERM));
     if (pending & bitOf(SIGHUP))
       c_.service.log(5, "SIGHUP: the config is read once, at start; restart the service to apply a changed one");
-    if (pending & bitOf(SIGUSR2)) c_.service.log(5, "SIGUSR2 has no meaning here; ignored");
+    if ((pending & bitOf(SIGUSR2)) && !stop) keeper_.requestEnrollment("SIGUSR2");
+    if ((pending & kForgetBit) && !stop) keeper_.forget("eriface enroll --forget");
     if (pending & bitOf(SIGUSR1)) {
       if (stop)
         c_.service.log(5, "calibration requested (SIGUSR1) while stopping: not taken");
@@ -347,6 +372,8 @@ class Supervisor {
     for (ButtonEvent ev; (ev = b->poll(monotonicNs())) != ButtonEvent::None;) {
       if (ev == ButtonEvent::Press) {
         requestCalibration("button");
+      } else if (ev == ButtonEvent::DoublePress) {
+        keeper_.requestEnrollment("button, double press");
       } else {
         const bool on = !c_.shared.overlayOn.load(std::memory_order_relaxed);
         c_.shared.overlayOn.store(on, std::memory_order_relaxed);
@@ -406,6 +433,7 @@ class Supervisor {
 
   RunContext& c_;
   std::string calibrationPath_;
+  PersonalKeeper keeper_;
   std::chrono::steady_clock::time_point lastTick_ = std::chrono::steady_clock::now(), lastJournal_ = lastTick_;
   std::chrono::microseconds watchdogPeriod_{1000000};
   uint64_t lastVision_ = 0, lastRendered_ = 0, lastAttempts_ = 0;
@@ -417,7 +445,8 @@ class Supervisor {
 
 void installSignalHandlers() {
   struct sigaction sa {};
-  sa.sa_handler = onSignal;
+  sa.sa_sigaction = onSignal;
+  sa.sa_flags = SA_SIGINFO;
   sigemptyset(&sa.sa_mask);
   for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2, SIGHUP}) sigaction(s, &sa, nullptr);
   // A reader gone from a pipe (a log or --fap-out to a closed pipe) is an EPIPE to report,
@@ -425,8 +454,8 @@ void installSignalHandlers() {
   signal(SIGPIPE, SIG_IGN);
 }
 
-void supervise(RunContext& c, const std::string& calibrationPath) {
-  Supervisor s(c, calibrationPath);
+void supervise(RunContext& c, const std::string& calibrationPath, const std::string& personalPath) {
+  Supervisor s(c, calibrationPath, personalPath);
   while (!c.shared.stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     if (!s.tick()) break;

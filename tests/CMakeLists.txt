@@ -176,6 +176,19 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.run_file_missing COMMAND ${CLI} 2 "file:/nonexistent.avi: no such file" ${BIN} run --source file:/nonexistent.avi --display none)
   set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_calibration_is_a_folder cli.run_file_source PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
+  # Enrollment: requests, a corrupt personal model, config errors; then the whole story
+  # through `eriface run` (tests/cli/enrollment.sh: not in the sanitizer builds, as it checks
+  # the real-time rate).
+  cli_test(enroll_no_instance 2 "nope.pid: no running eriface found" enroll --pid-file ${TMP}/nope.pid)
+  cli_test(config_enrollment_unknown_expression 2 "enrollment.toml:2: enrollment.expressions: enrollment: unknown expression .sneeze." run --config ${CFG}/enrollment.toml --frames 1)
+  add_test(NAME cli.run_personal_corrupt COMMAND ${CLI} 0 "personal model not used: .*personal.erip: wrong magic: not an eriface personal model; the generic model is used" bash -c
+           "rm -rf ${TMP}/personal-state && mkdir -p ${TMP}/personal-state && printf 'not a model at all' > ${TMP}/personal-state/personal.erip && ${TOOLS} run --source synth:seed=2 --display none --frames 5 --state-dir ${TMP}/personal-state")
+  set_tests_properties(cli.run_personal_corrupt PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+  if(NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
+    add_test(NAME cli.enrollment COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/enrollment.sh ${TOOLS} ${BIN} ${TMP}/enrollment)
+    set_tests_properties(cli.enrollment PROPERTIES LABELS synth RUN_SERIAL TRUE TIMEOUT 600 ENVIRONMENT "${EGL_TEST_ENV}")
+  endif()
+
   add_test(NAME cli.run_example_config COMMAND ${CLI} 0 "1 frames displayed" ${TOOLS} run --config ${PROJECT_SOURCE_DIR}/systemd/eriface.toml.example --display none --frames 1 --state-dir ${TMP}/example-state)
   set_tests_properties(cli.run_example_config PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   add_test(NAME systemd.unit COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/check_unit.sh ${PROJECT_SOURCE_DIR}/systemd/eriface.service $<TARGET_FILE:eriface> 2.0)

@@ -114,6 +114,8 @@ class VisionStage {
   const EnrollmentPlan& enrollmentPlan() const { return p_.enrollment; }
   // The inputs a personal model for this stage's model reads.
   const PersonalModel& personalLayout() const { return layout_; }
+  // The model the stage estimates with (the model's stage only).
+  const EriModel& engineModel() const { return *model_; }
   // The personal model the estimates go through (publish and clear from any thread).
   PersonalSlots& personal() { return personal_; }
   // Sizes a message's overlay buffers for this stage (before the threads start).

@@ -8,9 +8,13 @@
 
 namespace eriface {
 
-SynthSource::SynthSource(uint32_t seed, int frames, const std::function<void(int, int)>& progress) : seed_(seed) {
-  if (frames <= 0) frames = 1200;
-  SynthCamera cam(seed, frames);
+SynthSource::SynthSource(uint32_t seed, int frames, const std::function<void(int, int)>& progress)
+    : SynthSource(seed, synthPerformance(seed, frames <= 0 ? 1200 : frames, SynthCamera::kFps), progress) {}
+
+SynthSource::SynthSource(uint32_t seed, std::vector<SynthFrame> script, const std::function<void(int, int)>& progress)
+    : seed_(seed) {
+  const int frames = static_cast<int>(script.size());
+  SynthCamera cam(seed, std::move(script));
   cv::Mat bgr, grey;
   frames_.reserve(static_cast<size_t>(frames));
   truth_.reserve(static_cast<size_t>(frames));

@@ -8,6 +8,7 @@
 
 #include "fap/fap_frame.hpp"
 #include "source/frame_source.hpp"
+#include "synth/synth_script.hpp"
 
 namespace eriface {
 
@@ -15,6 +16,8 @@ class SynthSource final : public FrameSource {
  public:
   // progress(i, n) is called while rendering.
   SynthSource(uint32_t seed, int frames, const std::function<void(int, int)>& progress = {});
+  // The seed's person performing `script` (e.g. imitationPerformance()).
+  SynthSource(uint32_t seed, std::vector<SynthFrame> script, const std::function<void(int, int)>& progress = {});
   int width() const override;
   int height() const override;
   double fps() const override;

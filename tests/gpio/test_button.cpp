@@ -91,6 +91,47 @@ TEST(Debounce, LongPressesAreRecognisedOnceWhileHeld) {
   }
 }
 
+// Double presses on (the enrollment's gesture): two bouncy short presses 80-300 ms apart are
+// one DoublePress; a lone press is still one Press, after the window; a press and then a hold
+// are a Press and a LongPress.
+TEST(Debounce, TwoQuickPressesAreOneDoublePressAndALoneOneStaysAPress) {
+  std::mt19937 rng(99);
+  DebounceParams p;
+  p.doublePressNs = 400 * kMs;
+  Debouncer d(p);
+  int64_t t = 100 * kMs;
+  for (int k = 0; k < 300; ++k) {
+    const int64_t hold1 = std::uniform_int_distribution<int64_t>(60 * kMs, 300 * kMs)(rng);
+    const int64_t gapNs = std::uniform_int_distribution<int64_t>(80 * kMs, 300 * kMs)(rng);
+    const int64_t hold2 = std::uniform_int_distribution<int64_t>(60 * kMs, 300 * kMs)(rng);
+    auto edges = bouncyPress(rng, t, hold1);
+    const auto second = bouncyPress(rng, t + hold1 + 10 * kMs + gapNs, hold2);
+    edges.insert(edges.end(), second.begin(), second.end());
+    const int64_t end = t + hold1 + gapNs + hold2 + 1000 * kMs;
+    const auto ev = run(d, edges, end, rng);
+    ASSERT_EQ(ev.size(), 1u) << "pattern " << k;
+    EXPECT_EQ(ev[0], ButtonEvent::DoublePress) << k;
+    t = end;
+  }
+  for (int k = 0; k < 200; ++k) {
+    const int64_t hold = std::uniform_int_distribution<int64_t>(50 * kMs, 1900 * kMs)(rng);
+    const auto edges = bouncyPress(rng, t, hold);
+    const int64_t end = t + hold + 900 * kMs;
+    const auto ev = run(d, edges, end, rng);
+    ASSERT_EQ(ev.size(), 1u) << "lone press " << k;
+    EXPECT_EQ(ev[0], ButtonEvent::Press);
+    t = end;
+  }
+  // A press, then within the window a hold: the press was a Press, the hold a LongPress.
+  auto edges = bouncyPress(rng, t, 150 * kMs);
+  const auto hold = bouncyPress(rng, t + 350 * kMs, 2500 * kMs);
+  edges.insert(edges.end(), hold.begin(), hold.end());
+  const auto ev = run(d, edges, t + 4000 * kMs, rng);
+  ASSERT_EQ(ev.size(), 2u);
+  EXPECT_EQ(ev[0], ButtonEvent::Press);
+  EXPECT_EQ(ev[1], ButtonEvent::LongPress);
+}
+
 TEST(Debounce, HeldAtStartIsNoPressAndGlitchesAreIgnored) {
   Debouncer d({}, true);
   d.edge(10 * kMs, false);
