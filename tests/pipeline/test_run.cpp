@@ -287,8 +287,8 @@ TEST(Run, CalibrateCommandSignalsTheRunningInstance) {
   EXPECT_NO_THROW(loadCalibration(dir + "/calibration.eric", CanonicalGeometry{}));
 }
 
-// Signals that arrive together are all taken: SIGHUP and SIGUSR2 are said to do nothing and
-// the run goes on, SIGPIPE does not kill it, and a SIGTERM with a SIGUSR1 right behind it
+// Signals that arrive together are all taken: SIGHUP is said to do nothing, SIGUSR2 asks
+// for an enrollment, and the run goes on, SIGPIPE does not kill it, and a SIGTERM with a SIGUSR1 right behind it
 // still stops the run (one signal slot lost the SIGTERM, and the run went on to its frame
 // limit). The pid file goes with the run.
 TEST(Run, SignalsArrivingTogetherAreAllTaken) {
@@ -314,7 +314,7 @@ TEST(Run, SignalsArrivingTogetherAreAllTaken) {
   std::ifstream err(dir + "/stderr.txt");
   const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("SIGHUP: the config is read once"), std::string::npos) << text;
-  EXPECT_NE(text.find("SIGUSR2 has no meaning here"), std::string::npos) << text;
+  EXPECT_NE(text.find("enrollment requested (SIGUSR2)"), std::string::npos) << text;
   EXPECT_NE(text.find("stopping on SIGTERM"), std::string::npos) << text;
   EXPECT_FALSE(fs::exists(pidFile)) << "the pid file outlived the run";
 }
