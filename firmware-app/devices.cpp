@@ -176,8 +176,14 @@ void finishSource(Devices& d, const Config& cfg, const DeviceKinds& k, int frame
                        "); the kiosk program takes v4l2:, libcamera or file: sources");
     SynthSpec spec = parseSynth(cfg.source);
     spec.frames = frames > 0 ? std::min(frames, 2400) : 1200;
-    std::fprintf(stderr, "eriface: rendering the synthetic camera's %d frames (seed %u) before starting\n", spec.frames,
-                 spec.seed);
+    if (spec.imitate)
+      std::fprintf(stderr,
+                   "eriface: rendering the synthetic camera (seed %u: a visitor copying the enrollment at %.2f of its "
+                   "size, %.2f s late, then performing) before starting\n",
+                   spec.seed, spec.gain, spec.delayS);
+    else
+      std::fprintf(stderr, "eriface: rendering the synthetic camera's %d frames (seed %u) before starting\n",
+                   spec.frames, spec.seed);
     d.source = synth(spec);
   }
   if (cfg.cameraLostAfterFrames > 0)
