@@ -10,23 +10,13 @@
 #include "enroll/personal_fit.hpp"
 #include "eri/personal.hpp"
 #include "pipeline/enrollment.hpp"
+#include "tiny_model.hpp"
 #include "util/rng.hpp"
 
 namespace eriface {
 namespace {
 
-EriModel twoFapModel() {
-  EriModel m;
-  m.basis.count = 6;
-  SvrGroup g;
-  for (int fap : {12, 19}) {
-    SvrFap f;
-    f.fap = fap;
-    g.faps.push_back(f);
-  }
-  m.groups.push_back(g);
-  return m;
-}
+EriModel twoFapModel() { return modelOfFaps({12, 19}, 6); }
 
 struct Visitor {
   explicit Visitor(const EnrollmentPlan& p) : plan(p) {}

@@ -8,23 +8,13 @@
 #include <vector>
 
 #include "eri/personal.hpp"
+#include "tiny_model.hpp"
 #include "util/codec.hpp"
 
 namespace {
 
 const eriface::EriModel& generic() {
-  static const eriface::EriModel m = [] {
-    eriface::EriModel g;
-    g.basis.count = 8;
-    eriface::SvrGroup group;
-    for (int fap : {3, 12, 19}) {
-      eriface::SvrFap f;
-      f.fap = fap;
-      group.faps.push_back(f);
-    }
-    g.groups.push_back(group);
-    return g;
-  }();
+  static const eriface::EriModel m = eriface::modelOfFaps({3, 12, 19}, 8);
   return m;
 }
 

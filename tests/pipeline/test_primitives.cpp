@@ -12,6 +12,7 @@
 #include "pipeline/personal_slots.hpp"
 #include "pipeline/spsc_queue.hpp"
 #include "pipeline/stats.hpp"
+#include "tiny_model.hpp"
 
 using namespace eriface;
 
@@ -151,15 +152,7 @@ TEST(OneEuro, StillSignalSmoothedStepFollowedQuickly) {
 // all three FAPs to its own number, so a frame that sees two models mixed (a slot rebuilt
 // while read) shows different values. Under ThreadSanitizer in the tsan preset.
 TEST(PersonalSlots, AReaderNeverSeesAModelBeingReplaced) {
-  eriface::EriModel m;
-  m.basis.count = 2;
-  eriface::SvrGroup g;
-  for (int fap : {3, 12, 19}) {
-    eriface::SvrFap f;
-    f.fap = fap;
-    g.faps.push_back(f);
-  }
-  m.groups.push_back(g);
+  const eriface::EriModel m = eriface::modelOfFaps({3, 12, 19}, 2);
   eriface::PersonalModel base;
   base.modelKey = eriface::personalModelKey(m);
   base.featureCount = 2;

@@ -9,6 +9,7 @@
 #include "eri/model.hpp"
 #include "eri/personal.hpp"
 #include "pipeline/enrollment.hpp"
+#include "tiny_model.hpp"
 #include "util/alloc_count.hpp"
 #include "util/rng.hpp"
 
@@ -175,18 +176,7 @@ PersonalModel randomPersonal(const EriModel& m, Rng& r) {
   return p;
 }
 
-EriModel tinyModel() {
-  EriModel m;
-  m.basis.count = 6;
-  SvrGroup g;
-  for (int fap : {3, 12, 19}) {
-    SvrFap f;
-    f.fap = fap;
-    g.faps.push_back(f);
-  }
-  m.groups.push_back(g);
-  return m;
-}
+EriModel tinyModel() { return modelOfFaps({3, 12, 19}, 6); }
 
 TEST(PersonalModel, FixedPointMatchesItsFloatTwinWithinTheInputsRounding) {
   const EriModel m = tinyModel();
