@@ -181,12 +181,10 @@ void VisionStage::estimateInto(const VisionFrame& f, float dt, FapMessage& m) {
   input_.computeWarped(eri_);
   engine_->estimate(eri_, est_);
   enrollFresh_ = enrollPhase_ == EnrollPhase::Performing && align_.face->state == FaceState::Tracking;
-  if (enrollFresh_) {
-    // The recorder reads the generic estimate (enrollFrame): no personal model meanwhile.
-  } else if (PersonalApplier* personal = personal_.acquire()) {
-    personal->apply(engine_->features(), est_);
-    personal_.release();
-  } else {
+  // While enrolling the recorder reads the generic estimate (enrollFrame); else the
+  // personal model in use, if any, corrects it.
+  if (!enrollFresh_) {
+    if (PersonalApplier* personal = personal_.acquire()) personal->apply(engine_->features(), est_);
     personal_.release();
   }
   if (m.overlay) {

@@ -109,7 +109,6 @@ class VisionStage {
   // Ends a running enrollment without an event (a new calibration was asked for).
   void cancelEnrollment();
   EnrollPhase enrollPhase() const { return enrollPhase_; }
-  EnrollmentEnd enrollmentEnd() const { return recorder_->end(); }
   const EnrollmentRecorder& recorder() const { return *recorder_; }
   const EnrollmentPlan& enrollmentPlan() const { return p_.enrollment; }
   // The inputs a personal model for this stage's model reads.
