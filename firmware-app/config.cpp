@@ -171,6 +171,7 @@ Config parseConfig(std::string_view text, const std::string& path) {
       {"testing",
        {{"stall_vision_after_frames", {integer(c.stallVisionAfterFrames, 0, 100000000)}},
         {"stall_file", {str(c.stallFile)}},
+        {"fit_delay_ms", {integer(c.fitDelayMs, 0, 60000)}},
         {"camera_lost_after_frames", {integer(c.cameraLostAfterFrames, 0, 100000000)}},
         {"camera_lost_for_s", {real(c.cameraLostForS, 0, 3600)}}}},
   };

@@ -54,6 +54,8 @@ struct Config {
   int stallVisionAfterFrames = 0;
   std::string stallFile;  // the vision stage hangs once this file exists
 
+  int fitDelayMs = 0;  // a finished enrollment fit is held back this long
+
   int cameraLostAfterFrames = 0;  // the source goes away after this many frames ...
   double cameraLostForS = 0;      // ... for this long, then comes back
 };

@@ -8,8 +8,6 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "enroll/personal_fit.hpp"
-#include "eri/personal.hpp"
 #include "storage/storage.hpp"
 #include "util/read_file.hpp"
 
@@ -57,6 +55,7 @@ void PersonalKeeper::requestEnrollment(const char* by) {
 }
 
 void PersonalKeeper::forgetFile(const char* by) {
+  ++generation_;  // whatever is being fitted now is for someone else
   std::error_code ec;
   if (std::filesystem::remove(path_, ec))
     c_.service.log(5, std::string("personal model ") + path_ + " removed (" + by + ")");
@@ -74,6 +73,7 @@ void PersonalKeeper::poll() {
   if (fitDone_.load(std::memory_order_acquire)) {
     fitThread_.join();
     fitDone_.store(false, std::memory_order_relaxed);
+    finishFit();
     c_.shared.fitBusy.store(false, std::memory_order_release);
   }
   const auto end = static_cast<EnrollmentEnd>(
@@ -92,6 +92,7 @@ void PersonalKeeper::poll() {
   }
   c_.service.log(6, "enrollment done: " + std::to_string(rec.stepsTaken()) + " expressions accepted (" + taken + "), " +
                         std::to_string(rec.frames()) + " frames; fitting");
+  fitGeneration_ = generation_;
   fitThread_ = std::thread([this] { fit(); });
 }
 
@@ -99,25 +100,41 @@ void PersonalKeeper::fit() {
   // Below the frame threads: the fit waits for them, never they for it.
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
   try {
-    PersonalFitReport rep;
-    const PersonalModel p = fitPersonal(c_.stage.personalLayout(), c_.stage.recorder(), {}, &rep);
-    char line[200];
-    std::snprintf(line, sizeof line,
-                  "personal model fitted in %.0f ms: %zu FAPs, cross-validated RMSE %.1f FAPU (the generic model "
-                  "rescaled: %.1f, as it is: %.1f)",
-                  rep.seconds * 1e3, p.outputs.size(), rep.cvRmse, rep.rescaleCvRmse, rep.genericCvRmse);
-    c_.service.log(6, line);
-    try {
-      writeFileAtomically(path_, encodePersonal(p), 0640);
-    } catch (const StorageError& e) {
-      c_.service.log(3, std::string("personal model not saved (it is used until the service stops): ") + e.what());
-    }
-    c_.stage.personal().publish(c_.stage.engineModel(), p);
-    c_.service.log(5, "personal model in use (swapped between two frames), saved to " + path_);
+    fitted_ = fitPersonal(c_.stage.personalLayout(), c_.stage.recorder(), {}, &report_);
+    fitError_.clear();
   } catch (const std::exception& e) {
-    c_.service.log(3, std::string("personal model not fitted: ") + e.what() + "; the generic model stays");
+    fitError_ = e.what();
   }
+  // Test-only ([testing] fit_delay_ms): a slow fit, so that a test can calibrate meanwhile.
+  if (c_.cfg.fitDelayMs > 0) std::this_thread::sleep_for(std::chrono::milliseconds(c_.cfg.fitDelayMs));
   fitDone_.store(true, std::memory_order_release);
+}
+
+void PersonalKeeper::finishFit() {
+  if (!fitError_.empty()) {
+    c_.service.log(3, "personal model not fitted: " + fitError_ + "; the generic model stays");
+    return;
+  }
+  char line[200];
+  std::snprintf(line, sizeof line,
+                "personal model fitted in %.0f ms: %zu FAPs, cross-validated RMSE %.1f FAPU (the generic model "
+                "rescaled: %.1f, as it is: %.1f)",
+                report_.seconds * 1e3, fitted_.outputs.size(), report_.cvRmse, report_.rescaleCvRmse,
+                report_.genericCvRmse);
+  c_.service.log(6, line);
+  if (fitGeneration_ != generation_) {
+    c_.service.log(5,
+                   "personal model not used: a calibration or a request came while it was being fitted (another "
+                   "visitor); the generic model stays");
+    return;
+  }
+  try {
+    writeFileAtomically(path_, encodePersonal(fitted_), 0640);
+  } catch (const StorageError& e) {
+    c_.service.log(3, std::string("personal model not saved (it is used until the service stops): ") + e.what());
+  }
+  c_.stage.personal().publish(c_.stage.engineModel(), fitted_);
+  c_.service.log(5, "personal model in use (swapped between two frames), saved to " + path_);
 }
 
 }  // namespace eriface

@@ -9,6 +9,8 @@
 #include <string>
 #include <thread>
 
+#include "enroll/personal_fit.hpp"
+#include "eri/personal.hpp"
 #include "run_pipeline.hpp"
 
 namespace eriface {
@@ -29,16 +31,28 @@ class PersonalKeeper {
   void forget(const char* by);
   // Removes the saved model only (a calibration's own request clears the stage).
   void forgetFile(const char* by);
-  // Every supervisor tick: an enrollment that ended (journal, fit), a fit that finished.
+  // Every supervisor tick: an enrollment that ended (journal, fit), a fit that finished
+  // (saved and swapped in here, on the supervisor, if its visitor is still the one there).
   void poll();
 
  private:
   void fit();
+  void finishFit();
 
   RunContext& c_;
   std::string path_;
   std::thread fitThread_;
   std::atomic<bool> fitDone_{false};
+  // Bumped (on the supervisor) by every calibration, enrollment or forget request: a fit
+  // started under another generation belongs to a visitor who has gone, and is dropped.
+  // The supervisor both bumps it and publishes, so no request can fall between the check
+  // and the swap.
+  uint64_t generation_ = 0;
+  uint64_t fitGeneration_ = 0;
+  // The fit thread's result, read by the supervisor after fitDone_.
+  PersonalModel fitted_;
+  PersonalFitReport report_;
+  std::string fitError_;
 };
 
 }  // namespace eriface

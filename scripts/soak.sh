@@ -24,6 +24,11 @@ slack=${RSS_SLACK_KB:-2048}
 # command's four minutes share the host with whatever else runs there and allow 50 (they
 # still count every frame as shown or dropped: the accounting is the check).
 drops_per_mille=${MAX_RENDER_DROPS_PER_MILLE:-1}
+# Vision drops allowed per thousand frames: none for the hour. On this test host the render is
+# llvmpipe on the same two cores as the vision thread (29 ms of a 41.7 ms frame on a slow
+# day), and a burst of it can hold the vision thread off for a frame: the test command's
+# four minutes allow 2 in a thousand (11 frames), counted; the kiosk renders on its GPU.
+vision_per_mille=${MAX_VISION_DROPS_PER_MILLE:-0}
 [ -x "$bin" ] || { echo "soak: $bin is missing: build first (cmake --preset default && cmake --build --preset default)" >&2; exit 2; }
 rm -rf "$out"
 mkdir -p "$out/state"
@@ -51,9 +56,10 @@ fail() { echo "soak FAILED: $*" | tee -a "$out/summary.txt" >&2; exit 1; }
 : > "$out/summary.txt"
 [ "$rc" -eq 0 ] || fail "the run exited $rc (see $out/run.log)"
 [ -s "$out/stats.json" ] || fail "no statistics were written"
-python3 - "$out" "$slack" "$calibrations" "$frames" "$drops_per_mille" <<'EOF' | tee -a "$out/summary.txt"
+python3 - "$out" "$slack" "$calibrations" "$frames" "$drops_per_mille" "$vision_per_mille" <<'EOF' | tee -a "$out/summary.txt"
 import json, sys
-out, slack, calibrations, frames, per_mille = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
+out, slack, calibrations, frames = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+per_mille, vision_per_mille = int(sys.argv[5]), int(sys.argv[6])
 s = json.load(open(f"{out}/stats.json"))
 rows = [l.split("\t") for l in open(f"{out}/rss.tsv").read().split("\n")[1:] if l]
 rss = [(int(a), int(b)) for a, b in rows]
@@ -64,19 +70,21 @@ print(f"drops: vision {s['dropped']['vision']}, render {s['dropped']['render']};
 print(f"latency p50 {s['latency_ms']['p50']:.1f} ms, p99 {s['latency_ms']['p99']:.1f} ms; calibration {s['calibration']}, {calibrations} recalibration signals")
 print(f"memory: {rss[0][1] if rss else 0} kB at {rss[0][0] if rss else 0} s, growth after the first 90 s {growth} kB (at most {slack})")
 bad = []
-# Every frame captured, and each shown or counted as a render drop; the render (llvmpipe
-# here, 17 ms of the 41.7 ms a frame has) may miss `per_mille` frames in a thousand.
+# Every frame captured, and each shown or counted as a vision or a render drop; the render
+# (llvmpipe here, 17-29 ms of the 41.7 ms a frame has) may miss `per_mille` frames in a
+# thousand, the vision thread `vision_per_mille`.
 render_budget = max(1, frames * per_mille // 1000)
+vision_budget = frames * vision_per_mille // 1000
 if s["frames_captured"] != frames:
     bad.append("not every frame was captured")
-if s["frames_displayed"] + s["dropped"]["render"] != s["frames_captured"]:
+if s["frames_displayed"] + s["dropped"]["render"] + s["dropped"]["vision"] != s["frames_captured"]:
     bad.append("frames were neither shown nor counted as dropped")
 if s["dropped"]["render"] > render_budget:
     bad.append(f"{s['dropped']['render']} render drops (at most {render_budget})")
 if s["allocations_after_warmup"] != 0:
     bad.append("the frame path allocated after warm-up")
-if s["dropped"]["vision"] != 0:
-    bad.append("vision dropped frames")
+if s["dropped"]["vision"] > vision_budget:
+    bad.append(f"{s['dropped']['vision']} vision drops (at most {vision_budget})")
 if s["calibration"] != "calibrated":
     bad.append("not calibrated at the end")
 if growth > slack:

@@ -263,12 +263,13 @@ endif()
 
 # The soak (scripts/soak.sh): four minutes of the pipeline on the synthetic camera with a
 # recalibration every minute, alone in ctest (its frame rate is checked; the render may drop 5 %
-# there, as the host is shared, every frame still shown or counted); the hour-long
+# and the vision thread 0.2 % there, as the host is shared and renders on the CPU, every frame
+# still shown or counted); the hour-long
 # run is the script's default, outside the test command. Not in the sanitizer builds: it
 # checks the real-time rate, which their instrumentation changes (their tests run the same
 # pipeline for its memory errors).
 if(TARGET eriface-tools AND NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
   add_test(NAME soak.four_minutes COMMAND ${PROJECT_SOURCE_DIR}/scripts/soak.sh 240 ${CMAKE_CURRENT_BINARY_DIR}/soak)
   set_tests_properties(soak.four_minutes PROPERTIES LABELS soak RUN_SERIAL TRUE TIMEOUT 900
-                       ENVIRONMENT "ERIFACE_TOOLS=$<TARGET_FILE:eriface-tools>;MAX_RENDER_DROPS_PER_MILLE=50")
+                       ENVIRONMENT "ERIFACE_TOOLS=$<TARGET_FILE:eriface-tools>;MAX_RENDER_DROPS_PER_MILLE=50;MAX_VISION_DROPS_PER_MILLE=2")
 endif()
