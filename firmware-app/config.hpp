@@ -50,6 +50,7 @@ struct Config {
   double minCutoff = 1.5, beta = 0.02, eyelidBeta = 0.5;
   // [stats]
   double journalInterval = 10.0;  // seconds between journal lines
+  std::string prometheusFile;     // the statistics for node-exporter's textfile collector ("": none)
   // [testing] (only for tests: never set these on a kiosk)
   int stallVisionAfterFrames = 0;
   std::string stallFile;  // the vision stage hangs once this file exists

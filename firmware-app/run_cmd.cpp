@@ -44,8 +44,9 @@ void probeWritable(const std::filesystem::path& dir, const std::string& what) {
 // written is refused at once, not found out after an hour (and never ends in exit 0).
 void checkOutputs(const RunOptions& opt, const Config& cfg) {
   namespace fs = std::filesystem;
-  for (const auto& [path, flag] : {std::pair{opt.statsJson, "--stats-json"}, std::pair{opt.fapOut, "--fap-out"},
-                                   std::pair{opt.record, "--record"}, std::pair{opt.pidFile, "--pid-file"}}) {
+  for (const auto& [path, flag] :
+       {std::pair{opt.statsJson, "--stats-json"}, std::pair{opt.fapOut, "--fap-out"}, std::pair{opt.record, "--record"},
+        std::pair{opt.pidFile, "--pid-file"}, std::pair{cfg.prometheusFile, "[stats] prometheus_file"}}) {
     if (path.empty()) continue;
     const std::string what = std::string(flag) + " " + path;
     std::error_code ec;
@@ -312,6 +313,7 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
                      calibrationNote + "; " + personalNote);
   service.ready(std::string(calibrationPrompt(stage.calibrator().state(), CalibrationReject::None)));
   const auto start = std::chrono::steady_clock::now();
+  if (!cfg.prometheusFile.empty()) writeMetrics(c, metricsSnapshot(c, 0, true));
   supervise(c, calibrationPath, personalPath);
   service.stopping();
   c.shared.stop.store(true);
@@ -319,8 +321,15 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   vision.join();
   c.shared.visionDone.store(true, std::memory_order_release);
   render.join();
-  if (c.shared.calibrationReady.load(std::memory_order_acquire))
+  if (c.shared.calibrationReady.load(std::memory_order_acquire)) {
     saveCalibration(calibrationPath, stage.calibrator().record());
+    c.shared.calibrationsAccepted.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (!cfg.prometheusFile.empty()) {
+    // The last file: eriface_up 0 and the run's final counts (those of --stats-json).
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    writeMetrics(c, metricsSnapshot(c, secs > 0 ? static_cast<double>(c.stats.rendered.get()) / secs : 0, false));
+  }
   if (const std::string failure = c.shared.failure(); !failure.empty()) {
     service.log(3, failure);
     throw std::runtime_error(failure);

@@ -84,6 +84,7 @@ void PersonalKeeper::poll() {
   for (size_t s = 0; s < rec.plan().steps.size(); ++s)
     if (rec.stepTaken(static_cast<int>(s))) taken += (taken.empty() ? "" : ", ") + rec.plan().steps[s].name;
   if (end != EnrollmentEnd::Done) {
+    c_.shared.enrollmentsFailed.fetch_add(1, std::memory_order_relaxed);
     c_.shared.fitBusy.store(false, std::memory_order_release);
     c_.service.log(4, std::string("enrollment ended: ") + enrollmentEndName(end) + " (" +
                           std::to_string(rec.stepsTaken()) + " expressions taken" +
@@ -112,6 +113,7 @@ void PersonalKeeper::fit() {
 
 void PersonalKeeper::finishFit() {
   if (!fitError_.empty()) {
+    c_.shared.enrollmentsFailed.fetch_add(1, std::memory_order_relaxed);
     c_.service.log(3, "personal model not fitted: " + fitError_ + "; the generic model stays");
     return;
   }
@@ -123,6 +125,7 @@ void PersonalKeeper::finishFit() {
                 report_.genericCvRmse);
   c_.service.log(6, line);
   if (fitGeneration_ != generation_) {
+    c_.shared.enrollmentsFailed.fetch_add(1, std::memory_order_relaxed);
     c_.service.log(5,
                    "personal model not used: a calibration or a request came while it was being fitted (another "
                    "visitor); the generic model stays");
@@ -134,6 +137,7 @@ void PersonalKeeper::finishFit() {
     c_.service.log(3, std::string("personal model not saved (it is used until the service stops): ") + e.what());
   }
   c_.stage.personal().publish(c_.stage.engineModel(), fitted_);
+  c_.shared.enrollmentsDone.fetch_add(1, std::memory_order_relaxed);
   c_.service.log(5, "personal model in use (swapped between two frames), saved to " + path_);
 }
 

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <mutex>
 #include <opencv2/core.hpp>
@@ -26,6 +27,7 @@
 #include "pipeline/vision_stage.hpp"
 #include "render/avatar_view.hpp"
 #include "render/debug_overlay.hpp"
+#include "service/metrics.hpp"
 #include "service/service.hpp"
 #include "storage/storage.hpp"
 
@@ -78,6 +80,11 @@ struct RunShared {
   std::atomic<bool> warm{false};
   std::atomic<uint64_t> warmTotal{0};
   std::atomic<uint64_t> frameThreadAllocations{0};
+  // Supervisor -> the metrics file (and main, which writes the last one after the threads).
+  std::atomic<uint64_t> calibrationsAccepted{0}, calibrationsRejected{0};
+  std::atomic<uint64_t> enrollmentsDone{0}, enrollmentsFailed{0};
+  bool metricsFailing = false;  // the last write failed (said once in the journal)
+  const double startWallS = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 
   // The first stage that failed, for the way out (the only lock, taken once).
   void fail(const char* stage, const std::exception& e);
@@ -139,5 +146,10 @@ void renderLoop(RunContext& c);
 // The main thread: signals, the button, saving an accepted calibration, STATUS, WATCHDOG,
 // the journal's statistics line; returns when the run should end.
 void supervise(RunContext& c, const std::string& calibrationPath, const std::string& personalPath);
+// The statistics as Prometheus metrics ([stats] prometheus_file), `fps` over the last
+// interval; written atomically (not fsynced: they are replaced every interval). A failed
+// write is said once in the journal (and again once it works) and the run goes on.
+MetricsSnapshot metricsSnapshot(const RunContext& c, double fps, bool up);
+void writeMetrics(RunContext& c, const MetricsSnapshot& m);
 
 }  // namespace eriface

@@ -384,6 +384,7 @@ class Supervisor {
   void persistCalibration() {
     const auto rejected = static_cast<CalibrationReject>(
         c_.shared.calibrationRejected.exchange(static_cast<int>(CalibrationReject::None), std::memory_order_relaxed));
+    if (rejected != CalibrationReject::None) c_.shared.calibrationsRejected.fetch_add(1, std::memory_order_relaxed);
     if (rejected != CalibrationReject::None)
       c_.service.log(
           4, std::string("calibration rejected: ") + calibrationRejectName(rejected) + " (" +
@@ -392,6 +393,7 @@ class Supervisor {
                  ")");
     if (!c_.shared.calibrationReady.load(std::memory_order_acquire)) return;
     const NeutralRecord& r = c_.stage.calibrator().record();
+    c_.shared.calibrationsAccepted.fetch_add(1, std::memory_order_relaxed);
     try {
       saveCalibration(calibrationPath_, r);
       c_.service.log(
@@ -429,6 +431,7 @@ class Supervisor {
                   fps, jf.camera, jf.face, calibrationStateName(static_cast<CalibrationState>(cs)), jf.latencyP50Ms,
                   jf.latencyP99Ms, static_cast<unsigned long long>(jf.drops));
     c_.service.logStats(line, jf);
+    if (!c_.cfg.prometheusFile.empty()) writeMetrics(c_, metricsSnapshot(c_, fps, true));
   }
 
   RunContext& c_;
@@ -452,6 +455,46 @@ void installSignalHandlers() {
   // A reader gone from a pipe (a log or --fap-out to a closed pipe) is an EPIPE to report,
   // not a reason to die.
   signal(SIGPIPE, SIG_IGN);
+}
+
+MetricsSnapshot metricsSnapshot(const RunContext& c, double fps, bool up) {
+  const RunShared& sh = c.shared;
+  MetricsSnapshot m;
+  m.up = up;
+  m.version = ERIFACE_VERSION;
+  m.model = c.cfg.model;
+  m.startTimeS = sh.startWallS;
+  m.fps = fps;
+  m.latencyP50S = c.stats.latency.quantile(0.5) * 1e-6;
+  m.latencyP99S = c.stats.latency.quantile(0.99) * 1e-6;
+  m.framesCaptured = c.stats.captured.get();
+  m.framesShown = c.stats.rendered.get();
+  m.dropsVision = c.stats.captureDrops.get();
+  m.dropsRender = c.stats.visionDrops.get();
+  m.cameraUp = !sh.cameraLost.load(std::memory_order_relaxed) && m.framesCaptured > 0;
+  m.faceTracked = static_cast<FaceState>(sh.faceState.load(std::memory_order_relaxed)) == FaceState::Tracking;
+  m.calibrated =
+      static_cast<CalibrationState>(sh.calibState.load(std::memory_order_relaxed)) == CalibrationState::Calibrated;
+  m.personalModel = c.stage.personal().active();
+  m.calibrationsAccepted = sh.calibrationsAccepted.load(std::memory_order_relaxed);
+  m.calibrationsRejected = sh.calibrationsRejected.load(std::memory_order_relaxed);
+  m.cameraLosses = sh.cameraLosses.load(std::memory_order_relaxed);
+  m.enrollmentsDone = sh.enrollmentsDone.load(std::memory_order_relaxed);
+  m.enrollmentsFailed = sh.enrollmentsFailed.load(std::memory_order_relaxed);
+  return m;
+}
+
+void writeMetrics(RunContext& c, const MetricsSnapshot& m) {
+  try {
+    writeFileAtomically(c.cfg.prometheusFile, formatPrometheus(m), 0644, false);
+    if (c.shared.metricsFailing) c.service.log(5, "metrics: " + c.cfg.prometheusFile + " written again");
+    c.shared.metricsFailing = false;
+  } catch (const StorageError& e) {
+    if (!c.shared.metricsFailing)
+      c.service.log(4, std::string("metrics not written ([stats] prometheus_file): ") + e.what() +
+                           "; the service goes on, and says when they are written again");
+    c.shared.metricsFailing = true;
+  }
 }
 
 void supervise(RunContext& c, const std::string& calibrationPath, const std::string& personalPath) {

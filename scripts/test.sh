@@ -12,6 +12,7 @@ cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
 ./scripts/install-cross-deps.sh arm64 armhf
 ./scripts/fetch-test-images.sh
+./scripts/fetch-test-tools.sh
 for preset in default asan tsan fuzz aarch64 armhf; do
   echo "== preset $preset =="
   cmake --preset "$preset"

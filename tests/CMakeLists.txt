@@ -91,9 +91,10 @@ if(NOT ERIFACE_CORE_ONLY)
     ENVIRONMENT "${EGL_TEST_ENV}")
 
   # Device backends against fakes that behave like the kernel.
-  add_executable(device_tests camera/test_v4l2.cpp gpio/test_button.cpp)
+  add_executable(device_tests camera/test_v4l2.cpp gpio/test_button.cpp service/test_metrics.cpp)
   target_include_directories(device_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(device_tests PRIVATE eriface_camera eriface_gpio eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
+  target_link_libraries(device_tests PRIVATE eriface_camera eriface_gpio eriface_service eriface_test_support PkgConfig::OPENCV
+    GTest::gtest_main)
   target_compile_definitions(device_tests PRIVATE ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   gtest_discover_tests(device_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS device)
 
@@ -188,6 +189,12 @@ if(NOT ERIFACE_CORE_ONLY)
     add_test(NAME cli.enrollment COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/enrollment.sh ${TOOLS} ${BIN} ${TMP}/enrollment)
     set_tests_properties(cli.enrollment PROPERTIES LABELS synth RUN_SERIAL TRUE TIMEOUT 600 ENVIRONMENT "${EGL_TEST_ENV}")
   endif()
+
+  # The Prometheus textfile, scraped through Debian's node-exporter (scripts/fetch-test-tools.sh
+  # extracts it into build/test-tools; the test fails, saying so, without it).
+  add_test(NAME cli.metrics COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/metrics.sh ${TOOLS}
+           ${PROJECT_SOURCE_DIR}/build/test-tools/prometheus-node-exporter ${TMP}/metrics)
+  set_tests_properties(cli.metrics PROPERTIES TIMEOUT 300 ENVIRONMENT "${EGL_TEST_ENV}")
 
   add_test(NAME cli.run_example_config COMMAND ${CLI} 0 "1 frames displayed" ${TOOLS} run --config ${PROJECT_SOURCE_DIR}/systemd/eriface.toml.example --display none --frames 1 --state-dir ${TMP}/example-state)
   set_tests_properties(cli.run_example_config PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")

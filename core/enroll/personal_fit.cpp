@@ -59,6 +59,94 @@ Vec solve(const Mat& gram, const Vec& rhs, const std::vector<int>& cols, int fre
   return a.ldlt().solve(b);
 }
 
+// Sums of x'x and x'y over the recorder's frames, by the two validation schemes: per
+// expression (leave one expression out: does a correction carry to an expression it has
+// not seen?) and per half of every expression's frames (the first against the second:
+// does a gain and offset learnt on these expressions hold on other frames of them?).
+struct Grams {
+  std::vector<Mat> gS, cS;  // per step
+  Mat gH[2], cH[2];         // per half
+  Mat gAll, cAll;
+  std::vector<int> half;  // per row
+};
+
+Grams grams(const Design& D, const Mat& y) {
+  const int n = static_cast<int>(D.x.rows()), k = static_cast<int>(D.x.cols()), nf = static_cast<int>(y.cols());
+  Grams G;
+  G.half.assign(static_cast<size_t>(n), 0);
+  for (auto& m : G.gH) m = Mat::Zero(k, k);
+  for (auto& m : G.cH) m = Mat::Zero(k, nf);
+  for (const int step : D.steps) {
+    std::vector<int> rows;
+    for (int i = 0; i < n; ++i)
+      if (D.step[static_cast<size_t>(i)] == step) rows.push_back(i);
+    Mat gs = Mat::Zero(k, k), cs = Mat::Zero(k, nf);
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const int h = 2 * r >= rows.size() ? 1 : 0;
+      G.half[static_cast<size_t>(rows[r])] = h;
+      const Vec xs = D.x.row(rows[r]).transpose();
+      const Mat xx = xs * xs.transpose(), xy = xs * y.row(rows[r]);
+      gs += xx;
+      cs += xy;
+      G.gH[h] += xx;
+      G.cH[h] += xy;
+    }
+    G.gS.push_back(gs);
+    G.cS.push_back(cs);
+  }
+  G.gAll = G.gH[0] + G.gH[1];
+  G.cAll = G.cH[0] + G.cH[1];
+  return G;
+}
+
+// Candidate k's weights from sums (g, c): 0 the rescale (intercept and the FAP's own
+// generic estimate), k > 0 ridge k - 1 over every input.
+Vec candidate(const Mat& g, const Vec& c, int k, int gcol, const PersonalFitParams& p) {
+  const int cols = static_cast<int>(g.cols());
+  if (k == 0) {
+    const Vec w0 = solve(g, c, {0, gcol}, gcol, 0);
+    Vec w = Vec::Zero(cols);
+    w(0) = w0(0);
+    w(gcol) = w0(1);
+    return w;
+  }
+  std::vector<int> all(static_cast<size_t>(cols));
+  for (int j = 0; j < cols; ++j) all[static_cast<size_t>(j)] = j;
+  return solve(g, c, all, gcol, p.ridges[static_cast<size_t>(k - 1)] * g(0, 0));
+}
+
+// Squared errors of one FAP's candidates under both schemes, and of the generic estimate.
+struct Errors {
+  std::vector<double> byExpression;  // per candidate, leave one expression out
+  std::vector<double> byHalf;        // per candidate, half against half
+  double generic = 0;
+};
+
+Errors errors(const Design& D, const Grams& G, const Mat& y, int f, int gcol, const PersonalFitParams& p) {
+  const int n = static_cast<int>(D.x.rows());
+  const int nc = 1 + static_cast<int>(p.ridges.size());
+  Errors E;
+  E.byExpression.assign(static_cast<size_t>(nc), 0.0);
+  E.byHalf.assign(static_cast<size_t>(nc), 0.0);
+  const auto score = [&](const Mat& g, const Vec& c, const auto& heldOut, std::vector<double>& sse) {
+    if (g(0, 0) < 2) return;
+    for (int k = 0; k < nc; ++k) {
+      const Vec w = candidate(g, c, k, gcol, p);
+      for (int i = 0; i < n; ++i)
+        if (heldOut(i)) sse[static_cast<size_t>(k)] += std::pow(D.x.row(i).dot(w) - y(i, f), 2);
+    }
+  };
+  for (size_t s = 0; s < D.steps.size(); ++s)
+    score(
+        G.gAll - G.gS[s], G.cAll.col(f) - G.cS[s].col(f),
+        [&](int i) { return D.step[static_cast<size_t>(i)] == D.steps[s]; }, E.byExpression);
+  for (int h = 0; h < 2; ++h)
+    score(
+        G.gH[1 - h], G.cH[1 - h].col(f), [&](int i) { return G.half[static_cast<size_t>(i)] == h; }, E.byHalf);
+  for (int i = 0; i < n; ++i) E.generic += std::pow(D.x(i, gcol) * D.sd(gcol - 1) + D.mean(gcol - 1) - y(i, f), 2);
+  return E;
+}
+
 }  // namespace
 
 PersonalModel fitPersonal(const PersonalModel& layout, const EnrollmentRecorder& rec, const PersonalFitParams& p,
@@ -73,30 +161,7 @@ PersonalModel fitPersonal(const PersonalModel& layout, const EnrollmentRecorder&
   Mat y(n, nf);
   for (int i = 0; i < n; ++i)
     for (int f = 0; f < nf; ++f) y(i, f) = rec.label(i)[static_cast<size_t>(f)];
-
-  // Gram matrices per step (each fold leaves one step out), shared by every FAP.
-  const size_t S = D.steps.size();
-  std::vector<Mat> gS(S, Mat::Zero(1 + d, 1 + d));
-  std::vector<Mat> cS(S, Mat::Zero(1 + d, nf));
-  for (size_t s = 0; s < S; ++s) {
-    std::vector<int> rows;
-    for (int i = 0; i < n; ++i)
-      if (D.step[static_cast<size_t>(i)] == D.steps[s]) rows.push_back(i);
-    Mat xs(static_cast<int>(rows.size()), 1 + d), ys(static_cast<int>(rows.size()), nf);
-    for (size_t r = 0; r < rows.size(); ++r) {
-      xs.row(static_cast<int>(r)) = D.x.row(rows[r]);
-      ys.row(static_cast<int>(r)) = y.row(rows[r]);
-    }
-    gS[s] = xs.transpose() * xs;
-    cS[s] = xs.transpose() * ys;
-  }
-  Mat gAll = Mat::Zero(1 + d, 1 + d), cAll = Mat::Zero(1 + d, nf);
-  for (size_t s = 0; s < S; ++s) {
-    gAll += gS[s];
-    cAll += cS[s];
-  }
-  std::vector<int> all(static_cast<size_t>(1 + d));
-  for (int j = 0; j <= d; ++j) all[static_cast<size_t>(j)] = j;
+  const Grams G = grams(D, y);
 
   PersonalModel out = layout;
   out.outputs.clear();
@@ -110,44 +175,15 @@ PersonalModel fitPersonal(const PersonalModel& layout, const EnrollmentRecorder&
     const double labelSd = std::sqrt((y.col(f).array() - y.col(f).mean()).square().mean());
     if (labelSd < p.minLabelSd) continue;
     const int gcol = 1 + layout.featureCount + static_cast<int>(it - layout.inputFaps.begin());
-    const std::vector<int> rescale = {0, gcol};
-    // Candidates: the rescale alone (lambda = inf), then each ridge over every input.
-    const int nc = 1 + static_cast<int>(p.ridges.size());
-    std::vector<double> sse(static_cast<size_t>(nc), 0.0);
-    double genericSse = 0;
-    for (size_t s = 0; s < S; ++s) {
-      const Mat g = gAll - gS[s];
-      const Vec c = cAll.col(f) - cS[s].col(f);
-      const double nTrain = g(0, 0);
-      if (nTrain < 2) continue;
-      std::vector<Vec> w(static_cast<size_t>(nc));
-      w[0] = Vec::Zero(1 + d);
-      const Vec w0 = solve(g, c, rescale, gcol, 0);
-      w[0](0) = w0(0);
-      w[0](gcol) = w0(1);
-      for (size_t r = 0; r < p.ridges.size(); ++r) w[r + 1] = solve(g, c, all, gcol, p.ridges[r] * nTrain);
-      for (int i = 0; i < n; ++i) {
-        if (D.step[static_cast<size_t>(i)] != D.steps[s]) continue;
-        for (int k = 0; k < nc; ++k) {
-          const double e = D.x.row(i).dot(w[static_cast<size_t>(k)]) - y(i, f);
-          sse[static_cast<size_t>(k)] += e * e;
-        }
-        const double g0 = D.x(i, gcol) * D.sd(gcol - 1) + D.mean(gcol - 1);
-        genericSse += (g0 - y(i, f)) * (g0 - y(i, f));
-      }
-    }
-    int best = static_cast<int>(std::min_element(sse.begin(), sse.end()) - sse.begin());
-    // The correction must earn its place: its cross-validated error a clear margin below
-    // the rescale's (squared errors).
-    if (best != 0 && sse[static_cast<size_t>(best)] > p.margin * p.margin * sse[0]) best = 0;
-    Vec w = Vec::Zero(1 + d);
-    if (best == 0) {
-      const Vec w0 = solve(gAll, cAll.col(f), rescale, gcol, 0);
-      w(0) = w0(0);
-      w(gcol) = w0(1);
-    } else {
-      w = solve(gAll, cAll.col(f), all, gcol, p.ridges[static_cast<size_t>(best - 1)] * n);
-    }
+    const Errors E = errors(D, G, y, f, gcol, p);
+    int best =
+        static_cast<int>(std::min_element(E.byExpression.begin(), E.byExpression.end()) - E.byExpression.begin());
+    // A correction beyond the rescale must earn its place on expressions it has not seen: its
+    // error a clear margin below the rescale's (squared errors).
+    if (best != 0 && E.byExpression[static_cast<size_t>(best)] > p.margin * p.margin * E.byExpression[0]) best = 0;
+    // A rescale must beat the generic estimate as it is on frames it was not fitted on.
+    if (best == 0 && !(E.byHalf[0] < E.generic)) continue;
+    const Vec w = candidate(G.gAll, G.cAll.col(f), best, gcol, p);
     // A rescale that turns the generic estimate round is no calibration: the generic model
     // does not see this FAP on this face, so it keeps its own estimate.
     if (!(w(gcol) > 0)) continue;
@@ -170,12 +206,13 @@ PersonalModel fitPersonal(const PersonalModel& layout, const EnrollmentRecorder&
       o.weightQ[static_cast<size_t>(j)] =
           static_cast<int32_t>(std::lround(std::ldexp(wz[static_cast<size_t>(j)], o.shift)));
     o.bias = static_cast<float>(bias);
-    o.cvRmse = static_cast<float>(std::sqrt(sse[static_cast<size_t>(best)] / n));
-    o.rescaleCvRmse = static_cast<float>(std::sqrt(sse[0] / n));
+    // The errors reported are the half-against-half ones: the same frames for all three.
+    o.cvRmse = static_cast<float>(std::sqrt(E.byHalf[static_cast<size_t>(best)] / n));
+    o.rescaleCvRmse = static_cast<float>(std::sqrt(E.byHalf[0] / n));
     o.ridge = best == 0 ? 0.0f : static_cast<float>(p.ridges[static_cast<size_t>(best - 1)]);
     rep.cvRmse += o.cvRmse;
     rep.rescaleCvRmse += o.rescaleCvRmse;
-    rep.genericCvRmse += std::sqrt(genericSse / n);
+    rep.genericCvRmse += std::sqrt(E.generic / n);
     out.outputs.push_back(std::move(o));
   }
   if (out.outputs.empty()) throw std::runtime_error("enrollment: the accepted frames moved no FAP the model estimates");

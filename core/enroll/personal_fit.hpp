@@ -2,8 +2,9 @@
 // regression of the shown FAP on the generic model's estimates and the leading eigen-ERI
 // features of the accepted frames, its ridge chosen by leave-one-expression-out
 // cross-validation among a few values and "only rescale the generic estimate" (gain and
-// offset). Runs on the device, off the frame path (it allocates): 6-18 ms here for the
-// default plan (README, "Enrollment").
+// offset, kept where it beats the generic estimate on held-out halves of the expressions).
+// Runs on the device, off the frame path (it allocates): 15-48 ms here for the default
+// plan (README, "Enrollment").
 #pragma once
 
 #include <vector>

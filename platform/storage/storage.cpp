@@ -48,7 +48,7 @@ void removeStaleTemporaries(const std::filesystem::path& dir, const std::string&
 
 }  // namespace
 
-void writeFileAtomically(const std::string& path, std::string_view bytes, unsigned mode) {
+void writeFileAtomically(const std::string& path, std::string_view bytes, unsigned mode, bool durable) {
   namespace fs = std::filesystem;
   const fs::path p(path);
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
@@ -65,7 +65,7 @@ void writeFileAtomically(const std::string& path, std::string_view bytes, unsign
   try {
     if (::fchmod(fd, static_cast<mode_t>(mode)) != 0) fail(tmp, "cannot set its permissions");
     writeAll(fd, bytes, tmp);
-    if (::fsync(fd) != 0) fail(tmp, "fsync failed");
+    if (durable && ::fsync(fd) != 0) fail(tmp, "fsync failed");
   } catch (...) {
     ::close(fd);
     ::unlink(tmp.c_str());
@@ -83,7 +83,7 @@ void writeFileAtomically(const std::string& path, std::string_view bytes, unsign
     errno = e;
     fail(path, "cannot replace the file");
   }
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  const int dfd = durable ? ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC) : -1;
   if (dfd >= 0) {
     ::fsync(dfd);  // the rename itself is durable once the folder is
     ::close(dfd);

@@ -21,8 +21,10 @@ class StorageError : public std::runtime_error {
 };
 
 // Creates the folder when it is missing. `mode`: the new file's permissions. Throws
-// StorageError naming the file and the system's reason.
-void writeFileAtomically(const std::string& path, std::string_view bytes, unsigned mode = 0644);
+// StorageError naming the file and the system's reason. `durable` false leaves out the
+// fsyncs (still atomic to readers): for a file replaced every few seconds whose loss in a
+// power cut costs nothing (the metrics), so that an SD card is not written through each time.
+void writeFileAtomically(const std::string& path, std::string_view bytes, unsigned mode = 0644, bool durable = true);
 
 // The model (.erim), durably. Throws ModelError naming the file.
 void writeModelFile(const std::string& path, const EriModel& m);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "enroll/personal_fit.hpp"
@@ -74,6 +75,12 @@ TEST(PersonalFit, RescalesAWeakEstimateAndCorrectsALeakWhereTheFeaturesSeeIt) {
   EXPECT_GT(corner.ridge, 0.0f) << "the leak needs the features";
   EXPECT_LT(corner.cvRmse, 0.5f * corner.rescaleCvRmse);
   EXPECT_LT(lid.cvRmse, 30.0f);  // 1024 FAPU closed: the rescale (or a ridge) finds the factor 2
+  // The errors the journal reports are all measured on frames the model was not fitted on,
+  // the same frames for each: the personal model's well below the generic estimate's.
+  std::printf("cross-validated RMSE: personal %.1f, rescale %.1f, generic as it is %.1f FAPU\n", rep.cvRmse,
+              rep.rescaleCvRmse, rep.genericCvRmse);
+  EXPECT_LT(rep.cvRmse, 0.3 * rep.genericCvRmse);
+  EXPECT_LE(rep.cvRmse, rep.rescaleCvRmse);
 
   // Frames it never saw: mixtures at other sizes, jaw and corner moving together.
   PersonalApplier apply(m, decodePersonal(encodePersonal(p), "personal model"));
