@@ -190,11 +190,15 @@ if(NOT ERIFACE_CORE_ONLY)
     set_tests_properties(cli.enrollment PROPERTIES LABELS synth RUN_SERIAL TRUE TIMEOUT 600 ENVIRONMENT "${EGL_TEST_ENV}")
   endif()
 
-  # The state directory made unwritable (immutable for root) while the service runs: a
-  # calibration then is used but not saved, the old file stays, the run goes on.
-  add_test(NAME cli.state_dir_unwritable_during_a_save COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/state_readonly.sh ${TOOLS}
-           ${TMP}/state-readonly)
-  set_tests_properties(cli.state_dir_unwritable_during_a_save PROPERTIES TIMEOUT 300 ENVIRONMENT "${EGL_TEST_ENV}")
+  # The state directory made unwritable (immutable for root), or full (a small tmpfs: root),
+  # while the service runs: a calibration then is used but not saved, the old file stays,
+  # the run goes on.
+  add_test(NAME cli.state_dir_unwritable_during_a_save COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/state_dir_fault.sh ${TOOLS}
+           ${TMP}/state-readonly readonly)
+  add_test(NAME cli.state_dir_full_during_a_save COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/state_dir_fault.sh ${TOOLS}
+           ${TMP}/state-full full)
+  set_tests_properties(cli.state_dir_unwritable_during_a_save cli.state_dir_full_during_a_save PROPERTIES TIMEOUT 300
+                       ENVIRONMENT "${EGL_TEST_ENV}")
 
   # The Prometheus textfile, scraped through Debian's node-exporter (scripts/fetch-test-tools.sh
   # extracts it into build/test-tools; the test fails, saying so, without it).
