@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # metrics.sh TOOLS EXPORTER DIR: the statistics for Prometheus ([stats] prometheus_file),
 # scraped through Debian's node-exporter as a fleet's Prometheus would.
-#  1. While a 15 s run on the synthetic camera writes the file every second, node-exporter
+#  1. While a 20 s run on the synthetic camera writes the file every second, node-exporter
 #     (its textfile collector alone, on a loopback port) serves the eriface_* metrics with
 #     no scrape error, and the frame counter grows from one scrape to the next.
+#     Then the folder stops being writable (immutable for root, read-only for others) for
+#     3 s: the journal says once that the metrics are not written, and again when they are.
 #  2. At the end the file says eriface_up 0 and its counts are those of --stats-json.
 #  3. A prometheus_file that is a folder is refused at start, naming the key.
 set -euo pipefail
@@ -16,10 +18,11 @@ port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0));
 "$exporter" --web.listen-address="127.0.0.1:$port" --collector.disable-defaults --collector.textfile \
   --collector.textfile.directory="$dir/tf" > "$dir/exporter.log" 2>&1 &
 exporter_pid=$!
-"$tools" run --config "$dir/run.toml" --source synth:seed=3 --display none --frames 360 --calibrate-from-start \
+"$tools" run --config "$dir/run.toml" --source synth:seed=3 --display none --frames 480 --calibrate-from-start \
   --state-dir "$dir/state" --stats-json "$dir/stats.json" > "$dir/run.log" 2>&1 &
 run=$!
-trap 'kill "$exporter_pid" "$run" 2>/dev/null || true' EXIT
+lock() { if [ "$(id -u)" = 0 ]; then chattr "$1" "$dir/tf"; elif [ "$1" = +i ]; then chmod a-w "$dir/tf"; else chmod u+w "$dir/tf"; fi; }
+trap 'lock -i 2>/dev/null; kill "$exporter_pid" "$run" 2>/dev/null || true' EXIT
 scrape() {
   python3 - "$port" "$1" <<'PY'
 import sys, urllib.request
@@ -29,7 +32,9 @@ open(out, "w").write(body)
 PY
 }
 value() { awk -v k="$1" '$1 == k {print $2}' "$2"; }
-for _ in $(seq 1 100); do [ -s "$dir/tf/eriface.prom" ] && break; sleep 0.1; done
+# The synthetic camera renders its frames first (a minute on a loaded host): wait for the start.
+for _ in $(seq 1 1200); do grep -q "^eriface: source " "$dir/run.log" && [ -s "$dir/tf/eriface.prom" ] && break; sleep 0.1; done
+grep -q "^eriface: source " "$dir/run.log" || { cat "$dir/run.log"; fail "the run did not start"; }
 sleep 5; scrape "$dir/scrape1.txt"
 sleep 3; scrape "$dir/scrape2.txt"
 [ "$(value node_textfile_scrape_error "$dir/scrape2.txt")" = 0 ] || { cat "$dir/exporter.log"; fail "node-exporter could not read the file"; }
@@ -44,6 +49,10 @@ echo "frames captured: $a, then $b 3 s later; fps $(value eriface_fps "$dir/scra
 [ "$(value eriface_up "$dir/scrape2.txt")" = 1 ] || fail "eriface_up is not 1 while running"
 [ "$(value eriface_camera_up "$dir/scrape2.txt")" = 1 ] || fail "the camera is not up"
 grep -q '^eriface_info{model="[^"]*/default.erim",version="[0-9.]*"} 1$' "$dir/scrape2.txt" || fail "no eriface_info"
+lock +i; sleep 3; lock -i; sleep 2
+[ "$(grep -c 'metrics not written (\[stats\] prometheus_file)' "$dir/run.log")" = 1 ] ||
+  { cat "$dir/run.log"; fail "an unwritable metrics folder was not said once in the journal"; }
+grep -q "metrics: $dir/tf/eriface.prom written again" "$dir/run.log" || fail "the metrics were not said to be written again"
 wait "$run" || { cat "$dir/run.log"; fail "the run failed"; }
 
 # 2. The last file: stopped, with the run's final counts.
