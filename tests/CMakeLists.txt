@@ -200,6 +200,15 @@ if(NOT ERIFACE_CORE_ONLY)
   set_tests_properties(cli.state_dir_unwritable_during_a_save cli.state_dir_full_during_a_save PROPERTIES TIMEOUT 300
                        ENVIRONMENT "${EGL_TEST_ENV}")
 
+  # SIGTERM at six moments of a calibration: a clean stop each time, the calibration on disk
+  # the old one or a new whole one.
+  # (Not in the sanitizer builds: seven starts of the synthetic camera, minutes there.)
+  if(NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
+    add_test(NAME cli.sigterm_during_a_calibration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/sigterm_calibration.sh ${TOOLS}
+             ${TMP}/sigterm-calibration)
+    set_tests_properties(cli.sigterm_during_a_calibration PROPERTIES TIMEOUT 600 ENVIRONMENT "${EGL_TEST_ENV}")
+  endif()
+
   # The Prometheus textfile, scraped through Debian's node-exporter (scripts/fetch-test-tools.sh
   # extracts it into build/test-tools; the test fails, saying so, without it).
   add_test(NAME cli.metrics COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/metrics.sh ${TOOLS}

@@ -35,7 +35,8 @@ PY
 "$tools" run --source synth:seed=212 --display none --frames 240 --state-dir "$dir/state" --pid-file "$dir/pid" \
   > "$dir/run2.log" 2>&1 &
 run=$!
-for _ in $(seq 1 300); do [ -s "$dir/pid" ] && break; sleep 0.1; done
+# The synthetic camera renders its frames before the run starts (a minute on a loaded host).
+for _ in $(seq 1 1200); do [ -s "$dir/pid" ] && break; sleep 0.1; done
 sleep 1
 "$kiosk" enroll --forget --pid-file "$dir/pid" || fail "eriface enroll --forget failed"
 wait "$run" || { cat "$dir/run2.log"; fail "run 2 failed"; }
@@ -55,7 +56,8 @@ printf '[testing]\nfit_delay_ms = 5000\n' > "$dir/late.toml"
 "$tools" run --config "$dir/late.toml" --source synth:seed=212,imitate=0.8/0.4 --display none --frames 980 \
   --enroll-from-start --state-dir "$dir/state4" --pid-file "$dir/pid4" > "$dir/run4.log" 2>&1 &
 run=$!
-for _ in $(seq 1 600); do grep -q "enrollment done" "$dir/run4.log" && break; sleep 0.1; done
+for _ in $(seq 1 1200); do grep -q "^eriface: source " "$dir/run4.log" && break; sleep 0.1; done
+for _ in $(seq 1 900); do grep -q "enrollment done" "$dir/run4.log" && break; sleep 0.1; done
 grep -q "enrollment done" "$dir/run4.log" || { kill "$run"; cat "$dir/run4.log"; fail "run 4: no enrollment done"; }
 kill -USR1 "$(cat "$dir/pid4")"
 wait "$run" || { cat "$dir/run4.log"; fail "run 4 failed"; }

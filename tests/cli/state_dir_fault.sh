@@ -24,7 +24,7 @@ fi
   --pid-file "$dir/pid" --stats-json "$dir/stats.json" > "$dir/run.log" 2>&1 &
 run=$!
 trap 'kill "$run" 2>/dev/null || true; wait "$run" 2>/dev/null; cleanup' EXIT
-for _ in $(seq 1 300); do grep -q "calibration accepted .*saved to" "$dir/run.log" && break; sleep 0.1; done
+for _ in $(seq 1 1200); do grep -q "calibration accepted .*saved to" "$dir/run.log" && break; sleep 0.1; done
 grep -q "calibration accepted .*saved to" "$dir/run.log" || { cat "$dir/run.log"; fail "the first calibration was not saved"; }
 before=$(sha256sum "$dir/state/calibration.eric")
 if [ "$fault" = full ]; then
