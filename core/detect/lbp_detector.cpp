@@ -26,6 +26,8 @@ void validateCascade(const LbpCascade& c) {
     const auto& s = c.stages[i];
     if (s.firstWeak != expected || s.weakCount <= 0)
       throw CascadeError("stage " + std::to_string(i) + " has no weak classifiers or they are out of order");
+    if (!std::isfinite(s.threshold))
+      throw CascadeError("stage " + std::to_string(i) + " has a non-finite threshold");
     expected += s.weakCount;
   }
   if (static_cast<size_t>(expected) != c.weaks.size())
@@ -38,6 +40,19 @@ void validateCascade(const LbpCascade& c) {
                          " of " + std::to_string(c.features.size()));
     if (!std::isfinite(w.left) || !std::isfinite(w.right))
       throw CascadeError("weak classifier " + std::to_string(i) + " has a non-finite leaf");
+  }
+  // The detector sums a stage in int32 with at least 8 fractional bits: |threshold| plus the
+  // largest leaves must stay below 2^22 (OpenCV's cascades: leaves near 1, sums below 100).
+  for (size_t i = 0; i < c.stages.size(); ++i) {
+    const auto& s = c.stages[i];
+    double m = std::abs(static_cast<double>(s.threshold));
+    for (int k = 0; k < s.weakCount; ++k) {
+      const auto& w = c.weaks[static_cast<size_t>(s.firstWeak + k)];
+      m += std::max(std::abs(static_cast<double>(w.left)), std::abs(static_cast<double>(w.right)));
+    }
+    if (m >= std::ldexp(1.0, 22))
+      throw CascadeError("stage " + std::to_string(i) + "'s threshold and leaves are too large (" + std::to_string(m) +
+                         "): not a trained cascade");
   }
   for (size_t i = 0; i < c.features.size(); ++i) {
     const auto& r = c.features[i];
@@ -61,9 +76,11 @@ float iou(const Box& a, const Box& b) {
 LbpDetector::LbpDetector(const LbpCascade& cascade, int frameWidth, int frameHeight, const DetectParams& params)
     : frameW_(frameWidth), frameH_(frameHeight), params_(params) {
   validateCascade(cascade);
-  if (frameWidth < cascade.windowWidth || frameHeight < cascade.windowHeight || frameWidth > 4096 || frameHeight > 4096)
+  // The integral image is int32: 255 x the pixel count must stay below 2^31 (8.4 Mpixel).
+  if (frameWidth < cascade.windowWidth || frameHeight < cascade.windowHeight || frameWidth > 4096 ||
+      frameHeight > 4096 || static_cast<int64_t>(frameWidth) * frameHeight * 255 >= (int64_t{1} << 31))
     throw CascadeError("frame size " + std::to_string(frameWidth) + "x" + std::to_string(frameHeight) +
-                       " does not fit the cascade window or exceeds 4096");
+                       " does not fit the cascade window or exceeds 4096 a side or 8.4 Mpixel");
   if (!(params.scaleFactor > 1.0) || params.scaleFactor > 4.0) throw CascadeError("scale factor must be in (1, 4]");
   winW_ = cascade.windowWidth;
   winH_ = cascade.windowHeight;
