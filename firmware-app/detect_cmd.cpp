@@ -22,9 +22,9 @@ void checkFrameSize(const std::string& what, int w, int h, const LbpCascade& c) 
     throw UsageError(what + ": " + std::to_string(w) + "x" + std::to_string(h) +
                      " pixels is smaller than the face detector's window (" + std::to_string(c.windowWidth) + "x" +
                      std::to_string(c.windowHeight) + ")");
-  if (w > 4096 || h > 4096 || static_cast<int64_t>(w) * h * 255 >= (int64_t{1} << 31))
+  if (w > 4096 || h > 4096)
     throw UsageError(what + ": " + std::to_string(w) + "x" + std::to_string(h) +
-                     " pixels is larger than the detector takes (4096 a side, 8.4 Mpixel): scale it down");
+                     " pixels is larger than the detector takes (4096x4096): scale it down");
 }
 
 nlohmann::json boxJson(const Box& b) { return {b.x, b.y, b.width, b.height}; }

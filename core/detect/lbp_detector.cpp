@@ -26,8 +26,7 @@ void validateCascade(const LbpCascade& c) {
     const auto& s = c.stages[i];
     if (s.firstWeak != expected || s.weakCount <= 0)
       throw CascadeError("stage " + std::to_string(i) + " has no weak classifiers or they are out of order");
-    if (!std::isfinite(s.threshold))
-      throw CascadeError("stage " + std::to_string(i) + " has a non-finite threshold");
+    if (!std::isfinite(s.threshold)) throw CascadeError("stage " + std::to_string(i) + " has a non-finite threshold");
     expected += s.weakCount;
   }
   if (static_cast<size_t>(expected) != c.weaks.size())
@@ -76,11 +75,9 @@ float iou(const Box& a, const Box& b) {
 LbpDetector::LbpDetector(const LbpCascade& cascade, int frameWidth, int frameHeight, const DetectParams& params)
     : frameW_(frameWidth), frameH_(frameHeight), params_(params) {
   validateCascade(cascade);
-  // The integral image is int32: 255 x the pixel count must stay below 2^31 (8.4 Mpixel).
-  if (frameWidth < cascade.windowWidth || frameHeight < cascade.windowHeight || frameWidth > 4096 ||
-      frameHeight > 4096 || static_cast<int64_t>(frameWidth) * frameHeight * 255 >= (int64_t{1} << 31))
+  if (frameWidth < cascade.windowWidth || frameHeight < cascade.windowHeight || frameWidth > 4096 || frameHeight > 4096)
     throw CascadeError("frame size " + std::to_string(frameWidth) + "x" + std::to_string(frameHeight) +
-                       " does not fit the cascade window or exceeds 4096 a side or 8.4 Mpixel");
+                       " does not fit the cascade window or exceeds 4096");
   if (!(params.scaleFactor > 1.0) || params.scaleFactor > 4.0) throw CascadeError("scale factor must be in (1, 4]");
   winW_ = cascade.windowWidth;
   winH_ = cascade.windowHeight;
@@ -240,14 +237,17 @@ void LbpDetector::resizeRegion(const GreyView& f, const Scale& s, int x0, int y0
 }
 
 void LbpDetector::integralRegion(int w, int h) {
-  int32_t* I = integral_.data();
-  std::fill_n(I, w + 1, 0);
+  // Unsigned, so that it wraps (defined) past 2^32 on a large bright frame (4096 x 4096 x
+  // 255 is 4.3e9): a cell's sum, a difference of four of them, is still exact modulo 2^32,
+  // and a cell holds at most 85 x 85 x 255 < 2^31.
+  uint32_t* I = integral_.data();
+  std::fill_n(I, w + 1, 0u);
   for (int y = 0; y < h; ++y) {
     const uint8_t* row = scaled_.data() + static_cast<ptrdiff_t>(y) * frameW_;
-    int32_t* above = I + static_cast<ptrdiff_t>(y) * iStride_;
-    int32_t* cur = above + iStride_;
+    uint32_t* above = I + static_cast<ptrdiff_t>(y) * iStride_;
+    uint32_t* cur = above + iStride_;
     cur[0] = 0;
-    int32_t acc = 0;
+    uint32_t acc = 0;
     for (int x = 0; x < w; ++x) {
       acc += row[x];
       cur[x + 1] = above[x + 1] + acc;
@@ -256,14 +256,14 @@ void LbpDetector::integralRegion(int w, int h) {
 }
 
 // 1: accepted; 0: rejected by the first stage; -k: rejected by stage k (OpenCV's codes).
-int LbpDetector::evaluate(const int32_t* p) const {
+int LbpDetector::evaluate(const uint32_t* p) const {
   const WeakQ* weak = weaks_.data();
   for (size_t si = 0; si < stages_.size(); ++si) {
     const StageQ& st = stages_[si];
     int32_t sum = 0;
     for (int k = 0; k < st.count; ++k, ++weak) {
       const int* o = featureOffsets_[static_cast<size_t>(weak->feature)].data();
-      auto cell = [&](int a) { return p[o[a]] - p[o[a + 1]] - p[o[a + 4]] + p[o[a + 5]]; };
+      auto cell = [&](int a) { return static_cast<int32_t>(p[o[a]] - p[o[a + 1]] - p[o[a + 4]] + p[o[a + 5]]); };
       const int32_t c = cell(5);
       const int code = (cell(0) >= c ? 128 : 0) | (cell(1) >= c ? 64 : 0) | (cell(2) >= c ? 32 : 0) |
                        (cell(6) >= c ? 16 : 0) | (cell(10) >= c ? 8 : 0) | (cell(9) >= c ? 4 : 0) |
@@ -284,7 +284,7 @@ void LbpDetector::scanScale(const GreyView& f, const Scale& s, int x0, int y0, i
   // Windows on the global step grid, as a full-frame scan places them.
   const int ys = (y0 + step - 1) / step * step, xs = (x0 + step - 1) / step * step;
   for (int y = ys; y + winH_ <= y1; y += step) {
-    const int32_t* rowp = integral_.data() + static_cast<ptrdiff_t>(y - y0) * iStride_ - x0;
+    const uint32_t* rowp = integral_.data() + static_cast<ptrdiff_t>(y - y0) * iStride_ - x0;
     for (int x = xs; x + winW_ <= x1; x += step) {
       ++windows_;
       const int r = evaluate(rowp + x);

@@ -117,7 +117,7 @@ class LbpDetector {
   void scanScale(const GreyView& frame, const Scale& s, int x0, int y0, int x1, int y1);
   void resizeRegion(const GreyView& frame, const Scale& s, int x0, int y0, int x1, int y1);
   void integralRegion(int w, int h);
-  int evaluate(const int32_t* window) const;
+  int evaluate(const uint32_t* window) const;
   std::span<const Detection> group(int minNeighbors);
 
   int frameW_, frameH_;
@@ -133,7 +133,7 @@ class LbpDetector {
   std::vector<int16_t> xWeight_, yWeight_;
   std::vector<uint16_t> rowA_, rowB_;  // horizontally interpolated rows, Q8
   std::vector<uint8_t> scaled_;        // stride frameW_
-  std::vector<int32_t> integral_;      // stride iStride_
+  std::vector<uint32_t> integral_;     // stride iStride_ (wraps: cell sums stay exact)
   int iStride_;
   // Candidates and grouping scratch, sized kMaxCandidates at construction.
   std::vector<Box> candidates_;

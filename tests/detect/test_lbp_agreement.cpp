@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/objdetect.hpp>
@@ -77,6 +78,39 @@ TEST(LbpCascadeFile, RejectsWhatIsNotAnLbpCascade) {
     std::fclose(f);
   }
   EXPECT_THROW(loadLbpCascade(bad), CascadeError);
+}
+
+// Values no trained cascade has, which the fixed-point detector cannot hold: refused by
+// the validation (a NaN threshold, leaves whose stage sum passes the int32 range). And a
+// white 4096 x 4096 frame, whose integral image passes 2^32 (it wraps, defined): every
+// window of a cascade that accepts everything is still found.
+TEST(LbpCascadeFile, RefusesValuesOutsideTheDetectorsFixedPointRange) {
+  const LbpCascade good = loadLbpCascade(kDefaultFaceCascade);
+  EXPECT_NO_THROW(validateCascade(good));
+  LbpCascade c = good;
+  c.stages[2].threshold = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(validateCascade(c), CascadeError);
+  c = good;
+  c.weaks[5].left = 1e8f;
+  EXPECT_THROW(validateCascade(c), CascadeError);
+}
+
+TEST(LbpDetector, AWhiteFrameOfTheLargestSizeIsScannedExactly) {
+  LbpCascade c = loadLbpCascade(kDefaultFaceCascade);
+  // One stage, one weak classifier, both leaves above the threshold: every window passes
+  // if the cell sums are right (all equal on a flat frame: code 255, whatever the subset).
+  c.stages = {{0, 1, -0.5f}};
+  c.weaks.resize(1);
+  c.weaks[0].left = c.weaks[0].right = 1.0f;
+  DetectParams p;
+  p.scaleFactor = 4.0;  // few scales: 4096, 1024, 256, 64 wide
+  p.minNeighbors = 0;
+  LbpDetector d(c, 4096, 4096, p);
+  std::vector<uint8_t> white(4096u * 4096u, 255);
+  (void)d.detect(GreyView{white.data(), 4096, 4096, 4096});
+  EXPECT_GT(d.windowsEvaluated(), 1000000);
+  EXPECT_EQ(static_cast<long>(d.candidates().size()),
+            std::min<long>(d.windowsEvaluated(), LbpDetector::kMaxCandidates));
 }
 
 TEST(LbpDetector, AgreesWithOpenCvOnSyntheticPeople) {
