@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <map>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -12,6 +11,54 @@
 
 namespace eriface {
 namespace {
+
+bool isNameChar(char ch) { return (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_'; }
+
+// A metric name at `i`; false if none.
+bool readName(const std::string& line, size_t& i, std::string& name) {
+  const size_t from = i;
+  while (i < line.size() && isNameChar(line[i])) ++i;
+  name = line.substr(from, i - from);
+  return !name.empty() && !(name[0] >= '0' && name[0] <= '9');
+}
+
+// `name{key="value",...} number`, label values with \\, \" and \n escapes: the sample's
+// name, its name with the labels as written (the key of `values`), and its value.
+bool parseSample(const std::string& line, std::string& name, std::string& key, double& v) {
+  size_t i = 0;
+  if (!readName(line, i, name)) return false;
+  if (i < line.size() && line[i] == '{') {
+    ++i;
+    while (true) {
+      std::string label;
+      if (!readName(line, i, label) || i + 1 >= line.size() || line[i] != '=' || line[i + 1] != '"') return false;
+      for (i += 2; i < line.size() && line[i] != '"'; ++i)
+        if (line[i] == '\\' && ++i >= line.size()) return false;
+      if (i >= line.size()) return false;
+      ++i;
+      if (i < line.size() && line[i] == ',') {
+        ++i;
+        continue;
+      }
+      if (i < line.size() && line[i] == '}') {
+        ++i;
+        break;
+      }
+      return false;
+    }
+  }
+  key = line.substr(0, i);
+  if (i >= line.size() || line[i] != ' ') return false;
+  const std::string num = line.substr(i + 1);
+  if (num.empty() || num.find(' ') != std::string::npos) return false;
+  size_t used = 0;
+  try {
+    v = std::stod(num, &used);
+  } catch (const std::exception&) {
+    return false;
+  }
+  return used == num.size();
+}
 
 TEST(Metrics, TextFormatIsWellFormedAndCarriesTheSnapshot) {
   MetricsSnapshot m;
@@ -33,27 +80,31 @@ TEST(Metrics, TextFormatIsWellFormedAndCarriesTheSnapshot) {
   m.enrollmentsDone = 1;
   const std::string text = formatPrometheus(m);
   std::istringstream in(text);
-  const std::regex sample(
-      R"(^([a-z_][a-z0-9_]*)(\{([a-z_][a-z0-9_]*="([^"\\]|\\.)*",?)+\})? (-?[0-9.e+]+|NaN|[+-]Inf)$)");
-  const std::regex help(R"(^# HELP ([a-z_][a-z0-9_]*) .+$)"), type(R"(^# TYPE ([a-z_][a-z0-9_]*) (gauge|counter)$)");
   std::map<std::string, std::string> typed;
   std::map<std::string, double> values;
   std::string helped;
   for (std::string line; std::getline(in, line);) {
-    std::smatch mt;
-    if (std::regex_match(line, mt, help)) {
-      helped = mt[1];
-    } else if (std::regex_match(line, mt, type)) {
-      EXPECT_EQ(mt[1].str(), helped) << "TYPE without its HELP: " << line;
-      EXPECT_FALSE(typed.count(mt[1])) << "family twice: " << line;
-      typed[mt[1]] = mt[2];
-      if (mt[2] == "counter") {
-        EXPECT_TRUE(mt[1].str().ends_with("_total")) << line;
+    std::string name, key;
+    if (line.rfind("# HELP ", 0) == 0) {
+      size_t i = 7;
+      ASSERT_TRUE(readName(line, i, name) && i + 1 < line.size() && line[i] == ' ') << line;
+      helped = name;
+    } else if (line.rfind("# TYPE ", 0) == 0) {
+      size_t i = 7;
+      ASSERT_TRUE(readName(line, i, name) && i < line.size() && line[i] == ' ') << line;
+      const std::string type = line.substr(i + 1);
+      ASSERT_TRUE(type == "gauge" || type == "counter") << line;
+      EXPECT_EQ(name, helped) << "TYPE without its HELP: " << line;
+      EXPECT_FALSE(typed.count(name)) << "family twice: " << line;
+      typed[name] = type;
+      if (type == "counter") {
+        EXPECT_TRUE(name.ends_with("_total")) << line;
       }
     } else {
-      ASSERT_TRUE(std::regex_match(line, mt, sample)) << "not a sample line: " << line;
-      ASSERT_TRUE(typed.count(mt[1])) << "sample before its TYPE: " << line;
-      values[mt[1].str() + mt[2].str()] = std::stod(mt[5]);
+      double v = 0;
+      ASSERT_TRUE(parseSample(line, name, key, v)) << "not a sample line: " << line;
+      ASSERT_TRUE(typed.count(name)) << "sample before its TYPE: " << line;
+      values[key] = v;
     }
   }
   EXPECT_EQ(values.at("eriface_up"), 1);
@@ -74,6 +125,15 @@ TEST(Metrics, TextFormatIsWellFormedAndCarriesTheSnapshot) {
   EXPECT_NE(text.find(R"(model="/srv/models/a \"b\"\\c\nd.erim")"), std::string::npos) << text;
   m.up = false;
   EXPECT_NE(formatPrometheus(m).find("\neriface_up 0\n"), std::string::npos);
+}
+
+TEST(Metrics, TheTestsLineParserRefusesMalformedLines) {
+  std::string name, key;
+  double v = 0;
+  EXPECT_TRUE(parseSample("a_b{x=\"1\",y=\"q\\\"r\"} 2.5", name, key, v));
+  EXPECT_EQ(v, 2.5);
+  for (const char* bad : {"a_b{x=\"1} 2", "a_b{x=1} 2", "a_b 2 3", "a_b", "9a 1", "a_b{x=\"1\"} two", "a_b  1"})
+    EXPECT_FALSE(parseSample(bad, name, key, v)) << bad;
 }
 
 TEST(Metrics, LabelValuesAreEscaped) {
