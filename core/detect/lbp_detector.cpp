@@ -14,6 +14,16 @@ int roundEven(float v) { return static_cast<int>(std::lrintf(v)); }
 constexpr int kFirstStageRejected = 0;
 constexpr int kAccepted = 1;
 
+// The largest |stage sum| a stage can reach: |threshold| plus each weak's larger leaf.
+double stageMagnitude(const LbpCascade& c, const LbpCascade::Stage& s) {
+  double m = std::abs(static_cast<double>(s.threshold));
+  for (int k = 0; k < s.weakCount; ++k) {
+    const auto& w = c.weaks[static_cast<size_t>(s.firstWeak + k)];
+    m += std::max(std::abs(static_cast<double>(w.left)), std::abs(static_cast<double>(w.right)));
+  }
+  return m;
+}
+
 }  // namespace
 
 void validateCascade(const LbpCascade& c) {
@@ -43,12 +53,7 @@ void validateCascade(const LbpCascade& c) {
   // The detector sums a stage in int32 with at least 8 fractional bits: |threshold| plus the
   // largest leaves must stay below 2^22 (OpenCV's cascades: leaves near 1, sums below 100).
   for (size_t i = 0; i < c.stages.size(); ++i) {
-    const auto& s = c.stages[i];
-    double m = std::abs(static_cast<double>(s.threshold));
-    for (int k = 0; k < s.weakCount; ++k) {
-      const auto& w = c.weaks[static_cast<size_t>(s.firstWeak + k)];
-      m += std::max(std::abs(static_cast<double>(w.left)), std::abs(static_cast<double>(w.right)));
-    }
+    const double m = stageMagnitude(c, c.stages[i]);
     if (m >= std::ldexp(1.0, 22))
       throw CascadeError("stage " + std::to_string(i) + "'s threshold and leaves are too large (" + std::to_string(m) +
                          "): not a trained cascade");
@@ -84,14 +89,7 @@ LbpDetector::LbpDetector(const LbpCascade& cascade, int frameWidth, int frameHei
 
   // Quantise the leaves: the largest |stage sum| must stay below 2^30.
   double maxStage = 0;
-  for (const auto& s : cascade.stages) {
-    double m = std::abs(static_cast<double>(s.threshold));
-    for (int i = 0; i < s.weakCount; ++i) {
-      const auto& w = cascade.weaks[static_cast<size_t>(s.firstWeak + i)];
-      m += std::max(std::abs(static_cast<double>(w.left)), std::abs(static_cast<double>(w.right)));
-    }
-    maxStage = std::max(maxStage, m);
-  }
+  for (const auto& s : cascade.stages) maxStage = std::max(maxStage, stageMagnitude(cascade, s));
   int shift = 24;
   while (shift > 8 && maxStage * std::ldexp(1.0, shift) >= std::ldexp(1.0, 30)) --shift;
   const double q = std::ldexp(1.0, shift);
