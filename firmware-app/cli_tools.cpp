@@ -206,6 +206,12 @@ void ToolCommands::add(CLI::App& app) {
       ->check(CLI::Range(16.0, 1000.0))
       ->capture_default_str();
   label->add_option("--frames", lo.maxFrames, "stop after N input frames");
+  label
+      ->add_option("--head", lo.head,
+                   "how the head's motion since the neutral is removed before the FAPs are read: 3d (the mesh's "
+                   "depth: a turned head is turned back) or similarity (in the image plane only)")
+      ->check(CLI::IsMember({"3d", "similarity"}))
+      ->capture_default_str();
   label->add_flag("--raw", lo.raw,
                   "the displacements in FAPU as measured, without the per-FAP scale that matches them to the "
                   "synthetic truth (to measure that scale)");

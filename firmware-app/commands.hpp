@@ -137,9 +137,10 @@ struct LabelOptions {
   std::string overlayDir;
   int overlayEvery = 10;
   int width = 320, height = 240;
-  float eyeDistance = 48;  // the neutral face's inter-ocular distance in the output, pixels
-  int maxFrames = 0;       // 0: all
-  bool raw = false;        // FAPU displacements without the teacher's per-FAP scale
+  float eyeDistance = 48;   // the neutral face's inter-ocular distance in the output, pixels
+  int maxFrames = 0;        // 0: all
+  bool raw = false;         // FAPU displacements without the teacher's per-FAP scale
+  std::string head = "3d";  // head motion removed in 3-D ("3d") or by an image-plane similarity ("similarity")
 };
 int runLabel(const LabelOptions& o);
 

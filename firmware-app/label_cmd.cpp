@@ -27,6 +27,7 @@
 #include "image_file.hpp"
 #include "storage/storage.hpp"
 #include "teacher/face_mesh.hpp"
+#include "teacher/head_pose.hpp"
 #include "teacher/mesh_faps.hpp"
 
 namespace eriface {
@@ -195,10 +196,14 @@ nlohmann::json frameMeta(int index, int source, const char* label, const MeshRes
     const Pt2 p = P(i), q = P(k);
     return Pt2{0.5f * (p.x + q.x), 0.5f * (p.y + q.y)};
   };
+  // The eye centres are the iris centres, the convention of synth's pupils and of the
+  // device's aligner; the face box comes from the corners' midpoints, which a closed lid
+  // does not move.
   const Pt2 l = mid(mesh::kLeftEyeOuter, mesh::kLeftEyeInner), r = mid(mesh::kRightEyeOuter, mesh::kRightEyeInner);
   const float d = std::hypot(l.x - r.x, l.y - r.y), cx = 0.5f * (l.x + r.x), cy = 0.5f * (l.y + r.y);
-  j["eye_left"] = {l.x, l.y};
-  j["eye_right"] = {r.x, r.y};
+  const Pt2 li = P(mesh::kLeftIris), ri = P(mesh::kRightIris);
+  j["eye_left"] = {li.x, li.y};
+  j["eye_right"] = {ri.x, ri.y};
   j["face_box"] = {cx - 0.8f * d, cy - 0.57f * d, 1.6f * d, 1.6f * d};
   j["presence"] = m->presence;
   if (f) j["rigid_residual_pct"] = f->rigidResidual;
@@ -210,6 +215,19 @@ nlohmann::json frameMeta(int index, int source, const char* label, const MeshRes
   j["landmarks"] = std::move(pts);
   return j;
 }
+
+// Head motion: removed in 3-D against the first neutral frame (--head 3d), or left to
+// meshFaps' image-plane similarity alone (--head similarity).
+struct HeadMotion {
+  const MeshResult* reference;
+  bool in3d;
+  MeshLandmarks points(const MeshResult& m, float* turn) const {
+    if (!in3d) return m.points;
+    const Frontalised f = frontalise(m, *reference);
+    if (turn) *turn = f.turnDegrees;
+    return f.points;
+  }
+};
 
 void drawOverlay(const cv::Mat& frame, const MeshResult& m, const FapFrame& faps, const cv::Matx23d& a,
                  const std::string& path) {
@@ -266,23 +284,23 @@ int runLabel(const LabelOptions& o) {
   const int n = static_cast<int>(frames.size());
   if (n == 0) throw UsageError(o.input + ": no frames");
   const std::pair<int, int> range = neutralRange(o.neutral, in, n);
-  std::vector<MeshLandmarks> neutralPts;
   std::vector<int> neutralIdx;
   for (int i = range.first; i <= range.second; ++i)
-    if (frames[static_cast<size_t>(i)].mesh) {
-      neutralPts.push_back(frames[static_cast<size_t>(i)].mesh->points);
-      neutralIdx.push_back(i);
-    }
-  if (neutralPts.empty())
+    if (frames[static_cast<size_t>(i)].mesh) neutralIdx.push_back(i);
+  if (neutralIdx.empty())
     throw UsageError(o.input + ": the teacher found no face in the neutral frames " + std::to_string(range.first) +
                      "-" + std::to_string(range.second) + " (choose others with --neutral A-B)");
+  const HeadMotion head{&*frames[static_cast<size_t>(neutralIdx.front())].mesh, o.head == "3d"};
+  const bool head3d = head.in3d;
+  auto pointsOf = [&](const MeshResult& m, float* turn) { return head.points(m, turn); };
   MeshNeutral neutral;
   try {
+    std::vector<MeshLandmarks> neutralPts;
+    for (int i : neutralIdx) neutralPts.push_back(pointsOf(*frames[static_cast<size_t>(i)].mesh, nullptr));
     neutral = meshNeutral(neutralPts);
   } catch (const std::invalid_argument& e) {
     throw UsageError(o.input + ": the neutral frames do not give a face: " + e.what());
   }
-
   // Source -> output: the neutral's iris midpoint to (width / 2, 0.45 height), its
   // inter-ocular distance to --eye-distance.
   const Pt2 li = neutral.points[mesh::kLeftIris], ri = neutral.points[mesh::kRightIris];
@@ -327,9 +345,19 @@ int runLabel(const LabelOptions& o) {
       metaFrames.push_back(frameMeta(kNeutralBlock + i, i, "no_face", nullptr, nullptr, a));
       continue;
     }
-    const MeshFaps f = meshFaps(neutral, l.mesh->points, o.raw);
+    float turn = 0;
+    MeshFaps f;
+    try {
+      f = meshFaps(neutral, pointsOf(*l.mesh, &turn), o.raw);
+    } catch (const std::invalid_argument&) {  // degenerate points: no face after all
+      ++noFace;
+      labels.frames.emplace_back();
+      metaFrames.push_back(frameMeta(kNeutralBlock + i, i, "no_face", nullptr, nullptr, a));
+      continue;
+    }
     labels.frames.push_back(f.faps);
     metaFrames.push_back(frameMeta(kNeutralBlock + i, i, "teacher", &*l.mesh, &f, a));
+    if (head3d) metaFrames.back()["head_turn_deg"] = std::round(turn * 10) / 10;
     metaFrames.back()["found_by"] = l.foundBy;
     if (!o.overlayDir.empty() && i % o.overlayEvery == 0) {
       char file[32];
@@ -354,6 +382,7 @@ int runLabel(const LabelOptions& o) {
                      {"name", "MediaPipe Face Mesh V2 (478 points) through OpenCV DNN"}};
   meta["labelled_faps"] = meshLabelledFaps();
   meta["labels_scaled"] = !o.raw;
+  meta["head_motion"] = head3d ? "3d" : "similarity";
   meta["neutral"] = {{"source_frames", {range.first, range.second}},
                      {"frames_with_face", neutralIdx.size()},
                      {"block", kNeutralBlock},
@@ -366,9 +395,11 @@ int runLabel(const LabelOptions& o) {
   meta["scale"] = s;
   meta["frames_without_face"] = noFace;
   meta["conventions"] = {
-      {"eye_left", "the face's own left eye (image right): midpoint of its corners (mesh points 263, 362), pixels"},
-      {"eye_right", "the face's own right eye (image left): midpoint of mesh points 33, 133, pixels"},
-      {"face_box", "[x, y, width, height]: as synth's, from the eye centres"},
+      {"eye_left", "the face's own left eye (image right): its iris centre (mesh point 473), pixels"},
+      {"eye_right", "the face's own right eye (image left): its iris centre (mesh point 468), pixels"},
+      {"face_box",
+       "[x, y, width, height]: as synth's, from the midpoints of the eyes' corners (mesh points "
+       "33, 133 and 263, 362)"},
       {"landmarks", "the teacher's 478 points in output pixels"},
       {"labels",
        "frames 0-23 are the neutral frames repeated (FAPs 0, the reference); then every input frame in order "

@@ -62,6 +62,11 @@ if(NOT ERIFACE_CORE_ONLY)
   target_link_libraries(enroll_tests PRIVATE eriface_enroll eriface_test_support GTest::gtest_main)
   gtest_discover_tests(enroll_tests DISCOVERY_TIMEOUT 60)
 
+  # The teacher's head-pose removal (3-D, from the mesh's depth).
+  add_executable(teacher_tests teacher/test_head_pose.cpp)
+  target_link_libraries(teacher_tests PRIVATE eriface_teacher GTest::gtest_main)
+  gtest_discover_tests(teacher_tests DISCOVERY_TIMEOUT 60)
+
   add_executable(train_tests eri/test_trainer.cpp)
   target_link_libraries(train_tests PRIVATE eriface_train GTest::gtest_main)
   gtest_discover_tests(train_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS engine)
@@ -251,7 +256,7 @@ if(NOT ERIFACE_CORE_ONLY)
   set(MESH_TEACHER "${ERIFACE_SHARED}/models/teacher-mesh/face_landmarks_detector_fp32_cv46.onnx")
   if(EXISTS "${MESH_TEACHER}")
     add_test(NAME teacher.labels_a_synthetic_person COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/teacher/label_synthetic_person.sh
-             ${TOOLS} ${MESH_TEACHER} ${TMP}/teacher-synth)
+             ${TOOLS} ${MESH_TEACHER} ${TMP}/teacher-synth ${PROJECT_SOURCE_DIR}/models/default.erim)
     # synth renders through Mesa, whose driver's allocations LeakSanitizer cannot attribute.
     set_tests_properties(teacher.labels_a_synthetic_person PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   else()

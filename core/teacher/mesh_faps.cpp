@@ -14,8 +14,8 @@ namespace {
 using C = std::complex<double>;
 
 // meshLabelGain's values (see there).
-constexpr float kGainJaw = 1.46f, kGainUpperLip = 1.49f, kGainStretch = 1.33f, kGainCorner = 1.76f,
-                kGainUpperLid = 0.595f, kGainInnerBrow = 0.76f, kGainMidBrow = 0.84f, kGainOuterBrow = 0.485f;
+constexpr float kGainJaw = 1.46f, kGainUpperLip = 1.49f, kGainStretch = 1.34f, kGainCorner = 1.715f,
+                kGainUpperLid = 0.60f, kGainInnerBrow = 0.66f, kGainMidBrow = 0.78f, kGainOuterBrow = 0.515f;
 
 C at(const MeshLandmarks& p, int i) { return {p[static_cast<size_t>(i)].x, p[static_cast<size_t>(i)].y}; }
 

@@ -73,10 +73,13 @@ MeshResult FaceMeshTeacher::run(const cv::Mat& bgr, const MeshRoi& roi) {
   const float* p = outs[0].ptr<float>();
   MeshResult r;
   r.roi = roi;
+  // The crop's pixels to the image's: the depth scales as the plane does.
+  const double zScale = std::hypot(m(0, 0), m(1, 0));
   for (int i = 0; i < kMeshPoints; ++i) {
-    const double x = p[3 * i], y = p[3 * i + 1];
+    const double x = p[3 * i], y = p[3 * i + 1], z = p[3 * i + 2];
     r.points[static_cast<size_t>(i)] = {static_cast<float>(m(0, 0) * x + m(0, 1) * y + m(0, 2) - 0.5),
                                         static_cast<float>(m(1, 0) * x + m(1, 1) * y + m(1, 2) - 0.5)};
+    r.depth[static_cast<size_t>(i)] = static_cast<float>(z * zScale);
   }
   r.presence = 1.0f / (1.0f + std::exp(-outs[1].ptr<float>()[0]));
   r.next = roiFromPoints(r.points);

@@ -28,9 +28,12 @@ struct MeshRoi {
 
 struct MeshResult {
   MeshLandmarks points;  // image pixels (pixel centres at integers)
-  float presence = 0;    // the network's face-presence probability (sigmoid of its logit)
-  MeshRoi roi;           // the square this result was computed in
-  MeshRoi next;          // the square its points give (MediaPipe's landmarks-to-ROI rule)
+  // Each point's depth in image pixels (the network's z, scaled as x and y are; larger is
+  // farther from the camera): for removing the head's 3-D motion (teacher/head_pose).
+  std::array<float, kMeshPoints> depth{};
+  float presence = 0;  // the network's face-presence probability (sigmoid of its logit)
+  MeshRoi roi;         // the square this result was computed in
+  MeshRoi next;        // the square its points give (MediaPipe's landmarks-to-ROI rule)
 };
 
 class FaceMeshTeacher {
