@@ -85,8 +85,8 @@ struct TrainOptions {
   int realWeight = 1;                          // each real person's frame enters training this many times
   double whiten = 1.0;                         // how far the features are whitened (TrainConfig::whiten)
   bool linear = true;                          // a linear term per FAP on the flow features (TrainConfig::linear)
-  double linearRidge = 0.3;                    // TrainConfig::linearRidge
-  double linearRealShare = 0.3;                // TrainConfig::linearRealShare
+  double linearRidge = 3.0;                    // TrainConfig::linearRidge
+  double linearRealShare = 0.9;                // TrainConfig::linearRealShare
   std::string linearFaps = "upper-and-mouth";  // which FAPs get one: that, "all", or a list
   std::string align = "detector";       // the training frames' alignment: the device's ("detector") or meta.json's
   std::string light = "median-halves";  // the ERI's light normalisation: none or median-halves
