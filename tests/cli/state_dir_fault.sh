@@ -13,7 +13,11 @@ unlock() {
   if [ "$fault" = full ]; then rm -f "$dir/state/filler"; return; fi
   if [ "$(id -u)" = 0 ]; then chattr -i "$dir/state" 2>/dev/null || true; else chmod u+w "$dir/state" 2>/dev/null || true; fi
 }
-cleanup() { unlock; [ "$fault" = full ] && umount "$dir/state" 2>/dev/null; return 0; }
+# (umount fails when a run before this one left the folder unmounted: not an error here.)
+cleanup() {
+  unlock
+  if [ "$fault" = full ]; then umount "$dir/state" 2>/dev/null || true; fi
+}
 if [ -d "$dir/state" ]; then cleanup; fi
 rm -rf "$dir"; mkdir -p "$dir/state"
 if [ "$fault" = full ]; then
