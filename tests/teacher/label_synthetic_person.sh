@@ -37,7 +37,7 @@ for f in frames:
     assert 0 <= f["head_turn_deg"] < 30, f["index"]
 PY
 # The device's alignment finds them where the teacher does: within 3 % of the inter-ocular
-# distance on average (1.4-1.8 % on seeds 201-202).
+# distance on average (1.7 % on this seed, 207).
 "$tools" eval --model "$model" --data "$tmp/label" --json > "$tmp/eval.json"
 python3 -c 'import json, sys; e = json.load(open(sys.argv[1]))["eye_error_pct"]["mean"]; print(f"eyes: {e:.2f} %"); assert e < 3.0' \
   "$tmp/eval.json"
