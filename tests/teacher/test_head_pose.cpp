@@ -5,30 +5,18 @@
 
 #include <cmath>
 
+#include "neutral_face.hpp"
 #include "teacher/head_pose.hpp"
 #include "teacher/mesh_faps.hpp"
-#include "util/rng.hpp"
 
 namespace eriface {
 namespace {
 
-// A frontal neutral face: the points of a head-sized sphere's front (radius 90 px, centre
-// 60 px behind the eyes), the feature points where a face has them.
+// A frontal neutral face (test_faces::neutralFace) on a head-sized sphere's front (radius
+// 90 px, centre 60 px behind the eyes): each point's depth.
 MeshResult neutralHead() {
   MeshResult m;
-  Rng rng(11);
-  for (auto& q : m.points)
-    q = {static_cast<float>(100 + 120 * rng.uniform()), static_cast<float>(60 + 140 * rng.uniform())};
-  auto set = [&](int i, float x, float y) { m.points[static_cast<size_t>(i)] = {x, y}; };
-  set(mesh::kRightIris, 130, 100), set(mesh::kLeftIris, 190, 100);
-  set(mesh::kRightEyeOuter, 115, 100), set(mesh::kRightEyeInner, 145, 100);
-  set(mesh::kLeftEyeInner, 175, 100), set(mesh::kLeftEyeOuter, 205, 100);
-  set(mesh::kRightUpperLid, 130, 96), set(mesh::kRightLowerLid, 130, 104);
-  set(mesh::kLeftUpperLid, 190, 96), set(mesh::kLeftLowerLid, 190, 104);
-  set(mesh::kNoseBottom, 160, 140);
-  set(mesh::kInnerUpperLip, 160, 152), set(mesh::kOuterUpperLip, 160, 148);
-  set(mesh::kInnerLowerLip, 160, 154), set(mesh::kOuterLowerLip, 160, 160);
-  set(mesh::kRightOuterCorner, 135, 154), set(mesh::kLeftOuterCorner, 185, 154);
+  m.points = test_faces::neutralFace(11);
   for (size_t i = 0; i < m.points.size(); ++i) {
     const float dx = m.points[i].x - 160, dy = m.points[i].y - 130;
     m.depth[i] = 60.0f - std::sqrt(std::max(0.0f, 90.0f * 90.0f - dx * dx - dy * dy));

@@ -4,31 +4,13 @@
 #include <cmath>
 #include <vector>
 
+#include "neutral_face.hpp"
 #include "teacher/mesh_faps.hpp"
-#include "util/rng.hpp"
 
 namespace eriface {
 namespace {
 
-// A frontal neutral face in an upright image: eyes 60 px apart at y = 100, the nose's bottom
-// at y = 140, the lips at 152 / 160, the mouth 50 px wide; every other point scattered over
-// the face so the rigid fit has something to fit.
-MeshLandmarks neutralFace() {
-  MeshLandmarks p{};
-  Rng rng(7);
-  for (auto& q : p) q = {static_cast<float>(100 + 120 * rng.uniform()), static_cast<float>(60 + 140 * rng.uniform())};
-  auto set = [&](int i, float x, float y) { p[static_cast<size_t>(i)] = {x, y}; };
-  set(mesh::kRightIris, 130, 100), set(mesh::kLeftIris, 190, 100);
-  set(mesh::kRightEyeOuter, 115, 100), set(mesh::kRightEyeInner, 145, 100);
-  set(mesh::kLeftEyeInner, 175, 100), set(mesh::kLeftEyeOuter, 205, 100);
-  set(mesh::kRightUpperLid, 130, 96), set(mesh::kRightLowerLid, 130, 104);
-  set(mesh::kLeftUpperLid, 190, 96), set(mesh::kLeftLowerLid, 190, 104);
-  set(mesh::kNoseBottom, 160, 140);
-  set(mesh::kInnerUpperLip, 160, 152), set(mesh::kOuterUpperLip, 160, 148);
-  set(mesh::kInnerLowerLip, 160, 154), set(mesh::kOuterLowerLip, 160, 160);
-  set(mesh::kRightOuterCorner, 135, 154), set(mesh::kLeftOuterCorner, 185, 154);
-  return p;
-}
+using test_faces::neutralFace;
 
 // The face turned by `angle`, scaled by `s` and moved, as a head moving in the frame does.
 MeshLandmarks moved(const MeshLandmarks& p, float angle, float s, float tx, float ty) {
