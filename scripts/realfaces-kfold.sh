@@ -66,5 +66,14 @@ for ((f = 0; f < K; f++)); do
   "$bin" eval --model "$synthetic_model" "${test_args[@]}" --json --dump "$out/fold$f-synthetic.csv" \
     > "$out/fold$f-synthetic.json"
 done
+# What the figures came from, beside them.
+{
+  echo "folds: $K (people sorted by name, in turn)"
+  echo "synthetic seeds: ${KFOLD_SYNTH_SEEDS:-101-180 301-420}"
+  echo "train options: ${train_args[*]}"
+  echo "labels' head motion: $(python3 -c 'import json, sys; print(json.load(open(sys.argv[1])).get("head_motion", "similarity"))' \
+    "$real/$(tail -n +2 "$real/index.tsv" | head -1 | cut -f1)/meta.json")"
+  echo "source: $(git rev-parse --short HEAD 2>/dev/null || echo unknown)$(git diff --quiet 2>/dev/null || echo ' (with changes)')"
+} > "$out/protocol.txt"
 python3 scripts/kfold-table.py "$out" "$K"
-echo "kfold: table in $out/table.md"
+echo "kfold: table in $out/table.md (the protocol in $out/protocol.txt)"
