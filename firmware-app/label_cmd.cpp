@@ -291,12 +291,10 @@ int runLabel(const LabelOptions& o) {
     throw UsageError(o.input + ": the teacher found no face in the neutral frames " + std::to_string(range.first) +
                      "-" + std::to_string(range.second) + " (choose others with --neutral A-B)");
   const HeadMotion head{&*frames[static_cast<size_t>(neutralIdx.front())].mesh, o.head == "3d"};
-  const bool head3d = head.in3d;
-  auto pointsOf = [&](const MeshResult& m, float* turn) { return head.points(m, turn); };
   MeshNeutral neutral;
   try {
     std::vector<MeshLandmarks> neutralPts;
-    for (int i : neutralIdx) neutralPts.push_back(pointsOf(*frames[static_cast<size_t>(i)].mesh, nullptr));
+    for (int i : neutralIdx) neutralPts.push_back(head.points(*frames[static_cast<size_t>(i)].mesh, nullptr));
     neutral = meshNeutral(neutralPts);
   } catch (const std::invalid_argument& e) {
     throw UsageError(o.input + ": the neutral frames do not give a face: " + e.what());
@@ -348,7 +346,7 @@ int runLabel(const LabelOptions& o) {
     float turn = 0;
     MeshFaps f;
     try {
-      f = meshFaps(neutral, pointsOf(*l.mesh, &turn), o.raw);
+      f = meshFaps(neutral, head.points(*l.mesh, &turn), o.raw);
     } catch (const std::invalid_argument&) {  // degenerate points: no face after all
       ++noFace;
       labels.frames.emplace_back();
@@ -357,7 +355,7 @@ int runLabel(const LabelOptions& o) {
     }
     labels.frames.push_back(f.faps);
     metaFrames.push_back(frameMeta(kNeutralBlock + i, i, "teacher", &*l.mesh, &f, a));
-    if (head3d) metaFrames.back()["head_turn_deg"] = std::round(turn * 10) / 10;
+    if (head.in3d) metaFrames.back()["head_turn_deg"] = std::round(turn * 10) / 10;
     metaFrames.back()["found_by"] = l.foundBy;
     if (!o.overlayDir.empty() && i % o.overlayEvery == 0) {
       char file[32];
@@ -382,7 +380,7 @@ int runLabel(const LabelOptions& o) {
                      {"name", "MediaPipe Face Mesh V2 (478 points) through OpenCV DNN"}};
   meta["labelled_faps"] = meshLabelledFaps();
   meta["labels_scaled"] = !o.raw;
-  meta["head_motion"] = head3d ? "3d" : "similarity";
+  meta["head_motion"] = head.in3d ? "3d" : "similarity";
   meta["neutral"] = {{"source_frames", {range.first, range.second}},
                      {"frames_with_face", neutralIdx.size()},
                      {"block", kNeutralBlock},

@@ -58,9 +58,9 @@ struct TrainConfig {
   // linear term's estimate instead of the SVR's bias (docs/architecture.md).
   bool linear = true;
   // The ridge and the real people's share: on the person-disjoint folds of the real people
-  // (the flow's ridge alone, scripts/realfaces-kfold.sh's people) 0.3 / 0.3 scored 0.452,
-  // 3 / 0.9 0.530; a real face's flow is noisier than a synthetic one's, and the real
-  // people's frames are the few that show it.
+  // (the flow's ridge alone, scripts/flow-ridge-kfold.py) 0.3 / 0.3 scored 0.452, 3 / 0.9
+  // 0.530; a real face's flow is noisier than a synthetic one's, and the real people's
+  // frames are the few that show it.
   double linearRidge = 3.0;      // lambda over the fit's summed weight, on standardised features
   double linearRealShare = 0.9;  // share of the fit's weight on the real people's frames (0: weight 1 each)
   std::vector<int> linearFaps;   // the FAPs that get one (empty: every FAP whose SVR sees a flow region)

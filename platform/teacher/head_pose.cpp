@@ -31,11 +31,6 @@ Frontalised frontalise(const MeshResult& frame, const MeshResult& reference) {
     const Eigen::Vector4d q = t * p;
     out.points[i] = {static_cast<float>(q.x()), static_cast<float>(q.y())};
   }
-  const Eigen::Matrix3Xd fitted = (t.topLeftCorner<3, 3>() * from).colwise() + t.topRightCorner<3, 1>();
-  const Pt2 l = reference.points[mesh::kLeftIris], r = reference.points[mesh::kRightIris];
-  const double iod = std::hypot(l.x - r.x, l.y - r.y);
-  const double rms = std::sqrt((fitted - to).colwise().squaredNorm().mean());
-  out.rigidResidual = iod > 0 ? static_cast<float>(100.0 * rms / iod) : 0.0f;
   // The rotation alone (the scale divided out): its angle.
   const Eigen::Matrix3d a = t.topLeftCorner<3, 3>();
   const double s = std::cbrt(a.determinant());

@@ -45,7 +45,8 @@ TEST(HeadPose, ATurnedHeadIsTurnedBack) {
     worst = std::max(worst, std::hypot(f.points[i].x - n.points[i].x, f.points[i].y - n.points[i].y));
   EXPECT_LT(worst, 0.01f);
   EXPECT_NEAR(f.turnDegrees, 0.35f * 180.0f / static_cast<float>(M_PI), 0.05f);
-  EXPECT_LT(f.rigidResidual, 0.01f);
+  // And meshFaps' image-plane fit on the turned-back points finds nothing left to fit.
+  EXPECT_LT(meshFaps(meshNeutral({n.points}), f.points).rigidResidual, 0.01f);
 }
 
 TEST(HeadPose, ATurnRemovedIn3DShowsNoExpressionWhereTheSimilarityShowsSome) {
