@@ -13,9 +13,8 @@
 namespace eriface {
 
 struct Frontalised {
-  MeshLandmarks points{};   // the frame's points where the reference's head pose would put them
-  float rigidResidual = 0;  // RMS distance of the rigid points after the fit, in 3-D, % of the inter-ocular distance
-  float turnDegrees = 0;    // the rotation's angle between the frame's head and the reference's
+  MeshLandmarks points{};  // the frame's points where the reference's head pose would put them
+  float turnDegrees = 0;   // the rotation's angle between the frame's head and the reference's
 };
 
 // Throws std::invalid_argument when the rigid points do not give a fit (all at one place).
