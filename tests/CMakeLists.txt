@@ -80,7 +80,8 @@ if(NOT ERIFACE_CORE_ONLY)
   set(ERIFACE_TEST_IMAGES ${PROJECT_SOURCE_DIR}/build/test-images)
   add_executable(detect_tests detect/test_lbp_agreement.cpp detect/test_tracking.cpp)
   target_link_libraries(detect_tests PRIVATE eriface_cascade eriface_synth eriface_test_support GTest::gtest_main)
-  target_compile_definitions(detect_tests PRIVATE ERIFACE_TEST_IMAGES="${ERIFACE_TEST_IMAGES}")
+  target_compile_definitions(detect_tests PRIVATE ERIFACE_TEST_IMAGES="${ERIFACE_TEST_IMAGES}"
+    ERIFACE_FUZZ_REGRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions")
   gtest_discover_tests(detect_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS detect TIMEOUT 1500 ENVIRONMENT "${EGL_TEST_ENV}")
 
   # The pipeline end to end (real time, notify socket, watchdog, calibration).
@@ -149,6 +150,7 @@ if(NOT ERIFACE_CORE_ONLY)
 
   add_test(NAME cli.detect_image COMMAND ${CLI} 0 "box 188,85 74x74  eyes \\(24[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\) \\(20[0-9]\\.[0-9], 10[0-9]\\.[0-9]\\)" ${TOOLS} detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --opencv)
   add_test(NAME cli.detect_missing_image COMMAND ${CLI} 2 "nope.png: cannot be read as an image" ${TOOLS} detect --image ${CMAKE_CURRENT_BINARY_DIR}/nope.png)
+  add_test(NAME cli.detect_corrupt_cascade COMMAND ${CLI} 2 "xml_bad_declaration_segv: OpenCV's parser crashed on it" ${TOOLS} detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --cascade ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions/fuzz_cascade_xml/xml_bad_declaration_segv)
   add_test(NAME cli.detect_haar_cascade COMMAND ${CLI} 2 "haarcascade_eye.xml: featureType is 'HAAR', expected LBP" ${TOOLS} detect --image ${ERIFACE_TEST_IMAGES}/astronaut.png --cascade /usr/share/opencv4/haarcascades/haarcascade_eye.xml)
 
   # Config, calibration and model errors of `eriface run`.

@@ -148,8 +148,13 @@ std::string V4l2Source::start() {
   if (xioctlRetry(VIDIOC_G_PARM, &parm) == 0 && (parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
     parm.parm.capture.timeperframe.numerator = 1000;
     parm.parm.capture.timeperframe.denominator = static_cast<uint32_t>(opt_.fps * 1000 + 0.5);
-    if (xioctlRetry(VIDIOC_S_PARM, &parm) == 0 && parm.parm.capture.timeperframe.numerator > 0)
-      fps_ = static_cast<double>(parm.parm.capture.timeperframe.denominator) / parm.parm.capture.timeperframe.numerator;
+    // The rate the driver settled on, if it is one a camera has (a driver that reports a
+    // zero or absurd interval is taken at the rate asked for).
+    if (xioctlRetry(VIDIOC_S_PARM, &parm) == 0 && parm.parm.capture.timeperframe.numerator > 0) {
+      const double r =
+          static_cast<double>(parm.parm.capture.timeperframe.denominator) / parm.parm.capture.timeperframe.numerator;
+      if (r >= 0.5 && r <= 1000) fps_ = r;
+    }
   }
 
   v4l2_requestbuffers req;
@@ -234,7 +239,32 @@ bool V4l2Source::convert(const v4l2_buffer& b, GreyFrame& out) {
   return ok;
 }
 
+int64_t V4l2Source::captureTime(const v4l2_buffer& b) {
+  // The driver's stamp when it is CLOCK_MONOTONIC (vb2 stamps it at the end of the
+  // exposure), so the latency counts the time the frame waited in the queue. A stamp from
+  // another clock, malformed, in the future, more than a second old or before the last
+  // frame's is a driver's fault: the time of the dequeue then stands in, so the smoothing
+  // never sees time run backwards.
+  const int64_t now = monotonicNs();
+  const bool mono = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+  int64_t t = now;
+  if (mono && b.timestamp.tv_sec > 0 && b.timestamp.tv_sec < (int64_t{1} << 32) && b.timestamp.tv_usec >= 0 &&
+      b.timestamp.tv_usec < 1000000) {
+    const int64_t stamp =
+        static_cast<int64_t>(b.timestamp.tv_sec) * 1000000000 + static_cast<int64_t>(b.timestamp.tv_usec) * 1000;
+    if (stamp <= now && now - stamp < 1000000000) t = stamp;
+  }
+  if (t < lastCaptureNs_) t = now;  // now is past every earlier frame's time
+  lastCaptureNs_ = t;
+  return t;
+}
+
 ReadStatus V4l2Source::read(GreyFrame& out) {
+  // Wake-ups that gave no frame to show (buffers flagged or undecodable, a ready poll with
+  // nothing to dequeue): a driver that only does that would keep this loop, and the capture
+  // thread with it, from ever returning; after a bound it is a lost camera, reopened.
+  int fruitless = 0;
+  const auto useless = [&] { return ++fruitless >= opt_.unusableWakes; };
   while (true) {
     if (fd_ < 0) {  // lost: one reopen attempt per call, after the back-off
       io_.sleepMs(backoffMs_);
@@ -264,7 +294,7 @@ ReadStatus V4l2Source::read(GreyFrame& out) {
     silent_ = 0;
     // Drain every ready buffer and keep the newest: the pipeline wants the present, not a queue.
     v4l2_buffer newest;
-    bool have = false;
+    bool have = false, flagged = false;
     while (true) {
       v4l2_buffer b;
       zero(b);
@@ -285,6 +315,8 @@ ReadStatus V4l2Source::read(GreyFrame& out) {
       if (b.flags & V4L2_BUF_FLAG_ERROR) {
         counters_.errorBuffers.fetch_add(1, std::memory_order_relaxed);
         if (!queue(b.index)) return lose("VIDIOC_QBUF failed");
+        if (useless()) return lose("only unusable frames (flagged as errors)");
+        flagged = true;
         continue;
       }
       if (have) {
@@ -294,21 +326,22 @@ ReadStatus V4l2Source::read(GreyFrame& out) {
       newest = b;
       have = true;
     }
-    if (!have) continue;
+    if (!have) {
+      if (!flagged && useless()) return lose("ready but no frame to dequeue");
+      continue;
+    }
     const bool ok = convert(newest, out);
     if (!queue(newest.index)) return lose("VIDIOC_QBUF failed");
     if (!ok) {
       counters_.errorBuffers.fetch_add(1, std::memory_order_relaxed);
+      if (useless()) return lose("only unusable frames (corrupt or short)");
       continue;
     }
     out.width = outW_;
     out.height = outH_;
     out.sequence = sequence_++;
     out.truthIndex = -1;
-    const bool mono = (newest.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
-    out.captureNs = mono && newest.timestamp.tv_sec > 0 ? static_cast<int64_t>(newest.timestamp.tv_sec) * 1000000000 +
-                                                              static_cast<int64_t>(newest.timestamp.tv_usec) * 1000
-                                                        : monotonicNs();
+    out.captureNs = captureTime(newest);
     out.timeNs = out.captureNs;
     counters_.frames.fetch_add(1, std::memory_order_relaxed);
     return ReadStatus::Frame;

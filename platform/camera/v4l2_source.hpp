@@ -26,6 +26,7 @@ struct V4l2Options {
   int buffers = 4;
   int pollTimeoutMs = 1000;  // one silent poll is counted; `silentPolls` in a row = lost
   int silentPolls = 2;
+  int unusableWakes = 48;                    // wake-ups in a row without a usable frame (2 s at 24 fps) = lost
   int backoffMs = 250, maxBackoffMs = 4000;  // between reopen attempts, doubling
 };
 
@@ -72,6 +73,7 @@ class V4l2Source final : public FrameSource {
   bool convert(const v4l2_buffer& b, GreyFrame& out);
   bool queue(uint32_t index);
   int xioctlRetry(unsigned long request, void* arg);  // ioctl, retried on EINTR
+  int64_t captureTime(const v4l2_buffer& b);          // CLOCK_MONOTONIC, never decreasing
 
   V4l2Options opt_;
   V4l2Io& io_;
@@ -84,6 +86,7 @@ class V4l2Source final : public FrameSource {
   std::vector<uint8_t> full_;  // the camera-size grey frame when scale_ > 1
   std::unique_ptr<MjpegDecoder> jpeg_;
   uint64_t sequence_ = 0;
+  int64_t lastCaptureNs_ = 0;
   int silent_ = 0, backoffMs_ = 0;
   bool streaming_ = false;
   const char* lostReason_ = "";

@@ -1,7 +1,18 @@
 #include "cascade/cascade_file.hpp"
 
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <opencv2/core.hpp>
+
+#include "util/clock.hpp"
 
 namespace eriface {
 
@@ -12,13 +23,49 @@ namespace {
 }  // namespace
 
 LbpCascade loadLbpCascade(const std::string& path) {
-  if (!std::filesystem::exists(path))
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (!std::filesystem::exists(st))
     fail(path, "no such cascade file (Debian's opencv-data package installs them in /usr/share/opencv4/lbpcascades)");
+  if (!std::filesystem::is_regular_file(st)) fail(path, "is not a regular file (a cascade is an XML or YAML file)");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec || size > kMaxCascadeBytes)
+    fail(path, "is larger than " + std::to_string(kMaxCascadeBytes >> 20) + " MB: not a cascade (they are < 1 MB)");
+  std::ifstream in(path, std::ios::binary);
+  std::string text(static_cast<size_t>(size), '\0');
+  if (!in.read(text.data(), static_cast<std::streamsize>(size))) fail(path, "cannot be read");
+  return parseLbpCascade(text, path);
+}
+
+namespace {
+
+LbpCascade parseInProcess(const std::string& text, const std::string& path) {
+  if (text.empty()) fail(path, "is empty (a cascade is an XML or YAML file)");
+  // A cascade is text. Control bytes are refused before OpenCV's parser sees them: from
+  // memory it reads past a NUL (a SEGV in OpenCV 4.6's XML parser, found by fuzzing:
+  // tests/fuzz/regressions/fuzz_cascade_xml).
+  for (size_t i = 0; i < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x20 && c != '\t' && c != '\n' && c != '\r') {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02x", c);
+      fail(path, "has binary data (byte " + std::string(hex) + " at offset " + std::to_string(i) +
+                     "): not a text cascade file");
+    }
+  }
   cv::FileStorage fs;
   try {
-    if (!fs.open(path, cv::FileStorage::READ)) fail(path, "cannot be read as an OpenCV cascade (XML or YAML)");
+    // OpenCV's FileStorage parses it (XML, YAML or JSON, told apart by the first bytes).
+    if (!fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY))
+      fail(path, "cannot be read as an OpenCV cascade (XML or YAML)");
   } catch (const cv::Exception& e) {
     fail(path, std::string("is not a valid cascade file: ") + e.what());
+  } catch (const CascadeError&) {
+    throw;
+  } catch (const std::exception& e) {
+    // OpenCV's parser lets standard exceptions out too (a YAML file cut short gave
+    // std::length_error "basic_string::_M_create"; tests/fuzz/regressions/fuzz_cascade_xml).
+    fail(path, std::string("is not a valid cascade file (OpenCV's parser: ") + e.what() + ")");
   }
   LbpCascade c;
   try {
@@ -67,6 +114,10 @@ LbpCascade loadLbpCascade(const std::string& path) {
     }
   } catch (const cv::Exception& e) {
     fail(path, std::string("malformed cascade: ") + e.what());
+  } catch (const CascadeError&) {
+    throw;
+  } catch (const std::exception& e) {
+    fail(path, std::string("malformed cascade (OpenCV's parser: ") + e.what() + ")");
   }
   try {
     validateCascade(c);
@@ -74,6 +125,84 @@ LbpCascade loadLbpCascade(const std::string& path) {
     fail(path, e.what());
   }
   return c;
+}
+
+// Reads all of `fd` into `out` until EOF or `deadline` (CLOCK_MONOTONIC ns); false on timeout.
+bool readAll(int fd, std::string& out, int64_t deadline) {
+  char buf[512];
+  while (true) {
+    const int64_t left = deadline - monotonicNs();
+    if (left <= 0) return false;
+    pollfd p{fd, POLLIN, 0};
+    const int r = ::poll(&p, 1, static_cast<int>(left / 1000000 + 1));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) return false;
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return true;
+    out.append(buf, static_cast<size_t>(n));
+  }
+}
+
+// OpenCV's parser first runs in a child process: OpenCV 4.6's XML and YAML parsers crash
+// on some corrupt files (a 30-byte XML with a bad declaration is a SEGV; found by fuzzing,
+// tests/fuzz/regressions/fuzz_cascade_xml), and a cascade file corrupted on the kiosk's
+// flash must be an error naming it, not a crash at every restart. The child exits 0 when
+// the text parses and validates, 1 with the error text on the pipe when it does not, and
+// anything else is a crash in the parser. It gets 5 s. When no child can be made (fork or
+// pipe failing), the parse runs here as it would without the check.
+void probeInChild(const std::string& text, const std::string& path) {
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) return;
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    return;
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    if (devnull >= 0) ::dup2(devnull, 2);  // the parser's own noise (and a sanitizer's report)
+    int code = 0;
+    std::string msg;
+    try {
+      (void)parseInProcess(text, path);
+    } catch (const CascadeError& e) {
+      msg = e.what();
+      code = 1;
+    } catch (...) {
+      code = 3;
+    }
+    for (size_t off = 0; off < msg.size();) {
+      const ssize_t n = ::write(fds[1], msg.data() + off, msg.size() - off);
+      if (n <= 0) break;
+      off += static_cast<size_t>(n);
+    }
+    ::_exit(code);
+  }
+  ::close(fds[1]);
+  std::string msg;
+  const bool done = readAll(fds[0], msg, monotonicNs() + 5'000'000'000);
+  ::close(fds[0]);
+  if (!done) ::kill(pid, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!done) fail(path, "OpenCV's parser did not finish in 5 s: the file is corrupt (use a cascade from opencv-data)");
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 1 && !msg.empty()) throw CascadeError(msg);
+  const std::string how = WIFSIGNALED(status) ? std::string("signal ") + std::to_string(WTERMSIG(status))
+                                              : "exit " + std::to_string(WEXITSTATUS(status));
+  fail(path, "OpenCV's parser crashed on it (" + how +
+                 "): the file is corrupt (reinstall opencv-data, or use a valid LBP cascade)");
+}
+
+}  // namespace
+
+LbpCascade parseLbpCascade(const std::string& text, const std::string& path) {
+  probeInChild(text, path);
+  return parseInProcess(text, path);
 }
 
 }  // namespace eriface

@@ -293,6 +293,118 @@ TEST(V4l2, SilentCameraIsLostAndComesBack) {
   EXPECT_EQ(frames, 39);
 }
 
+// A camera unplugged 100 times in a row, each time with one failed reopen before it is
+// back: every loss closes the device and unmaps every buffer, every return maps the same
+// number again, and the counters say 100 of each. A reopen allocates the same each time
+// (the formats' list, the card's name): no growth from one unplug to the next.
+TEST(V4l2, HundredUnplugsInARowLeakNothing) {
+  FakeV4l2 drv;
+  for (uint64_t k = 1; k <= 100; ++k) drv.faults[5 * k] = Fault::Unplug;
+  drv.failedOpensAfterUnplug = 1;
+  V4l2Options o;
+  V4l2Source cam(o, drv);
+  GreyFrame f = frameFor(cam);
+  int frames = 0, badWhileLost = 0, badWhileUp = 0;
+  size_t allocAt[101] = {};
+  uint64_t seenLosses = 0;
+  for (int i = 0; i < 2000 && cam.counters().reopens.load() < 100; ++i) {
+    const ReadStatus r = cam.read(f);
+    if (r == ReadStatus::Lost) {
+      if (drv.openFds != 0 || drv.mapped != 0) ++badWhileLost;
+      const uint64_t l = cam.counters().losses.load();
+      if (l != seenLosses) allocAt[l] = test::allocationCount(), seenLosses = l;
+      continue;
+    }
+    ASSERT_EQ(r, ReadStatus::Frame);
+    if (drv.openFds != 1 || drv.mapped != o.buffers) ++badWhileUp;
+    ++frames;
+  }
+  EXPECT_EQ(cam.counters().losses.load(), 100u);
+  EXPECT_EQ(cam.counters().reopens.load(), 100u);
+  EXPECT_EQ(badWhileLost, 0) << "device closed and buffers unmapped while lost";
+  EXPECT_EQ(badWhileUp, 0) << "one descriptor and the same buffers while streaming";
+  EXPECT_GE(frames, 400);
+  EXPECT_EQ(allocAt[90] - allocAt[80], allocAt[20] - allocAt[10]) << "the same per reopen";
+  EXPECT_EQ(drv.backoffTotalMs, 100 * (250 + 500)) << "the back-off restarts at each loss";
+}
+
+// A driver that only hands over buffers it flagged as errors, or frames too short for
+// the format, used to keep read() (and the capture thread, and a shutdown) waiting for
+// ever: a bound of wake-ups without a usable frame makes it a lost camera, reopened.
+TEST(V4l2, OnlyUnusableFramesIsALostCameraNotAHang) {
+  FakeV4l2 drv;
+  for (uint64_t n = 20; n < 120; ++n) drv.faults[n] = Fault::ErrorFlag;
+  for (uint64_t n = 150; n < 250; ++n) drv.bytesusedOf[n] = 1000;  // a 320x240 YUYV frame is 153,600
+  V4l2Options o;
+  o.unusableWakes = 10;
+  V4l2Source cam(o, drv);
+  GreyFrame f = frameFor(cam);
+  int frames = 0, lost = 0;
+  std::string reasons;
+  for (int i = 0; i < 200 && drv.produced < 300; ++i) {
+    if (cam.read(f) == ReadStatus::Lost) {
+      ++lost;
+      reasons += std::string(cam.lostReason()) + ";";
+    } else {
+      ++frames;
+    }
+  }
+  EXPECT_EQ(lost, 20) << reasons;  // 100 bad frames, 10 each loss, twice over
+  EXPECT_NE(reasons.find("only unusable frames (flagged as errors)"), std::string::npos) << reasons;
+  EXPECT_NE(reasons.find("only unusable frames (corrupt or short)"), std::string::npos) << reasons;
+  EXPECT_GT(frames, 60) << "frames again after each stretch";
+}
+
+// Capture times: the driver's CLOCK_MONOTONIC stamp when it is one (before the dequeue,
+// less than a second old, not before the last frame's); else the dequeue's time. A
+// driver's stamps from another clock, from the future or far in the past never reach the
+// pipeline, whose smoothing runs on them.
+TEST(V4l2, DriverTimestampsAreTakenOnlyWhenSane) {
+  FakeV4l2 drv;
+  const int64_t t0 = monotonicNs();
+  const auto tv = [](int64_t ns) {
+    return timeval{static_cast<time_t>(ns / 1000000000), static_cast<suseconds_t>(ns / 1000 % 1000000)};
+  };
+  drv.timestampOf[3] = tv(t0 + 3600 * 1000000000LL);              // an hour in the future
+  drv.timestampOf[4] = tv(t0 - 3600 * 1000000000LL);              // an hour old
+  drv.timestampOf[5] = timeval{1700000000, 0};                    // the wall clock's seconds
+  drv.timestampOf[6] = timeval{static_cast<time_t>(1) << 40, 0};  // no clock at all
+  drv.timestampOf[7] = timeval{1, -5};                            // malformed
+  V4l2Options o;
+  V4l2Source cam(o, drv);
+  GreyFrame f = frameFor(cam);
+  int64_t last = 0;
+  for (int n = 0; n < 10; ++n) {
+    const int64_t before = monotonicNs();
+    ASSERT_EQ(cam.read(f), ReadStatus::Frame);
+    const int64_t after = monotonicNs();
+    EXPECT_GE(f.captureNs, last) << "frame " << n;
+    EXPECT_LE(f.captureNs, after) << "frame " << n;
+    EXPECT_GT(f.captureNs, before - 1000000000) << "frame " << n;
+    if (n >= 3 && n <= 7) {
+      EXPECT_GE(f.captureNs, before) << "frame " << n << ": the dequeue's time";
+    }
+    EXPECT_EQ(f.timeNs, f.captureNs);
+    last = f.captureNs;
+  }
+}
+
+// The rate the driver settles on is the rate the pipeline is told: a 5 fps and a 60 fps
+// camera as such; an interval no camera has (1/0, 1000/1) is the rate asked for.
+TEST(V4l2, FrameRateIsTheDriversWhenItIsARate) {
+  const auto rateWith = [](v4l2_fract reported) {
+    FakeV4l2 drv;
+    drv.reportedInterval = reported;
+    V4l2Source cam(V4l2Options{}, drv);
+    return cam.fps();
+  };
+  EXPECT_NEAR(rateWith({1, 5}), 5.0, 1e-9);
+  EXPECT_NEAR(rateWith({1, 60}), 60.0, 1e-9);
+  EXPECT_NEAR(rateWith({1001, 30000}), 29.97, 1e-3);
+  EXPECT_NEAR(rateWith({1, 0}), 24.0, 1e-9);
+  EXPECT_NEAR(rateWith({1000, 1}), 24.0, 1e-9);
+}
+
 }  // namespace
 }  // namespace eriface
 

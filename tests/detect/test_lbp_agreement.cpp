@@ -80,6 +80,39 @@ TEST(LbpCascadeFile, RejectsWhatIsNotAnLbpCascade) {
   EXPECT_THROW(loadLbpCascade(bad), CascadeError);
 }
 
+// Files OpenCV 4.6's parser crashes on or mis-reads (found by fuzzing) and files that are
+// not cascade files at all: each a CascadeError naming the file and what is wrong.
+std::string cascadeError(const std::string& path) {
+  try {
+    (void)loadLbpCascade(path);
+  } catch (const CascadeError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(LbpCascadeFile, CorruptFilesAreErrorsNotCrashes) {
+  const std::string kept = ERIFACE_FUZZ_REGRESSIONS "/fuzz_cascade_xml/";
+  // A 30-byte XML whose declaration is broken: a SEGV inside OpenCV's parser, in its child.
+  const std::string segv = cascadeError(kept + "xml_bad_declaration_segv");
+  EXPECT_NE(segv.find("xml_bad_declaration_segv: OpenCV's parser crashed on it"), std::string::npos) << segv;
+  // NUL bytes (OpenCV read past them from memory): refused before OpenCV sees them.
+  const std::string nul = cascadeError(kept + "xml_nul_bytes_segv");
+  EXPECT_NE(nul.find("binary data (byte 0x00 at offset 14)"), std::string::npos) << nul;
+  // A YAML file cut short: OpenCV threw std::length_error, which escaped as a raw message.
+  const std::string cut = cascadeError(kept + "yaml_cut_short_length_error");
+  EXPECT_NE(cut.find("yaml_cut_short_length_error: "), std::string::npos) << cut;
+  EXPECT_NE(cut.find("(OpenCV's parser: basic_string::_M_create)"), std::string::npos) << cut;
+  // Not files a cascade comes in.
+  EXPECT_NE(cascadeError("/dev/zero").find("/dev/zero: is not a regular file"), std::string::npos);
+  EXPECT_NE(cascadeError(testing::TempDir()).find("is not a regular file"), std::string::npos);
+  const std::string empty = testing::TempDir() + "empty_cascade.xml";
+  std::fclose(std::fopen(empty.c_str(), "w"));
+  EXPECT_NE(cascadeError(empty).find("is empty"), std::string::npos);
+  // The good one still loads, through the same checks.
+  EXPECT_EQ(cascadeError(kDefaultFaceCascade), "");
+}
+
 // Values no trained cascade has, which the fixed-point detector cannot hold: refused by
 // the validation (a NaN threshold, leaves whose stage sum passes the int32 range). And a
 // white 4096 x 4096 frame, whose integral image passes 2^32 (it wraps, defined): every

@@ -26,3 +26,15 @@ target_include_directories(fuzz_personal PRIVATE ${PROJECT_SOURCE_DIR}/tests/sup
 eriface_fuzz(fuzz_config fuzz_config.cpp ${PROJECT_SOURCE_DIR}/firmware-app/config.cpp)
 target_include_directories(fuzz_config PRIVATE ${PROJECT_SOURCE_DIR}/firmware-app)
 target_link_libraries(fuzz_config PRIVATE PkgConfig::TOMLPP)
+# The V4L2 frame path with the capture code itself and the fake driver of tests/support
+# (the fuzz preset builds core only: the camera's sources are compiled in here).
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+eriface_fuzz(fuzz_v4l2 fuzz_v4l2.cpp ${PROJECT_SOURCE_DIR}/platform/camera/v4l2_source.cpp
+             ${PROJECT_SOURCE_DIR}/platform/camera/v4l2_io.cpp ${PROJECT_SOURCE_DIR}/platform/camera/pixel_convert.cpp)
+target_include_directories(fuzz_v4l2 PRIVATE ${PROJECT_SOURCE_DIR}/platform ${PROJECT_SOURCE_DIR}/tests/support)
+target_link_libraries(fuzz_v4l2 PRIVATE PkgConfig::TURBOJPEG)
+# The cascade file through OpenCV's parser (Debian's OpenCV, linked as the program links it).
+pkg_check_modules(OPENCV REQUIRED IMPORTED_TARGET opencv4)
+eriface_fuzz(fuzz_cascade_xml fuzz_cascade_xml.cpp ${PROJECT_SOURCE_DIR}/platform/cascade/cascade_file.cpp)
+target_include_directories(fuzz_cascade_xml PRIVATE ${PROJECT_SOURCE_DIR}/platform)
+target_link_libraries(fuzz_cascade_xml PRIVATE PkgConfig::OPENCV)

@@ -14,5 +14,8 @@ if ((${#kept[@]})); then
   echo "run-fuzz: ${#kept[@]} regression inputs"
   "$target" -rss_limit_mb=2048 "${kept[@]}"
 fi
+# A dictionary of the format's tokens, where there is one (tests/fuzz/NAME.dict).
+dict=$(dirname "$0")/$(basename "$target").dict
+[ -f "$dict" ] && set -- -dict="$dict" "$@"
 exec "$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=262144 -print_final_stats=1 \
   -artifact_prefix="$work/" "$@" "$work/corpus" "$corpus"

@@ -6,6 +6,8 @@
 #include <linux/videodev2.h>
 #include <poll.h>
 #include <sys/mman.h>
+#include <sys/time.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -28,6 +30,7 @@ enum class Fault {
   SpuriousWake,  // poll says readable, DQBUF says EAGAIN, then the frame comes
   Silent,        // one poll times out before this frame
   Unplug,        // the camera disappears before this frame
+  BadIndex,      // DQBUF for this frame reports a buffer index the driver never gave
 };
 
 class FakeV4l2 final : public V4l2Io {
@@ -43,6 +46,14 @@ class FakeV4l2 final : public V4l2Io {
   std::map<uint64_t, Fault> faults;
   int failedOpensAfterUnplug = 3;           // opens that fail with ENOENT before the camera is back
   std::vector<std::vector<uint8_t>> jpegs;  // MJPEG: frame n is jpegs[n % size]
+  // A driver that misbehaves: per frame a bytesused other than the frame's size, a
+  // timestamp other than the capture time (CLOCK_MONOTONIC, as vb2 stamps it), other
+  // timestamp flags; the frame interval S_PARM reports back (numerator 0: what was asked).
+  std::map<uint64_t, uint32_t> bytesusedOf;
+  std::map<uint64_t, timeval> timestampOf;
+  uint32_t timestampFlags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+  v4l2_fract reportedInterval{0, 0};
+  bool blankFrames = false;  // leave the buffers' bytes as they are (fuzzing: faster)
 
   // What happened.
   uint64_t produced = 0;       // frames the "sensor" made
@@ -170,7 +181,8 @@ class FakeV4l2 final : public V4l2Io {
         p.height = static_cast<uint32_t>(pick.second);
         p.field = V4L2_FIELD_NONE;
         const uint32_t bpp = p.pixelformat == V4L2_PIX_FMT_YUYV ? 2 : 1;
-        p.bytesperline = p.pixelformat == V4L2_PIX_FMT_MJPEG ? 0 : p.width * bpp + static_cast<uint32_t>(padding);
+        const long row = static_cast<long>(p.width * bpp) + padding;  // a negative padding: rows too short
+        p.bytesperline = p.pixelformat == V4L2_PIX_FMT_MJPEG ? 0 : static_cast<uint32_t>(std::max(0L, row));
         p.sizeimage = p.pixelformat == V4L2_PIX_FMT_MJPEG  ? p.width * p.height * 2
                       : p.pixelformat == V4L2_PIX_FMT_NV12 ? p.bytesperline * p.height * 3 / 2
                                                            : p.bytesperline * p.height;
@@ -183,6 +195,7 @@ class FakeV4l2 final : public V4l2Io {
         s->parm.capture.capability = V4L2_CAP_TIMEPERFRAME;
         if (req == VIDIOC_S_PARM) tpf_ = s->parm.capture.timeperframe;
         s->parm.capture.timeperframe = tpf_;
+        if (req == VIDIOC_S_PARM && reportedInterval.numerator > 0) s->parm.capture.timeperframe = reportedInterval;
         return 0;
       }
       case VIDIOC_REQBUFS: {
@@ -191,7 +204,7 @@ class FakeV4l2 final : public V4l2Io {
         freeBuffers();
         r->count = std::min<uint32_t>(r->count, 8);
         for (uint32_t i = 0; i < r->count; ++i)
-          bufs_.push_back(Buf{std::vector<uint8_t>(fmt_.sizeimage), false, 0, 0, false});
+          bufs_.push_back(Buf{std::vector<uint8_t>(fmt_.sizeimage), false, 0, 0, false, {}});
         return 0;
       }
       case VIDIOC_QUERYBUF: {
@@ -228,11 +241,11 @@ class FakeV4l2 final : public V4l2Io {
         b->type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
         b->memory = V4L2_MEMORY_MMAP;
         b->index = i;
+        if (f != faults.end() && f->second == Fault::BadIndex) b->index = static_cast<uint32_t>(bufs_.size()) + i;
         b->bytesused = buf.bytesused;
         b->sequence = static_cast<uint32_t>(buf.frame);
-        b->flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | (buf.error ? V4L2_BUF_FLAG_ERROR : 0);
-        b->timestamp.tv_sec = 1000 + static_cast<long>(buf.frame / 24);
-        b->timestamp.tv_usec = static_cast<long>((buf.frame % 24) * 41666);
+        b->flags = timestampFlags | (buf.error ? V4L2_BUF_FLAG_ERROR : 0);
+        b->timestamp = buf.stamp;
         if (!buf.error) lastDelivered = static_cast<int64_t>(buf.frame);
         return 0;
       }
@@ -262,20 +275,25 @@ class FakeV4l2 final : public V4l2Io {
   void fill(uint64_t n, uint8_t* out) const {
     const int w = static_cast<int>(fmt_.width), h = static_cast<int>(fmt_.height),
               bpl = static_cast<int>(fmt_.bytesperline);
+    if (blankFrames) return;
     std::memset(out, 0xEE, fmt_.sizeimage);  // padding bytes are garbage
+    // Within sizeimage even when a driver's rows are shorter than the picture (the fuzzer's).
+    const auto put = [&](long i, uint8_t v) {
+      if (i >= 0 && static_cast<unsigned long>(i) < fmt_.sizeimage) out[i] = v;
+    };
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
         const uint8_t l = luma(n, x, y);
         if (fmt_.pixelformat == V4L2_PIX_FMT_YUYV) {
-          out[static_cast<size_t>(y * bpl + 2 * x)] = l;
-          out[static_cast<size_t>(y * bpl + 2 * x + 1)] = static_cast<uint8_t>(255 - l);  // U / V
+          put(static_cast<long>(y) * bpl + 2 * x, l);
+          put(static_cast<long>(y) * bpl + 2 * x + 1, static_cast<uint8_t>(255 - l));  // U / V
         } else {
-          out[static_cast<size_t>(y * bpl + x)] = l;
+          put(static_cast<long>(y) * bpl + x, l);
         }
       }
     if (fmt_.pixelformat == V4L2_PIX_FMT_NV12)
       for (int y = 0; y < h / 2; ++y)
-        for (int x = 0; x < w; ++x) out[static_cast<size_t>((h + y) * bpl + x)] = static_cast<uint8_t>(x ^ y);
+        for (int x = 0; x < w; ++x) put(static_cast<long>(h + y) * bpl + x, static_cast<uint8_t>(x ^ y));
   }
   const v4l2_pix_format& format() const { return fmt_; }
 
@@ -289,6 +307,7 @@ class FakeV4l2 final : public V4l2Io {
     uint64_t frame;
     uint32_t bytesused;
     bool error;
+    timeval stamp{};
   };
   uint64_t pendingFrame() const { return done_.empty() ? produced : bufs_[done_.front()].frame; }
   void produce() {
@@ -297,11 +316,20 @@ class FakeV4l2 final : public V4l2Io {
     Buf& b = bufs_[i];
     if (fmt_.pixelformat == V4L2_PIX_FMT_MJPEG) {
       const std::vector<uint8_t>& jpg = jpegs.at(produced % jpegs.size());
-      std::memcpy(b.data.data(), jpg.data(), std::min(jpg.size(), b.data.size()));
+      if (!jpg.empty() && !b.data.empty()) std::memcpy(b.data.data(), jpg.data(), std::min(jpg.size(), b.data.size()));
       b.bytesused = static_cast<uint32_t>(std::min(jpg.size(), b.data.size()));
     } else {
       fill(produced, b.data.data());
       b.bytesused = fmt_.sizeimage;
+    }
+    if (auto u = bytesusedOf.find(produced); u != bytesusedOf.end()) b.bytesused = u->second;
+    if (auto t = timestampOf.find(produced); t != timestampOf.end()) {
+      b.stamp = t->second;
+    } else {
+      timespec now{};
+      clock_gettime(CLOCK_MONOTONIC, &now);
+      b.stamp.tv_sec = now.tv_sec;
+      b.stamp.tv_usec = now.tv_nsec / 1000;
     }
     b.frame = produced;
     auto f = faults.find(produced);
