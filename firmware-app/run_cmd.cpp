@@ -7,8 +7,10 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <bitset>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -90,9 +92,18 @@ VisionParams visionParams(const Config& cfg, double fps) {
   p.filter.minCutoff = static_cast<float>(cfg.minCutoff);
   p.filter.beta = static_cast<float>(cfg.beta);
   p.eyelidBeta = static_cast<float>(cfg.eyelidBeta);
-  p.calibration.frames = cfg.calibrationFrames;
-  p.calibration.timeoutFrames = static_cast<int>(cfg.calibrationTimeout * fps);
-  p.fps = fps;
+  // The calibration is a time, not a count: [calibration] frames is the count at 24 fps
+  // (one second by default), the same second at a slower camera (at least 4 frames: a
+  // 5 fps camera takes 5), never more frames than configured at a faster one (the capture
+  // thread thins those to 24 fps anyway). Stillness is a speed: the motion allowed per
+  // frame grows with the time between frames.
+  const double visionFps = fps > kThinAboveFps ? kVisionFps : fps;  // what the vision stage sees
+  const double rate = std::clamp(fps, 1.0, kVisionFps);
+  p.calibration.frames =
+      std::clamp(static_cast<int>(std::lround(cfg.calibrationFrames * rate / kVisionFps)), 4, cfg.calibrationFrames);
+  p.calibration.maxMotion *= static_cast<float>(kVisionFps / rate);
+  p.calibration.timeoutFrames = static_cast<int>(cfg.calibrationTimeout * visionFps);
+  p.fps = visionFps;
   p.enrollment = makeEnrollmentPlan(cfg.enrollmentSteps, cfg.enrollmentHold);
   return p;
 }
@@ -198,6 +209,7 @@ void report(const RunOptions& opt, RunContext& c, double secs) {
         {"model", cfg.model},
         {"seconds", secs},
         {"frames_captured", st.captured.get()},
+        {"frames_skipped", st.skipped.get()},
         {"frames_processed", st.visionFrames.get()},
         {"frames_estimated", st.estimated.get()},
         {"frames_displayed", st.rendered.get()},

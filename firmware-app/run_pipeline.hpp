@@ -35,8 +35,15 @@ namespace eriface {
 
 enum class Command : uint8_t { Calibrate, Enroll, Forget };
 
+// A camera faster than this is thinned to kVisionFps in the capture thread (a 60 fps
+// camera would otherwise cost the vision thread 2.5 times the work for no better avatar;
+// a Raspberry Pi core could not keep up). 25 and 30 fps cameras are taken whole.
+inline constexpr double kVisionFps = 24, kThinAboveFps = 31;
+
 struct RunStats {
-  Counter captured, captureDrops, visionFrames, visionDrops, rendered, estimated;
+  // captured: frames handed to vision; skipped: frames of a camera faster than kThinAboveFps
+  // left out to hold the vision rate at kVisionFps (not drops: no stage missed them).
+  Counter captured, skipped, captureDrops, visionFrames, visionDrops, rendered, estimated;
   Counter faceTracking, faceLost, faceSearching;
   LatencyHistogram latency, visionCost, renderCost;
 };

@@ -69,6 +69,12 @@ void captureLoop(RunContext& c) {
   RunShared& sh = c.shared;
   AllocationWatch watch(sh);
   uint64_t n = 0;
+  // Thinning a fast camera: each frame earns keep (< 1) of a frame's credit, and a frame is
+  // passed on when the credit reaches 1 (60 fps: 2 of every 5, 24 a second, evenly spaced).
+  // A file read as fast as it goes (lossless) is never thinned.
+  const double fps = c.source().fps();
+  const double keep = !c.lossless && fps > kThinAboveFps ? kVisionFps / fps : 1.0;
+  double credit = 1.0;
   while (!sh.stop.load(std::memory_order_relaxed)) {
     watch.poll();
     while (c.lossless && sh.visionSeen.load(std::memory_order_acquire) < n && !sh.stop.load(std::memory_order_relaxed))
@@ -95,9 +101,16 @@ void captureLoop(RunContext& c) {
       sh.cameraReturns.fetch_add(1, std::memory_order_relaxed);
       c.service.log(5, "camera back: " + c.source().describe());
     }
+    ++n;
+    if (credit < 1.0) {
+      credit += keep;
+      c.stats.skipped.add();
+      if (c.maxFrames > 0 && n >= static_cast<uint64_t>(c.maxFrames)) break;
+      continue;
+    }
+    credit += keep - 1.0;
     if (c.frames.publish()) c.stats.captureDrops.add();
     c.stats.captured.add();
-    ++n;
     if (c.maxFrames > 0 && n >= static_cast<uint64_t>(c.maxFrames)) break;
   }
   sh.captureDone.store(true, std::memory_order_release);

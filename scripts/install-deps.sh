@@ -21,6 +21,8 @@ PKGS=(
   systemd
   # libFuzzer (the fuzz preset: clang's compiler-rt)
   clang libclang-rt-14-dev
+  # libfaketime (the wall clock moved under a running service: cli.wall_clock_jump)
+  faketime
 )
 
 # Counted only when installed for this machine's architecture (a foreign libopencv-dev:arm64

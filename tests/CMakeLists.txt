@@ -222,6 +222,13 @@ if(NOT ERIFACE_CORE_ONLY)
            ${PROJECT_SOURCE_DIR}/build/test-tools/prometheus-node-exporter ${TMP}/metrics)
   set_tests_properties(cli.metrics PROPERTIES TIMEOUT 300 ENVIRONMENT "${EGL_TEST_ENV}")
 
+  # The wall clock moved an hour back and a day ahead under a running service (libfaketime,
+  # an LD_PRELOAD: not in the sanitizer builds, whose runtime must load first).
+  if(NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
+    add_test(NAME cli.wall_clock_jump COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/wall_clock_jump.sh ${TOOLS} ${TMP}/wall-clock)
+    set_tests_properties(cli.wall_clock_jump PROPERTIES TIMEOUT 300 ENVIRONMENT "${EGL_TEST_ENV}")
+  endif()
+
   add_test(NAME cli.run_example_config COMMAND ${CLI} 0 "1 frames displayed" ${TOOLS} run --config ${PROJECT_SOURCE_DIR}/systemd/eriface.toml.example --display none --frames 1 --state-dir ${TMP}/example-state)
   set_tests_properties(cli.run_example_config PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   add_test(NAME systemd.unit COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd/check_unit.sh ${PROJECT_SOURCE_DIR}/systemd/eriface.service $<TARGET_FILE:eriface> 2.0)

@@ -271,6 +271,80 @@ TEST(Run, CameraLostAndBackKeepsTheServiceAlive) {
   EXPECT_GE(recorded, s["frames_displayed"].get<int>() + 10);
 }
 
+// Cameras slower and faster than the 24 fps the product is tuned for: the same synthetic
+// person as a 5 fps and a 60 fps file, played at its rate. At 5 fps every frame is taken,
+// and the calibration is the same second as at 24 fps (5 frames; 24 frames, 4.8 s of a
+// visitor holding still, were refused as "moving"). At 60 fps the capture thread passes 2
+// frames of every 5 to vision (24 a second; vision at 60 dropped frames here and would
+// not keep up on a kiosk's core), the rest counted as skipped. Both: no vision drop, every
+// frame shown or counted, calibrated, nothing allocated, and systemd's watchdog petted
+// without a gap of a whole period (1 s here), however long a frame takes to come.
+TEST(Run, CamerasAtFiveAndSixtyFramesASecond) {
+  const std::string dir = tmpDir("rates");
+  ASSERT_EQ(waitExit(spawn({ERIFACE_BINARY, "synth", "--out", dir + "/clip", "--frames", "240", "--seed", "8"})), 0);
+  std::vector<cv::Mat> frames;
+  cv::VideoCapture in(dir + "/clip/video.avi");
+  for (cv::Mat f; in.read(f);) frames.push_back(f.clone());
+  ASSERT_EQ(frames.size(), 240u);
+  for (const int fps : {5, 60}) {
+    SCOPED_TRACE(std::to_string(fps) + " fps");
+    const int n = 240 * fps / 24;  // the 10 s performance at its own speed
+    const std::string clip = dir + "/at" + std::to_string(fps) + ".avi";
+    {
+      cv::VideoWriter w(clip, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, frames[0].size());
+      ASSERT_TRUE(w.isOpened());
+      for (int i = 0; i < n; ++i) w.write(frames[static_cast<size_t>(i * 24 / fps)]);
+    }
+    const std::string sock = dir + "/notify" + std::to_string(fps) + ".sock";
+    const int fd = notifySocket(sock);
+    ASSERT_GE(fd, 0);
+    const std::string stats = dir + "/stats" + std::to_string(fps) + ".json";
+    const pid_t pid =
+        spawn({ERIFACE_BINARY, "run", "--source", "file:" + clip, "--display", "none", "--calibrate-from-start",
+               "--state-dir", dir + "/state" + std::to_string(fps), "--stats-json", stats},
+              {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=1000000"});
+    using Clock = std::chrono::steady_clock;
+    Clock::time_point last{};
+    double maxGapS = 0;
+    int pets = 0, status = -1;
+    const auto deadline = Clock::now() + std::chrono::seconds(180);
+    while (Clock::now() < deadline) {
+      char buf[512];
+      const ssize_t got = recv(fd, buf, sizeof buf - 1, 0);
+      if (got > 0) {
+        buf[got] = 0;
+        const std::string m(buf);
+        if (m.find("READY=1") != std::string::npos) last = Clock::now();
+        if (m.find("WATCHDOG=1") != std::string::npos && last != Clock::time_point{}) {
+          maxGapS = std::max(maxGapS, std::chrono::duration<double>(Clock::now() - last).count());
+          last = Clock::now();
+          ++pets;
+        }
+      }
+      int st = 0;
+      if (waitpid(pid, &st, WNOHANG) == pid) {
+        status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+        break;
+      }
+    }
+    close(fd);
+    ASSERT_EQ(status, 0);
+    const auto s = readJson(stats);
+    const int captured = s["frames_captured"].get<int>(), skipped = s["frames_skipped"].get<int>();
+    EXPECT_EQ(captured + skipped, n);
+    EXPECT_EQ(skipped, fps == 5 ? 0 : n * 3 / 5);
+    EXPECT_EQ(s["frames_displayed"].get<int>() + s["dropped"]["vision"].get<int>() + s["dropped"]["render"].get<int>(),
+              captured);
+    EXPECT_EQ(s["dropped"]["vision"].get<int>(), 0);
+    const double visionRate = fps == 5 ? 5.0 : 24.0;
+    EXPECT_NEAR(s["fps"]["capture"].get<double>(), visionRate, 0.1 * visionRate);
+    EXPECT_EQ(s["calibration"].get<std::string>(), "calibrated");
+    EXPECT_EQ(s["allocations_after_warmup"].get<int>(), 0);
+    EXPECT_GE(pets, 14) << "a pet every half period (0.5 s) of the 10 s";
+    EXPECT_LT(maxGapS, 1.0) << "the watchdog would have fired";
+  }
+}
+
 // `eriface calibrate` signals the running instance (SIGUSR1): the calibration is taken
 // and saved in the state directory.
 TEST(Run, CalibrateCommandSignalsTheRunningInstance) {
