@@ -96,6 +96,8 @@ std::unique_ptr<FrameSource> openCamera(const Config& cfg, const DeviceKinds& k)
   return openLibcameraSource(lo);
 }
 
+}  // namespace
+
 std::unique_ptr<GpioButton> openButton(const Config& cfg) {
   GpioOptions go;
   go.chip = cfg.gpioChip;
@@ -107,8 +109,6 @@ std::unique_ptr<GpioButton> openButton(const Config& cfg) {
   go.debounce.doublePressNs = static_cast<int64_t>(cfg.doublePressMs) * 1000000;
   return std::make_unique<GpioButton>(go);
 }
-
-}  // namespace
 
 DeviceKinds deviceKinds(Config& cfg) {
   DeviceKinds k;

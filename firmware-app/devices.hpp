@@ -34,6 +34,8 @@ struct DeviceKinds {
 };
 DeviceKinds deviceKinds(Config& cfg);
 
+// The button of [gpio] (also to take it back after its chip went away). Throws GpioError.
+std::unique_ptr<GpioButton> openButton(const Config& cfg);
 // Opens the camera, the screen, the button and a file: source. Throws DeviceError for
 // missing devices, UsageError for a bad file.
 Devices openDevices(const Config& cfg, const DeviceKinds& kinds);

@@ -382,6 +382,10 @@ class Supervisor {
   void button() {
     GpioButton* b = c_.devices.button.get();
     if (!b) return;
+    if (b->gone()) {
+      reopenButton();
+      return;
+    }
     for (ButtonEvent ev; (ev = b->poll(monotonicNs())) != ButtonEvent::None;) {
       if (ev == ButtonEvent::Press) {
         requestCalibration("button");
@@ -394,6 +398,33 @@ class Supervisor {
       }
     }
   }
+  // The button's chip went away: said once in the journal, then a reopen every 5 s until
+  // it is back (here on the supervisor's thread: the frame threads never touch the button;
+  // the calibration is still there by signal and `eriface calibrate`).
+  void reopenButton() {
+    const int64_t now = monotonicNs();
+    if (!buttonGoneSaid_) {
+      c_.service.log(3, c_.devices.button->describe() +
+                            ": the GPIO chip went away (unplugged, or its driver unbound); the button is off, "
+                            "retrying every 5 s (eriface calibrate still works)");
+      buttonGoneSaid_ = true;
+      nextButtonTryNs_ = now + kButtonRetryNs;
+      return;
+    }
+    if (now < nextButtonTryNs_) return;
+    nextButtonTryNs_ = now + kButtonRetryNs;
+    try {
+      c_.devices.button = openButton(c_.cfg);
+      buttonGoneSaid_ = false;
+      c_.service.log(5, "button back: " + c_.devices.button->describe());
+    } catch (const GpioError&) {
+      // Not back yet.
+    }
+  }
+  static constexpr int64_t kButtonRetryNs = 5'000'000'000;
+  bool buttonGoneSaid_ = false;
+  int64_t nextButtonTryNs_ = 0;
+
   void persistCalibration() {
     const auto rejected = static_cast<CalibrationReject>(
         c_.shared.calibrationRejected.exchange(static_cast<int>(CalibrationReject::None), std::memory_order_relaxed));

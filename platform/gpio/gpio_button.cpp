@@ -84,10 +84,17 @@ GpioButton::~GpioButton() {
 ButtonEvent GpioButton::poll(int64_t nowNs) {
   // Always read after a wait: the fd is readable while events are queued in the kernel.
   pollfd p{fd_, POLLIN, 0};
-  while (fd_ >= 0 && ::poll(&p, 1, 0) == 1 && (p.revents & POLLIN)) {
+  while (fd_ >= 0 && ::poll(&p, 1, 0) == 1) {
+    if (!(p.revents & POLLIN)) {
+      if (p.revents & (POLLERR | POLLHUP | POLLNVAL)) hangUp();  // the chip is gone
+      break;
+    }
     gpiod_line_event ev[16];
     const int n = gpiod_line_event_read_fd_multiple(fd_, ev, 16);
-    if (n <= 0) break;
+    if (n <= 0) {
+      if (n < 0 && errno == ENODEV) hangUp();
+      break;
+    }
     for (int i = 0; i < n; ++i) {
       const int64_t ts = static_cast<int64_t>(ev[i].ts.tv_sec) * 1'000'000'000 + ev[i].ts.tv_nsec;
       deb_.edge(eventTime(ts, nowNs), ev[i].event_type == GPIOD_LINE_EVENT_RISING_EDGE);
@@ -95,6 +102,14 @@ ButtonEvent GpioButton::poll(int64_t nowNs) {
     }
   }
   return deb_.poll(nowNs);
+}
+
+void GpioButton::hangUp() {
+  gone_ = true;
+  if (line_) gpiod_line_release(static_cast<gpiod_line*>(line_));
+  if (chip_) gpiod_chip_close(static_cast<gpiod_chip*>(chip_));
+  line_ = chip_ = nullptr;
+  fd_ = -1;
 }
 
 #else  // libgpiod v2
@@ -142,7 +157,19 @@ GpioButton::~GpioButton() {
   if (chip_) gpiod_chip_close(static_cast<gpiod_chip*>(chip_));
 }
 
+void GpioButton::hangUp() {
+  gone_ = true;
+  if (line_) gpiod_line_request_release(static_cast<gpiod_line_request*>(line_));
+  if (chip_) gpiod_chip_close(static_cast<gpiod_chip*>(chip_));
+  line_ = chip_ = nullptr;
+  fd_ = -1;
+}
+
 ButtonEvent GpioButton::poll(int64_t nowNs) {
+  if (line_) {
+    pollfd p{fd_, POLLIN, 0};
+    if (::poll(&p, 1, 0) == 1 && !(p.revents & POLLIN) && (p.revents & (POLLERR | POLLHUP | POLLNVAL))) hangUp();
+  }
   if (line_) {
     // v2: a buffer for 16 events, made once (no allocation per call).
     static thread_local gpiod_edge_event_buffer* buf = gpiod_edge_event_buffer_new(16);

@@ -40,6 +40,11 @@ class GpioButton {
   ButtonEvent poll(int64_t nowNs);
   std::string describe() const { return describe_; }
   uint64_t edges() const { return edges_; }
+  // The chip went away (a USB GPIO adapter unplugged, its driver unbound, gpio-sim's device
+  // removed): the kernel hangs up the line's file descriptor. The events before it were
+  // read; the line and chip are released, and poll() reports nothing more. A new
+  // GpioButton is how the owner takes the button back.
+  bool gone() const { return gone_; }
 
  private:
   void* chip_ = nullptr;  // gpiod_chip*
@@ -48,6 +53,8 @@ class GpioButton {
   Debouncer deb_;
   std::string describe_;
   uint64_t edges_ = 0;
+  bool gone_ = false;
+  void hangUp();
 };
 
 }  // namespace eriface

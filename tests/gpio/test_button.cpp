@@ -199,6 +199,32 @@ TEST_P(RecordedSequence, BackendReadsKernelEventsAndDebounces) {
 INSTANTIATE_TEST_SUITE_P(Gpiomon, RecordedSequence,
                          ::testing::Values("short_press_bouncy", "long_press", "glitches_then_double_press"));
 
+// The chip goes away while the service runs (a USB GPIO adapter pulled out, gpio-sim's
+// device removed): the kernel hangs up the line's descriptor. The press made before it
+// still counts, then the button says it is gone and reports nothing more (it used to poll
+// the dead descriptor for ever, silently); the supervisor logs it and reopens.
+TEST(GpioButton, ChipGoingAwayIsSeenAfterTheLastEvents) {
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  GpioButton button(fds[0], DebounceParams{});
+  const int64_t t0 = 1000 * kMs;
+  for (const auto& [at, rising] : {std::pair{t0, true}, std::pair{t0 + 150 * kMs, false}}) {
+    gpioevent_data e{};
+    e.timestamp = static_cast<uint64_t>(at);
+    e.id = rising ? GPIOEVENT_EVENT_RISING_EDGE : GPIOEVENT_EVENT_FALLING_EDGE;
+    ASSERT_EQ(write(fds[1], &e, sizeof e), static_cast<ssize_t>(sizeof e));
+  }
+  close(fds[1]);  // the hang-up
+  std::vector<ButtonEvent> seen;
+  for (int64_t now = t0 + 200 * kMs; now < t0 + 1500 * kMs; now += 50 * kMs)
+    for (ButtonEvent e; (e = button.poll(now)) != ButtonEvent::None;) seen.push_back(e);
+  EXPECT_EQ(button.edges(), 2u) << "the events before the hang-up were read";
+  EXPECT_EQ(seen, std::vector<ButtonEvent>{ButtonEvent::Press});
+  EXPECT_TRUE(button.gone());
+  EXPECT_EQ(button.poll(t0 + 5000 * kMs), ButtonEvent::None);
+  close(fds[0]);
+}
+
 TEST(GpioButton, MissingChipIsAClearError) {
   GpioOptions o;
   o.chip = "gpiochip-not-here";

@@ -4,7 +4,8 @@
 # NAME ok|FAIL ...") and in /mnt/vmtest/results/steps.txt; tests/vm/check.py judges them.
 # Boot 1: READY and "not calibrated" -> frames fed -> button -> calibration saved ->
 # expressions (screendumps at neutral and at a smile) -> camera unplugged and back ->
-# restart -> watchdog restart -> reboot. Boot 2: the calibration is still there.
+# GPIO chip removed and back -> restart -> watchdog restart -> reboot.
+# Boot 2: the calibration is still there.
 set -u
 S=/mnt/vmtest
 R=$S/results
@@ -154,6 +155,32 @@ show 0 neutral
   fail camera "the service restarted (pid $pid -> $(prop MainPID))"
 ok camera "$(since "$c" | grep -m1 'camera lost') / $(since "$c" | grep -m1 'camera back'); same pid $pid"
 sleep 5
+
+# ---- the GPIO chip goes away and comes back ----------------------------------------------------------
+# gpio-sim's chip removed while the service holds the line (what unplugging a USB GPIO
+# adapter does), then made again: the service says so, keeps running, takes the button back
+# by itself, and a press calibrates again.
+pid=$(prop MainPID)
+restarts=$(prop NRestarts)
+c=$(cursor)
+echo 0 > /sys/kernel/config/gpio-sim/kiosk/live || fail gpio "cannot take gpio-sim's chip away"
+wait_for 20 logged "$c" "GPIO chip went away" || fail gpio "no 'GPIO chip went away' in the journal after the chip was removed"
+sleep 3
+echo 1 > /sys/kernel/config/gpio-sim/kiosk/live || fail gpio "cannot make gpio-sim's chip again"
+udevadm settle
+wait_for 30 logged "$c" "button back" || fail gpio "no 'button back' in the journal after the chip came back"
+pull=$(ls /sys/devices/platform/gpio-sim.*/gpiochip*/sim_gpio3/pull 2>/dev/null | head -1)
+[ -n "$pull" ] || fail gpio "gpio-sim's line 3 is not in sysfs after the chip came back"
+c2=$(cursor)
+echo pull-up > "$pull"
+sleep 0.3
+echo pull-down > "$pull"
+wait_for 20 logged "$c2" "calibration requested (button)" || fail gpio "the button did nothing after the chip came back"
+[ "$(prop MainPID)" = "$pid" ] && [ "$(prop NRestarts)" = "$restarts" ] ||
+  fail gpio "the service restarted (pid $pid -> $(prop MainPID))"
+ok gpio "$(since "$c" | grep -m1 'GPIO chip went away' | cut -c1-80)... / $(since "$c" | grep -m1 'button back'); a press after it calibrated; same pid $pid"
+wait_for 60 logged "$c2" "calibration accepted" || true
+sleep 3
 
 # ---- a clean restart: the FAPs it wrote, and the calibration loaded again ------------------------
 c=$(cursor)

@@ -20,6 +20,7 @@ STEPS = [
     ("button", "the button press calibrated the neutral face, the file saved eriface:eriface 640"),
     ("expressions", "the expressions were shown; the journal reported them"),
     ("camera", "the camera was unplugged and came back without a restart"),
+    ("gpio", "the GPIO chip went away and came back; the button worked again, without a restart"),
     ("restart", "a restarted service loaded the calibration"),
     ("watchdog", "a hung service was restarted by systemd's watchdog, calibration kept"),
     ("reboot", "after a reboot the calibration was loaded at boot"),
@@ -134,7 +135,7 @@ def check(out):
         summary.append(f"journal (journalctl -o json): {sum(faces.values())} ERIFACE_* lines, faces {faces}; calibrated "
                        f"and tracking: {len(fps)} lines, fps median {statistics.median(fps) if fps else 0:.1f}, latency "
                        f"p50 median {statistics.median(p50) if p50 else 0:.0f} ms, p99 max {max(p99) if p99 else 0:.0f} ms")
-        if not fps and last in ("expressions", "camera", "restart", "watchdog", "reboot"):
+        if not fps and last in ("expressions", "camera", "gpio", "restart", "watchdog", "reboot"):
             problems.append("the journal has no ERIFACE_* line with ERIFACE_CALIBRATED=1 and ERIFACE_FACE=tracking")
     # The FAPs the service estimated against what it was shown.
     fpath, lpath = os.path.join(res, "faps.csv"), os.path.join(res, "feed.log")
@@ -180,7 +181,7 @@ def check(out):
                        f"{mouth:.1f}/255 on average, a screen corner by {corner:.1f}; avatar on screen: {on_screen}")
         if (w, h) != (w2, h2) or not on_screen or mouth < 3.0 or mouth < 3 * corner:
             problems.append("the screendumps do not show the avatar's mouth changing between neutral and smile")
-    elif last in ("expressions", "camera", "restart", "watchdog", "reboot"):
+    elif last in ("expressions", "camera", "gpio", "restart", "watchdog", "reboot"):
         problems.append("the host took no screendump at neutral and at the smile")
     summary.append(f"faults: camera unplugged and back without a restart: {'yes' if steps.get('camera', ('',))[0] == 'ok' else 'no'}; "
                    f"watchdog restart after a stall: {'yes, ' + v('watchdog_restart_s', ' s') if steps.get('watchdog', ('',))[0] == 'ok' else 'no'}; "
