@@ -4,8 +4,9 @@
 # resident memory is sampled every 10 s. It passes when the run exits 0 having captured every
 # frame and shown each (the render may drop one in a thousand on a loaded host, counted),
 # calibrated, allocated nothing on its frame path after warm-up, dropped no vision frame,
-# and its memory after the first 90 s grew by at most RSS_SLACK_KB (the synthetic camera
-# fills its 60 s frame cache in the first minute: 170 MB, then flat).
+# and its memory grew by at most RSS_SLACK_KB from a minute after the run started (the
+# start-up line "eriface: source"; before it the synthetic camera renders its frames, 180 MB
+# over 60-100 s on this machine, which is start-up, not the run).
 #
 #   scripts/soak.sh [SECONDS] [OUT]      (default 3600 s, OUT build/soak)
 #
@@ -38,11 +39,13 @@ frames=$((seconds * 24))
 pid=$!
 printf 'seconds\trss_kb\n' > "$out/rss.tsv"
 start=$(date +%s)
+started=  # seconds from the launch to the start-up line
 calibrations=0
 next_cal=$every
 while kill -0 "$pid" 2>/dev/null; do
   sleep 10
   now=$(($(date +%s) - start))
+  [ -z "$started" ] && grep -q "^eriface: source " "$out/run.log" && started=$now
   rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
   [ -n "$rss" ] && printf '%s\t%s\n' "$now" "$rss" >> "$out/rss.tsv"
   if [ "$now" -ge "$next_cal" ] && kill -0 "$pid" 2>/dev/null; then
@@ -56,19 +59,21 @@ fail() { echo "soak FAILED: $*" | tee -a "$out/summary.txt" >&2; exit 1; }
 : > "$out/summary.txt"
 [ "$rc" -eq 0 ] || fail "the run exited $rc (see $out/run.log)"
 [ -s "$out/stats.json" ] || fail "no statistics were written"
-python3 - "$out" "$slack" "$calibrations" "$frames" "$drops_per_mille" "$vision_per_mille" <<'EOF' | tee -a "$out/summary.txt"
+python3 - "$out" "$slack" "$calibrations" "$frames" "$drops_per_mille" "$vision_per_mille" "${started:-0}" <<'EOF' | tee -a "$out/summary.txt"
 import json, sys
 out, slack, calibrations, frames = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-per_mille, vision_per_mille = int(sys.argv[5]), int(sys.argv[6])
+per_mille, vision_per_mille, started = int(sys.argv[5]), int(sys.argv[6]), int(sys.argv[7])
 s = json.load(open(f"{out}/stats.json"))
 rows = [l.split("\t") for l in open(f"{out}/rss.tsv").read().split("\n")[1:] if l]
 rss = [(int(a), int(b)) for a, b in rows]
-after = [kb for t, kb in rss if t >= 90]
+warm = started + 60  # a minute into the run
+after = [kb for t, kb in rss if t >= warm]
 growth = (max(after) - after[0]) if len(after) > 1 else 0
 print(f"frames captured {s['frames_captured']} of {frames}, displayed {s['frames_displayed']}, fps {s['fps']['capture']:.2f}")
 print(f"drops: vision {s['dropped']['vision']}, render {s['dropped']['render']}; allocations after warm-up {s['allocations_after_warmup']}")
 print(f"latency p50 {s['latency_ms']['p50']:.1f} ms, p99 {s['latency_ms']['p99']:.1f} ms; calibration {s['calibration']}, {calibrations} recalibration signals")
-print(f"memory: {rss[0][1] if rss else 0} kB at {rss[0][0] if rss else 0} s, growth after the first 90 s {growth} kB (at most {slack})")
+print(f"memory: {rss[0][1] if rss else 0} kB at {rss[0][0] if rss else 0} s, the run started at {started} s, "
+      f"growth after {warm} s {growth} kB (at most {slack})")
 bad = []
 # Every frame captured, and each shown or counted as a vision or a render drop; the render
 # (llvmpipe here, 17-29 ms of the 41.7 ms a frame has) may miss `per_mille` frames in a
@@ -87,6 +92,8 @@ if s["dropped"]["vision"] > vision_budget:
     bad.append(f"{s['dropped']['vision']} vision drops (at most {vision_budget})")
 if s["calibration"] != "calibrated":
     bad.append("not calibrated at the end")
+if len(after) < 2:
+    bad.append(f"the run was too short to judge its memory (no two samples after {warm} s)")
 if growth > slack:
     bad.append(f"memory grew by {growth} kB")
 if bad:
