@@ -98,9 +98,9 @@ std::unique_ptr<FrameSource> openCamera(const Config& cfg, const DeviceKinds& k)
 
 }  // namespace
 
-std::unique_ptr<GpioButton> openButton(const Config& cfg) {
+std::unique_ptr<GpioButton> openButton(const Config& cfg, const std::string& chip) {
   GpioOptions go;
-  go.chip = cfg.gpioChip;
+  go.chip = chip.empty() ? cfg.gpioChip : chip;
   go.line = cfg.gpioLine;
   go.activeLow = cfg.gpioActiveLow;
   go.bias = cfg.gpioBias;

@@ -34,8 +34,9 @@ struct DeviceKinds {
 };
 DeviceKinds deviceKinds(Config& cfg);
 
-// The button of [gpio] (also to take it back after its chip went away). Throws GpioError.
-std::unique_ptr<GpioButton> openButton(const Config& cfg);
+// The button of [gpio] (also to take it back after its chip went away; `chip` non-empty:
+// that chip instead of [gpio] chip). Throws GpioError.
+std::unique_ptr<GpioButton> openButton(const Config& cfg, const std::string& chip = "");
 // Opens the camera, the screen, the button and a file: source. Throws DeviceError for
 // missing devices, UsageError for a bad file.
 Devices openDevices(const Config& cfg, const DeviceKinds& kinds);

@@ -72,9 +72,13 @@ void captureLoop(RunContext& c) {
   // Thinning a fast camera: each frame earns keep (< 1) of a frame's credit, and a frame is
   // passed on when the credit reaches 1 (60 fps: 2 of every 5, 24 a second, evenly spaced).
   // A file read as fast as it goes (lossless) is never thinned.
-  const double fps = c.source().fps();
-  const double keep = !c.lossless && fps > kThinAboveFps ? kVisionFps / fps : 1.0;
-  double credit = 1.0;
+  // A camera that comes back may run at another rate (vivid did: 24 fps, then 60 after a
+  // replug): the share is taken again then.
+  const auto share = [&] {
+    const double fps = c.source().fps();
+    return !c.lossless && fps > kThinAboveFps ? kVisionFps / fps : 1.0;
+  };
+  double keep = share(), credit = 1.0;
   while (!sh.stop.load(std::memory_order_relaxed)) {
     watch.poll();
     while (c.lossless && sh.visionSeen.load(std::memory_order_acquire) < n && !sh.stop.load(std::memory_order_relaxed))
@@ -100,6 +104,7 @@ void captureLoop(RunContext& c) {
     if (sh.cameraLost.exchange(false, std::memory_order_acq_rel)) {
       sh.cameraReturns.fetch_add(1, std::memory_order_relaxed);
       c.service.log(5, "camera back: " + c.source().describe());
+      keep = share();
     }
     ++n;
     if (credit < 1.0) {
@@ -404,6 +409,7 @@ class Supervisor {
   void reopenButton() {
     const int64_t now = monotonicNs();
     if (!buttonGoneSaid_) {
+      buttonLabel_ = c_.devices.button->chipLabel();
       c_.service.log(3, c_.devices.button->describe() +
                             ": the GPIO chip went away (unplugged, or its driver unbound); the button is off, "
                             "retrying every 5 s (eriface calibrate still works)");
@@ -414,13 +420,25 @@ class Supervisor {
     if (now < nextButtonTryNs_) return;
     nextButtonTryNs_ = now + kButtonRetryNs;
     try {
-      c_.devices.button = openButton(c_.cfg);
+      std::string how;
+      try {
+        c_.devices.button = openButton(c_.cfg);
+      } catch (const GpioError&) {
+        // A chip that comes back is often given another number: the label it had finds it.
+        if (buttonLabel_.empty() || buttonLabel_ == c_.cfg.gpioChip) throw;
+        c_.devices.button = openButton(c_.cfg, buttonLabel_);
+        how = " (found by its label '" + buttonLabel_ + "': it came back under another number)";
+      }
       buttonGoneSaid_ = false;
-      c_.service.log(5, "button back: " + c_.devices.button->describe());
-    } catch (const GpioError&) {
-      // Not back yet.
+      buttonRetryError_.clear();
+      c_.service.log(5, "button back: " + c_.devices.button->describe() + how);
+    } catch (const GpioError& e) {
+      // Not back yet: why, once (and again if the reason changes).
+      if (e.what() != buttonRetryError_) c_.service.log(6, std::string("button not back yet: ") + e.what());
+      buttonRetryError_ = e.what();
     }
   }
+  std::string buttonRetryError_, buttonLabel_;
   static constexpr int64_t kButtonRetryNs = 5'000'000'000;
   bool buttonGoneSaid_ = false;
   int64_t nextButtonTryNs_ = 0;

@@ -4,7 +4,8 @@
 # resident memory is sampled every 10 s. It passes when the run exits 0 having captured every
 # frame and shown each (the render may drop one in a thousand on a loaded host, counted),
 # calibrated, allocated nothing on its frame path after warm-up, dropped no vision frame,
-# and its memory grew by at most RSS_SLACK_KB from a minute after the run started (the
+# and its memory grew by at most RSS_SLACK_KB, and its open descriptors and threads did not
+# change, from a minute after the run started (the
 # start-up line "eriface: source"; before it the synthetic camera renders its frames, 180 MB
 # over 60-100 s on this machine, which is start-up, not the run).
 #
@@ -13,7 +14,9 @@
 # The hour is not part of the test command; its ctest `soak.four_minutes` (label soak, run
 # alone) is. Uses the
 # tools from build/default (or ERIFACE_TOOLS). Writes OUT/stats.json (the run's
-# --stats-json), OUT/rss.tsv (seconds, VmRSS kB) and OUT/summary.txt.
+# --stats-json), OUT/rss.tsv (every 10 s: seconds, VmRSS kB, open descriptors, threads, the
+# statistics line's fps, latency p50 / p99 since the start and drops) and OUT/summary.txt;
+# scripts/soak-plot.py OUT draws it (OUT/soak.png).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-3600}
@@ -37,7 +40,7 @@ frames=$((seconds * 24))
 "$bin" run --source synth:seed=3 --display headless --frames "$frames" --calibrate-from-start \
   --state-dir "$out/state" --stats-json "$out/stats.json" --pid-file "$out/eriface.pid" > "$out/run.log" 2>&1 &
 pid=$!
-printf 'seconds\trss_kb\n' > "$out/rss.tsv"
+printf 'seconds\trss_kb\tfds\tthreads\tfps\tlatency_p50_ms\tlatency_p99_ms\tdrops\n' > "$out/rss.tsv"
 start=$(date +%s)
 started=  # seconds from the launch to the start-up line
 calibrations=0
@@ -47,7 +50,17 @@ while kill -0 "$pid" 2>/dev/null; do
   now=$(($(date +%s) - start))
   [ -z "$started" ] && grep -q "^eriface: source " "$out/run.log" && started=$now
   rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
-  [ -n "$rss" ] && printf '%s\t%s\n' "$now" "$rss" >> "$out/rss.tsv"
+  threads=$(awk '/^Threads:/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
+  fds=$(ls "/proc/$pid/fd" 2>/dev/null | wc -l)
+  # The run's last statistics line (every 10 s): the frame rate of that interval, the
+  # latency quantiles since the start, the drops so far.
+  line=$(grep -E '^eriface: [0-9.]+ fps, ' "$out/run.log" | tail -1 || true)
+  fps=$(sed -n 's/^eriface: \([0-9.]*\) fps.*/\1/p' <<<"$line")
+  p50=$(sed -n 's/.*latency p50 \([0-9]*\) ms.*/\1/p' <<<"$line")
+  p99=$(sed -n 's/.*p99 \([0-9]*\) ms.*/\1/p' <<<"$line")
+  drops=$(sed -n 's/.*, \([0-9]*\) drops$/\1/p' <<<"$line")
+  [ -n "$rss" ] && [ -n "$threads" ] && [ "$fds" -gt 0 ] && printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$now" "$rss" "$fds" "$threads" "${fps:--}" "${p50:--}" \
+    "${p99:--}" "${drops:--}" >> "$out/rss.tsv"
   if [ "$now" -ge "$next_cal" ] && kill -0 "$pid" 2>/dev/null; then
     kill -USR1 "$pid" 2>/dev/null && calibrations=$((calibrations + 1))
     next_cal=$((next_cal + every))
@@ -65,7 +78,9 @@ out, slack, calibrations, frames = sys.argv[1], int(sys.argv[2]), int(sys.argv[3
 per_mille, vision_per_mille, started = int(sys.argv[5]), int(sys.argv[6]), int(sys.argv[7])
 s = json.load(open(f"{out}/stats.json"))
 rows = [l.split("\t") for l in open(f"{out}/rss.tsv").read().split("\n")[1:] if l]
-rss = [(int(a), int(b)) for a, b in rows]
+rss = [(int(r[0]), int(r[1])) for r in rows]
+fds = [(int(r[0]), int(r[2])) for r in rows]
+threads = [(int(r[0]), int(r[3])) for r in rows]
 warm = started + 60  # a minute into the run
 after = [kb for t, kb in rss if t >= warm]
 growth = (max(after) - after[0]) if len(after) > 1 else 0
@@ -92,6 +107,13 @@ if s["dropped"]["vision"] > vision_budget:
     bad.append(f"{s['dropped']['vision']} vision drops (at most {vision_budget})")
 if s["calibration"] != "calibrated":
     bad.append("not calibrated at the end")
+fds_after = sorted({n for t, n in fds if t >= warm})
+threads_after = sorted({n for t, n in threads if t >= warm})
+print(f"open descriptors after {warm} s: {fds_after}; threads: {threads_after}")
+if len(fds_after) > 1:
+    bad.append(f"the open descriptors changed: {fds_after}")
+if len(threads_after) > 1:
+    bad.append(f"the thread count changed: {threads_after}")
 if len(after) < 2:
     bad.append(f"the run was too short to judge its memory (no two samples after {warm} s)")
 if growth > slack:

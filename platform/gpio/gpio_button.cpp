@@ -44,6 +44,7 @@ GpioButton::GpioButton(const GpioOptions& o) : deb_(o.debounce) {
     throw GpioError(chipHint(o.chip));
   }
   chip_ = chip;
+  label_ = gpiod_chip_label(chip) ? gpiod_chip_label(chip) : "";
   const std::string where = "gpio: " + std::string(gpiod_chip_name(chip)) + " line " + std::to_string(o.line);
   auto fail = [&](const std::string& m) {
     gpiod_chip_close(chip);

@@ -45,13 +45,16 @@ class GpioButton {
   // read; the line and chip are released, and poll() reports nothing more. A new
   // GpioButton is how the owner takes the button back.
   bool gone() const { return gone_; }
+  // The chip's label (libgpiod v1; empty otherwise): a chip that comes back often has
+  // another number (gpiochip0 -> gpiochip1) but the same label, which opens it too.
+  const std::string& chipLabel() const { return label_; }
 
  private:
   void* chip_ = nullptr;  // gpiod_chip*
   void* line_ = nullptr;  // gpiod_line* (v1) or gpiod_line_request* (v2)
   int fd_ = -1;
   Debouncer deb_;
-  std::string describe_;
+  std::string describe_, label_;
   uint64_t edges_ = 0;
   bool gone_ = false;
   void hangUp();

@@ -13,12 +13,13 @@ depmod -b "$root" "$K"
 # The package's own kiosk config (/etc/eriface/eriface.toml, already v4l2:/dev/video0 and
 # kms), edited as an installer would for this VM: vivid's "HDMI 0" input (the loopback of
 # its output) with a quarter of its 1280x720; gpio-sim's line 3, active high (pull-up =
-# pressed); and for a CPU emulated in software a 640x480 mode and 12 calibration frames
+# pressed), its chip named by its label (a chip that goes and comes back keeps its label,
+# not its number: the scenario's gpio step makes it gpiochip1); and for a CPU emulated in software a 640x480 mode and 12 calibration frames
 # over up to 30 s. The one test-only switch: the stall file the watchdog step creates
 # (/run/eriface is emptied at every start, so the restarted service runs normally).
 "$(dirname "$0")/edit-config.py" "$root/etc/eriface/eriface.toml" \
   'source.input=3' 'source.width=320' 'source.height=180' 'display.mode="640x480"' \
-  'gpio.line=3' 'gpio.active_low=false' 'gpio.bias="as-is"' \
+  'gpio.chip="gpio-sim.0-node0"' 'gpio.line=3' 'gpio.active_low=false' 'gpio.bias="as-is"' \
   'calibration.frames=12' 'calibration.timeout_s=30.0' 'stats.journal_interval_s=5.0' \
   'testing.stall_file="/run/eriface/stall"'
 install -m 0755 "$files/kiosk-devices.sh" "$root/usr/local/sbin/kiosk-devices"

@@ -168,7 +168,7 @@ wait_for 20 logged "$c" "GPIO chip went away" || fail gpio "no 'GPIO chip went a
 sleep 3
 echo 1 > /sys/kernel/config/gpio-sim/kiosk/live || fail gpio "cannot make gpio-sim's chip again"
 udevadm settle
-wait_for 30 logged "$c" "button back" || fail gpio "no 'button back' in the journal after the chip came back"
+wait_for 30 logged "$c" "button back" || fail gpio "no 'button back' in the journal after the chip came back ($(since "$c" | grep -m1 'button not back yet'); $(ls /dev/gpiochip* 2>&1 | tr '\n' ' '))"
 pull=$(ls /sys/devices/platform/gpio-sim.*/gpiochip*/sim_gpio3/pull 2>/dev/null | head -1)
 [ -n "$pull" ] || fail gpio "gpio-sim's line 3 is not in sysfs after the chip came back"
 c2=$(cursor)
