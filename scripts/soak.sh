@@ -51,7 +51,7 @@ while kill -0 "$pid" 2>/dev/null; do
   [ -z "$started" ] && grep -q "^eriface: source " "$out/run.log" && started=$now
   rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
   threads=$(awk '/^Threads:/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
-  fds=$(ls "/proc/$pid/fd" 2>/dev/null | wc -l)
+  fds=$(ls "/proc/$pid/fd" 2>/dev/null | wc -l || true)
   # The run's last statistics line (every 10 s): the frame rate of that interval, the
   # latency quantiles since the start, the drops so far.
   line=$(grep -E '^eriface: [0-9.]+ fps, ' "$out/run.log" | tail -1 || true)
