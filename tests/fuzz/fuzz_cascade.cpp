@@ -9,36 +9,11 @@
 #include <vector>
 
 #include "detect/lbp_detector.hpp"
-
-namespace {
-
-struct Bytes {
-  const uint8_t* p;
-  size_t n;
-  uint8_t u8() {
-    if (n == 0) return 0;
-    --n;
-    return *p++;
-  }
-  int i8() { return static_cast<int8_t>(u8()); }
-  int32_t i32() {
-    uint32_t v = 0;
-    for (int i = 0; i < 4; ++i) v = v << 8 | u8();
-    return static_cast<int32_t>(v);
-  }
-  float f32() {
-    const uint32_t v = static_cast<uint32_t>(i32());
-    float f;
-    std::memcpy(&f, &v, sizeof f);
-    return f;
-  }
-};
-
-}  // namespace
+#include "fuzz_bytes.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace eriface;
-  Bytes b{data, size};
+  fuzz::Bytes b{data, size};
   LbpCascade c;
   c.windowWidth = b.u8() % 40;
   c.windowHeight = b.u8() % 40;

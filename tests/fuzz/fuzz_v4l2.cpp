@@ -16,24 +16,13 @@
 
 #include "camera/v4l2_source.hpp"
 #include "fake_v4l2.hpp"
+#include "fuzz_bytes.hpp"
 
 namespace {
 
-struct Bytes {
-  const uint8_t* p;
-  size_t n;
-  uint8_t u8() {
-    if (n == 0) return 0;
-    --n;
-    return *p++;
-  }
-  uint16_t u16() { return static_cast<uint16_t>(u8() << 8 | u8()); }
-  uint32_t u32() { return static_cast<uint32_t>(u16()) << 16 | u16(); }
-};
-
 // A JPEG of w x h (a gradient the bytes shade), TurboJPEG's encoder at the bytes' quality
 // and chroma subsampling, then cut and changed where the bytes say.
-std::vector<uint8_t> jpegFrom(Bytes& b, int w, int h) {
+std::vector<uint8_t> jpegFrom(eriface::fuzz::Bytes& b, int w, int h) {
   std::vector<uint8_t> rgb(static_cast<size_t>(w) * static_cast<size_t>(h) * 3);
   const uint8_t shade = b.u8();
   for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = static_cast<uint8_t>(i * 7 / 3 + shade);
@@ -58,7 +47,7 @@ std::vector<uint8_t> jpegFrom(Bytes& b, int w, int h) {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace eriface;
-  Bytes b{data, size};
+  fuzz::Bytes b{data, size};
   test::FakeV4l2 drv;
   const uint32_t all[] = {V4L2_PIX_FMT_GREY, V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_NV12, V4L2_PIX_FMT_MJPEG,
                           V4L2_PIX_FMT_RGB24};
