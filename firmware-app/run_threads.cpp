@@ -107,15 +107,14 @@ void captureLoop(RunContext& c) {
       keep = share();
     }
     ++n;
-    if (credit < 1.0) {
-      credit += keep;
+    const bool pass = credit >= 1.0;
+    credit += pass ? keep - 1.0 : keep;
+    if (!pass) {
       c.stats.skipped.add();
-      if (c.maxFrames > 0 && n >= static_cast<uint64_t>(c.maxFrames)) break;
-      continue;
+    } else {
+      if (c.frames.publish()) c.stats.captureDrops.add();
+      c.stats.captured.add();
     }
-    credit += keep - 1.0;
-    if (c.frames.publish()) c.stats.captureDrops.add();
-    c.stats.captured.add();
     if (c.maxFrames > 0 && n >= static_cast<uint64_t>(c.maxFrames)) break;
   }
   sh.captureDone.store(true, std::memory_order_release);

@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -83,6 +84,24 @@ int waitExit(pid_t pid) {
   int status = 0;
   waitpid(pid, &status, 0);
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Reads the notify socket until the process exits (or `seconds` pass), handing each message
+// to `onMessage`; the exit status, -1 when it did not exit in time.
+int notifyUntilExit(int fd, pid_t pid, int seconds, const std::function<void(const std::string&)>& onMessage) {
+  using Clock = std::chrono::steady_clock;
+  const auto deadline = Clock::now() + std::chrono::seconds(seconds);
+  while (Clock::now() < deadline) {
+    char buf[512];
+    const ssize_t n = recv(fd, buf, sizeof buf - 1, 0);
+    if (n > 0) {
+      buf[n] = 0;
+      onMessage(std::string(buf));
+    }
+    int st = 0;
+    if (waitpid(pid, &st, WNOHANG) == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+  }
+  return -1;
 }
 
 }  // namespace
@@ -227,29 +246,15 @@ TEST(Run, CameraLostAndBackKeepsTheServiceAlive) {
                            "--source", "synth:seed=4", "--display", "headless", "--frames", "144", "--state-dir", dir,
                            "--stats-json", dir + "/stats.json", "--record", dir + "/avatar.avi"},
                           {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=900000"}, dir + "/stderr.txt");
-  using Clock = std::chrono::steady_clock;
   bool noCamera = false, back = false;
   int watchdogWhileLost = 0;
-  const auto deadline = Clock::now() + std::chrono::seconds(120);
-  int status = -1;
-  while (Clock::now() < deadline) {
-    char buf[512];
-    const ssize_t n = recv(fd, buf, sizeof buf - 1, 0);
-    if (n > 0) {
-      buf[n] = 0;
-      const std::string m(buf);
-      if (m.find("STATUS=no camera") != std::string::npos)
-        noCamera = true;
-      else if (noCamera && m.find("STATUS=") != std::string::npos)
-        back = true;
-      if (noCamera && !back && m.find("WATCHDOG=1") != std::string::npos) ++watchdogWhileLost;
-    }
-    int st = 0;
-    if (waitpid(pid, &st, WNOHANG) == pid) {
-      status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-      break;
-    }
-  }
+  const int status = notifyUntilExit(fd, pid, 120, [&](const std::string& m) {
+    if (m.find("STATUS=no camera") != std::string::npos)
+      noCamera = true;
+    else if (noCamera && m.find("STATUS=") != std::string::npos)
+      back = true;
+    if (noCamera && !back && m.find("WATCHDOG=1") != std::string::npos) ++watchdogWhileLost;
+  });
   close(fd);
   ASSERT_EQ(status, 0);
   EXPECT_TRUE(noCamera) << "STATUS=no camera while it was away";
@@ -306,27 +311,15 @@ TEST(Run, CamerasAtFiveAndSixtyFramesASecond) {
     using Clock = std::chrono::steady_clock;
     Clock::time_point last{};
     double maxGapS = 0;
-    int pets = 0, status = -1;
-    const auto deadline = Clock::now() + std::chrono::seconds(180);
-    while (Clock::now() < deadline) {
-      char buf[512];
-      const ssize_t got = recv(fd, buf, sizeof buf - 1, 0);
-      if (got > 0) {
-        buf[got] = 0;
-        const std::string m(buf);
-        if (m.find("READY=1") != std::string::npos) last = Clock::now();
-        if (m.find("WATCHDOG=1") != std::string::npos && last != Clock::time_point{}) {
-          maxGapS = std::max(maxGapS, std::chrono::duration<double>(Clock::now() - last).count());
-          last = Clock::now();
-          ++pets;
-        }
+    int pets = 0;
+    const int status = notifyUntilExit(fd, pid, 180, [&](const std::string& m) {
+      if (m.find("READY=1") != std::string::npos) last = Clock::now();
+      if (m.find("WATCHDOG=1") != std::string::npos && last != Clock::time_point{}) {
+        maxGapS = std::max(maxGapS, std::chrono::duration<double>(Clock::now() - last).count());
+        last = Clock::now();
+        ++pets;
       }
-      int st = 0;
-      if (waitpid(pid, &st, WNOHANG) == pid) {
-        status = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-        break;
-      }
-    }
+    });
     close(fd);
     ASSERT_EQ(status, 0);
     const auto s = readJson(stats);
