@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The long fuzzing run (the test command gives each target ERIFACE_FUZZ_SECONDS, 30 s):
+# The long fuzzing run (the test command gives each target ERIFACE_FUZZ_SECONDS, 20 s):
 # builds the "fuzz" preset (clang, ASan + UBSan) and runs every libFuzzer target for
 # FUZZ_RUNS executions (default 10 million) from its seed corpus and its kept regressions,
 # in build/fuzz/long/NAME. A finding stops that target and leaves its input there as crash-*

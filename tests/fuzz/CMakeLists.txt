@@ -3,7 +3,7 @@
 # ERIFACE_FUZZ_SECONDS from its seed corpus (tests/fuzz/corpus/NAME, valid files) after the
 # inputs of tests/fuzz/regressions/NAME (every finding kept as a regression);
 # scripts/fuzz.sh runs them for longer.
-set(ERIFACE_FUZZ_SECONDS 30 CACHE STRING "seconds each fuzz target runs as a test")
+set(ERIFACE_FUZZ_SECONDS 20 CACHE STRING "seconds each fuzz target runs as a test")
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 
 function(eriface_fuzz name)

@@ -537,15 +537,21 @@ TEST(CalibrationStore, KeepsTheMouthPatchAndReadsVersionOne) {
 TEST(Run, RecordsTheAvatarFromTheRenderThread) {
   const std::string dir = tmpDir("record");
   ASSERT_EQ(waitExit(spawn({ERIFACE_BINARY, "run", "--source", "synth:seed=6", "--display", "headless", "--frames",
-                            "96", "--record", dir + "/avatar.avi", "--calibrate-from-start", "--state-dir", dir})),
+                            "96", "--record", dir + "/avatar.avi", "--calibrate-from-start", "--state-dir", dir,
+                            "--stats-json", dir + "/stats.json"})),
             0);
+  const auto stats = readJson(dir + "/stats.json");
   cv::VideoCapture cap(dir + "/avatar.avi");
   ASSERT_TRUE(cap.isOpened());
   std::vector<cv::Mat> frames;
   cv::Mat f;
   while (cap.read(f)) frames.push_back(f.clone());
-  // A live source: a slow (sanitizer) build drops some frames, but most arrive.
-  ASSERT_GE(frames.size(), 48u);
+  // Every frame the render thread showed is in the recording. How many it showed depends on
+  // the machine (llvmpipe plus the encoder on a loaded CI core, a sanitizer build): a live
+  // source drops what the renderer cannot keep up with, so only enough to judge the motion
+  // by is asked for.
+  EXPECT_EQ(frames.size(), stats["frames_displayed"].get<uint64_t>());
+  ASSERT_GE(frames.size(), 24u);
   cv::Mat grey, centre;
   cv::cvtColor(frames[frames.size() - 4], grey, cv::COLOR_BGR2GRAY);
   centre = grey(cv::Rect(grey.cols / 3, grey.rows / 4, grey.cols / 3, grey.rows / 2));
@@ -554,8 +560,10 @@ TEST(Run, RecordsTheAvatarFromTheRenderThread) {
   EXPECT_GT(mean[0], 60.0) << "the face in the middle of the picture is lit";
   EXPECT_GT(sd[0], 10.0) << "and has features";
   double moved = 0;
-  for (size_t i = 24; i + 10 < frames.size(); i += 10)
-    moved = std::max(moved, cv::norm(frames[i], frames[i + 10], cv::NORM_L1));
+  // After the calibration's quarter of the run: pairs a tenth of the recording apart.
+  const size_t step = frames.size() / 10;
+  for (size_t i = frames.size() / 4; i + step < frames.size(); i += step)
+    moved = std::max(moved, cv::norm(frames[i], frames[i + step], cv::NORM_L1));
   EXPECT_GT(moved, 1000.0) << "the avatar moves";
 }
 
