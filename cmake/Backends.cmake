@@ -32,6 +32,12 @@ if(NOT ERIFACE_CORE_ONLY)
   list(APPEND ERIFACE_SUMMARY "  tomlplusplus: ${TOMLPP_VERSION}")
   find_package(nlohmann_json 3 REQUIRED)
   list(APPEND ERIFACE_SUMMARY "  nlohmann_json: ${nlohmann_json_VERSION}")
+  # glTF avatars: tinygltf parses, meshoptimizer decodes EXT_meshopt_compression, libwebp the textures.
+  pkg_check_modules(TINYGLTF REQUIRED IMPORTED_TARGET tinygltf)
+  find_package(meshoptimizer REQUIRED)
+  pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
+  list(APPEND ERIFACE_SUMMARY "  tinygltf: ${TINYGLTF_VERSION}" "  meshoptimizer: ${meshoptimizer_VERSION}"
+       "  libwebp: ${WEBP_VERSION}")
 endif()
 
 function(eriface_print_summary)

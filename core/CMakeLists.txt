@@ -7,6 +7,7 @@ add_library(eriface_core STATIC
   face/mesh.cpp
   face/face_def_table.cpp
   face/avatar.cpp
+  face/morph_schemes.cpp
   face/avatar_fdps.cpp
   face/avatar_head.cpp
   face/avatar_parts.cpp

@@ -1,5 +1,6 @@
 #include "cli.hpp"
 
+#include "avatar/gltf_avatar.hpp"
 #include "cascade/cascade_file.hpp"
 #include "cli_error.hpp"
 #include "eri/model.hpp"
@@ -9,16 +10,18 @@
 namespace eriface {
 
 void KioskCommands::add(CLI::App& app) {
+  const auto nonEmpty = CLI::Validator(
+      [](const std::string& s) { return s.empty() ? std::string("must not be empty") : std::string(); }, "PATH");
   render = app.add_subcommand("render", "Render the avatar performing a .fap file");
   render->add_option("--fap", ro.fapPath, "MPEG-4 FAP text file")->required();
   render->add_option("--out", ro.out, "output .avi (MJPG) or a folder for PNG frames")->required();
   render->add_option("--width", ro.width, "frame width")->check(CLI::Range(16, 4096));
   render->add_option("--height", ro.height, "frame height")->check(CLI::Range(16, 4096));
   render->add_option("--frames", ro.maxFrames, "render at most N frames")->check(CLI::NonNegativeNumber);
+  render->add_option("--avatar", ro.avatar, "a glTF 2.0 avatar (.glb / .gltf) instead of the built-in head")
+      ->check(nonEmpty);
 
   // A path option given as "" is a mistake, not a request for the default.
-  const auto nonEmpty = CLI::Validator(
-      [](const std::string& s) { return s.empty() ? std::string("must not be empty") : std::string(); }, "PATH");
   run = app.add_subcommand("run", "Run the pipeline: camera -> face -> FAPs -> avatar -> display");
   run->add_option("--config", rn.config, "TOML config (default /etc/eriface/eriface.toml when it exists)")
       ->check(nonEmpty);
@@ -76,7 +79,7 @@ bool KioskCommands::dispatch(int& rc, SynthOpener synth) const {
 
 int exitCodeOf(const std::exception& e) {
   if (dynamic_cast<const FapFormatError*>(&e) || dynamic_cast<const ModelError*>(&e) ||
-      dynamic_cast<const UsageError*>(&e))
+      dynamic_cast<const UsageError*>(&e) || dynamic_cast<const AvatarFileError*>(&e))
     return 2;
   return 1;  // runtime failures, RenderError among them
 }

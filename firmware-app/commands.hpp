@@ -15,6 +15,7 @@ struct RenderOptions {
   std::string out;  // .avi, or a folder for PNGs
   int width = 640, height = 480;
   int maxFrames = 0;
+  std::string avatar;  // a glTF file; empty: the built-in head
 };
 int runRender(const RenderOptions& o);
 

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "avatar/gltf_view.hpp"
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "fap/fap_file.hpp"
@@ -17,7 +18,12 @@ namespace eriface {
 int runRender(const RenderOptions& o) {
   FapSequence seq = readFapFile(o.fapPath);
   if (seq.frames.empty()) throw UsageError(o.fapPath + ": the file has no frames to render");
-  AvatarView view(AvatarParams{}, o.width, o.height, 2);
+  std::unique_ptr<AvatarScreen> screen;
+  if (o.avatar.empty())
+    screen = std::make_unique<AvatarView>(AvatarParams{}, o.width, o.height, 2);
+  else
+    screen = std::make_unique<GltfView>(loadGltfAvatar(o.avatar), o.width, o.height, 2);
+  AvatarScreen& view = *screen;
   const bool toAvi = o.out.size() > 4 && o.out.substr(o.out.size() - 4) == ".avi";
   cv::VideoWriter writer;
   if (toAvi) {
@@ -45,7 +51,8 @@ int runRender(const RenderOptions& o) {
     }
   }
   double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("rendered %zu frames to %s (%.1f frames/s, %s)\n", n, o.out.c_str(), n / s, "headless EGL");
+  std::printf("rendered %zu frames to %s (%.1f frames/s, %s)\n", n, o.out.c_str(), n / s,
+              o.avatar.empty() ? "the built-in avatar, headless EGL" : "headless EGL");
   return 0;
 }
 

@@ -1,5 +1,6 @@
 # platform: everything that touches the device or an OS library.
 add_subdirectory(render)
+add_subdirectory(avatar)
 add_subdirectory(synth)
 add_subdirectory(cascade)
 add_subdirectory(source)

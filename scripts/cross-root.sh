@@ -14,7 +14,7 @@ src=$(pwd)
 ./scripts/install-missing.sh cross-root mmdebstrap >/dev/null
 # The program's libraries for ARCH, and the host's tools; arch-independent headers too.
 dev=(libopencv-dev libegl-dev libgles-dev libgbm-dev libdrm-dev libcamera-dev libgpiod-dev libsystemd-dev
-     libturbojpeg0-dev libsvm-dev libtomlplusplus-dev libgtest-dev)
+     libturbojpeg0-dev libsvm-dev libtomlplusplus-dev libgtest-dev libtinygltf-dev libmeshoptimizer-dev libwebp-dev)
 inc="cmake,ninja-build,pkg-config,crossbuild-essential-$arch,libeigen3-dev,nlohmann-json3-dev,libcli11-dev,dpkg-dev,file"
 for p in "${dev[@]}"; do inc+=",$p:$arch"; done
 cache=build/deb-build-cache

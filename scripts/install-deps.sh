@@ -11,6 +11,8 @@ PKGS=(
   libegl-dev libgles-dev libgbm-dev libdrm-dev libegl-mesa0 libgl1-mesa-dri
   # devices and service
   libcamera-dev libgpiod-dev libsystemd-dev libturbojpeg0-dev
+  # avatars from glTF files (tinygltf; meshopt-compressed buffers; WebP textures)
+  libtinygltf-dev libmeshoptimizer-dev libwebp-dev
   # training
   libeigen3-dev libsvm-dev
   # config, JSON, command line

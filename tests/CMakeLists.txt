@@ -45,6 +45,21 @@ if(NOT ERIFACE_CORE_ONLY)
     ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data" ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")
   gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS render ENVIRONMENT "${EGL_TEST_ENV}")
 
+  # glTF avatars: the loader and the morph binding on meshes built by the test; the VALID
+  # avatar of the shared data (ERIFACE_SHARED) too when configure finds it, and says so.
+  set(ERIFACE_SHARED "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "the shared data folder (realfaces, teacher models, avatars)")
+  set(VALID_AVATAR "${ERIFACE_SHARED}/avatars/Hispanic_F_2_Casual.glb")
+  add_executable(gltf_tests render/test_gltf.cpp)
+  target_link_libraries(gltf_tests PRIVATE eriface_avatar eriface_test_support meshoptimizer::meshoptimizer PkgConfig::OPENCV
+    nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_definitions(gltf_tests PRIVATE ERIFACE_TEST_OUT="${CMAKE_CURRENT_BINARY_DIR}")
+  if(EXISTS "${VALID_AVATAR}")
+    target_compile_definitions(gltf_tests PRIVATE ERIFACE_VALID_AVATAR="${VALID_AVATAR}")
+  else()
+    message(STATUS "GltfValid.*: not built (${VALID_AVATAR} is missing)")
+  endif()
+  gtest_discover_tests(gltf_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS render ENVIRONMENT "${EGL_TEST_ENV}")
+
   add_executable(synth_tests synth/test_synth.cpp)
   target_link_libraries(synth_tests PRIVATE eriface_synth eriface_test_support PkgConfig::OPENCV GTest::gtest_main)
   target_compile_definitions(synth_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface-tools>" ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim"
@@ -261,7 +276,6 @@ if(NOT ERIFACE_CORE_ONLY)
   # Sequences load in parallel, but the error is the first bad folder's in the order given.
   # The landmark teacher lives in the shared data (ERIFACE_SHARED, default ../shared), not in
   # the project: this test is registered when configure finds it, and says so.
-  set(ERIFACE_SHARED "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "the shared data folder (realfaces, teacher models)")
   set(MESH_TEACHER "${ERIFACE_SHARED}/models/teacher-mesh/face_landmarks_detector_fp32_cv46.onnx")
   if(EXISTS "${MESH_TEACHER}")
     add_test(NAME teacher.labels_a_synthetic_person COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/teacher/label_synthetic_person.sh

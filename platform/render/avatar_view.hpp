@@ -9,36 +9,31 @@
 
 #include "face/avatar.hpp"
 #include "render/avatar_renderer.hpp"
+#include "render/avatar_screen.hpp"
 #include "render/egl_headless.hpp"
 #include "render/overlay_layer.hpp"
 
 namespace eriface {
 
-class AvatarView {
+class AvatarView final : public AvatarScreen {
  public:
   // Headless, width x height.
   AvatarView(const AvatarParams& params, int width, int height, int supersample = 2);
   // On `target` (its context current in this thread).
   AvatarView(const AvatarParams& params, std::unique_ptr<RenderTarget> target);
-  ~AvatarView();  // makes its context current so the renderer frees its own GL objects
+  ~AvatarView() override;  // makes its context current so the renderer frees its own GL objects
   AvatarView(const AvatarView&) = delete;
   AvatarView& operator=(const AvatarView&) = delete;
 
-  // Deforms the avatar by `frame`, renders, draws `overlay` (width*height RGBA, top row
-  // first, blended by its alpha) over it if given, and finishes the frame: headless reads it
-  // back into rgba() (top row first; alpha 0 where the background shows), a screen shows it.
-  // Returns when it appeared on a screen (CLOCK_MONOTONIC ns), else 0. `translation` moves
-  // the head in model units. No allocation.
-  // `overlayChanged` false: the layer is the one of the last call (not uploaded again).
+  // Deforms the avatar by `frame` (the built-in FaceDefTables), renders and finishes the
+  // frame (AvatarScreen::render). `translation` moves the head in model units.
   int64_t render(const FapFrame& frame, Vec3 translation = {}, const uint8_t* overlay = nullptr,
-                 bool overlayChanged = true);
-  // Hands the GL context over: call in the thread that used the view last, before another
-  // thread renders (or destroys) it.
-  void release() { target_->release(); }
-  std::span<const uint8_t> rgba() const { return rgba_; }
-  int width() const { return target_->width(); }
-  int height() const { return target_->height(); }
-  const RenderTarget& target() const { return *target_; }
+                 bool overlayChanged = true) override;
+  void release() override { target_->release(); }
+  std::span<const uint8_t> rgba() const override { return rgba_; }
+  int width() const override { return target_->width(); }
+  int height() const override { return target_->height(); }
+  const RenderTarget& target() const override { return *target_; }
 
   // Projects a model-space point of the current (deformed, rotated) head to pixels.
   bool project(Vec3 modelPoint, float& px, float& py) const;

@@ -1,0 +1,58 @@
+// A glTF avatar driven by FAPs: the scheme's rules bound to the avatar's morphs (fitted at
+// start-up), and per frame the weights and the blended positions and normals, in buffers
+// sized once (no allocation per frame).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "avatar/gltf_avatar.hpp"
+#include "face/morph_schemes.hpp"
+#include "fap/fap_frame.hpp"
+#include "util/mat.hpp"
+
+namespace eriface {
+
+struct BoundRule {
+  int morph;  // into GltfAvatar::morphs
+  int fap, sign;
+  float full, share;
+  bool fitted;
+};
+
+class GltfFace {
+ public:
+  // Binds `scheme` (null: the scheme that names most of the avatar's morphs). Throws
+  // AvatarFileError when no rule of the scheme finds its morph.
+  explicit GltfFace(GltfAvatar avatar, const MorphScheme* scheme = nullptr);
+
+  // Weights from `f`, then the blended mesh. No allocation.
+  void apply(const FapFrame& f);
+
+  const GltfAvatar& avatar() const { return av_; }
+  const MorphScheme& scheme() const { return *scheme_; }
+  const std::vector<BoundRule>& rules() const { return rules_; }
+  const std::vector<float>& weights() const { return weight_; }
+  const std::vector<Vec3>& positions() const { return pos_; }
+  const std::vector<Vec3>& normals() const { return nrm_; }
+  const Fapu& fapu() const { return fapu_; }
+  // The head's rotation (FAPs 48–50) about the neck, as a model matrix.
+  Mat4 headModel(const FapFrame& f) const;
+  // What was bound, for the start-up line: "valid: 34 of 34 rules, 30 morphs".
+  std::string describe() const;
+
+ private:
+  GltfAvatar av_;
+  const MorphScheme* scheme_;
+  Fapu fapu_;
+  Vec3 pivot_;
+  std::vector<BoundRule> rules_;
+  std::vector<float> weight_;
+  std::vector<Vec3> pos_, nrm_;
+};
+
+// The avatar's FAPU estimated from its eye separation (the built-in avatar's proportions for
+// the other distances); the eyes' joints give ES0, else 0.36 of the head's width.
+Fapu gltfFapu(const GltfAvatar& av);
+
+}  // namespace eriface

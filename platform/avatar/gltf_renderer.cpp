@@ -1,0 +1,220 @@
+// The glTF avatar's shaders and buffers.
+#include "avatar/gltf_renderer.hpp"
+
+#include <GLES2/gl2.h>
+
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "render/gl_util.hpp"
+#include "render/render_target.hpp"
+
+namespace eriface {
+namespace {
+
+const char* kVertex = R"(
+attribute vec3 a_pos;
+attribute vec3 a_nrm;
+attribute vec2 a_uv;
+uniform mat4 u_model;
+uniform mat3 u_normal;
+uniform mat4 u_viewProj;
+varying vec3 v_nrm;
+varying vec3 v_world;
+varying vec2 v_uv;
+void main() {
+  vec4 w = u_model * vec4(a_pos, 1.0);
+  v_world = w.xyz;
+  v_nrm = u_normal * a_nrm;
+  v_uv = a_uv;
+  gl_Position = u_viewProj * w;
+}
+)";
+
+// Wrapped diffuse and a soft specular, as the built-in head's, with the albedo from the
+// material's texture (sRGB, taken to linear and back).
+const char* kFragment = R"(
+#ifdef GL_FRAGMENT_PRECISION_HIGH
+precision highp float;
+#else
+precision mediump float;
+#endif
+uniform sampler2D u_tex;
+uniform vec4 u_colour;
+uniform float u_textured;
+uniform vec3 u_eye;
+uniform vec3 u_keyDir;
+uniform vec3 u_key;
+uniform vec3 u_fillDir;
+uniform vec3 u_fill;
+uniform vec3 u_ambient;
+varying vec3 v_nrm;
+varying vec3 v_world;
+varying vec2 v_uv;
+void main() {
+  vec4 tex = mix(vec4(1.0), texture2D(u_tex, v_uv), u_textured);
+  vec3 albedo = pow(tex.rgb, vec3(2.2)) * u_colour.rgb;
+  vec3 n = normalize(v_nrm);
+  vec3 v = normalize(u_eye - v_world);
+  if (dot(n, v) < 0.0) n = -n;
+  vec3 l = normalize(u_keyDir);
+  float wrap = 0.3;
+  float kd = max(0.0, (dot(n, l) + wrap) / (1.0 + wrap));
+  float fd = max(0.0, dot(n, normalize(u_fillDir)));
+  vec3 h = normalize(l + v);
+  float ks = pow(max(dot(n, h), 0.0), 24.0) * 0.08;
+  vec3 c = albedo * (u_ambient + u_key * kd + u_fill * fd) + u_key * ks;
+  gl_FragColor = vec4(pow(clamp(c, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+}
+)";
+
+bool powerOfTwo(int v) { return v > 0 && (v & (v - 1)) == 0; }
+
+}  // namespace
+
+GltfRenderer::GltfRenderer(const GltfAvatar& av) {
+  program_ = buildGlProgram(kVertex, kFragment, "glTF avatar");
+  aPos_ = glGetAttribLocation(program_, "a_pos");
+  aNrm_ = glGetAttribLocation(program_, "a_nrm");
+  aUv_ = glGetAttribLocation(program_, "a_uv");
+  uModel_ = glGetUniformLocation(program_, "u_model");
+  uNormal_ = glGetUniformLocation(program_, "u_normal");
+  uViewProj_ = glGetUniformLocation(program_, "u_viewProj");
+  uEye_ = glGetUniformLocation(program_, "u_eye");
+  uKeyDir_ = glGetUniformLocation(program_, "u_keyDir");
+  uKey_ = glGetUniformLocation(program_, "u_key");
+  uFillDir_ = glGetUniformLocation(program_, "u_fillDir");
+  uFill_ = glGetUniformLocation(program_, "u_fill");
+  uAmbient_ = glGetUniformLocation(program_, "u_ambient");
+  uTex_ = glGetUniformLocation(program_, "u_tex");
+  uColour_ = glGetUniformLocation(program_, "u_colour");
+  uTextured_ = glGetUniformLocation(program_, "u_textured");
+
+  GLint maxTex = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &maxTex);
+  for (const GltfTexture& t : av.textures) {
+    if (t.width > maxTex || t.height > maxTex)
+      throw RenderError(av.path + ": a " + std::to_string(t.width) + "x" + std::to_string(t.height) +
+                        " texture, larger than this GPU's " + std::to_string(maxTex));
+    GLuint id = 0;
+    glGenTextures(1, &id);
+    textures_.push_back(id);
+    glBindTexture(GL_TEXTURE_2D, id);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA, t.width, t.height, 0, GL_RGBA, GL_UNSIGNED_BYTE, t.rgba.data());
+    const bool pot = powerOfTwo(t.width) && powerOfTwo(t.height);
+    if (pot) glGenerateMipmap(GL_TEXTURE_2D);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, pot ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    // GLES2 repeats only power-of-two textures.
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, pot ? GL_REPEAT : GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, pot ? GL_REPEAT : GL_CLAMP_TO_EDGE);
+  }
+
+  const size_t nv = av.position.size();
+  staging_.resize(nv * 6);
+  glGenBuffers(1, &vboDynamic_);
+  glBindBuffer(GL_ARRAY_BUFFER, vboDynamic_);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(staging_.size() * sizeof(float)), nullptr, GL_DYNAMIC_DRAW);
+  glGenBuffers(1, &vboUv_);
+  glBindBuffer(GL_ARRAY_BUFFER, vboUv_);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(av.uv.size() * sizeof(float)), av.uv.data(), GL_STATIC_DRAW);
+  glGenBuffers(1, &ibo_);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
+  wideIndices_ = nv > 65535;
+  if (wideIndices_) {
+    const char* ext = reinterpret_cast<const char*>(glGetString(GL_EXTENSIONS));
+    if (!ext || !std::strstr(ext, "GL_OES_element_index_uint"))
+      throw RenderError(av.path + ": " + std::to_string(nv) +
+                        " vertices need 32-bit indices, which this GLES2 driver does not have");
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(av.index.size() * 4), av.index.data(),
+                 GL_STATIC_DRAW);
+  } else {
+    std::vector<uint16_t> narrow(av.index.begin(), av.index.end());
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(narrow.size() * 2), narrow.data(), GL_STATIC_DRAW);
+  }
+  if (glGetError() != GL_NO_ERROR) throw RenderError("GLES2: uploading the glTF avatar " + av.path + " failed");
+}
+
+GltfRenderer::~GltfRenderer() {
+  if (!textures_.empty()) glDeleteTextures(static_cast<GLsizei>(textures_.size()), textures_.data());
+  if (vboDynamic_) glDeleteBuffers(1, &vboDynamic_);
+  if (vboUv_) glDeleteBuffers(1, &vboUv_);
+  if (ibo_) glDeleteBuffers(1, &ibo_);
+  if (program_) glDeleteProgram(program_);
+}
+
+void GltfRenderer::draw(const GltfFace& face, const Mat4& model, const Camera& cam, const Lighting& light,
+                        int viewportW, int viewportH, Rgb background) {
+  const auto& pos = face.positions();
+  const auto& nrm = face.normals();
+  for (size_t i = 0; i < pos.size(); ++i) {
+    float* d = &staging_[i * 6];
+    d[0] = pos[i].x;
+    d[1] = pos[i].y;
+    d[2] = pos[i].z;
+    d[3] = nrm[i].x;
+    d[4] = nrm[i].y;
+    d[5] = nrm[i].z;
+  }
+  glClearColor(background.r, background.g, background.b, 0.0f);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);  // glTF materials are often double-sided (the VALID ones are)
+  glUseProgram(program_);
+  const float aspect = static_cast<float>(viewportW) / static_cast<float>(viewportH);
+  const float dist = std::sqrt(dot(cam.eye - cam.target, cam.eye - cam.target));
+  const Mat4 vp = Mat4::perspective(cam.fovYDeg * 3.14159265f / 180.0f, aspect, dist * 0.3f, dist * 3.0f) *
+                  Mat4::lookAt(cam.eye, cam.target);
+  float nm[9];
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) nm[c * 3 + r] = model(r, c);
+  glUniformMatrix4fv(uModel_, 1, GL_FALSE, model.m.data());
+  glUniformMatrix3fv(uNormal_, 1, GL_FALSE, nm);
+  glUniformMatrix4fv(uViewProj_, 1, GL_FALSE, vp.m.data());
+  glUniform3f(uEye_, cam.eye.x, cam.eye.y, cam.eye.z);
+  glUniform3f(uKeyDir_, light.keyDir.x, light.keyDir.y, light.keyDir.z);
+  glUniform3f(uKey_, light.key.r, light.key.g, light.key.b);
+  glUniform3f(uFillDir_, light.fillDir.x, light.fillDir.y, light.fillDir.z);
+  glUniform3f(uFill_, light.fill.r, light.fill.g, light.fill.b);
+  glUniform3f(uAmbient_, light.ambient.r, light.ambient.g, light.ambient.b);
+  glUniform1i(uTex_, 0);
+
+  glBindBuffer(GL_ARRAY_BUFFER, vboDynamic_);
+  glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(staging_.size() * sizeof(float)), staging_.data());
+  glEnableVertexAttribArray(static_cast<GLuint>(aPos_));
+  glVertexAttribPointer(static_cast<GLuint>(aPos_), 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+  glEnableVertexAttribArray(static_cast<GLuint>(aNrm_));
+  glVertexAttribPointer(static_cast<GLuint>(aNrm_), 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
+                        reinterpret_cast<const void*>(3 * sizeof(float)));
+  glBindBuffer(GL_ARRAY_BUFFER, vboUv_);
+  glEnableVertexAttribArray(static_cast<GLuint>(aUv_));
+  glVertexAttribPointer(static_cast<GLuint>(aUv_), 2, GL_FLOAT, GL_FALSE, 2 * sizeof(float), nullptr);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
+  glActiveTexture(GL_TEXTURE0);
+  for (const GltfDraw& d : face.avatar().draws) {
+    const bool textured = d.texture >= 0;
+    if (textured) glBindTexture(GL_TEXTURE_2D, textures_[static_cast<size_t>(d.texture)]);
+    glUniform1f(uTextured_, textured ? 1.0f : 0.0f);
+    glUniform4f(uColour_, d.colour[0], d.colour[1], d.colour[2], d.colour[3]);
+    const size_t bytes = wideIndices_ ? 4 : 2;
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(d.indexCount), wideIndices_ ? GL_UNSIGNED_INT : GL_UNSIGNED_SHORT,
+                   reinterpret_cast<const void*>(static_cast<size_t>(d.firstIndex) * bytes));
+  }
+  glDisableVertexAttribArray(static_cast<GLuint>(aUv_));
+}
+
+Camera gltfFaceCamera(const GltfAvatar& av) {
+  Camera c;
+  c.fovYDeg = 27.0f;
+  const float height = av.boundsMax.y - av.boundsMin.y;
+  const Vec3 target{av.eyeMid.x, (av.boundsMin.y + av.boundsMax.y) / 2, av.eyeMid.z};
+  // The head's height fills about 85 % of the picture's.
+  const float dist = height / 0.85f / (2 * std::tan(c.fovYDeg * 3.14159265f / 360.0f));
+  c.target = target;
+  c.eye = {target.x, target.y, target.z + dist};
+  return c;
+}
+
+}  // namespace eriface

@@ -1,0 +1,274 @@
+// glTF avatars: the loader (plain and meshopt-compressed), the FAP → morph binding, bad
+// files, and — when the shared data is there — the VALID avatar driven and drawn.
+#include <gtest/gtest.h>
+#include <meshoptimizer.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "avatar/glb_meshopt.hpp"
+#include "avatar/gltf_view.hpp"
+#include "util/alloc_count.hpp"
+#include "util/read_file.hpp"
+
+using namespace eriface;
+
+namespace {
+
+// A square face of 4 vertices (metres, facing +z), two triangles, one morph target that
+// moves the two lower vertices 1 cm down: "jawOpen" (ARKit's name).
+struct TinyMesh {
+  std::vector<float> pos{-0.05f, 1.45f, 0.1f, 0.05f, 1.45f, 0.1f, 0.05f, 1.65f, 0.1f, -0.05f, 1.65f, 0.1f};
+  std::vector<float> jaw{0, -0.01f, 0, 0, -0.01f, 0, 0, 0, 0, 0, 0, 0};
+  std::vector<uint16_t> idx{0, 1, 2, 0, 2, 3};
+};
+
+std::string bytesOf(const void* p, size_t n) { return std::string(static_cast<const char*>(p), n); }
+
+void pad4(std::string& s) {
+  while (s.size() % 4) s.push_back('\0');
+}
+
+nlohmann::json tinyJson(const TinyMesh& m, size_t posOff, size_t jawOff, size_t idxOff, size_t binLen) {
+  using nlohmann::json;
+  json j;
+  j["asset"] = {{"version", "2.0"}};
+  j["scene"] = 0;
+  j["scenes"] = json::array({{{"nodes", {0}}}});
+  j["nodes"] = json::array({{{"mesh", 0}, {"name", "face"}}});
+  j["buffers"] = json::array({{{"byteLength", binLen}}});
+  j["bufferViews"] = json::array({{{"buffer", 0}, {"byteOffset", posOff}, {"byteLength", m.pos.size() * 4}},
+                                  {{"buffer", 0}, {"byteOffset", jawOff}, {"byteLength", m.jaw.size() * 4}},
+                                  {{"buffer", 0}, {"byteOffset", idxOff}, {"byteLength", m.idx.size() * 2}}});
+  j["accessors"] = json::array({{{"bufferView", 0},
+                                 {"componentType", 5126},
+                                 {"count", 4},
+                                 {"type", "VEC3"},
+                                 {"min", {-0.05, 1.45, 0.1}},
+                                 {"max", {0.05, 1.65, 0.1}}},
+                                {{"bufferView", 1}, {"componentType", 5126}, {"count", 4}, {"type", "VEC3"}},
+                                {{"bufferView", 2}, {"componentType", 5123}, {"count", 6}, {"type", "SCALAR"}}});
+  j["meshes"] = json::array({{{"name", "face"},
+                              {"primitives", json::array({{{"attributes", {{"POSITION", 0}}},
+                                                           {"indices", 2},
+                                                           {"targets", json::array({{{"POSITION", 1}}})}}})},
+                              {"extras", {{"targetNames", {"jawOpen"}}}}}});
+  return j;
+}
+
+std::string glb(const std::string& json, const std::string& bin) {
+  std::string j = json, b = bin;
+  while (j.size() % 4) j.push_back(' ');
+  pad4(b);
+  auto u32 = [](uint32_t v) { return bytesOf(&v, 4); };
+  return u32(0x46546C67) + u32(2) + u32(static_cast<uint32_t>(28 + j.size() + b.size())) +
+         u32(static_cast<uint32_t>(j.size())) + u32(0x4E4F534A) + j + u32(static_cast<uint32_t>(b.size())) +
+         u32(0x004E4942) + b;
+}
+
+std::string tinyGlb(const TinyMesh& m = {}) {
+  std::string bin = bytesOf(m.pos.data(), m.pos.size() * 4) + bytesOf(m.jaw.data(), m.jaw.size() * 4) +
+                    bytesOf(m.idx.data(), m.idx.size() * 2);
+  pad4(bin);
+  return glb(tinyJson(m, 0, 48, 96, bin.size()).dump(), bin);
+}
+
+// The same mesh with its three views packed by meshoptimizer (EXT_meshopt_compression).
+std::string tinyMeshoptGlb(const TinyMesh& m = {}) {
+  auto encodeVerts = [](const std::vector<float>& v) {
+    std::vector<unsigned char> out(meshopt_encodeVertexBufferBound(v.size() / 3, 12));
+    out.resize(meshopt_encodeVertexBuffer(out.data(), out.size(), v.data(), v.size() / 3, 12));
+    return std::string(out.begin(), out.end());
+  };
+  std::vector<unsigned> idx32(m.idx.begin(), m.idx.end());
+  std::vector<unsigned char> ib(meshopt_encodeIndexBufferBound(idx32.size(), 4));
+  ib.resize(meshopt_encodeIndexBuffer(ib.data(), ib.size(), idx32.data(), idx32.size()));
+  const std::string p = encodeVerts(m.pos), jw = encodeVerts(m.jaw), ix(ib.begin(), ib.end());
+  std::string bin = p;
+  pad4(bin);
+  const size_t jo = bin.size();
+  bin += jw;
+  pad4(bin);
+  const size_t io = bin.size();
+  bin += ix;
+  pad4(bin);
+  nlohmann::json j = tinyJson(m, 0, 48, 96, 112);
+  j["buffers"] = nlohmann::json::array(
+      {{{"byteLength", bin.size()}},
+       {{"byteLength", 112}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}}});
+  const size_t srcOff[3] = {0, jo, io}, srcLen[3] = {p.size(), jw.size(), ix.size()};
+  for (size_t v = 0; v < 3; ++v) {
+    j["bufferViews"][v]["buffer"] = 1;
+    j["bufferViews"][v]["extensions"]["EXT_meshopt_compression"] = {{"buffer", 0},
+                                                                    {"byteOffset", srcOff[v]},
+                                                                    {"byteLength", srcLen[v]},
+                                                                    {"byteStride", v == 2 ? 2 : 12},
+                                                                    {"count", v == 2 ? 6 : 4},
+                                                                    {"mode", v == 2 ? "TRIANGLES" : "ATTRIBUTES"}};
+  }
+  j["extensionsUsed"] = {"EXT_meshopt_compression"};
+  j["extensionsRequired"] = {"EXT_meshopt_compression"};
+  return glb(j.dump(), bin);
+}
+
+std::string errorOf(const std::string& bytes, const std::string& name = "bad.glb") {
+  try {
+    GltfFace face(loadGltfAvatarFromMemory(bytes, name));
+    return "";
+  } catch (const AvatarFileError& e) {
+    return e.what();
+  }
+}
+
+}  // namespace
+
+TEST(GltfFile, ATinyMeshLoadsWithItsMorph) {
+  const GltfAvatar av = loadGltfAvatarFromMemory(tinyGlb(), "tiny.glb");
+  ASSERT_EQ(av.position.size(), 4u);
+  ASSERT_EQ(av.index.size(), 6u);
+  ASSERT_EQ(av.morphs.size(), 1u);
+  EXPECT_EQ(av.morphs[0].name, "jawOpen");
+  EXPECT_EQ(av.morphs[0].vertex.size(), 2u) << "only the vertices it moves";
+  EXPECT_FLOAT_EQ(av.position[2].y, 1.65f);
+  EXPECT_FALSE(av.headOnly) << "no Neck joint: kept whole";
+}
+
+TEST(GltfFile, MeshoptCompressedIsTheSameMeshAsThePlainOne) {
+  const GltfAvatar plain = loadGltfAvatarFromMemory(tinyGlb(), "plain.glb");
+  const GltfAvatar packed = loadGltfAvatarFromMemory(tinyMeshoptGlb(), "packed.glb");
+  ASSERT_EQ(packed.position.size(), plain.position.size());
+  for (size_t i = 0; i < plain.position.size(); ++i) {
+    EXPECT_EQ(packed.position[i].x, plain.position[i].x);
+    EXPECT_EQ(packed.position[i].y, plain.position[i].y);
+  }
+  EXPECT_EQ(packed.index, plain.index);
+  ASSERT_EQ(packed.morphs.size(), 1u);
+  EXPECT_EQ(packed.morphs[0].dPosition.size(), plain.morphs[0].dPosition.size());
+}
+
+TEST(GltfFace, AFapDrivesItsMorphByTheAvatarsOwnUnits) {
+  GltfFace face(loadGltfAvatarFromMemory(tinyGlb(), "tiny.glb"));
+  EXPECT_EQ(face.scheme().name, "arkit");
+  ASSERT_EQ(face.rules().size(), 1u);
+  const BoundRule& r = face.rules()[0];
+  EXPECT_EQ(r.fap, 3);
+  EXPECT_TRUE(r.fitted);
+  // No eye joints: ES0 = 0.36 of the 10 cm width; MNS0 = ES0 * 2.0 / 6.3; 1 cm of jaw drop.
+  const float mns = 0.036f * 2.0f / 6.3f / 1024;
+  EXPECT_NEAR(r.full, 0.01f / mns, 1.0f);
+  FapFrame f;
+  f.set(3, r.full / 2);
+  const uint64_t before = threadHeapAllocations();
+  face.apply(f);
+  EXPECT_EQ(threadHeapAllocations() - before, 0u) << "the blend allocates nothing";
+  EXPECT_NEAR(face.weights()[0], 0.5f, 1e-4f);
+  EXPECT_NEAR(face.positions()[0].y, 1.45f - 0.005f, 1e-5f);
+  EXPECT_FLOAT_EQ(face.positions()[2].y, 1.65f) << "the upper vertices stay";
+  f.set(3, -r.full);  // the jaw closing past neutral: jawOpen has no negative side
+  face.apply(f);
+  EXPECT_FLOAT_EQ(face.positions()[0].y, 1.45f);
+  f.set(3, r.full * 3);  // past full: clamped
+  face.apply(f);
+  EXPECT_FLOAT_EQ(face.weights()[0], 1.0f);
+}
+
+TEST(GltfFile, BadFilesAreClearErrors) {
+  EXPECT_NE(errorOf("hello, not a model", "notes.gltf").find("notes.gltf: not a glTF 2.0 file"), std::string::npos)
+      << errorOf("hello, not a model", "notes.gltf");
+  const std::string good = tinyGlb();
+  for (size_t cut : {size_t{10}, size_t{40}, good.size() / 2, good.size() - 8}) {
+    const std::string e = errorOf(good.substr(0, cut), "cut.glb");
+    EXPECT_NE(e.find("cut.glb"), std::string::npos) << "cut at " << cut << ": " << e;
+  }
+  // No morph targets: loads, but nothing to drive.
+  TinyMesh m;
+  nlohmann::json j = tinyJson(m, 0, 48, 96, 108);
+  j["meshes"][0]["primitives"][0].erase("targets");
+  j["meshes"][0].erase("extras");
+  std::string bin = bytesOf(m.pos.data(), 48) + bytesOf(m.jaw.data(), 48) + bytesOf(m.idx.data(), 12);
+  EXPECT_NE(errorOf(glb(j.dump(), bin), "still.glb").find("none of its 0 morph targets"), std::string::npos);
+  // An index past the vertices.
+  TinyMesh far;
+  far.idx[4] = 9;
+  EXPECT_NE(errorOf(tinyGlb(far), "far.glb").find("an index (9) past"), std::string::npos) << errorOf(tinyGlb(far));
+  // Corrupt meshopt bytes: the positions' stream header (the binary chunk's first byte).
+  std::string packed = tinyMeshoptGlb();
+  uint32_t jsonLen;
+  std::memcpy(&jsonLen, packed.data() + 12, 4);
+  packed[20 + jsonLen + 8] = 0x11;
+  EXPECT_NE(errorOf(packed, "packed.glb").find("packed.glb: bufferView 0: meshopt data is corrupt"), std::string::npos)
+      << errorOf(packed, "packed.glb");
+  // Files that are not there or not files.
+  EXPECT_THROW(loadGltfAvatar("/nonexistent/head.glb"), FileReadError);
+  EXPECT_THROW(loadGltfAvatar("/tmp"), FileReadError);
+}
+
+TEST(GltfView, DrawsTheTinyMeshAndTheMorphMovesIt) {
+  GltfView view(loadGltfAvatarFromMemory(tinyGlb(), "tiny.glb"), 96, 96, 1);
+  FapFrame neutral, open;
+  open.set(3, view.face().rules()[0].full);
+  auto litRows = [&]() {
+    cv::Mat rgba(96, 96, CV_8UC4, const_cast<uint8_t*>(view.rgba().data()));
+    int lowest = -1;
+    for (int y = 0; y < 96; ++y)
+      if (rgba.at<cv::Vec4b>(y, 48)[0] > 200) lowest = y;
+    return lowest;
+  };
+  view.render(neutral);
+  const int before = litRows();
+  view.render(open);
+  const int after = litRows();
+  EXPECT_GT(before, 40) << "the white square is drawn";
+  EXPECT_GT(after, before) << "its lower edge moved down";
+}
+
+#ifdef ERIFACE_VALID_AVATAR
+// The VALID avatar (../shared/avatars, MIT): meshopt, quantised, skinned, WebP, 65 morphs.
+TEST(GltfValid, TheHeadIsCutAtTheNeckAndASmileRaisesTheLipCorners) {
+  GltfView view(loadGltfAvatar(ERIFACE_VALID_AVATAR), 320, 320, 2);
+  const GltfFace& face = view.face();
+  const GltfAvatar& av = face.avatar();
+  EXPECT_TRUE(av.headOnly);
+  EXPECT_EQ(face.scheme().name, "valid");
+  EXPECT_NEAR(av.eyeSeparation, 0.062f, 0.006f) << "metres, through the skin's matrices";
+  EXPECT_GT(av.boundsMin.y, 1.40f);
+  EXPECT_LT(av.boundsMax.y, 1.80f);
+  ASSERT_EQ(av.textures.size(), 1u);
+  EXPECT_EQ(av.textures[0].width, 2048);
+  // The left lip corner: the vertex LsmileClose_h moves most.
+  const int m = av.morphIndex("LsmileClose_h");
+  ASSERT_GE(m, 0);
+  const GltfMorph& smile = av.morphs[static_cast<size_t>(m)];
+  size_t corner = 0;
+  for (size_t k = 0; k < smile.vertex.size(); ++k)
+    if (smile.dPosition[k].y > smile.dPosition[corner].y) corner = k;
+  const uint32_t v = smile.vertex[corner];
+  FapFrame neutral, joy;
+  joy.set(12, 320);
+  joy.set(13, 320);
+  view.render(neutral);
+  const Vec3 rest = face.positions()[v];
+  cv::Mat a(320, 320, CV_8UC4, const_cast<uint8_t*>(view.rgba().data()));
+  const cv::Mat neutralPic = a.clone();
+  view.render(joy);
+  EXPECT_GT(face.positions()[v].y - rest.y, 0.003f) << "the corner rises by millimetres";
+  EXPECT_GT(face.positions()[v].x - rest.x, 0.002f) << "and draws out, to the face's left";
+  cv::Mat diff;
+  cv::absdiff(neutralPic, a, diff);
+  cv::cvtColor(diff, diff, cv::COLOR_RGBA2GRAY);
+  const cv::Rect mouth(100, 230, 120, 60), brow(100, 100, 120, 40);  // the mouth; the forehead
+  EXPECT_GT(cv::sum(diff(mouth))[0], 10 * cv::sum(diff(brow))[0] + 10000) << "the picture changes at the mouth";
+  const std::string out = std::string(ERIFACE_TEST_OUT) + "/gltf-valid";
+  std::filesystem::create_directories(out);
+  cv::Mat bgr;
+  cv::cvtColor(neutralPic, bgr, cv::COLOR_RGBA2BGR);
+  cv::imwrite(out + "/neutral.png", bgr);
+  cv::cvtColor(a, bgr, cv::COLOR_RGBA2BGR);
+  cv::imwrite(out + "/smile.png", bgr);
+}
+#endif
