@@ -31,6 +31,8 @@ void KioskCommands::add(CLI::App& app) {
   run->add_option("--display", rn.display, "kms[:/dev/dri/cardN], headless or none (default headless)");
   run->add_flag("--overlay", rn.overlay, "start with the debug overlay on (camera, face box, ERI, FAP bars)");
   run->add_option("--record", rn.record, "record the avatar to this .avi")->check(nonEmpty);
+  run->add_option("--avatar", rn.avatar, "a glTF 2.0 avatar (.glb / .gltf) instead of the built-in head")
+      ->check(nonEmpty);
   run->add_option("--fap-out", rn.fapOut,
                   "write the FAPs driving the avatar to this .fap (or .csv: with capture times)")
       ->check(nonEmpty);

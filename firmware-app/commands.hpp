@@ -37,6 +37,7 @@ struct RunOptions {
   std::string display;
   bool overlay = false;
   std::string record;
+  std::string avatar;  // a glTF file instead of the built-in head ([avatar] file)
   std::string fapOut;
   std::string statsJson;
   std::string model;

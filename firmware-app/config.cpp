@@ -144,6 +144,7 @@ Config parseConfig(std::string_view text, const std::string& path) {
         {"overlay", {boolean(c.overlay)}},
         {"head_rows", {integer(c.headRows, 40, 200)}},
         {"head_cols", {integer(c.headCols, 48, 240)}}}},
+      {"avatar", {{"file", {str(c.avatarFile)}}, {"morphs", {oneOf(c.avatarScheme, {"auto", "arkit", "valid"})}}}},
       {"gpio",
        {{"enabled", {boolean(c.gpioEnabled)}},
         {"chip", {str(c.gpioChip)}},

@@ -25,6 +25,10 @@ struct Config {
   // The on-screen avatar's head grid: coarser than the synthetic camera's 150 x 180, which
   // looks the same at kiosk resolution and renders ~40 % faster on software GL.
   int headRows = 100, headCols = 120;
+  // [avatar] a glTF 2.0 file (.glb / .gltf) instead of the built-in head; its morph targets
+  // named as ARKit's blendshapes or as the VALID avatars' ("auto": the one that names more)
+  std::string avatarFile;
+  std::string avatarScheme = "auto";
   // [gpio] the calibration button
   bool gpioEnabled = false;
   std::string gpioChip = "gpiochip0";

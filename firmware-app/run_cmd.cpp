@@ -16,15 +16,18 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
 
+#include "avatar/gltf_view.hpp"
 #include "cascade/cascade_file.hpp"
 #include "cli_error.hpp"
 #include "commands.hpp"
 #include "eri/model.hpp"
 #include "fap/fap_file.hpp"
+#include "render/avatar_view.hpp"
 #include "run_enroll.hpp"
 #include "run_pipeline.hpp"
 #include "util/alloc_count.hpp"
@@ -78,6 +81,7 @@ Config resolveConfig(const RunOptions& opt) {
   if (!opt.source.empty()) cfg.source = opt.source;
   if (!opt.display.empty()) cfg.display = opt.display;
   if (!opt.model.empty()) cfg.model = opt.model;
+  if (!opt.avatar.empty()) cfg.avatarFile = opt.avatar;
   if (cfg.model.empty()) cfg.model = defaultModelPath();
   if (!opt.stateDir.empty()) cfg.stateDir = opt.stateDir;
   if (opt.calibrateFromStart) cfg.calibrateFromStart = true;
@@ -122,17 +126,30 @@ std::string adoptSavedCalibration(const Config& cfg, const std::string& path, co
   }
 }
 
-std::unique_ptr<AvatarView> openAvatar(const Config& cfg, Devices& d) {
+// `file`: the [avatar] file, read before the slower start-up steps (a broken one stops the
+// start at once); none: the built-in head.
+std::unique_ptr<AvatarScreen> openAvatar(const Config& cfg, Devices& d, std::optional<GltfAvatar> fileAvatar) {
   if (cfg.display == "none") return nullptr;
-  AvatarParams look;
-  look.headRows = cfg.headRows;
-  look.headCols = cfg.headCols;
-  std::unique_ptr<AvatarView> avatar;
-  if (d.screen) {
-    d.screen->bind();
-    avatar = std::make_unique<AvatarView>(look, std::move(d.screen));
+  std::unique_ptr<AvatarScreen> avatar;
+  if (fileAvatar) {
+    GltfAvatar file = std::move(*fileAvatar);
+    const MorphScheme* scheme = morphSchemeNamed(cfg.avatarScheme);  // null for "auto"
+    if (d.screen) {
+      d.screen->bind();
+      avatar = std::make_unique<GltfView>(std::move(file), std::move(d.screen), scheme);
+    } else {
+      avatar = std::make_unique<GltfView>(std::move(file), cfg.width, cfg.height, 1, scheme);
+    }
   } else {
-    avatar = std::make_unique<AvatarView>(look, cfg.width, cfg.height, 2);
+    AvatarParams look;
+    look.headRows = cfg.headRows;
+    look.headCols = cfg.headCols;
+    if (d.screen) {
+      d.screen->bind();
+      avatar = std::make_unique<AvatarView>(look, std::move(d.screen));
+    } else {
+      avatar = std::make_unique<AvatarView>(look, cfg.width, cfg.height, 2);
+    }
   }
   avatar->release();  // the render thread binds it
   return avatar;
@@ -263,6 +280,8 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   } catch (const std::exception& e) {
     throw UsageError(std::string(e.what()) + " (set [model] path or --model)");
   }
+  std::optional<GltfAvatar> fileAvatar;
+  if (!cfg.avatarFile.empty() && cfg.display != "none") fileAvatar = loadGltfAvatar(cfg.avatarFile);
   finishSource(devices, cfg, kinds, opt.frames, synth);
   FrameSource& source = *devices.source;
   LbpCascade cascade;
@@ -276,7 +295,7 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   const std::string calibrationNote = adoptSavedCalibration(cfg, calibrationPath, model.geometry, stage);
   const std::string personalPath = (std::filesystem::path(cfg.stateDir) / kPersonalFileName).string();
   const std::string personalNote = PersonalKeeper::loadAtStart(cfg, personalPath, stage);
-  std::unique_ptr<AvatarView> avatar = openAvatar(cfg, devices);
+  std::unique_ptr<AvatarScreen> avatar = openAvatar(cfg, devices, std::move(fileAvatar));
   const int screenW = avatar ? avatar->width() : cfg.width, screenH = avatar ? avatar->height() : cfg.height;
   DebugOverlay layer(screenW, screenH, model.geometry, model.mask);
   cv::VideoWriter writer;
@@ -320,7 +339,8 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
     service.log(3, std::string("pid file: ") + e.what() + " (eriface calibrate cannot reach this run)");
   }
   service.log(6, "source " + source.describe() + ", display " + (avatar ? avatar->target().describe() : cfg.display) +
-                     ", model " + cfg.model + " (" + std::to_string(stage.faps().size()) + " FAPs)" +
+                     (avatar ? ", avatar " + avatar->describe() : std::string()) + ", model " + cfg.model + " (" +
+                     std::to_string(stage.faps().size()) + " FAPs)" +
                      (devices.button ? ", button " + devices.button->describe() : std::string()) + "; " +
                      calibrationNote + "; " + personalNote);
   service.ready(std::string(calibrationPrompt(stage.calibrator().state(), CalibrationReject::None)));

@@ -25,7 +25,7 @@
 #include "pipeline/spsc_queue.hpp"
 #include "pipeline/stats.hpp"
 #include "pipeline/vision_stage.hpp"
-#include "render/avatar_view.hpp"
+#include "render/avatar_screen.hpp"
 #include "render/debug_overlay.hpp"
 #include "service/metrics.hpp"
 #include "service/service.hpp"
@@ -111,7 +111,7 @@ struct FapRecording {
 
 // Everything the loops use, wired once by runRun().
 struct RunContext {
-  RunContext(const Config& cfg_, Service& service_, Devices& devices_, VisionStage& stage_, AvatarView* avatar_,
+  RunContext(const Config& cfg_, Service& service_, Devices& devices_, VisionStage& stage_, AvatarScreen* avatar_,
              DebugOverlay& layer_, cv::VideoWriter& writer_, FapRecording& recording_, int maxFrames_, bool lossless_)
       : cfg(cfg_),
         service(service_),
@@ -127,7 +127,7 @@ struct RunContext {
   Service& service;
   Devices& devices;
   VisionStage& stage;
-  AvatarView* avatar;       // null with --display none
+  AvatarScreen* avatar;     // null with --display none
   DebugOverlay& layer;      // the prompt or the debug overlay over the avatar
   cv::VideoWriter& writer;  // --record (else not opened)
   FapRecording& recording;

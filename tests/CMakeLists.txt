@@ -107,6 +107,9 @@ if(NOT ERIFACE_CORE_ONLY)
   # The tools program: its run is the kiosk's (one library) and also takes synth: sources.
   target_compile_definitions(run_tests PRIVATE ERIFACE_BINARY="$<TARGET_FILE:eriface-tools>"
     ERIFACE_CALIB_WRITER="$<TARGET_FILE:calib_writer>" ERIFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  if(EXISTS "${VALID_AVATAR}")
+    target_compile_definitions(run_tests PRIVATE ERIFACE_VALID_AVATAR="${VALID_AVATAR}")
+  endif()
   # RUN_SERIAL: the real-time test measures frames per second on this machine's two cores.
   gtest_discover_tests(run_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pipeline RUN_SERIAL TRUE TIMEOUT 900
     ENVIRONMENT "${EGL_TEST_ENV}")
@@ -146,6 +149,12 @@ if(NOT ERIFACE_CORE_ONLY)
   cli_test(devices_missing_gpio 1 "^eriface: gpio: gpiochip0: no such GPIO chip" run --config ${DATA}/config/devices.toml --state-dir /tmp/eriface-cli-dev)
   cli_test(libcamera_missing 1 "^eriface: camera: libcamera: no camera found" run --source libcamera --display none --state-dir /tmp/eriface-cli-dev)
   cli_test(kms_device_missing 1 "^eriface: display: /dev/dri/card7: No such file or directory" run --display kms:/dev/dri/card7 --state-dir /tmp/eriface-cli-dev)
+  # Avatars from files: a missing or broken file stops the start, naming it.
+  tools_test(avatar_missing 2 "^eriface: /nonexistent/head.glb: no such file ..avatar. file" run --avatar /nonexistent/head.glb --display headless --frames 1 --state-dir /tmp/eriface-cli-dev)
+  add_test(NAME cli.avatar_not_gltf COMMAND ${CLI} 2 "^eriface: tests/data/good.fap: not a glTF 2.0 file eriface can read" ${TOOLS} run --config ${DATA}/config/avatar_not_gltf.toml --display headless --frames 1 --state-dir /tmp/eriface-cli-dev)
+  set_tests_properties(cli.avatar_not_gltf PROPERTIES WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} ENVIRONMENT "${EGL_TEST_ENV}")
+  cli_test(avatar_bad_scheme 2 "avatar.morphs.*arkit" run --config ${DATA}/config/avatar_bad_scheme.toml --display none --frames 1 --state-dir /tmp/eriface-cli-dev)
+  cli_test(render_avatar_not_gltf 2 "good.fap: not a glTF 2.0 file" render --fap ${DATA}/good.fap --out /tmp/eriface-cli-render --avatar ${DATA}/good.fap)
   cli_test(record_needs_headless 2 "--record needs --display headless" run --display kms --record /tmp/eriface-cli.avi)
   cli_test(unknown_flag 2 "not expected.*--bogus" render --fap x.fap --out y.avi --bogus)
   cli_test(fap_missing_file 2 "cannot open" render --fap ${DATA}/does-not-exist.fap --out /tmp/eriface-cli.avi)

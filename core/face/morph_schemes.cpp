@@ -93,4 +93,10 @@ const MorphScheme& arkitScheme() { return kArkitScheme; }
 const MorphScheme& validScheme() { return kValidScheme; }
 std::span<const MorphScheme* const> morphSchemes() { return kSchemes; }
 
+const MorphScheme* morphSchemeNamed(std::string_view name) {
+  for (const MorphScheme* s : kSchemes)
+    if (s->name == name) return s;
+  return nullptr;
+}
+
 }  // namespace eriface

@@ -29,5 +29,7 @@ struct MorphScheme {
 const MorphScheme& arkitScheme();
 const MorphScheme& validScheme();
 std::span<const MorphScheme* const> morphSchemes();
+// The scheme of that name, or null.
+const MorphScheme* morphSchemeNamed(std::string_view name);
 
 }  // namespace eriface

@@ -424,7 +424,9 @@ int GltfAvatar::morphIndex(const std::string& name) const {
   return -1;
 }
 
-GltfAvatar loadGltfAvatarFromMemory(const std::string& bytes, const std::string& name, const GltfLoadOptions& opt) {
+namespace {
+
+GltfAvatar load(const std::string& bytes, const std::string& name, const GltfLoadOptions& opt) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(keepEncoded, nullptr);
   Model m;
@@ -493,8 +495,26 @@ GltfAvatar loadGltfAvatarFromMemory(const std::string& bytes, const std::string&
   return std::move(b.av);
 }
 
+}  // namespace
+
+GltfAvatar loadGltfAvatarFromMemory(const std::string& bytes, const std::string& name, const GltfLoadOptions& opt) {
+  try {
+    return load(bytes, name, opt);
+  } catch (const AvatarFileError&) {
+    throw;
+  } catch (const std::exception& e) {  // from tinygltf or the standard library (a size past reason)
+    throw AvatarFileError(name + ": not a glTF 2.0 file eriface can read: " + e.what());
+  }
+}
+
 GltfAvatar loadGltfAvatar(const std::string& path, const GltfLoadOptions& opt) {
-  return loadGltfAvatarFromMemory(readFileCapped(path, opt.maxFileBytes, "avatar"), path, opt);
+  std::string bytes;
+  try {
+    bytes = readFileCapped(path, opt.maxFileBytes, "avatar");
+  } catch (const FileReadError& e) {
+    throw AvatarFileError(std::string(e.what()) + " ([avatar] file: a glTF 2.0 .glb or .gltf)");
+  }
+  return loadGltfAvatarFromMemory(bytes, path, opt);
 }
 
 }  // namespace eriface

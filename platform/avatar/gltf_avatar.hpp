@@ -70,7 +70,7 @@ struct GltfLoadOptions {
   size_t maxFileBytes = 64u << 20;
 };
 
-// Throws AvatarFileError (or FileReadError for a missing or non-regular file).
+// Throws AvatarFileError (a missing, non-regular or too large file among them).
 GltfAvatar loadGltfAvatar(const std::string& path, const GltfLoadOptions& opt = {});
 // The same from bytes already read (`name` is used in the messages; `.gltf` text or `.glb`).
 GltfAvatar loadGltfAvatarFromMemory(const std::string& bytes, const std::string& name, const GltfLoadOptions& opt = {});

@@ -30,6 +30,7 @@ class GltfView final : public AvatarScreen {
   int width() const override { return target_->width(); }
   int height() const override { return target_->height(); }
   const RenderTarget& target() const override { return *target_; }
+  std::string describe() const override { return face_.avatar().path + " (" + face_.describe() + ")"; }
 
   const GltfFace& face() const { return face_; }
   Camera camera;

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string>
 
 #include "fap/fap_frame.hpp"
 #include "render/render_target.hpp"
@@ -27,6 +28,8 @@ class AvatarScreen {
   virtual int width() const = 0;
   virtual int height() const = 0;
   virtual const RenderTarget& target() const = 0;
+  // For the start-up line: "the built-in head", or the file and how its morphs are driven.
+  virtual std::string describe() const = 0;
 };
 
 }  // namespace eriface

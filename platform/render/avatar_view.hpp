@@ -34,6 +34,7 @@ class AvatarView final : public AvatarScreen {
   int width() const override { return target_->width(); }
   int height() const override { return target_->height(); }
   const RenderTarget& target() const override { return *target_; }
+  std::string describe() const override { return "the built-in head"; }
 
   // Projects a model-space point of the current (deformed, rotated) head to pixels.
   bool project(Vec3 modelPoint, float& px, float& py) const;

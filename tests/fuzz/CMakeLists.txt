@@ -38,3 +38,14 @@ pkg_check_modules(OPENCV REQUIRED IMPORTED_TARGET opencv4)
 eriface_fuzz(fuzz_cascade_xml fuzz_cascade_xml.cpp ${PROJECT_SOURCE_DIR}/platform/cascade/cascade_file.cpp)
 target_include_directories(fuzz_cascade_xml PRIVATE ${PROJECT_SOURCE_DIR}/platform)
 target_link_libraries(fuzz_cascade_xml PRIVATE PkgConfig::OPENCV)
+# The glTF avatar loader (its sources compiled in; tinygltf, meshoptimizer and libwebp are
+# Debian's, linked as the program links them).
+pkg_check_modules(TINYGLTF REQUIRED IMPORTED_TARGET tinygltf)
+pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
+find_package(meshoptimizer REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+eriface_fuzz(fuzz_gltf fuzz_gltf.cpp ${PROJECT_SOURCE_DIR}/platform/avatar/glb_meshopt.cpp
+             ${PROJECT_SOURCE_DIR}/platform/avatar/gltf_avatar.cpp ${PROJECT_SOURCE_DIR}/platform/avatar/gltf_face.cpp)
+target_include_directories(fuzz_gltf PRIVATE ${PROJECT_SOURCE_DIR}/platform)
+target_link_libraries(fuzz_gltf PRIVATE PkgConfig::TINYGLTF PkgConfig::WEBP PkgConfig::OPENCV meshoptimizer::meshoptimizer
+                      nlohmann_json::nlohmann_json)

@@ -567,6 +567,35 @@ TEST(Run, RecordsTheAvatarFromTheRenderThread) {
   EXPECT_GT(moved, 1000.0) << "the avatar moves";
 }
 
+#ifdef ERIFACE_VALID_AVATAR
+// A glTF avatar ([avatar] file; the VALID avatar of the shared data) on the render thread:
+// every shown frame recorded, skin in the middle of the picture, moving, no allocation.
+TEST(Run, DrivesAGltfAvatarFromTheRenderThread) {
+  const std::string dir = tmpDir("gltf");
+  ASSERT_EQ(waitExit(spawn({ERIFACE_BINARY, "run", "--source", "synth:seed=6", "--display", "headless", "--frames",
+                            "96", "--record", dir + "/avatar.avi", "--calibrate-from-start", "--state-dir", dir,
+                            "--stats-json", dir + "/stats.json", "--avatar", ERIFACE_VALID_AVATAR})),
+            0);
+  const auto stats = readJson(dir + "/stats.json");
+  EXPECT_EQ(stats["allocations_after_warmup"].get<uint64_t>(), 0u);
+  cv::VideoCapture cap(dir + "/avatar.avi");
+  ASSERT_TRUE(cap.isOpened());
+  std::vector<cv::Mat> frames;
+  cv::Mat f;
+  while (cap.read(f)) frames.push_back(f.clone());
+  EXPECT_EQ(frames.size(), stats["frames_displayed"].get<uint64_t>());
+  ASSERT_GE(frames.size(), 24u);
+  const cv::Mat& last = frames[frames.size() - 4];
+  const cv::Scalar face = cv::mean(last(cv::Rect(last.cols * 2 / 5, last.rows / 3, last.cols / 5, last.rows / 4)));
+  EXPECT_GT(face[2], face[0] + 30) << "skin (red over blue) in the middle of the picture, not the background";
+  double moved = 0;
+  const size_t step = frames.size() / 10;
+  for (size_t i = frames.size() / 4; i + step < frames.size(); i += step)
+    moved = std::max(moved, cv::norm(frames[i], frames[i + step], cv::NORM_L1));
+  EXPECT_GT(moved, 1000.0) << "the avatar moves";
+}
+#endif
+
 // [testing] stall_file: the vision stage hangs when the file appears (the VM test's watchdog
 // fault), not before: WATCHDOG=1 keeps coming until then, and stops after.
 TEST(Run, StallFileHangsTheVisionStageWhenItAppears) {

@@ -14,7 +14,6 @@
 #include "avatar/glb_meshopt.hpp"
 #include "avatar/gltf_view.hpp"
 #include "util/alloc_count.hpp"
-#include "util/read_file.hpp"
 
 using namespace eriface;
 
@@ -204,8 +203,8 @@ TEST(GltfFile, BadFilesAreClearErrors) {
   EXPECT_NE(errorOf(packed, "packed.glb").find("packed.glb: bufferView 0: meshopt data is corrupt"), std::string::npos)
       << errorOf(packed, "packed.glb");
   // Files that are not there or not files.
-  EXPECT_THROW(loadGltfAvatar("/nonexistent/head.glb"), FileReadError);
-  EXPECT_THROW(loadGltfAvatar("/tmp"), FileReadError);
+  EXPECT_THROW(loadGltfAvatar("/nonexistent/head.glb"), AvatarFileError);
+  EXPECT_THROW(loadGltfAvatar("/tmp"), AvatarFileError);
 }
 
 TEST(GltfView, DrawsTheTinyMeshAndTheMorphMovesIt) {
