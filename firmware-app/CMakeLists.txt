@@ -3,7 +3,7 @@
 # headers of the enrollment's fit). `eriface-tools`
 # (its own package) adds synth, train, eval, bench and detect, and the synthetic camera as
 # a run source.
-add_library(eriface_app STATIC cli.cpp run_cmd.cpp run_threads.cpp run_enroll.cpp devices.cpp config.cpp render_cmd.cpp model_cmd.cpp)
+add_library(eriface_app STATIC cli.cpp run_cmd.cpp run_threads.cpp run_enroll.cpp devices.cpp config.cpp render_cmd.cpp model_cmd.cpp avatar_cmd.cpp)
 target_include_directories(eriface_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(eriface_app PUBLIC eriface_core eriface_enroll eriface_render eriface_avatar eriface_cascade eriface_source eriface_camera
   eriface_gpio eriface_display eriface_service eriface_storage eriface_alloc_count PkgConfig::OPENCV PkgConfig::TOMLPP nlohmann_json::nlohmann_json)

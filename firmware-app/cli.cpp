@@ -61,6 +61,17 @@ void KioskCommands::add(CLI::App& app) {
   info = model->add_subcommand("info", "Print what a model holds");
   info->add_option("model", modelPath, "model file (.erim)")->required();
   model->require_subcommand(1);
+
+  auto* avatar = app.add_subcommand("avatar", "glTF avatars: what eriface drives in one, or the built-in head as one");
+  avatarInfo = avatar->add_subcommand("info", "Print a glTF avatar's meshes, morphs and how the FAPs drive them");
+  avatarInfo->add_option("file", avatarPath, "glTF 2.0 file (.glb / .gltf)")->required();
+  avatarInfo->add_option("--morphs", avatarMorphs, "arkit, valid or auto")
+      ->check(CLI::IsMember({"auto", "arkit", "valid"}))
+      ->capture_default_str();
+  avatarExport = avatar->add_subcommand(
+      "export", "Write the built-in head as glTF 2.0, its expressions as ARKit-named morph targets");
+  avatarExport->add_option("--out", avatarOut, "the .glb to write")->required()->check(nonEmpty);
+  avatar->require_subcommand(1);
 }
 
 bool KioskCommands::dispatch(int& rc, SynthOpener synth) const {
@@ -74,6 +85,10 @@ bool KioskCommands::dispatch(int& rc, SynthOpener synth) const {
     rc = runEnroll(enrollPid, forget);
   else if (*info)
     rc = runModelInfo(modelPath);
+  else if (*avatarInfo)
+    rc = runAvatarInfo(avatarPath, avatarMorphs);
+  else if (*avatarExport)
+    rc = runAvatarExport(avatarOut);
   else
     return false;
   return true;

@@ -18,7 +18,9 @@ struct KioskCommands {
   std::string enrollPid = kDefaultPidFile;
   bool forget = false;
   std::string modelPath;
+  std::string avatarPath, avatarOut, avatarMorphs = "auto";
   CLI::App *render = nullptr, *run = nullptr, *calibrate = nullptr, *enroll = nullptr, *info = nullptr;
+  CLI::App *avatarInfo = nullptr, *avatarExport = nullptr;
   void add(CLI::App& app);
   // Runs the chosen subcommand; false when it is none of these. `synth`: the synthetic
   // camera for run (eriface-tools), null in the kiosk program.

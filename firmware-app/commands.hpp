@@ -18,6 +18,8 @@ struct RenderOptions {
   std::string avatar;  // a glTF file; empty: the built-in head
 };
 int runRender(const RenderOptions& o);
+int runAvatarInfo(const std::string& path, const std::string& morphs);
+int runAvatarExport(const std::string& out);
 
 struct SynthOptions {
   std::string outDir;

@@ -154,6 +154,8 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.avatar_not_gltf COMMAND ${CLI} 2 "^eriface: tests/data/good.fap: not a glTF 2.0 file eriface can read" ${TOOLS} run --config ${DATA}/config/avatar_not_gltf.toml --display headless --frames 1 --state-dir /tmp/eriface-cli-dev)
   set_tests_properties(cli.avatar_not_gltf PROPERTIES WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} ENVIRONMENT "${EGL_TEST_ENV}")
   cli_test(avatar_bad_scheme 2 "avatar.morphs.*arkit" run --config ${DATA}/config/avatar_bad_scheme.toml --display none --frames 1 --state-dir /tmp/eriface-cli-dev)
+  add_test(NAME cli.avatar_export_and_info COMMAND ${CLI} 0 "arkit scheme: 32 of 32 rules, 28 of 28 morphs" bash -c
+           "$<TARGET_FILE:eriface> avatar export --out /tmp/eriface-cli-head.glb && $<TARGET_FILE:eriface> avatar info /tmp/eriface-cli-head.glb")
   cli_test(render_avatar_not_gltf 2 "good.fap: not a glTF 2.0 file" render --fap ${DATA}/good.fap --out /tmp/eriface-cli-render --avatar ${DATA}/good.fap)
   cli_test(record_needs_headless 2 "--record needs --display headless" run --display kms --record /tmp/eriface-cli.avi)
   cli_test(unknown_flag 2 "not expected.*--bogus" render --fap x.fap --out y.avi --bogus)

@@ -88,7 +88,6 @@ struct Located {
 Located locate(const Ctx& c, int index, int want, const std::string& where) {
   if (index < 0 || static_cast<size_t>(index) >= c.m.accessors.size()) throw c.error(where + ": no such accessor");
   const tinygltf::Accessor& a = c.m.accessors[static_cast<size_t>(index)];
-  if (a.sparse.isSparse) throw c.error(where + ": sparse accessors are not read");
   Located l;
   l.components = componentCount(a.type);
   if (l.components < want)
@@ -113,15 +112,49 @@ Located locate(const Ctx& c, int index, int want, const std::string& where) {
   return l;
 }
 
+// A sparse accessor's indices and values (glTF §3.6.2.3), checked like the dense data.
+void applySparse(const Ctx& c, const tinygltf::Accessor& a, int want, const Located& l, std::vector<float>& out,
+                 const std::string& where) {
+  const auto& s = a.sparse;
+  if (s.count <= 0 || static_cast<size_t>(s.count) > a.count) throw c.error(where + ": a sparse count past its count");
+  auto view = [&](int v, int offset, size_t elem, const char* part) {
+    if (v < 0 || static_cast<size_t>(v) >= c.m.bufferViews.size() || offset < 0)
+      throw c.error(where + ": sparse " + part + " without a bufferView");
+    const tinygltf::BufferView& bv = c.m.bufferViews[static_cast<size_t>(v)];
+    if (bv.buffer < 0 || static_cast<size_t>(bv.buffer) >= c.m.buffers.size())
+      throw c.error(where + ": no such buffer");
+    const auto& data = c.m.buffers[static_cast<size_t>(bv.buffer)].data;
+    if (bv.byteOffset > data.size() || bv.byteLength > data.size() - bv.byteOffset ||
+        static_cast<size_t>(offset) + static_cast<size_t>(s.count) * elem > bv.byteLength)
+      throw c.error(where + ": sparse " + part + " lie outside their bufferView");
+    return data.data() + bv.byteOffset + static_cast<size_t>(offset);
+  };
+  const int isz = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(s.indices.componentType));
+  if (isz != 1 && isz != 2 && isz != 4) throw c.error(where + ": sparse indices of an unknown type");
+  const size_t elem = static_cast<size_t>(l.componentSize) * static_cast<size_t>(l.components);
+  const uint8_t* ip = view(s.indices.bufferView, s.indices.byteOffset, static_cast<size_t>(isz), "indices");
+  const uint8_t* vp = view(s.values.bufferView, s.values.byteOffset, elem, "values");
+  for (size_t i = 0; i < static_cast<size_t>(s.count); ++i) {
+    uint32_t at = 0;
+    std::memcpy(&at, ip + i * static_cast<size_t>(isz), static_cast<size_t>(isz));  // little-endian
+    if (at >= a.count) throw c.error(where + ": a sparse index past its count");
+    for (int k = 0; k < want; ++k)
+      out[at * static_cast<size_t>(want) + static_cast<size_t>(k)] =
+          component(vp + i * elem + static_cast<size_t>(k * l.componentSize), l.type, l.normalized);
+  }
+}
+
 // The accessor's elements, `want` components each (fewer in the file: an error).
 std::vector<float> readAccessor(const Ctx& c, int index, int want, const char* what) {
-  const Located l = locate(c, index, want, std::string(what) + " (accessor " + std::to_string(index) + ")");
+  const std::string where = std::string(what) + " (accessor " + std::to_string(index) + ")";
+  const Located l = locate(c, index, want, where);
   std::vector<float> out(l.count * static_cast<size_t>(want), 0.0f);
-  if (!l.base) return out;
-  for (size_t i = 0; i < l.count; ++i)
+  for (size_t i = 0; l.base && i < l.count; ++i)
     for (int k = 0; k < want; ++k)
       out[i * static_cast<size_t>(want) + static_cast<size_t>(k)] =
           component(l.base + i * l.stride + static_cast<size_t>(k * l.componentSize), l.type, l.normalized);
+  const tinygltf::Accessor& a = c.m.accessors[static_cast<size_t>(index)];
+  if (a.sparse.isSparse) applySparse(c, a, want, l, out, where);
   return out;
 }
 
@@ -132,6 +165,7 @@ std::vector<uint32_t> readIndices(const Ctx& c, const tinygltf::Primitive& p, si
     for (size_t i = 0; i < vertices; ++i) idx[i] = static_cast<uint32_t>(i);
   } else {
     const Located l = locate(c, p.indices, 1, "indices (accessor " + std::to_string(p.indices) + ")");
+    if (c.m.accessors[static_cast<size_t>(p.indices)].sparse.isSparse) throw c.error("sparse indices are not read");
     if (l.type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && l.type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
         l.type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
       throw c.error("indices that are not unsigned integers");
@@ -292,7 +326,10 @@ void addPrimitive(const Ctx& c, Builder& b, const tinygltf::Node& node, const ti
   if (auto it = p.attributes.find("NORMAL"); it != p.attributes.end()) nrm = readAccessor(c, it->second, 3, "NORMAL");
   if (auto it = p.attributes.find("TEXCOORD_0"); it != p.attributes.end())
     uv = readAccessor(c, it->second, 2, "TEXCOORD_0");
-  if (nrm.size() < nv * 3 || uv.size() < nv * 2) throw c.error("NORMAL / TEXCOORD_0 shorter than POSITION");
+  std::vector<float> col(nv * 3, 1.0f);
+  if (auto it = p.attributes.find("COLOR_0"); it != p.attributes.end()) col = readAccessor(c, it->second, 3, "COLOR_0");
+  if (nrm.size() < nv * 3 || uv.size() < nv * 2 || col.size() < nv * 3)
+    throw c.error("NORMAL / TEXCOORD_0 / COLOR_0 shorter than POSITION");
   const std::vector<uint32_t> idx = readIndices(c, p, nv);
   const std::vector<Mat4> vm = vertexMatrices(c, node, p, world, nodeWorld, nv);
   std::vector<Vec3> wp(nv), wn(nv);
@@ -300,28 +337,32 @@ void addPrimitive(const Ctx& c, Builder& b, const tinygltf::Node& node, const ti
     wp[v] = apply(vm[v], {pos[3 * v], pos[3 * v + 1], pos[3 * v + 2]}, 1);
     wn[v] = normalize(apply(vm[v], {nrm[3 * v], nrm[3 * v + 1], nrm[3 * v + 2]}, 0));
   }
-  // Triangles above the cut; their vertices renumbered into the avatar's list.
+  // Triangles above the cut; the vertices they use appended in their order in the file.
+  auto kept = [&](size_t t) { return wp[idx[t]].y >= cutY && wp[idx[t + 1]].y >= cutY && wp[idx[t + 2]].y >= cutY; };
   std::vector<int64_t> newIndex(nv, -1);
+  for (size_t t = 0; t + 2 < idx.size(); t += 3)
+    if (kept(t))
+      for (size_t k = 0; k < 3; ++k) newIndex[idx[t + k]] = 0;
+  for (size_t v = 0; v < nv; ++v) {
+    if (newIndex[v] < 0) continue;
+    newIndex[v] = static_cast<int64_t>(b.av.position.size());
+    b.av.position.push_back(wp[v]);
+    b.av.normal.push_back(wn[v]);
+    b.av.uv.push_back(uv[2 * v]);
+    b.av.uv.push_back(uv[2 * v + 1]);
+    for (size_t k = 0; k < 3; ++k)
+      b.av.colour.push_back(static_cast<uint8_t>(std::lround(std::clamp(col[3 * v + k], 0.0f, 1.0f) * 255)));
+  }
   GltfDraw d;
   d.firstIndex = static_cast<uint32_t>(b.av.index.size());
-  for (size_t t = 0; t + 2 < idx.size(); t += 3) {
-    if (wp[idx[t]].y < cutY || wp[idx[t + 1]].y < cutY || wp[idx[t + 2]].y < cutY) continue;
-    for (size_t k = 0; k < 3; ++k) {
-      const uint32_t v = idx[t + k];
-      if (newIndex[v] < 0) {
-        newIndex[v] = static_cast<int64_t>(b.av.position.size());
-        b.av.position.push_back(wp[v]);
-        b.av.normal.push_back(wn[v]);
-        b.av.uv.push_back(uv[2 * v]);
-        b.av.uv.push_back(uv[2 * v + 1]);
-      }
-      b.av.index.push_back(static_cast<uint32_t>(newIndex[v]));
-    }
-  }
+  for (size_t t = 0; t + 2 < idx.size(); t += 3)
+    if (kept(t))
+      for (size_t k = 0; k < 3; ++k) b.av.index.push_back(static_cast<uint32_t>(newIndex[idx[t + k]]));
   d.indexCount = static_cast<uint32_t>(b.av.index.size()) - d.firstIndex;
   if (d.indexCount == 0) return;
   if (p.material >= 0 && static_cast<size_t>(p.material) < c.m.materials.size()) {
     const tinygltf::Material& mat = c.m.materials[static_cast<size_t>(p.material)];
+    d.doubleSided = mat.doubleSided;
     const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
     for (size_t k = 0; k < 4 && k < f.size(); ++k) d.colour[k] = static_cast<float>(f[k]);
     const int tex = mat.pbrMetallicRoughness.baseColorTexture.index;
@@ -344,8 +385,16 @@ void addPrimitive(const Ctx& c, Builder& b, const tinygltf::Node& node, const ti
     const std::string name =
         morphBaseName(ti < names.size() && !names[ti].empty() ? names[ti] : "target" + std::to_string(ti));
     auto [it, fresh] = b.morphOf.emplace(name, b.av.morphs.size());
-    if (fresh) b.av.morphs.push_back(GltfMorph{name, {}, {}, {}});
+    if (fresh) b.av.morphs.push_back(GltfMorph{name, {}, {}, {}, 0});
     GltfMorph& morph = b.av.morphs[it->second];
+    if (mesh.extras.IsObject() && mesh.extras.Has("eriface_fap_full")) {
+      const tinygltf::Value& full = mesh.extras.Get("eriface_fap_full");
+      if (ti < full.ArrayLen() && full.Get(static_cast<int>(ti)).IsNumber()) {
+        const double v = full.Get(static_cast<int>(ti)).GetNumberAsDouble();
+        if (!(v > 0 && v < 1e5)) throw c.error("mesh \"" + mesh.name + "\": eriface_fap_full is not a FAP value");
+        morph.statedFull = static_cast<float>(v);
+      }
+    }
     const auto& tgt = p.targets[ti];
     std::vector<float> dp(nv * 3, 0.0f), dn(nv * 3, 0.0f);
     if (auto a = tgt.find("POSITION"); a != tgt.end()) dp = readAccessor(c, a->second, 3, "morph POSITION");
@@ -405,6 +454,26 @@ bool keepEncoded(tinygltf::Image* image, const int, std::string*, std::string*, 
   if (image->bufferView < 0 && bytes && size > 0) image->image.assign(bytes, bytes + size);
   image->width = image->height = 0;
   return true;
+}
+
+// asset.extras.eriface_fapu: {"irisd", "es", "ens", "mns", "mw"}, metres per FAP unit, all > 0.
+void readStatedFapu(const Model& m, GltfAvatar& av) {
+  const tinygltf::Value& x = m.asset.extras;
+  if (!x.IsObject() || !x.Has("eriface_fapu")) return;
+  const tinygltf::Value& f = x.Get("eriface_fapu");
+  float v[5];
+  const char* keys[5] = {"irisd", "es", "ens", "mns", "mw"};
+  for (int i = 0; i < 5; ++i) {
+    if (!f.IsObject() || !f.Has(keys[i]) || !f.Get(keys[i]).IsNumber() || !(f.Get(keys[i]).GetNumberAsDouble() > 0) ||
+        !(f.Get(keys[i]).GetNumberAsDouble() < 1))
+      throw AvatarFileError(av.path + ": asset.extras.eriface_fapu." + keys[i] + " is not a length in metres");
+    v[i] = static_cast<float>(f.Get(keys[i]).GetNumberAsDouble());
+  }
+  av.fapuIrisd = v[0];
+  av.fapuEs = v[1];
+  av.fapuEns = v[2];
+  av.fapuMns = v[3];
+  av.fapuMw = v[4];
 }
 
 const tinygltf::Node* findNode(const Model& m, const char* name, size_t* at) {
@@ -467,6 +536,7 @@ GltfAvatar load(const std::string& bytes, const std::string& name, const GltfLoa
     for (const auto& p : mesh.primitives) addPrimitive(c, b, node, mesh, p, world, world[n], cutY);
   }
   if (b.av.index.empty()) throw c.error("no triangles to draw (no mesh in the scene, or nothing above the neck)");
+  readStatedFapu(m, b.av);
   b.av.textures.resize(b.textureOfImage.size());
   for (auto [image, slot] : b.textureOfImage)
     b.av.textures[static_cast<size_t>(slot)] = decodeImage(c, m.images[static_cast<size_t>(image)]);

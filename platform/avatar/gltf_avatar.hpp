@@ -35,6 +35,7 @@ struct GltfDraw {
   uint32_t firstIndex = 0, indexCount = 0;
   int texture = -1;  // into GltfAvatar::textures, -1: the colour alone
   float colour[4] = {1, 1, 1, 1};
+  bool doubleSided = false;  // the material's: false culls the back faces (glTF §3.9.4)
 };
 
 // One morph target, merged over the meshes that carry a target of the same name (the VALID
@@ -44,12 +45,14 @@ struct GltfMorph {
   std::string name;  // as in the file, prefixes such as "h_expressions." removed
   std::vector<uint32_t> vertex;
   std::vector<Vec3> dPosition, dNormal;
+  float statedFull = 0;  // the FAP value at weight 1 the file states (mesh.extras.eriface_fap_full); 0: none
 };
 
 struct GltfAvatar {
   std::string path;
   std::vector<Vec3> position, normal;  // bind pose, metres, glTF axes (+Y up, facing +Z)
   std::vector<float> uv;               // 2 per vertex
+  std::vector<uint8_t> colour;         // RGB per vertex (COLOR_0, linear), 255 where the file has none
   std::vector<uint32_t> index;         // triangles
   std::vector<GltfDraw> draws;
   std::vector<GltfTexture> textures;
@@ -59,6 +62,9 @@ struct GltfAvatar {
   float eyeSeparation = 0;    // between the eye joints (ES0, metres); 0: no eye joints
   Vec3 headPivot;             // the "Head" joint (FAPs 48-50 turn the head about it), else the bottom centre
   bool headOnly = false;      // cut at the neck joint
+  // The FAPU the file states (asset.extras.eriface_fapu, metres per unit, as eriface's own
+  // export writes it); all zero: none, estimated from the eyes (gltfFapu).
+  float fapuIrisd = 0, fapuEs = 0, fapuEns = 0, fapuMns = 0, fapuMw = 0;
 
   int morphIndex(const std::string& name) const;  // -1 if none
 };

@@ -41,6 +41,15 @@ float fitFull(const GltfMorph& m, int fap, int sign, const Fapu& fapu) {
 }  // namespace
 
 Fapu gltfFapu(const GltfAvatar& av) {
+  if (av.fapuEs > 0) {
+    Fapu f;
+    f.irisd = av.fapuIrisd;
+    f.es = av.fapuEs;
+    f.ens = av.fapuEns;
+    f.mns = av.fapuMns;
+    f.mw = av.fapuMw;
+    return f;
+  }
   const float es0 = av.eyeSeparation > 0 ? av.eyeSeparation : 0.36f * (av.boundsMax.x - av.boundsMin.x);
   Fapu f;
   f.es = es0 / 1024;
@@ -60,8 +69,10 @@ GltfFace::GltfFace(GltfAvatar avatar, const MorphScheme* scheme)
   for (const MorphRule& r : scheme_->rules) {
     const int m = av_.morphIndex(std::string(r.morph));
     if (m < 0) continue;
-    BoundRule b{m, r.fap, r.sign, r.full, r.share, r.full == 0};
-    if (b.fitted) b.full = fitFull(av_.morphs[static_cast<size_t>(m)], r.fap, r.sign, fapu_);
+    const GltfMorph& morph = av_.morphs[static_cast<size_t>(m)];
+    BoundRule b{m, r.fap, r.sign, r.full, r.share, r.full == 0 && morph.statedFull == 0};
+    if (morph.statedFull > 0) b.full = morph.statedFull;
+    if (b.fitted) b.full = fitFull(morph, r.fap, r.sign, fapu_);
     if (!(b.full > 1.0f)) continue;  // the morph does not move along the FAP's axis
     rules_.push_back(b);
   }

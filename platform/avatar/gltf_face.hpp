@@ -17,7 +17,7 @@ struct BoundRule {
   int morph;  // into GltfAvatar::morphs
   int fap, sign;
   float full, share;
-  bool fitted;
+  bool fitted;  // `full` from the morph's geometry (else the scheme's or the file's value)
 };
 
 class GltfFace {
@@ -51,8 +51,9 @@ class GltfFace {
   std::vector<Vec3> pos_, nrm_;
 };
 
-// The avatar's FAPU estimated from its eye separation (the built-in avatar's proportions for
-// the other distances); the eyes' joints give ES0, else 0.36 of the head's width.
+// The avatar's FAPU: as the file states them, else estimated from its eye separation (the
+// built-in avatar's proportions for the other distances; the eyes' joints give ES0, else
+// 0.36 of the head's width).
 Fapu gltfFapu(const GltfAvatar& av);
 
 }  // namespace eriface

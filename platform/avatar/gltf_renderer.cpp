@@ -17,14 +17,17 @@ const char* kVertex = R"(
 attribute vec3 a_pos;
 attribute vec3 a_nrm;
 attribute vec2 a_uv;
+attribute vec3 a_col;
 uniform mat4 u_model;
 uniform mat3 u_normal;
 uniform mat4 u_viewProj;
 varying vec3 v_nrm;
 varying vec3 v_world;
 varying vec2 v_uv;
+varying vec3 v_col;
 void main() {
   vec4 w = u_model * vec4(a_pos, 1.0);
+  v_col = a_col;
   v_world = w.xyz;
   v_nrm = u_normal * a_nrm;
   v_uv = a_uv;
@@ -52,9 +55,10 @@ uniform vec3 u_ambient;
 varying vec3 v_nrm;
 varying vec3 v_world;
 varying vec2 v_uv;
+varying vec3 v_col;
 void main() {
   vec4 tex = mix(vec4(1.0), texture2D(u_tex, v_uv), u_textured);
-  vec3 albedo = pow(tex.rgb, vec3(2.2)) * u_colour.rgb;
+  vec3 albedo = pow(tex.rgb, vec3(2.2)) * u_colour.rgb * v_col;
   vec3 n = normalize(v_nrm);
   vec3 v = normalize(u_eye - v_world);
   if (dot(n, v) < 0.0) n = -n;
@@ -78,6 +82,7 @@ GltfRenderer::GltfRenderer(const GltfAvatar& av) {
   aPos_ = glGetAttribLocation(program_, "a_pos");
   aNrm_ = glGetAttribLocation(program_, "a_nrm");
   aUv_ = glGetAttribLocation(program_, "a_uv");
+  aCol_ = glGetAttribLocation(program_, "a_col");
   uModel_ = glGetUniformLocation(program_, "u_model");
   uNormal_ = glGetUniformLocation(program_, "u_normal");
   uViewProj_ = glGetUniformLocation(program_, "u_viewProj");
@@ -120,6 +125,9 @@ GltfRenderer::GltfRenderer(const GltfAvatar& av) {
   glGenBuffers(1, &vboUv_);
   glBindBuffer(GL_ARRAY_BUFFER, vboUv_);
   glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(av.uv.size() * sizeof(float)), av.uv.data(), GL_STATIC_DRAW);
+  glGenBuffers(1, &vboCol_);
+  glBindBuffer(GL_ARRAY_BUFFER, vboCol_);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(av.colour.size()), av.colour.data(), GL_STATIC_DRAW);
   glGenBuffers(1, &ibo_);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
   wideIndices_ = nv > 65535;
@@ -141,6 +149,7 @@ GltfRenderer::~GltfRenderer() {
   if (!textures_.empty()) glDeleteTextures(static_cast<GLsizei>(textures_.size()), textures_.data());
   if (vboDynamic_) glDeleteBuffers(1, &vboDynamic_);
   if (vboUv_) glDeleteBuffers(1, &vboUv_);
+  if (vboCol_) glDeleteBuffers(1, &vboCol_);
   if (ibo_) glDeleteBuffers(1, &ibo_);
   if (program_) glDeleteProgram(program_);
 }
@@ -161,7 +170,8 @@ void GltfRenderer::draw(const GltfFace& face, const Mat4& model, const Camera& c
   glClearColor(background.r, background.g, background.b, 0.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
-  glDisable(GL_CULL_FACE);  // glTF materials are often double-sided (the VALID ones are)
+  glCullFace(GL_BACK);
+  glFrontFace(GL_CCW);
   glUseProgram(program_);
   const float aspect = static_cast<float>(viewportW) / static_cast<float>(viewportH);
   const float dist = std::sqrt(dot(cam.eye - cam.target, cam.eye - cam.target));
@@ -191,25 +201,36 @@ void GltfRenderer::draw(const GltfFace& face, const Mat4& model, const Camera& c
   glBindBuffer(GL_ARRAY_BUFFER, vboUv_);
   glEnableVertexAttribArray(static_cast<GLuint>(aUv_));
   glVertexAttribPointer(static_cast<GLuint>(aUv_), 2, GL_FLOAT, GL_FALSE, 2 * sizeof(float), nullptr);
+  glBindBuffer(GL_ARRAY_BUFFER, vboCol_);
+  glEnableVertexAttribArray(static_cast<GLuint>(aCol_));
+  glVertexAttribPointer(static_cast<GLuint>(aCol_), 3, GL_UNSIGNED_BYTE, GL_TRUE, 3, nullptr);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo_);
   glActiveTexture(GL_TEXTURE0);
   for (const GltfDraw& d : face.avatar().draws) {
     const bool textured = d.texture >= 0;
     if (textured) glBindTexture(GL_TEXTURE_2D, textures_[static_cast<size_t>(d.texture)]);
     glUniform1f(uTextured_, textured ? 1.0f : 0.0f);
+    if (d.doubleSided)
+      glDisable(GL_CULL_FACE);
+    else
+      glEnable(GL_CULL_FACE);
     glUniform4f(uColour_, d.colour[0], d.colour[1], d.colour[2], d.colour[3]);
     const size_t bytes = wideIndices_ ? 4 : 2;
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(d.indexCount), wideIndices_ ? GL_UNSIGNED_INT : GL_UNSIGNED_SHORT,
                    reinterpret_cast<const void*>(static_cast<size_t>(d.firstIndex) * bytes));
   }
   glDisableVertexAttribArray(static_cast<GLuint>(aUv_));
+  glDisableVertexAttribArray(static_cast<GLuint>(aCol_));
 }
 
 Camera gltfFaceCamera(const GltfAvatar& av) {
   Camera c;
   c.fovYDeg = 27.0f;
-  const float height = av.boundsMax.y - av.boundsMin.y;
-  const Vec3 target{av.eyeMid.x, (av.boundsMin.y + av.boundsMax.y) / 2, av.eyeMid.z};
+  // With eye joints the head's size is known from them (a head is about 4.2 eye separations
+  // tall, its middle a little below the eyes); otherwise from what is kept.
+  const float es = av.fapuEs > 0 ? av.fapuEs * 1024 : av.eyeSeparation;
+  const float height = es > 0 ? 4.2f * es : av.boundsMax.y - av.boundsMin.y;
+  const Vec3 target{av.eyeMid.x, es > 0 ? av.eyeMid.y - 0.1f * es : (av.boundsMin.y + av.boundsMax.y) / 2, av.eyeMid.z};
   // The head's height fills about 85 % of the picture's.
   const float dist = height / 0.85f / (2 * std::tan(c.fovYDeg * 3.14159265f / 360.0f));
   c.target = target;

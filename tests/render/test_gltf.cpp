@@ -12,7 +12,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "avatar/glb_meshopt.hpp"
+#include "avatar/gltf_export.hpp"
 #include "avatar/gltf_view.hpp"
+#include "face/face_def_table.hpp"
+#include "fap/fap_table.hpp"
 #include "util/alloc_count.hpp"
 
 using namespace eriface;
@@ -224,6 +227,59 @@ TEST(GltfView, DrawsTheTinyMeshAndTheMorphMovesIt) {
   const int after = litRows();
   EXPECT_GT(before, 40) << "the white square is drawn";
   EXPECT_GT(after, before) << "its lower edge moved down";
+}
+
+// eriface avatar export: the built-in head as glTF, loaded back, moves its feature points as
+// the built-in FaceDefTables do for the same FAPs (within 1 % of the displacement, plus a
+// hundredth of a millimetre for the float round trip). Two things a morph target cannot
+// follow are left to the last check: the lids, which the built-in head moves along the
+// eyeball's curve (a morph is a straight line: exact closed and open, off in between), and a
+// morph that takes two FAPs (browDown: lowered and drawn in) at another ratio than exported.
+TEST(GltfExport, TheBuiltInHeadComesBackWithTheSameFeaturePoints) {
+  GltfFace face(loadGltfAvatarFromMemory(exportBuiltinGlb(), "head.glb"));
+  EXPECT_EQ(face.scheme().name, "arkit");
+  EXPECT_EQ(face.rules().size(), arkitScheme().rules.size()) << "every ARKit rule finds its morph";
+  for (const BoundRule& r : face.rules()) EXPECT_FALSE(r.fitted) << "the file states each morph's FAP value";
+  Avatar av = buildAvatar();
+  Deformer deformer(av.tables, av.mesh);
+  auto frame = [](std::initializer_list<std::pair<int, float>> v) {
+    FapFrame f;
+    for (auto [n, x] : v) f.set(n, x);
+    return f;
+  };
+  const FapFrame frames[] = {
+      frame({{3, 400}, {12, 200}, {13, 200}, {6, 150}, {7, 150}}),
+      frame({{3, 650}, {19, -160}, {20, -160}, {31, 260}, {32, 260}, {35, 230}, {36, 230}}),
+      frame({{19, 1024}, {20, 1024}, {21, 200}, {22, 200}}),
+      frame({{12, -200}, {13, -200}, {31, -150}, {32, -150}, {37, 150}, {38, 150}}),
+      frame({{4, -200}, {5, -150}, {15, 300}, {14, 150}}),
+  };
+  int points = 0;
+  for (const FapFrame& f : frames) {
+    deformer.apply(f, av.fapu);
+    face.apply(f);
+    for (int n = 3; n <= 42; ++n) {
+      if (!f.has(n)) continue;
+      const int v = av.fdpVertexOf(fapInfo(n).fdp);
+      if (v < 0) continue;
+      const Vec3 builtIn = av.mesh.positions()[static_cast<size_t>(v)];
+      const Vec3 moved = builtIn - av.mesh.neutralPositions()[static_cast<size_t>(v)];
+      const Vec3 back = face.positions()[static_cast<size_t>(v)] * 100.0f;  // metres to centimetres
+      const Vec3 err = back - builtIn;
+      EXPECT_LE(std::sqrt(dot(err, err)), 0.01f * std::sqrt(dot(moved, moved)) + 0.001f)
+          << "FAP " << n << " at " << f.get(n) << ": feature point " << int(fapInfo(n).fdp.group) << "."
+          << int(fapInfo(n).fdp.index) << " moved " << std::sqrt(dot(moved, moved)) << " cm";
+      ++points;
+    }
+  }
+  EXPECT_GE(points, 25);
+  // The lid half closed: the straight line misses the curve by about a millimetre.
+  const FapFrame half = frame({{19, 512}});
+  deformer.apply(half, av.fapu);
+  face.apply(half);
+  const int lid = av.fdpVertexOf(fapInfo(19).fdp);
+  const Vec3 err = face.positions()[static_cast<size_t>(lid)] * 100.0f - av.mesh.positions()[static_cast<size_t>(lid)];
+  EXPECT_LT(std::sqrt(dot(err, err)), 0.12f) << "cm, of a 6 mm travel";
 }
 
 #ifdef ERIFACE_VALID_AVATAR
