@@ -52,7 +52,8 @@ if(NOT ERIFACE_CORE_ONLY)
   add_executable(gltf_tests render/test_gltf.cpp)
   target_link_libraries(gltf_tests PRIVATE eriface_avatar eriface_test_support meshoptimizer::meshoptimizer PkgConfig::OPENCV
     nlohmann_json::nlohmann_json GTest::gtest_main)
-  target_compile_definitions(gltf_tests PRIVATE ERIFACE_TEST_OUT="${CMAKE_CURRENT_BINARY_DIR}")
+  target_compile_definitions(gltf_tests PRIVATE ERIFACE_TEST_OUT="${CMAKE_CURRENT_BINARY_DIR}"
+    ERIFACE_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden")
   if(EXISTS "${VALID_AVATAR}")
     target_compile_definitions(gltf_tests PRIVATE ERIFACE_VALID_AVATAR="${VALID_AVATAR}")
   else()

@@ -15,7 +15,9 @@
 #include "avatar/gltf_export.hpp"
 #include "avatar/gltf_view.hpp"
 #include "face/face_def_table.hpp"
+#include "fap/expressions.hpp"
 #include "fap/fap_table.hpp"
+#include "golden.hpp"
 #include "util/alloc_count.hpp"
 
 using namespace eriface;
@@ -280,6 +282,21 @@ TEST(GltfExport, TheBuiltInHeadComesBackWithTheSameFeaturePoints) {
   const int lid = av.fdpVertexOf(fapInfo(19).fdp);
   const Vec3 err = face.positions()[static_cast<size_t>(lid)] * 100.0f - av.mesh.positions()[static_cast<size_t>(lid)];
   EXPECT_LT(std::sqrt(dot(err, err)), 0.12f) << "cm, of a 6 mm travel";
+}
+
+// The glTF path's pictures (loader, morph blend, textured shader, camera), on the exported
+// built-in head: golden images, looked at beside the built-in head's own.
+TEST(GltfExport, GoldenImagesThroughTheGltfPath) {
+  GltfView view(loadGltfAvatarFromMemory(exportBuiltinGlb(), "head.glb"), 320, 240, 2);
+  auto bgr = [&](const FapFrame& f) {
+    view.render(f);
+    cv::Mat rgba(240, 320, CV_8UC4, const_cast<uint8_t*>(view.rgba().data())), out;
+    cv::cvtColor(rgba, out, cv::COLOR_RGBA2BGR);
+    return out;
+  };
+  compareGolden(ERIFACE_GOLDEN_DIR, "gltf-neutral", bgr(FapFrame{}));
+  compareGolden(ERIFACE_GOLDEN_DIR, "gltf-joy", bgr(expressionFaps(Expression::Joy, 63)));
+  compareGolden(ERIFACE_GOLDEN_DIR, "gltf-surprise", bgr(expressionFaps(Expression::Surprise, 63)));
 }
 
 #ifdef ERIFACE_VALID_AVATAR

@@ -16,6 +16,7 @@
 #include "eri/eri.hpp"
 #include "eri/frame_input.hpp"
 #include "fap/expressions.hpp"
+#include "golden.hpp"
 #include "render/avatar_view.hpp"
 #include "render/debug_overlay.hpp"
 
@@ -36,35 +37,6 @@ cv::Mat renderBgr(const FapFrame& f) {
   cv::Mat bgr;
   cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
   return bgr;
-}
-
-// Tolerance: llvmpipe output differs slightly across Mesa versions and CPUs (rounding in
-// rasterisation); a changed mesh or shader moves far more than this.
-constexpr double kMaxMeanAbsDiff = 1.5;       // per channel, 0..255
-constexpr double kMaxFractionOver24 = 0.005;  // pixels with any channel off by more than 24
-
-void compareGolden(const std::string& name, const cv::Mat& img) {
-  const std::string path = std::string(ERIFACE_GOLDEN_DIR) + "/" + name + ".png";
-  if (std::getenv("ERIFACE_UPDATE_GOLDEN")) {
-    cv::imwrite(path, img);
-    GTEST_SKIP() << "wrote " << path;
-  }
-  cv::Mat golden = cv::imread(path, cv::IMREAD_COLOR);
-  ASSERT_FALSE(golden.empty()) << path << " is missing; run with ERIFACE_UPDATE_GOLDEN=1 and look at it";
-  ASSERT_EQ(golden.size(), img.size());
-  cv::Mat diff;
-  cv::absdiff(golden, img, diff);
-  const cv::Scalar mean = cv::mean(diff);
-  const double meanAll = (mean[0] + mean[1] + mean[2]) / 3;
-  cv::Mat maxc;
-  cv::Mat ch[3];
-  cv::split(diff, ch);
-  maxc = cv::max(cv::max(ch[0], ch[1]), ch[2]);
-  const double over = cv::countNonZero(maxc > 24) / static_cast<double>(maxc.total());
-  EXPECT_LE(meanAll, kMaxMeanAbsDiff) << name;
-  EXPECT_LE(over, kMaxFractionOver24) << name;
-  if (meanAll > kMaxMeanAbsDiff || over > kMaxFractionOver24)
-    cv::imwrite(std::filesystem::temp_directory_path() / ("eriface-" + name + "-actual.png"), img);
 }
 
 double meanLuma(const cv::Mat& bgr, cv::Rect r) {
@@ -94,10 +66,10 @@ int irisPixels(const cv::Mat& bgr, cv::Rect r) {
 }  // namespace
 
 TEST(Golden, NeutralAndTheSixExpressions) {
-  compareGolden("neutral", renderBgr(FapFrame{}));
+  compareGolden(ERIFACE_GOLDEN_DIR, "neutral", renderBgr(FapFrame{}));
   for (int e = 1; e <= 6; ++e) {
     auto ex = static_cast<Expression>(e);
-    compareGolden(std::string(expressionName(ex)), renderBgr(expressionFaps(ex, 63)));
+    compareGolden(ERIFACE_GOLDEN_DIR, std::string(expressionName(ex)), renderBgr(expressionFaps(ex, 63)));
   }
 }
 
@@ -262,7 +234,7 @@ TEST(Overlay, GoldenOverTheAvatar) {
   DebugOverlay overlay(640, 480, s.model.geometry, s.model.mask);
   overlay.paint(overlayFrame(s));
   bigView().render(s.faps, {}, overlay.rgba());
-  compareGolden("overlay", toBgr(bigView().rgba().data(), 640, 480));
+  compareGolden(ERIFACE_GOLDEN_DIR, "overlay", toBgr(bigView().rgba().data(), 640, 480));
 }
 
 TEST(Overlay, ShowsWhatItIsGiven) {
