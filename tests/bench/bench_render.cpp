@@ -1,6 +1,8 @@
 // Per-frame cost of deformation + draw + read-back through headless EGL (llvmpipe here).
 #include <benchmark/benchmark.h>
 
+#include "avatar/gltf_export.hpp"
+#include "avatar/gltf_view.hpp"
 #include "fap/expressions.hpp"
 #include "render/avatar_view.hpp"
 
@@ -28,6 +30,35 @@ BENCHMARK(BM_DeformDrawReadback)
     ->Args({640, 480, 2})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+// The same through the glTF path: the exported built-in head (the same mesh and FAPs as
+// above, blended morphs and the textured shader instead of FaceDefTables), and with the
+// shared data the VALID avatar (16k vertices after the cut, a 2048² texture).
+static void gltfFrames(benchmark::State& state, GltfAvatar avatar) {
+  const int w = static_cast<int>(state.range(0)), h = static_cast<int>(state.range(1));
+  const int ss = static_cast<int>(state.range(2));
+  GltfView view(std::move(avatar), w, h, ss);
+  FapFrame joy = expressionFaps(Expression::Joy, 63), sur = expressionFaps(Expression::Surprise, 63);
+  for (int k = 0; k < 5; ++k) view.render(k & 1 ? joy : sur);
+  int i = 0;
+  for (auto _ : state) {
+    view.render((i++ & 1) ? joy : sur);
+    benchmark::DoNotOptimize(view.rgba().data());
+  }
+  state.SetLabel(std::to_string(w) + "x" + std::to_string(h) + " supersample " + std::to_string(ss));
+}
+static void BM_GltfExportedHead(benchmark::State& state) {
+  gltfFrames(state, loadGltfAvatarFromMemory(exportBuiltinGlb(), "head.glb"));
+}
+BENCHMARK(BM_GltfExportedHead)
+    ->Args({640, 480, 1})
+    ->Args({640, 480, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+#ifdef ERIFACE_VALID_AVATAR
+static void BM_GltfValid(benchmark::State& state) { gltfFrames(state, loadGltfAvatar(ERIFACE_VALID_AVATAR)); }
+BENCHMARK(BM_GltfValid)->Args({640, 480, 1})->Args({640, 480, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+#endif
 
 static void BM_DeformOnly(benchmark::State& state) {
   Avatar a = buildAvatar();

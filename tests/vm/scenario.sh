@@ -4,7 +4,8 @@
 # NAME ok|FAIL ...") and in /mnt/vmtest/results/steps.txt; tests/vm/check.py judges them.
 # Boot 1: READY and "not calibrated" -> frames fed -> button -> calibration saved ->
 # expressions (screendumps at neutral and at a smile) -> camera unplugged and back ->
-# GPIO chip removed and back -> restart -> watchdog restart -> reboot.
+# GPIO chip removed and back -> restart, with a glTF avatar ([avatar] file; screendump) ->
+# watchdog restart -> reboot.
 # Boot 2: the calibration is still there.
 set -u
 S=/mnt/vmtest
@@ -183,12 +184,25 @@ wait_for 60 logged "$c2" "calibration accepted" || true
 sleep 3
 
 # ---- a clean restart: the FAPs it wrote, and the calibration loaded again ------------------------
+# The installer also sets an avatar from a file ([avatar] file) before the start.
 c=$(cursor)
 systemctl stop eriface
 cp /var/lib/eriface/vmtest-faps.csv "$R/faps.csv" 2>/dev/null || fail restart "the service wrote no /var/lib/eriface/vmtest-faps.csv"
-systemctl start eriface || fail restart "systemctl start eriface failed"
+AVATAR=/var/lib/eriface/avatar.glb
+install -m 644 -o eriface -g eriface "$S/avatar.glb" "$AVATAR" || fail restart "cannot install $S/avatar.glb"
+printf '\n[avatar]\nfile = "%s"\n' "$AVATAR" >> /etc/eriface/eriface.toml
+systemctl start eriface || fail restart "systemctl start eriface failed: $(since "$c" | grep -m1 'avatar')"
 logged "$c" "calibration loaded from $CAL" || fail restart "the restarted service did not load $CAL"
 ok restart "$(wc -l < "$R/faps.csv") FAP rows written; calibration loaded again"
+
+# ---- the avatar from the file on the screen --------------------------------------------------
+logged "$c" "avatar $AVATAR (" || fail avatar "the start-up line does not name $AVATAR: $(since "$c" | grep -m1 'source ')"
+show "$smile" smile
+sleep 8
+say "screen avatar"
+sleep 8
+show 0 neutral
+ok avatar "$(since "$c" | grep -m1 -o "avatar $AVATAR ([^)]*)")"
 
 # ---- a hung service: systemd's watchdog restarts it -------------------------------------------
 sleep 10

@@ -11,7 +11,7 @@ cd "$here/../.."
 out=${1:-build/vm-test}
 t0=$(date +%s)
 cmake --preset default >/dev/null
-cmake --build --preset default --target eriface eriface-vm-feeder >/dev/null
+cmake --build --preset default --target eriface eriface-tools eriface-vm-feeder >/dev/null
 ./scripts/build-deb.sh amd64 >/dev/null
 deb=$(ls -t build/eriface_*_amd64.deb | head -1)
 "$here/build-vm.sh" "$deb"
@@ -23,6 +23,15 @@ cp "$here/scenario.sh" "$out/share/"
 # evaluation keeps out of its training (scripts/train-default-model.sh).
 build/default/firmware-app/eriface-tools synth --seed 201 --frames 360 --out "$out/share/synth" >/dev/null
 python3 "$here/vmtest.py" prepare "$out/share/synth" "$out/share"
+# The avatar the installer sets at the restart step: a VALID avatar from the shared data
+# (ERIFACE_SHARED, default ../shared; copied into the test's share folder only), else the
+# built-in head exported as glTF.
+valid="${ERIFACE_SHARED:-../shared}/avatars/Hispanic_F_2_Casual.glb"
+if [ -f "$valid" ]; then
+  cp "$valid" "$out/share/avatar.glb"
+else
+  build/default/firmware-app/eriface avatar export --out "$out/share/avatar.glb" >/dev/null
+fi
 case ${ERIFACE_VM_BREAK:-} in
   "") ;;
   button|stall) touch "$out/share/break-${ERIFACE_VM_BREAK}"; echo "vm-test: leaving out the ${ERIFACE_VM_BREAK} on purpose" ;;

@@ -22,6 +22,7 @@ STEPS = [
     ("camera", "the camera was unplugged and came back without a restart"),
     ("gpio", "the GPIO chip went away and came back; the button worked again, without a restart"),
     ("restart", "a restarted service loaded the calibration"),
+    ("avatar", "with [avatar] file set, the restarted service drove the glTF avatar on the screen"),
     ("watchdog", "a hung service was restarted by systemd's watchdog, calibration kept"),
     ("reboot", "after a reboot the calibration was loaded at boot"),
 ]
@@ -135,7 +136,7 @@ def check(out):
         summary.append(f"journal (journalctl -o json): {sum(faces.values())} ERIFACE_* lines, faces {faces}; calibrated "
                        f"and tracking: {len(fps)} lines, fps median {statistics.median(fps) if fps else 0:.1f}, latency "
                        f"p50 median {statistics.median(p50) if p50 else 0:.0f} ms, p99 max {max(p99) if p99 else 0:.0f} ms")
-        if not fps and last in ("expressions", "camera", "gpio", "restart", "watchdog", "reboot"):
+        if not fps and last in ("expressions", "camera", "gpio", "restart", "avatar", "watchdog", "reboot"):
             problems.append("the journal has no ERIFACE_* line with ERIFACE_CALIBRATED=1 and ERIFACE_FACE=tracking")
     # The FAPs the service estimated against what it was shown.
     fpath, lpath = os.path.join(res, "faps.csv"), os.path.join(res, "feed.log")
@@ -161,7 +162,7 @@ def check(out):
             r = statistics.correlation(xs, ys) if len(xs) > 2 and len(set(xs)) > 1 and len(set(ys)) > 1 else float("nan")
             values[f"r{fap}"] = r
             summary.append(f"FAP {fap} {name}: Pearson r {r:.2f} over {len(xs)} held frames")
-        if last in ("restart", "watchdog", "reboot") and not values["r3"] >= 0.5:
+        if last in ("restart", "avatar", "watchdog", "reboot") and not values["r3"] >= 0.5:
             problems.append(f"the estimated jaw opening does not follow the shown faces (r {values['r3']:.2f} < 0.5)")
     # The screen at neutral and at the smile.
     neutral, smile = os.path.join(out, "screen-neutral.ppm"), os.path.join(out, "screen-smile.ppm")
@@ -181,8 +182,25 @@ def check(out):
                        f"{mouth:.1f}/255 on average, a screen corner by {corner:.1f}; avatar on screen: {on_screen}")
         if (w, h) != (w2, h2) or not on_screen or mouth < 3.0 or mouth < 3 * corner:
             problems.append("the screendumps do not show the avatar's mouth changing between neutral and smile")
-    elif last in ("expressions", "camera", "gpio", "restart", "watchdog", "reboot"):
+    elif last in ("expressions", "camera", "gpio", "restart", "avatar", "watchdog", "reboot"):
         problems.append("the host took no screendump at neutral and at the smile")
+    # The glTF avatar at the same smile: on the screen, and not the built-in head.
+    avatar = os.path.join(out, "screen-avatar.ppm")
+    if os.path.exists(avatar) and os.path.exists(smile):
+        w, h, a = read_ppm(smile)
+        w3, h3, c = read_ppm(avatar)
+        centre = [c[((h3 // 2) * w3 + x) * 3] for x in range(0, w3, 8)]
+        on_screen = max(centre) - min(centre) > 40
+        face = region_diff(a, c, w, int(w * 0.35), int(h * 0.25), int(w * 0.65), int(h * 0.80)) if (w, h) == (w3, h3) else 0
+        if (w, h) == (w3, h3):
+            write_png(os.path.join(out, "screens-avatar.png"), 2 * w, h,
+                      b"".join(a[y * w * 3:(y + 1) * w * 3] + c[y * w * 3:(y + 1) * w * 3] for y in range(h)))
+        summary.append(f"screendump of the glTF avatar: screen-avatar.png, screens-avatar.png beside the built-in head; "
+                       f"the face region differs from the built-in head's by {face:.1f}/255; avatar on screen: {on_screen}")
+        if not on_screen or face < 10:
+            problems.append("the screendump with [avatar] file set does not show another avatar on the screen")
+    elif last in ("avatar", "watchdog", "reboot"):
+        problems.append("the host took no screendump of the glTF avatar")
     summary.append(f"faults: camera unplugged and back without a restart: {'yes' if steps.get('camera', ('',))[0] == 'ok' else 'no'}; "
                    f"watchdog restart after a stall: {'yes, ' + v('watchdog_restart_s', ' s') if steps.get('watchdog', ('',))[0] == 'ok' else 'no'}; "
                    f"calibration kept across the reboot: {'yes' if steps.get('reboot', ('',))[0] == 'ok' else 'no'}")
