@@ -57,14 +57,17 @@ fi
 # ---- root file system -----------------------------------------------------------------------
 # Keyed by what the package holds (its control files, with the md5sums of every file), not
 # by its bytes: rebuilding the same package changes only its time stamps.
-key=$( (dpkg-deb --ctrl-tarfile "$deb" | tar -xO; cat "$here/rootfs-overlay.sh" "$here/edit-config.py" "$here"/files/*) | sha256sum | cut -c1-12)
+# With the fleet's tools an operator installs beside the package: node-exporter (its
+# textfile collector reads the service's metrics) and journal-remote / journal-upload.
+include="systemd-sysv,udev,kmod,dbus,v4l-utils,gpiod,libdrm-tests,ca-certificates,prometheus-node-exporter,systemd-journal-remote"
+key=$( (echo "$include"; dpkg-deb --ctrl-tarfile "$deb" | tar -xO; cat "$here/rootfs-overlay.sh" "$here/edit-config.py" "$here"/files/*) | sha256sum | cut -c1-12)
 rootfs="$cache/rootfs-$key.ext4"
 if [ ! -f "$rootfs" ]; then
   echo "build-vm: root file system (mmdebstrap, about a minute)"
   tree=$(mktemp -d /tmp/eriface-vmroot.XXXXXX)
   cp "$deb" "$tree.deb"
   mmdebstrap --quiet --variant=minbase --hook-dir=/usr/share/mmdebstrap/hooks/file-mirror-automount \
-    --include=systemd-sysv,udev,kmod,dbus,v4l-utils,gpiod,libdrm-tests,ca-certificates,"$tree.deb" \
+    --include="$include,$tree.deb" \
     --customize-hook="$here/rootfs-overlay.sh \"\$1\" $K $kroot $sim" \
     bookworm "$tree" http://deb.debian.org/debian
   rm -f "$tree.deb"

@@ -21,7 +21,11 @@ depmod -b "$root" "$K"
   'source.input=3' 'source.width=320' 'source.height=180' 'display.mode="640x480"' \
   'gpio.chip="gpio-sim.0-node0"' 'gpio.line=3' 'gpio.active_low=false' 'gpio.bias="as-is"' \
   'calibration.frames=12' 'calibration.timeout_s=30.0' 'stats.journal_interval_s=5.0' \
-  'testing.stall_file="/run/eriface/stall"'
+  'testing.stall_file="/run/eriface/stall"' \
+  'stats.prometheus_file="/var/lib/prometheus/node-exporter/eriface.prom"'
+# The metrics for node-exporter's textfile collector, as the README's "Monitoring a fleet"
+# sets them up: its folder writable by the service's group, and the unit allowed to write there.
+printf 'd /var/lib/prometheus/node-exporter 0775 prometheus eriface -\n' > "$root/etc/tmpfiles.d/eriface-metrics.conf"
 install -m 0755 "$files/kiosk-devices.sh" "$root/usr/local/sbin/kiosk-devices"
 install -m 0644 "$files/kiosk-devices.service" "$root/etc/systemd/system/kiosk-devices.service"
 install -m 0644 "$files/vm-scenario.service" "$root/etc/systemd/system/vm-scenario.service"
@@ -38,6 +42,7 @@ Wants=kiosk-devices.service
 [Service]
 ExecStart=
 ExecStart=/usr/bin/eriface run --config /etc/eriface/eriface.toml --fap-out /var/lib/eriface/vmtest-faps.csv
+ReadWritePaths=/var/lib/prometheus/node-exporter
 UNIT
 echo kiosk > "$root/etc/hostname"
 # A persistent journal (the scenario reads the boot before a reboot), also on the serial

@@ -4,7 +4,8 @@
 # NAME ok|FAIL ...") and in /mnt/vmtest/results/steps.txt; tests/vm/check.py judges them.
 # Boot 1: READY and "not calibrated" -> frames fed -> button -> calibration saved ->
 # expressions (screendumps at neutral and at a smile) -> camera unplugged and back ->
-# GPIO chip removed and back -> restart, with a glTF avatar ([avatar] file; screendump) ->
+# GPIO chip removed and back -> node-exporter scraped, the journal uploaded to journal-remote ->
+# restart, with a glTF avatar ([avatar] file; screendump) ->
 # watchdog restart -> reboot.
 # Boot 2: the calibration is still there.
 set -u
@@ -182,6 +183,44 @@ wait_for 20 logged "$c2" "calibration requested (button)" || fail gpio "the butt
 ok gpio "$(since "$c" | grep -m1 'GPIO chip went away' | cut -c1-80)... / $(since "$c" | grep -m1 'button back'); a press after it calibrated; same pid $pid"
 wait_for 60 logged "$c2" "calibration accepted" || true
 sleep 3
+
+# ---- the fleet's view: node-exporter's scrape, and the journal sent to a collector --------------
+# node-exporter (Debian's package, its textfile collector on /var/lib/prometheus/node-exporter)
+# serves the service's metrics on the VM's loopback; a plain HTTP GET through bash.
+scrape() {
+  exec 5<> /dev/tcp/127.0.0.1/9100 || return 1
+  printf 'GET /metrics HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n' >&5
+  cat <&5 > /run/vmtest/scrape.txt
+  exec 5>&-
+}
+metric() { sed -n "s/^$1 //p" /run/vmtest/scrape.txt | head -1; }
+scraped() { scrape && grep -q '^eriface_up 1' /run/vmtest/scrape.txt && [ "$(metric eriface_camera_losses_total)" = 1 ]; }
+wait_for 60 scraped || fail metrics "node-exporter does not serve eriface_up 1 with the camera loss counted ($(grep -c '^eriface_' /run/vmtest/scrape.txt 2>/dev/null) eriface lines; $(systemctl is-active prometheus-node-exporter))"
+cp /run/vmtest/scrape.txt "$R/scrape.txt"
+# As the journal says: calibrated and tracking in its last line, one "camera lost" in this process.
+last=$(journalctl -u eriface -o export -n 200 --no-pager | grep -a '^ERIFACE_CALIBRATED=' | tail -1)
+[ "$last" = "ERIFACE_CALIBRATED=$(metric eriface_calibrated)" ] ||
+  fail metrics "eriface_calibrated $(metric eriface_calibrated), the journal's last line $last"
+[ "$(metric eriface_camera_up)" = 1 ] || fail metrics "eriface_camera_up $(metric eriface_camera_up) after the camera came back"
+shown=$(metric eriface_frames_shown_total)
+[ "${shown:-0}" -gt 0 ] 2>/dev/null || fail metrics "eriface_frames_shown_total '$shown'"
+grep -q '^eriface_info{.*model="/usr/share/eriface/default.erim"' /run/vmtest/scrape.txt ||
+  fail metrics "no eriface_info with the model in use"
+ok metrics "$(grep -c '^eriface_' /run/vmtest/scrape.txt) eriface lines scraped; calibrated $(metric eriface_calibrated), camera losses $(metric eriface_camera_losses_total), frames shown $shown, fps $(metric eriface_fps)"
+# journal-upload sends this journal to a journal-remote listening on the loopback (plain
+# HTTP here; the README's operator section has the TLS set-up).
+mkdir -p /var/log/journal/remote
+/lib/systemd/systemd-journal-remote --listen-http=127.0.0.1:19532 --split-mode=none \
+  --output=/var/log/journal/remote/all.journal > "$R/journal-remote.log" 2>&1 &
+remote=$!
+sleep 2
+/lib/systemd/systemd-journal-upload --url=http://127.0.0.1:19532 > "$R/journal-upload.log" 2>&1 &
+upload=$!
+received() { journalctl --file=/var/log/journal/remote/all.journal -o export --no-pager 2>/dev/null | grep -aq '^ERIFACE_FPS='; }
+wait_for 120 received || fail journal_remote "journal-remote received no ERIFACE_FPS field ($(tail -1 "$R/journal-upload.log"))"
+fields=$(journalctl --file=/var/log/journal/remote/all.journal -o export --no-pager | grep -ao '^ERIFACE_[A-Z0-9_]*=' | sort -u | tr -d = | tr '\n' ' ')
+kill "$upload" "$remote" 2>/dev/null
+ok journal_remote "received: $fields"
 
 # ---- a clean restart: the FAPs it wrote, and the calibration loaded again ------------------------
 # The installer also sets an avatar from a file ([avatar] file) before the start.

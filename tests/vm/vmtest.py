@@ -21,6 +21,8 @@ STEPS = [
     ("expressions", "the expressions were shown; the journal reported them"),
     ("camera", "the camera was unplugged and came back without a restart"),
     ("gpio", "the GPIO chip went away and came back; the button worked again, without a restart"),
+    ("metrics", "node-exporter served the service's metrics, consistent with the journal"),
+    ("journal_remote", "journal-upload sent the journal to journal-remote, ERIFACE_* fields received"),
     ("restart", "a restarted service loaded the calibration"),
     ("avatar", "with [avatar] file set, the restarted service drove the glTF avatar on the screen"),
     ("watchdog", "a hung service was restarted by systemd's watchdog, calibration kept"),
@@ -136,7 +138,7 @@ def check(out):
         summary.append(f"journal (journalctl -o json): {sum(faces.values())} ERIFACE_* lines, faces {faces}; calibrated "
                        f"and tracking: {len(fps)} lines, fps median {statistics.median(fps) if fps else 0:.1f}, latency "
                        f"p50 median {statistics.median(p50) if p50 else 0:.0f} ms, p99 max {max(p99) if p99 else 0:.0f} ms")
-        if not fps and last in ("expressions", "camera", "gpio", "restart", "avatar", "watchdog", "reboot"):
+        if not fps and last in ("expressions", "camera", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
             problems.append("the journal has no ERIFACE_* line with ERIFACE_CALIBRATED=1 and ERIFACE_FACE=tracking")
     # The FAPs the service estimated against what it was shown.
     fpath, lpath = os.path.join(res, "faps.csv"), os.path.join(res, "feed.log")
@@ -182,7 +184,7 @@ def check(out):
                        f"{mouth:.1f}/255 on average, a screen corner by {corner:.1f}; avatar on screen: {on_screen}")
         if (w, h) != (w2, h2) or not on_screen or mouth < 3.0 or mouth < 3 * corner:
             problems.append("the screendumps do not show the avatar's mouth changing between neutral and smile")
-    elif last in ("expressions", "camera", "gpio", "restart", "avatar", "watchdog", "reboot"):
+    elif last in ("expressions", "camera", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
         problems.append("the host took no screendump at neutral and at the smile")
     # The glTF avatar at the same smile: on the screen, and not the built-in head.
     avatar = os.path.join(out, "screen-avatar.ppm")
