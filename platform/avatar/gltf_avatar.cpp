@@ -97,7 +97,10 @@ Located locate(const Ctx& c, int index, int want, const std::string& where) {
   l.type = a.componentType;
   l.normalized = a.normalized;
   l.count = a.count;
-  if (a.count > (256u << 20)) throw c.error(where + ": " + std::to_string(a.count) + " elements");
+  // 16 million elements: far past any avatar a kiosk draws, and a file's own count is
+  // trusted only so far (an accessor without data is zeros of its count).
+  if (a.count > (16u << 20))
+    throw c.error(where + ": " + std::to_string(a.count) + " elements, more than an avatar has");
   if (a.bufferView < 0) return l;
   if (static_cast<size_t>(a.bufferView) >= c.m.bufferViews.size()) throw c.error(where + ": no such bufferView");
   const tinygltf::BufferView& v = c.m.bufferViews[static_cast<size_t>(a.bufferView)];
@@ -353,6 +356,8 @@ void addPrimitive(const Ctx& c, Builder& b, const tinygltf::Node& node, const ti
     for (size_t k = 0; k < 3; ++k)
       b.av.colour.push_back(static_cast<uint8_t>(std::lround(std::clamp(col[3 * v + k], 0.0f, 1.0f) * 255)));
   }
+  if (b.av.position.size() > (4u << 20) || b.av.index.size() > (24u << 20))
+    throw c.error("more than 4 million vertices or 8 million triangles to draw: not an avatar a kiosk can show");
   GltfDraw d;
   d.firstIndex = static_cast<uint32_t>(b.av.index.size());
   for (size_t t = 0; t + 2 < idx.size(); t += 3)

@@ -50,11 +50,7 @@ static void gltfFrames(benchmark::State& state, GltfAvatar avatar) {
 static void BM_GltfExportedHead(benchmark::State& state) {
   gltfFrames(state, loadGltfAvatarFromMemory(exportBuiltinGlb(), "head.glb"));
 }
-BENCHMARK(BM_GltfExportedHead)
-    ->Args({640, 480, 1})
-    ->Args({640, 480, 2})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+BENCHMARK(BM_GltfExportedHead)->Args({640, 480, 1})->Args({640, 480, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
 #ifdef ERIFACE_VALID_AVATAR
 static void BM_GltfValid(benchmark::State& state) { gltfFrames(state, loadGltfAvatar(ERIFACE_VALID_AVATAR)); }
 BENCHMARK(BM_GltfValid)->Args({640, 480, 1})->Args({640, 480, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
