@@ -83,15 +83,7 @@ GltfRenderer::GltfRenderer(const GltfAvatar& av) {
   aNrm_ = glGetAttribLocation(program_, "a_nrm");
   aUv_ = glGetAttribLocation(program_, "a_uv");
   aCol_ = glGetAttribLocation(program_, "a_col");
-  uModel_ = glGetUniformLocation(program_, "u_model");
-  uNormal_ = glGetUniformLocation(program_, "u_normal");
-  uViewProj_ = glGetUniformLocation(program_, "u_viewProj");
-  uEye_ = glGetUniformLocation(program_, "u_eye");
-  uKeyDir_ = glGetUniformLocation(program_, "u_keyDir");
-  uKey_ = glGetUniformLocation(program_, "u_key");
-  uFillDir_ = glGetUniformLocation(program_, "u_fillDir");
-  uFill_ = glGetUniformLocation(program_, "u_fill");
-  uAmbient_ = glGetUniformLocation(program_, "u_ambient");
+  u_.locate(program_);
   uTex_ = glGetUniformLocation(program_, "u_tex");
   uColour_ = glGetUniformLocation(program_, "u_colour");
   uTextured_ = glGetUniformLocation(program_, "u_textured");
@@ -173,22 +165,7 @@ void GltfRenderer::draw(const GltfFace& face, const Mat4& model, const Camera& c
   glCullFace(GL_BACK);
   glFrontFace(GL_CCW);
   glUseProgram(program_);
-  const float aspect = static_cast<float>(viewportW) / static_cast<float>(viewportH);
-  const float dist = std::sqrt(dot(cam.eye - cam.target, cam.eye - cam.target));
-  const Mat4 vp = Mat4::perspective(cam.fovYDeg * 3.14159265f / 180.0f, aspect, dist * 0.3f, dist * 3.0f) *
-                  Mat4::lookAt(cam.eye, cam.target);
-  float nm[9];
-  for (int c = 0; c < 3; ++c)
-    for (int r = 0; r < 3; ++r) nm[c * 3 + r] = model(r, c);
-  glUniformMatrix4fv(uModel_, 1, GL_FALSE, model.m.data());
-  glUniformMatrix3fv(uNormal_, 1, GL_FALSE, nm);
-  glUniformMatrix4fv(uViewProj_, 1, GL_FALSE, vp.m.data());
-  glUniform3f(uEye_, cam.eye.x, cam.eye.y, cam.eye.z);
-  glUniform3f(uKeyDir_, light.keyDir.x, light.keyDir.y, light.keyDir.z);
-  glUniform3f(uKey_, light.key.r, light.key.g, light.key.b);
-  glUniform3f(uFillDir_, light.fillDir.x, light.fillDir.y, light.fillDir.z);
-  glUniform3f(uFill_, light.fill.r, light.fill.g, light.fill.b);
-  glUniform3f(uAmbient_, light.ambient.r, light.ambient.g, light.ambient.b);
+  u_.set(model, cam, light, viewportW, viewportH);
   glUniform1i(uTex_, 0);
 
   glBindBuffer(GL_ARRAY_BUFFER, vboDynamic_);

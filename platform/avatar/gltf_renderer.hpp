@@ -26,8 +26,8 @@ class GltfRenderer {
   unsigned program_ = 0, vboDynamic_ = 0, vboUv_ = 0, vboCol_ = 0, ibo_ = 0;
   std::vector<unsigned> textures_;
   int aPos_ = -1, aNrm_ = -1, aUv_ = -1, aCol_ = -1;
-  int uModel_ = -1, uNormal_ = -1, uViewProj_ = -1, uEye_ = -1, uKeyDir_ = -1, uKey_ = -1, uFillDir_ = -1, uFill_ = -1,
-      uAmbient_ = -1, uTex_ = -1, uColour_ = -1, uTextured_ = -1;
+  SceneUniforms u_;
+  int uTex_ = -1, uColour_ = -1, uTextured_ = -1;
   bool wideIndices_ = false;
   std::vector<float> staging_;  // interleaved position + normal, sized once
 };

@@ -68,20 +68,43 @@ void main() {
 
 }  // namespace
 
+void SceneUniforms::locate(unsigned program) {
+  model = glGetUniformLocation(program, "u_model");
+  normal = glGetUniformLocation(program, "u_normal");
+  viewProj = glGetUniformLocation(program, "u_viewProj");
+  eye = glGetUniformLocation(program, "u_eye");
+  keyDir = glGetUniformLocation(program, "u_keyDir");
+  key = glGetUniformLocation(program, "u_key");
+  fillDir = glGetUniformLocation(program, "u_fillDir");
+  fill = glGetUniformLocation(program, "u_fill");
+  ambient = glGetUniformLocation(program, "u_ambient");
+}
+
+void SceneUniforms::set(const Mat4& m, const Camera& cam, const Lighting& light, int viewportW, int viewportH) const {
+  const float aspect = static_cast<float>(viewportW) / static_cast<float>(viewportH);
+  const float dist = std::sqrt(dot(cam.eye - cam.target, cam.eye - cam.target));
+  const Mat4 vp = Mat4::perspective(cam.fovYDeg * 3.14159265f / 180.0f, aspect, dist * 0.3f, dist * 3.0f) *
+                  Mat4::lookAt(cam.eye, cam.target);
+  float nm[9];
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) nm[c * 3 + r] = m(r, c);  // rigid: the rotation part
+  glUniformMatrix4fv(model, 1, GL_FALSE, m.m.data());
+  glUniformMatrix3fv(normal, 1, GL_FALSE, nm);
+  glUniformMatrix4fv(viewProj, 1, GL_FALSE, vp.m.data());
+  glUniform3f(eye, cam.eye.x, cam.eye.y, cam.eye.z);
+  glUniform3f(keyDir, light.keyDir.x, light.keyDir.y, light.keyDir.z);
+  glUniform3f(key, light.key.r, light.key.g, light.key.b);
+  glUniform3f(fillDir, light.fillDir.x, light.fillDir.y, light.fillDir.z);
+  glUniform3f(fill, light.fill.r, light.fill.g, light.fill.b);
+  glUniform3f(ambient, light.ambient.r, light.ambient.g, light.ambient.b);
+}
+
 AvatarRenderer::AvatarRenderer(const Mesh& mesh) {
   program_ = buildGlProgram(kVertex, kFragment, "avatar");
   aPos_ = glGetAttribLocation(program_, "a_pos");
   aNrm_ = glGetAttribLocation(program_, "a_nrm");
   aCol_ = glGetAttribLocation(program_, "a_col");
-  uModel_ = glGetUniformLocation(program_, "u_model");
-  uNormal_ = glGetUniformLocation(program_, "u_normal");
-  uViewProj_ = glGetUniformLocation(program_, "u_viewProj");
-  uEye_ = glGetUniformLocation(program_, "u_eye");
-  uKeyDir_ = glGetUniformLocation(program_, "u_keyDir");
-  uKey_ = glGetUniformLocation(program_, "u_key");
-  uFillDir_ = glGetUniformLocation(program_, "u_fillDir");
-  uFill_ = glGetUniformLocation(program_, "u_fill");
-  uAmbient_ = glGetUniformLocation(program_, "u_ambient");
+  u_.locate(program_);
 
   vertexCount_ = mesh.vertexCount();
   indexCount_ = mesh.indexCount();
@@ -134,22 +157,7 @@ void AvatarRenderer::draw(const Mesh& mesh, const Mat4& model, const Camera& cam
   glFrontFace(GL_CCW);
   glUseProgram(program_);
 
-  const float aspect = static_cast<float>(viewportW) / static_cast<float>(viewportH);
-  const float dist = std::sqrt(dot(cam.eye - cam.target, cam.eye - cam.target));
-  Mat4 vp = Mat4::perspective(cam.fovYDeg * 3.14159265f / 180.0f, aspect, dist * 0.3f, dist * 3.0f) *
-            Mat4::lookAt(cam.eye, cam.target);
-  float nm[9];
-  for (int c = 0; c < 3; ++c)
-    for (int r = 0; r < 3; ++r) nm[c * 3 + r] = model(r, c);  // rigid: the rotation part
-  glUniformMatrix4fv(uModel_, 1, GL_FALSE, model.m.data());
-  glUniformMatrix3fv(uNormal_, 1, GL_FALSE, nm);
-  glUniformMatrix4fv(uViewProj_, 1, GL_FALSE, vp.m.data());
-  glUniform3f(uEye_, cam.eye.x, cam.eye.y, cam.eye.z);
-  glUniform3f(uKeyDir_, light.keyDir.x, light.keyDir.y, light.keyDir.z);
-  glUniform3f(uKey_, light.key.r, light.key.g, light.key.b);
-  glUniform3f(uFillDir_, light.fillDir.x, light.fillDir.y, light.fillDir.z);
-  glUniform3f(uFill_, light.fill.r, light.fill.g, light.fill.b);
-  glUniform3f(uAmbient_, light.ambient.r, light.ambient.g, light.ambient.b);
+  u_.set(model, cam, light, viewportW, viewportH);
 
   glBindBuffer(GL_ARRAY_BUFFER, vboDynamic_);
   glBufferSubData(GL_ARRAY_BUFFER, 0, static_cast<GLsizeiptr>(staging_.size() * sizeof(float)), staging_.data());

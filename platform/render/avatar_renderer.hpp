@@ -23,6 +23,15 @@ struct Camera {
   float fovYDeg = 27.0f;
 };
 
+// The uniforms both avatar shaders (the built-in head's and a glTF avatar's) share: the
+// model matrix, its normal matrix, the camera and the two lights.
+struct SceneUniforms {
+  int model = -1, normal = -1, viewProj = -1, eye = -1, keyDir = -1, key = -1, fillDir = -1, fill = -1, ambient = -1;
+  void locate(unsigned program);
+  // Sets them for `program` (in use). `model` is rigid. No allocation.
+  void set(const Mat4& model, const Camera& cam, const Lighting& light, int viewportW, int viewportH) const;
+};
+
 class AvatarRenderer {
  public:
   // Needs a current GLES2 context. Compiles the shaders and uploads the static attributes.
@@ -42,8 +51,7 @@ class AvatarRenderer {
  private:
   unsigned program_ = 0, vboDynamic_ = 0, vboStatic_ = 0, ibo_ = 0;
   int aPos_ = -1, aNrm_ = -1, aCol_ = -1;
-  int uModel_ = -1, uNormal_ = -1, uViewProj_ = -1, uEye_ = -1, uKeyDir_ = -1, uKey_ = -1, uFillDir_ = -1, uFill_ = -1,
-      uAmbient_ = -1;
+  SceneUniforms u_;
   size_t vertexCount_ = 0, indexCount_ = 0;
   std::vector<float> staging_;  // interleaved position + normal, allocated once
 };

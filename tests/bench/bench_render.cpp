@@ -8,10 +8,9 @@
 
 using namespace eriface;
 
-static void BM_DeformDrawReadback(benchmark::State& state) {
-  const int w = static_cast<int>(state.range(0)), h = static_cast<int>(state.range(1));
-  const int ss = static_cast<int>(state.range(2));
-  AvatarView view(AvatarParams{}, w, h, ss);
+// Joy and surprise in turn on `view` (an AvatarScreen of state.range(0) x range(1),
+// supersampled range(2)): pose + draw + read-back per iteration.
+static void poseDrawReadback(benchmark::State& state, AvatarScreen& view) {
   FapFrame joy = expressionFaps(Expression::Joy, 63), sur = expressionFaps(Expression::Surprise, 63);
   // Warm up: llvmpipe compiles the shaders on the first draws of a context.
   for (int k = 0; k < 5; ++k) view.render(k & 1 ? joy : sur);
@@ -20,7 +19,14 @@ static void BM_DeformDrawReadback(benchmark::State& state) {
     view.render((i++ & 1) ? joy : sur);
     benchmark::DoNotOptimize(view.rgba().data());
   }
-  state.SetLabel(std::to_string(w) + "x" + std::to_string(h) + " supersample " + std::to_string(ss));
+  state.SetLabel(std::to_string(state.range(0)) + "x" + std::to_string(state.range(1)) + " supersample " +
+                 std::to_string(state.range(2)));
+}
+
+static void BM_DeformDrawReadback(benchmark::State& state) {
+  AvatarView view(AvatarParams{}, static_cast<int>(state.range(0)), static_cast<int>(state.range(1)),
+                  static_cast<int>(state.range(2)));
+  poseDrawReadback(state, view);
 }
 // Wall time: llvmpipe rasterises on its own threads.
 BENCHMARK(BM_DeformDrawReadback)
@@ -35,17 +41,9 @@ BENCHMARK(BM_DeformDrawReadback)
 // above, blended morphs and the textured shader instead of FaceDefTables), and with the
 // shared data the VALID avatar (16k vertices after the cut, a 2048² texture).
 static void gltfFrames(benchmark::State& state, GltfAvatar avatar) {
-  const int w = static_cast<int>(state.range(0)), h = static_cast<int>(state.range(1));
-  const int ss = static_cast<int>(state.range(2));
-  GltfView view(std::move(avatar), w, h, ss);
-  FapFrame joy = expressionFaps(Expression::Joy, 63), sur = expressionFaps(Expression::Surprise, 63);
-  for (int k = 0; k < 5; ++k) view.render(k & 1 ? joy : sur);
-  int i = 0;
-  for (auto _ : state) {
-    view.render((i++ & 1) ? joy : sur);
-    benchmark::DoNotOptimize(view.rgba().data());
-  }
-  state.SetLabel(std::to_string(w) + "x" + std::to_string(h) + " supersample " + std::to_string(ss));
+  GltfView view(std::move(avatar), static_cast<int>(state.range(0)), static_cast<int>(state.range(1)),
+                static_cast<int>(state.range(2)));
+  poseDrawReadback(state, view);
 }
 static void BM_GltfExportedHead(benchmark::State& state) {
   gltfFrames(state, loadGltfAvatarFromMemory(exportBuiltinGlb(), "head.glb"));

@@ -533,6 +533,30 @@ TEST(CalibrationStore, KeepsTheMouthPatchAndReadsVersionOne) {
   }
 }
 
+namespace {
+
+// The frames of an .avi the run recorded.
+std::vector<cv::Mat> readRecording(const std::string& path) {
+  cv::VideoCapture cap(path);
+  EXPECT_TRUE(cap.isOpened()) << path;
+  std::vector<cv::Mat> frames;
+  cv::Mat f;
+  while (cap.read(f)) frames.push_back(f.clone());
+  return frames;
+}
+
+// The largest change between frames a tenth of the recording apart, after the calibration's
+// first quarter.
+double largestChange(const std::vector<cv::Mat>& frames) {
+  double moved = 0;
+  const size_t step = std::max<size_t>(frames.size() / 10, 1);
+  for (size_t i = frames.size() / 4; i + step < frames.size(); i += step)
+    moved = std::max(moved, cv::norm(frames[i], frames[i + step], cv::NORM_L1));
+  return moved;
+}
+
+}  // namespace
+
 // What the render thread draws reaches the recording: the avatar, lit, and moving.
 TEST(Run, RecordsTheAvatarFromTheRenderThread) {
   const std::string dir = tmpDir("record");
@@ -541,11 +565,7 @@ TEST(Run, RecordsTheAvatarFromTheRenderThread) {
                             "--stats-json", dir + "/stats.json"})),
             0);
   const auto stats = readJson(dir + "/stats.json");
-  cv::VideoCapture cap(dir + "/avatar.avi");
-  ASSERT_TRUE(cap.isOpened());
-  std::vector<cv::Mat> frames;
-  cv::Mat f;
-  while (cap.read(f)) frames.push_back(f.clone());
+  const std::vector<cv::Mat> frames = readRecording(dir + "/avatar.avi");
   // Every frame the render thread showed is in the recording. How many it showed depends on
   // the machine (llvmpipe plus the encoder on a loaded CI core, a sanitizer build): a live
   // source drops what the renderer cannot keep up with, so only enough to judge the motion
@@ -559,12 +579,7 @@ TEST(Run, RecordsTheAvatarFromTheRenderThread) {
   cv::meanStdDev(centre, mean, sd);
   EXPECT_GT(mean[0], 60.0) << "the face in the middle of the picture is lit";
   EXPECT_GT(sd[0], 10.0) << "and has features";
-  double moved = 0;
-  // After the calibration's quarter of the run: pairs a tenth of the recording apart.
-  const size_t step = frames.size() / 10;
-  for (size_t i = frames.size() / 4; i + step < frames.size(); i += step)
-    moved = std::max(moved, cv::norm(frames[i], frames[i + step], cv::NORM_L1));
-  EXPECT_GT(moved, 1000.0) << "the avatar moves";
+  EXPECT_GT(largestChange(frames), 1000.0) << "the avatar moves";
 }
 
 #ifdef ERIFACE_VALID_AVATAR
@@ -578,21 +593,13 @@ TEST(Run, DrivesAGltfAvatarFromTheRenderThread) {
             0);
   const auto stats = readJson(dir + "/stats.json");
   EXPECT_EQ(stats["allocations_after_warmup"].get<uint64_t>(), 0u);
-  cv::VideoCapture cap(dir + "/avatar.avi");
-  ASSERT_TRUE(cap.isOpened());
-  std::vector<cv::Mat> frames;
-  cv::Mat f;
-  while (cap.read(f)) frames.push_back(f.clone());
+  const std::vector<cv::Mat> frames = readRecording(dir + "/avatar.avi");
   EXPECT_EQ(frames.size(), stats["frames_displayed"].get<uint64_t>());
   ASSERT_GE(frames.size(), 24u);
   const cv::Mat& last = frames[frames.size() - 4];
   const cv::Scalar face = cv::mean(last(cv::Rect(last.cols * 2 / 5, last.rows / 3, last.cols / 5, last.rows / 4)));
   EXPECT_GT(face[2], face[0] + 30) << "skin (red over blue) in the middle of the picture, not the background";
-  double moved = 0;
-  const size_t step = frames.size() / 10;
-  for (size_t i = frames.size() / 4; i + step < frames.size(); i += step)
-    moved = std::max(moved, cv::norm(frames[i], frames[i + step], cv::NORM_L1));
-  EXPECT_GT(moved, 1000.0) << "the avatar moves";
+  EXPECT_GT(largestChange(frames), 1000.0) << "the avatar moves";
 }
 #endif
 
