@@ -69,7 +69,7 @@ float component(const uint8_t* p, int type, bool normalized) {
       std::memcpy(&s, p, 2);
       return normalized ? s / 65535.0f : static_cast<float>(s);
     }
-    default: {  // UNSIGNED_INT (checked by the caller)
+    default: {  // UNSIGNED_INT: locate() lets no other type through
       uint32_t u;
       std::memcpy(&u, p, 4);
       return static_cast<float>(u);
@@ -93,7 +93,13 @@ Located locate(const Ctx& c, int index, int want, const std::string& where) {
   if (l.components < want)
     throw c.error(where + ": has " + std::to_string(l.components) + " components, " + std::to_string(want) + " needed");
   l.componentSize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
-  if (l.componentSize <= 0) throw c.error(where + ": unknown component type " + std::to_string(a.componentType));
+  // glTF's six (§3.6.2.2): tinygltf also sizes INT and DOUBLE, which no accessor may have.
+  const bool known =
+      a.componentType == TINYGLTF_COMPONENT_TYPE_BYTE || a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+      a.componentType == TINYGLTF_COMPONENT_TYPE_SHORT || a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ||
+      a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT || a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT;
+  if (!known || l.componentSize <= 0)
+    throw c.error(where + ": component type " + std::to_string(a.componentType) + " is not one of glTF's");
   l.type = a.componentType;
   l.normalized = a.normalized;
   l.count = a.count;

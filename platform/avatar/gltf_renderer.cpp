@@ -148,17 +148,7 @@ GltfRenderer::~GltfRenderer() {
 
 void GltfRenderer::draw(const GltfFace& face, const Mat4& model, const Camera& cam, const Lighting& light,
                         int viewportW, int viewportH, Rgb background) {
-  const auto& pos = face.positions();
-  const auto& nrm = face.normals();
-  for (size_t i = 0; i < pos.size(); ++i) {
-    float* d = &staging_[i * 6];
-    d[0] = pos[i].x;
-    d[1] = pos[i].y;
-    d[2] = pos[i].z;
-    d[3] = nrm[i].x;
-    d[4] = nrm[i].y;
-    d[5] = nrm[i].z;
-  }
+  interleavePositionsNormals(face.positions().data(), face.normals().data(), face.positions().size(), staging_.data());
   glClearColor(background.r, background.g, background.b, 0.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);

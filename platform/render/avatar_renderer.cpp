@@ -68,6 +68,18 @@ void main() {
 
 }  // namespace
 
+void interleavePositionsNormals(const Vec3* pos, const Vec3* nrm, size_t n, float* out) {
+  for (size_t i = 0; i < n; ++i) {
+    float* d = out + i * 6;
+    d[0] = pos[i].x;
+    d[1] = pos[i].y;
+    d[2] = pos[i].z;
+    d[3] = nrm[i].x;
+    d[4] = nrm[i].y;
+    d[5] = nrm[i].z;
+  }
+}
+
 void SceneUniforms::locate(unsigned program) {
   model = glGetUniformLocation(program, "u_model");
   normal = glGetUniformLocation(program, "u_normal");
@@ -138,17 +150,7 @@ Mat4 AvatarRenderer::headModel(const Avatar& av, const Mat3& r, Vec3 t) {
 
 void AvatarRenderer::draw(const Mesh& mesh, const Mat4& model, const Camera& cam, const Lighting& light, int viewportW,
                           int viewportH, Rgb background) {
-  auto pos = mesh.positions();
-  auto nrm = mesh.normals();
-  for (size_t i = 0; i < vertexCount_; ++i) {
-    float* d = &staging_[i * 6];
-    d[0] = pos[i].x;
-    d[1] = pos[i].y;
-    d[2] = pos[i].z;
-    d[3] = nrm[i].x;
-    d[4] = nrm[i].y;
-    d[5] = nrm[i].z;
-  }
+  interleavePositionsNormals(mesh.positions().data(), mesh.normals().data(), vertexCount_, staging_.data());
   glClearColor(background.r, background.g, background.b, 0.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);

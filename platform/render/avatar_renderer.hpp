@@ -32,6 +32,10 @@ struct SceneUniforms {
   void set(const Mat4& model, const Camera& cam, const Lighting& light, int viewportW, int viewportH) const;
 };
 
+// Interleaves `n` positions and normals into `out` (6 floats a vertex, sized by the caller),
+// the layout both avatar renderers upload each frame. No allocation.
+void interleavePositionsNormals(const Vec3* pos, const Vec3* nrm, size_t n, float* out);
+
 class AvatarRenderer {
  public:
   // Needs a current GLES2 context. Compiles the shaders and uploads the static attributes.

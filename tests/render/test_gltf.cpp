@@ -196,6 +196,12 @@ TEST(GltfFile, BadFilesAreClearErrors) {
   j["meshes"][0].erase("extras");
   std::string bin = bytesOf(m.pos.data(), 48) + bytesOf(m.jaw.data(), 48) + bytesOf(m.idx.data(), 12);
   EXPECT_NE(errorOf(glb(j.dump(), bin), "still.glb").find("none of its 0 morph targets"), std::string::npos);
+  // A component type tinygltf sizes but glTF has not (DOUBLE).
+  nlohmann::json dbl = tinyJson(m, 0, 48, 96, 108);
+  dbl["accessors"][1]["componentType"] = 5130;
+  EXPECT_NE(errorOf(glb(dbl.dump(), bin), "double.glb").find("component type 5130 is not one of glTF's"),
+            std::string::npos)
+      << errorOf(glb(dbl.dump(), bin), "double.glb");
   // An index past the vertices.
   TinyMesh far;
   far.idx[4] = 9;
