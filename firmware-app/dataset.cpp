@@ -64,6 +64,13 @@ EyePair canonicalEyesIn(const CanonicalGeometry& g, const Affine& a) {
           a.xu * g.eyeRightX + a.xv * g.eyeY + a.tx, a.yu * g.eyeRightX + a.yv * g.eyeY + a.ty};
 }
 
+// The device's face cascade, read once. Its parse forks a checking child, so it is first
+// read before forEachSequence starts its workers (see parseLbpCascade).
+const LbpCascade& deviceCascade() {
+  static const LbpCascade loaded = loadLbpCascade(kDefaultFaceCascade);
+  return loaded;
+}
+
 }  // namespace
 
 LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
@@ -139,10 +146,7 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
       if (s.eyeTruth[static_cast<size_t>(i)])
         oracleWhere[static_cast<size_t>(i)] = similarityFor(g, *s.eyeTruth[static_cast<size_t>(i)]);
   const LbpCascade* cascade = nullptr;
-  if (!oracle) {
-    static const LbpCascade loaded = loadLbpCascade(kDefaultFaceCascade);
-    cascade = &loaded;
-  }
+  if (!oracle) cascade = &deviceCascade();
   auto view = [&](int i) {
     const cv::Mat& m = greys[static_cast<size_t>(i)];
     return GreyView{m.data, m.cols, m.rows, static_cast<int>(m.step)};
@@ -229,6 +233,7 @@ void forEachSequence(const std::vector<std::string>& dirs, const CanonicalGeomet
       cv.notify_all();
     }
   };
+  if (alignment == Alignment::Detector && n > 0) (void)deviceCascade();  // before the workers: it forks
   std::vector<std::thread> pool;
   for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
   auto finish = [&] {

@@ -5,12 +5,15 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <opencv2/core.hpp>
+#include <sstream>
 
 #include "util/clock.hpp"
 
@@ -127,19 +130,43 @@ LbpCascade parseInProcess(const std::string& text, const std::string& path) {
   return c;
 }
 
-// Reads all of `fd` into `out` until EOF or `deadline` (CLOCK_MONOTONIC ns); false on timeout.
-bool readAll(int fd, std::string& out, int64_t deadline) {
+// CPU seconds (user + system) that process `pid` has used so far, from /proc/PID/stat;
+// -1 when it cannot be read.
+double cpuSecondsOf(pid_t pid) {
+  char name[64];
+  std::snprintf(name, sizeof name, "/proc/%d/stat", static_cast<int>(pid));
+  std::ifstream in(name);
+  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t close = stat.rfind(')');  // the command name may hold spaces and parentheses
+  if (close == std::string::npos) return -1;
+  std::istringstream fields(stat.substr(close + 1));
+  std::string f;
+  // Fields 3..13 (state .. cmajflt), then utime and stime in clock ticks.
+  for (int i = 3; i <= 13; ++i) fields >> f;
+  long long utime = 0, stime = 0;
+  if (!(fields >> utime >> stime)) return -1;
+  return static_cast<double>(utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
+enum class ReadEnd { kEof, kCpuLimit, kWallLimit };
+
+// Reads all of `fd` into `out` until EOF, or until the child `pid` has used `cpuLimitS`
+// seconds of CPU, or `wallLimitNs` have passed.
+ReadEnd readAll(int fd, std::string& out, pid_t pid, double cpuLimitS, int64_t wallLimitNs) {
+  const int64_t deadline = monotonicNs() + wallLimitNs;
   char buf[512];
   while (true) {
     const int64_t left = deadline - monotonicNs();
-    if (left <= 0) return false;
+    if (left <= 0) return ReadEnd::kWallLimit;
+    if (cpuSecondsOf(pid) >= cpuLimitS) return ReadEnd::kCpuLimit;
     pollfd p{fd, POLLIN, 0};
-    const int r = ::poll(&p, 1, static_cast<int>(left / 1000000 + 1));
+    const int r = ::poll(&p, 1, static_cast<int>(std::min<int64_t>(left / 1000000 + 1, 100)));
     if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return false;
+    if (r < 0) return ReadEnd::kWallLimit;
+    if (r == 0) continue;
     const ssize_t n = ::read(fd, buf, sizeof buf);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return true;
+    if (n <= 0) return ReadEnd::kEof;
     out.append(buf, static_cast<size_t>(n));
   }
 }
@@ -149,8 +176,13 @@ bool readAll(int fd, std::string& out, int64_t deadline) {
 // tests/fuzz/regressions/fuzz_cascade_xml), and a cascade file corrupted on the kiosk's
 // flash must be an error naming it, not a crash at every restart. The child exits 0 when
 // the text parses and validates, 1 with the error text on the pipe when it does not, and
-// anything else is a crash in the parser. It gets 5 s. When no child can be made (fork or
-// pipe failing), the parse runs here as it would without the check.
+// anything else is a crash in the parser. It gets 5 s of CPU time: a parser caught in a loop
+// spins, and a loaded machine must not make a good file fail (under AddressSanitizer on a
+// busy CI machine the default cascade once took more than 5 s of the clock). A
+// child that does not run at all for 120 s is a stall, reported as such. It is forked, so
+// it must be called before the caller starts threads: a lock another thread held at the
+// fork stays held in the child. When no child can be made (fork or pipe failing), the parse
+// runs here as it would without the check.
 void probeInChild(const std::string& text, const std::string& path) {
   int fds[2];
   if (::pipe2(fds, O_CLOEXEC) != 0) return;
@@ -183,13 +215,19 @@ void probeInChild(const std::string& text, const std::string& path) {
   }
   ::close(fds[1]);
   std::string msg;
-  const bool done = readAll(fds[0], msg, monotonicNs() + 5'000'000'000);
+  const ReadEnd end = readAll(fds[0], msg, pid, 5.0, 120'000'000'000);
   ::close(fds[0]);
-  if (!done) ::kill(pid, SIGKILL);
+  if (end != ReadEnd::kEof) ::kill(pid, SIGKILL);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
-  if (!done) fail(path, "OpenCV's parser did not finish in 5 s: the file is corrupt (use a cascade from opencv-data)");
+  if (end == ReadEnd::kCpuLimit)
+    fail(path,
+         "OpenCV's parser ran 5 s of CPU time without finishing: the file is corrupt (use a cascade from opencv-data)");
+  if (end == ReadEnd::kWallLimit)
+    fail(
+        path,
+        "the check of the file in a child process stalled for 120 s without running (load it before starting threads)");
   if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
   if (WIFEXITED(status) && WEXITSTATUS(status) == 1 && !msg.empty()) throw CascadeError(msg);
   const std::string how = WIFSIGNALED(status) ? std::string("signal ") + std::to_string(WTERMSIG(status))

@@ -18,7 +18,8 @@ inline constexpr unsigned long kMaxCascadeBytes = 16ul << 20;
 // Throws CascadeError naming the file and the problem.
 LbpCascade loadLbpCascade(const std::string& path);
 // The same for a file's contents (`path` names it in the errors). OpenCV's parser runs in
-// a child process first, so that a file it crashes on is a CascadeError here.
+// a child process first, so that a file it crashes on is a CascadeError here; call them
+// before the process starts threads (the child is forked).
 LbpCascade parseLbpCascade(const std::string& text, const std::string& path);
 
 }  // namespace eriface
