@@ -8,6 +8,7 @@ add_library(eriface_core STATIC
   face/face_def_table.cpp
   face/avatar.cpp
   face/morph_schemes.cpp
+  face/point_rig.cpp
   face/avatar_fdps.cpp
   face/avatar_head.cpp
   face/avatar_parts.cpp

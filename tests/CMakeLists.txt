@@ -13,6 +13,7 @@ add_executable(core_tests
   unit/test_expressions.cpp
   unit/test_face_def.cpp
   unit/test_avatar.cpp
+  unit/test_point_rig.cpp
   unit/test_eri_engine.cpp
   unit/test_flow.cpp
   unit/test_eri_light.cpp

@@ -1,0 +1,567 @@
+// The feature-point rig: welding, geodesic fields, slit sides, eyeballs and the jaw's parts.
+#include "face/point_rig.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <numeric>
+#include <queue>
+#include <tuple>
+
+#include "fap/expressions.hpp"
+#include "fap/fap_table.hpp"
+#include "util/mat.hpp"
+
+namespace eriface {
+namespace {
+
+float length(Vec3 v) { return std::sqrt(dot(v, v)); }
+
+std::string name(FdpId id) { return std::to_string(id.group) + "." + std::to_string(id.index); }
+
+// The given points by dense FDP index.
+struct PointSet {
+  std::array<bool, kNumFdps> has{};
+  std::array<Vec3, kNumFdps> at{};
+  explicit PointSet(std::span<const FeaturePoint> points) {
+    for (const FeaturePoint& p : points) {
+      const int d = fdpDenseIndex(p.id);
+      if (d < 0) throw PointRigError("feature point " + name(p.id) + " is not an MPEG-4 feature point");
+      has[static_cast<size_t>(d)] = true;
+      at[static_cast<size_t>(d)] = p.position;
+    }
+  }
+  bool given(int g, int i) const { return has[static_cast<size_t>(fdpDenseIndex({uint8_t(g), uint8_t(i)}))]; }
+  Vec3 operator()(int g, int i) const { return at[static_cast<size_t>(fdpDenseIndex({uint8_t(g), uint8_t(i)}))]; }
+};
+
+// The vertices welded where they share a position (to a millionth of the mesh's size) and
+// face the same way: the copies a texture seam makes are one vertex of the surface, the
+// upper and the lower lip of a closed mouth that touch are not.
+std::vector<uint32_t> weld(std::span<const Vec3> pos, std::span<const Vec3> nrm, uint32_t& count) {
+  Vec3 lo = pos[0], hi = pos[0];
+  for (const Vec3& p : pos) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  const float eps = std::max(length(hi - lo) * 1e-6f, 1e-9f);
+  using Key = std::tuple<int64_t, int64_t, int64_t>;
+  auto key = [&](uint32_t v) {
+    const Vec3 p = pos[v];
+    return Key{std::llround(p.x / eps), std::llround(p.y / eps), std::llround(p.z / eps)};
+  };
+  std::vector<uint32_t> order(pos.size());
+  std::iota(order.begin(), order.end(), 0u);
+  std::sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return key(a) < key(b); });
+  std::vector<uint32_t> id(pos.size());
+  count = 0;
+  for (size_t first = 0; first < order.size();) {
+    size_t end = first + 1;
+    while (end < order.size() && key(order[end]) == key(order[first])) ++end;
+    // Within one position: the same id as the first earlier copy facing within 60 degrees.
+    for (size_t k = first; k < end; ++k) {
+      size_t same = k;
+      for (size_t j = first; j < k && same == k; ++j)
+        if (dot(nrm[order[k]], nrm[order[j]]) > 0.5f) same = j;
+      id[order[k]] = same == k ? count++ : id[order[same]];
+    }
+    first = end;
+  }
+  return id;
+}
+
+// The welded surface as a graph (compressed rows), its components, and bounded Dijkstra.
+struct Surface {
+  std::vector<uint32_t> weldOf, start, next;
+  std::vector<float> len;
+  std::vector<uint32_t> component;  // per welded vertex
+  std::vector<uint32_t> componentSize;
+  std::vector<Vec3> at, normal;  // per welded vertex
+
+  Surface(std::span<const Vec3> pos, std::span<const Vec3> nrm, std::span<const uint32_t> tri) {
+    uint32_t n = 0;
+    weldOf = weld(pos, nrm, n);
+    at.resize(n);
+    normal.resize(n);
+    for (size_t v = 0; v < pos.size(); ++v) {
+      at[weldOf[v]] = pos[v];
+      normal[weldOf[v]] = nrm[v];
+    }
+    std::vector<std::pair<uint32_t, uint32_t>> edges;
+    edges.reserve(tri.size() * 2);
+    for (size_t t = 0; t + 2 < tri.size(); t += 3)
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t a = weldOf[tri[t + static_cast<size_t>(k)]],
+                       b = weldOf[tri[t + static_cast<size_t>((k + 1) % 3)]];
+        if (a == b) continue;
+        edges.emplace_back(a, b);
+        edges.emplace_back(b, a);
+      }
+    std::sort(edges.begin(), edges.end());
+    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+    start.assign(n + 1, 0);
+    for (const auto& e : edges) ++start[e.first + 1];
+    for (uint32_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    next.resize(edges.size());
+    len.resize(edges.size());
+    for (size_t k = 0; k < edges.size(); ++k) {
+      next[k] = edges[k].second;
+      len[k] = length(at[edges[k].second] - at[edges[k].first]);
+    }
+    labelComponents(n);
+  }
+
+  void labelComponents(uint32_t n) {
+    component.assign(n, UINT32_MAX);
+    std::vector<uint32_t> stack;
+    for (uint32_t s = 0; s < n; ++s) {
+      if (component[s] != UINT32_MAX) continue;
+      const auto c = static_cast<uint32_t>(componentSize.size());
+      componentSize.push_back(0);
+      stack.push_back(s);
+      component[s] = c;
+      while (!stack.empty()) {
+        const uint32_t v = stack.back();
+        stack.pop_back();
+        ++componentSize[c];
+        for (uint32_t k = start[v]; k < start[v + 1]; ++k)
+          if (component[next[k]] == UINT32_MAX) {
+            component[next[k]] = c;
+            stack.push_back(next[k]);
+          }
+      }
+    }
+  }
+
+  // Geodesic distance (along edges) from `from` to every welded vertex within `limit`;
+  // the others are infinite.
+  std::vector<float> distances(uint32_t from, float limit) const {
+    std::vector<float> d(at.size(), std::numeric_limits<float>::infinity());
+    using Item = std::pair<float, uint32_t>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> q;
+    d[from] = 0;
+    q.emplace(0.0f, from);
+    while (!q.empty()) {
+      const auto [dv, v] = q.top();
+      q.pop();
+      if (dv > d[v]) continue;
+      for (uint32_t k = start[v]; k < start[v + 1]; ++k) {
+        const float nd = dv + len[k];
+        if (nd < d[next[k]] && nd <= limit) {
+          d[next[k]] = nd;
+          q.emplace(nd, next[k]);
+        }
+      }
+    }
+    return d;
+  }
+};
+
+// Which side of a slit a position is on: above or below the polyline through the corners
+// and the middle (constant beyond the corners).
+struct Slit {
+  Vec3 a, mid, b;  // a.x < b.x
+  float yAt(float x) const {
+    if (x <= a.x) return a.y;
+    if (x >= b.x) return b.y;
+    if (x <= mid.x) return a.y + (mid.y - a.y) * (x - a.x) / std::max(mid.x - a.x, 1e-9f);
+    return mid.y + (b.y - mid.y) * (x - mid.x) / std::max(b.x - mid.x, 1e-9f);
+  }
+  // On the line itself (the touching lips of a closed mouth): above when facing down.
+  bool above(Vec3 q, Vec3 n) const {
+    const float line = yAt(q.x), tie = 1e-4f * (b.x - a.x);
+    return q.y > line + tie || (q.y >= line - tie && n.y < 0);
+  }
+};
+
+Slit slitThrough(Vec3 c1, Vec3 c2, Vec3 mid) {
+  if (c1.x > c2.x) std::swap(c1, c2);
+  return {c1, mid, c2};
+}
+
+enum class Side { Both, Upper, Lower };
+
+// +1 for the points on the lower side of the lip and lid slits, -1 on the upper side, 0 else.
+float slitSide(FdpId id) {
+  if (id.group == 2 && (id.index == 2 || id.index == 6 || id.index == 7)) return -1;
+  if (id.group == 2 && (id.index == 3 || id.index == 8 || id.index == 9)) return 1;
+  if (id.group == 3 && (id.index == 1 || id.index == 2)) return -1;
+  if (id.group == 3 && (id.index == 3 || id.index == 4)) return 1;
+  return 0;
+}
+
+// The vertex feature point `p` lies on; PointRigError when none is within a fifth of ES0.
+uint32_t snapPoint(std::span<const Vec3> positions, std::span<const Vec3> normals, const FeaturePoint& p, float es) {
+  uint32_t best = 0;
+  float bestD = std::numeric_limits<float>::infinity();
+  for (uint32_t v = 0; v < positions.size(); ++v) {
+    const float d = length(positions[v] - p.position);
+    if (d < bestD) {
+      bestD = d;
+      best = v;
+    }
+  }
+  if (bestD > 0.2f * es) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "feature point %s at (%.4f, %.4f, %.4f) is %.1f mm from the nearest vertex",
+                  name(p.id).c_str(), p.position.x, p.position.y, p.position.z, bestD * 1000);
+    throw PointRigError(std::string(buf) + ": the points must lie on the mesh (glTF coordinates of the scene, metres)");
+  }
+  // Where copies share the position (a closed mouth, closed lids), a point on the upper
+  // side of a slit takes the copy facing down most, one on the lower side the one facing up.
+  const float facing = slitSide(p.id);
+  if (facing != 0)
+    for (uint32_t v = 0; v < positions.size(); ++v)
+      if (length(positions[v] - p.position) <= bestD + 1e-6f * es && normals[v].y * facing > normals[best].y * facing)
+        best = v;
+  return best;
+}
+
+// One FAP's field: full weight within r0 of its point (geodesic), none past r1, smooth
+// between; on `side` of `slit`.
+struct FieldSpec {
+  float r0, r1;
+  Side side;
+  const Slit* slit;
+};
+
+float falloff(float g, float r0, float r1) {
+  if (g <= r0) return 1;
+  if (g >= r1) return 0;
+  const float t = (g - r0) / (r1 - r0);
+  return 1 - t * t * (3 - 2 * t);
+}
+
+}  // namespace
+
+Fapu fapuFromPoints(std::span<const FeaturePoint> points) {
+  const PointSet p(points);
+  std::string missing;
+  auto need = [&](int g, int i) {
+    if (!p.given(g, i)) missing += (missing.empty() ? "" : ", ") + name({uint8_t(g), uint8_t(i)});
+  };
+  for (auto [g, i] : {std::pair{3, 5}, {3, 6}, {3, 1}, {3, 3}, {9, 15}, {2, 2}}) need(g, i);
+  const bool outerCorners = p.given(8, 3) && p.given(8, 4);
+  if (!outerCorners) {
+    need(2, 4);
+    need(2, 5);
+  }
+  if (!missing.empty())
+    throw PointRigError("the FAPU need feature points " + missing +
+                        " (MPEG-4: ES0 from 3.5/3.6, IRISD0 from 3.1/3.3, ENS0 and MNS0 from 9.15 and 2.2, MW0 "
+                        "from 8.3/8.4 or 2.4/2.5)");
+  float irisd = p(3, 1).y - p(3, 3).y;
+  if (p.given(3, 2) && p.given(3, 4)) irisd = (irisd + p(3, 2).y - p(3, 4).y) / 2;
+  const float es = p(3, 5).x - p(3, 6).x;
+  const float ens = (p(3, 5).y + p(3, 6).y) / 2 - p(9, 15).y;
+  const float mns = p(9, 15).y - p(2, 2).y;
+  const float mw = outerCorners ? p(8, 3).x - p(8, 4).x : p(2, 4).x - p(2, 5).x;
+  auto check = [](float v, const char* what) {
+    if (!(v > 0))
+      throw PointRigError(std::string(what) +
+                          " is not positive: the points must be in glTF's axes (+y up, the face toward +z, its "
+                          "left eye at +x)");
+  };
+  check(es, "ES0 (3.5.x - 3.6.x)");
+  check(irisd, "IRISD0 (3.1.y - 3.3.y)");
+  check(ens, "ENS0 (3.5.y - 9.15.y)");
+  check(mns, "MNS0 (9.15.y - 2.2.y)");
+  check(mw, outerCorners ? "MW0 (8.3.x - 8.4.x)" : "MW0 (2.4.x - 2.5.x)");
+  Fapu f;
+  f.irisd = irisd / 1024;
+  f.es = es / 1024;
+  f.ens = ens / 1024;
+  f.mns = mns / 1024;
+  f.mw = mw / 1024;
+  return f;
+}
+
+namespace {
+
+// The field's extent and side for FAP `n` (r0 = r1 = 0: not driven by a field).
+FieldSpec specFor(int n, const Fapu& u, const Slit* mouth, const Slit* eyeL, const Slit* eyeR) {
+  const float es = u.es * 1024, mw = u.mw * 1024;
+  const bool left = fapInfo(n).name.find("_l_") != std::string_view::npos;
+  switch (n) {
+    case 4:
+    case 17:
+    case 51:
+      return {0.05f * mw, 0.5f * mw, Side::Upper, mouth};
+    case 5:
+    case 16:
+    case 52:
+      return {0.05f * mw, 0.5f * mw, Side::Lower, mouth};
+    case 8:
+    case 9:
+    case 55:
+    case 56:
+      return {0.03f * mw, 0.35f * mw, Side::Upper, mouth};
+    case 10:
+    case 11:
+    case 57:
+    case 58:
+      return {0.03f * mw, 0.35f * mw, Side::Lower, mouth};
+    case 6:
+    case 7:
+    case 12:
+    case 13:
+    case 53:
+    case 54:
+    case 59:
+    case 60:
+      return {0.03f * mw, 0.55f * mw, Side::Both, nullptr};
+    case 18:
+      return {0.05f * mw, 0.45f * mw, Side::Lower, mouth};
+    case 19:
+    case 20:
+      return {0.1f * es, 0.42f * es, Side::Upper, n == 19 ? eyeL : eyeR};
+    case 21:
+    case 22:
+      return {0.1f * es, 0.42f * es, Side::Lower, n == 21 ? eyeL : eyeR};
+    default:
+      break;
+  }
+  if (n >= 31 && n <= 38) return {0.05f * es, 0.4f * es, Side::Upper, left ? eyeL : eyeR};
+  if (n >= 39 && n <= 42) return {0.05f * es, 0.35f * es, Side::Both, nullptr};
+  if (n >= 61 && n <= 64) return {0.02f * es, 0.2f * es, Side::Both, nullptr};
+  if (n >= 65 && n <= 68) return {0.1f * es, 0.3f * es, Side::Both, nullptr};
+  return {0, 0, Side::Both, nullptr};
+}
+
+}  // namespace
+
+PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normals, std::span<const uint32_t> triangles,
+                   std::span<const FeaturePoint> points, const Fapu& fapu)
+    : fapu_(fapu), pointVertex_(kNumFdps, -1), triangles_(triangles.begin(), triangles.end()) {
+  if (positions.empty() || triangles.size() < 3) throw PointRigError("the mesh has no triangles to move");
+  if (normals.size() != positions.size()) throw PointRigError("the mesh has no normal for every vertex");
+  const PointSet ps(points);
+  const Surface s(positions, normals, triangles);
+  const float es = fapu.es * 1024, mw = fapu.mw * 1024;
+  // Each point on its nearest vertex.
+  for (const FeaturePoint& p : points)
+    pointVertex_[static_cast<size_t>(fdpDenseIndex(p.id))] = static_cast<int>(snapPoint(positions, normals, p, es));
+  auto weldAt = [&](int g, int i) { return s.weldOf[static_cast<size_t>(vertexOf({uint8_t(g), uint8_t(i)}))]; };
+  // The skin: the component most points are on.
+  std::vector<uint32_t> votes(s.componentSize.size(), 0);
+  for (const FeaturePoint& p : points) ++votes[s.component[weldAt(p.id.group, p.id.index)]];
+  const auto skin = static_cast<uint32_t>(std::max_element(votes.begin(), votes.end()) - votes.begin());
+  // The slits.
+  const Vec3 mouthMid = ps.given(2, 3) ? (ps(2, 2) + ps(2, 3)) * 0.5f : ps(2, 2);
+  const Vec3 cl = ps.given(2, 4) ? ps(2, 4) : ps(8, 3), cr = ps.given(2, 5) ? ps(2, 5) : ps(8, 4);
+  const Slit mouth = slitThrough(cl, cr, mouthMid);
+  auto eyeSlit = [&](int e) {
+    const Vec3 mid = (ps(3, 1 + e) + ps(3, 3 + e)) * 0.5f;
+    if (ps.given(3, 7 + e) && ps.given(3, 11 + e)) return slitThrough(ps(3, 7 + e), ps(3, 11 + e), mid);
+    return slitThrough(mid - Vec3{0.25f * es, 0, 0}, mid + Vec3{0.25f * es, 0, 0}, mid);
+  };
+  const bool lidsL = ps.given(3, 1) && ps.given(3, 3), lidsR = ps.given(3, 2) && ps.given(3, 4);
+  const Slit eyeL = lidsL ? eyeSlit(0) : Slit{}, eyeR = lidsR ? eyeSlit(1) : Slit{};
+  const Slit* slitL = lidsL ? &eyeL : nullptr;
+  const Slit* slitR = lidsR ? &eyeR : nullptr;
+  // Eyeballs: the pupil's component when it is not the skin and is small.
+  std::array<int, 2> eyeOf{-1, -1};
+  for (int e = 0; e < 2; ++e) {
+    if (!ps.given(3, 5 + e)) continue;
+    const uint32_t c = s.component[weldAt(3, 5 + e)];
+    if (c == skin || s.componentSize[c] * 5 > s.at.size()) continue;
+    Eye eye;
+    Vec3 lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
+    for (uint32_t v = 0; v < positions.size(); ++v)
+      if (s.component[s.weldOf[v]] == c) {
+        eye.vertex.push_back(v);
+        const Vec3 q = positions[v];
+        lo = {std::min(lo.x, q.x), std::min(lo.y, q.y), std::min(lo.z, q.z)};
+        hi = {std::max(hi.x, q.x), std::max(hi.y, q.y), std::max(hi.z, q.z)};
+      }
+    eye.centre = (lo + hi) * 0.5f;
+    // An eyeball is rounder than deep: the sphere through its back half (the cornea bulges).
+    eye.radius = (hi.x - lo.x) * 0.5f;
+    eye.centre.z = lo.z + eye.radius;
+    eyeOf[static_cast<size_t>(e)] = static_cast<int>(eyes_.size());
+    eyes_.push_back(std::move(eye));
+    turns_.push_back({23 + e, eyeOf[static_cast<size_t>(e)], {0, 1, 0}});
+    turns_.push_back({25 + e, eyeOf[static_cast<size_t>(e)], {1, 0, 0}});
+  }
+  // Loose parts in the mouth below the lip line (lower teeth, tongue) go with the jaw.
+  std::vector<char> jawPart(s.componentSize.size(), 0);
+  std::vector<char> eyePart(s.componentSize.size(), 0);
+  for (int e = 0; e < 2; ++e)
+    if (eyeOf[static_cast<size_t>(e)] >= 0) eyePart[s.component[weldAt(3, 5 + e)]] = 1;
+  {
+    std::vector<Vec3> sum(s.componentSize.size());
+    for (uint32_t w = 0; w < s.at.size(); ++w) sum[s.component[w]] += s.at[w];
+    for (size_t c = 0; c < sum.size(); ++c) {
+      if (c == skin || s.componentSize[c] * 5 > s.at.size()) continue;
+      const Vec3 m = sum[c] * (1.0f / static_cast<float>(s.componentSize[c]));
+      jawPart[c] = !eyePart[c] && m.y < mouth.yAt(m.x) && std::fabs(m.x - mouthMid.x) < 0.5f * mw && m.z < mouthMid.z &&
+                   (!ps.given(2, 1) || m.y > ps(2, 1).y);
+    }
+  }
+  // Per-vertex copies of the welded weights.
+  auto emit = [&](int n, const std::vector<float>& weightOfWeld, Vec3 dir) {
+    Field f{n, {}, {}};
+    for (uint32_t v = 0; v < positions.size(); ++v) {
+      const float w = weightOfWeld[s.weldOf[v]];
+      if (w < 0.004f) continue;
+      f.vertex.push_back(v);
+      f.perUnit.push_back(dir * w);
+    }
+    if (!f.vertex.empty()) fields_.push_back(std::move(f));
+  };
+  auto sideOk = [&](const FieldSpec& sp, uint32_t k) {
+    if (sp.side == Side::Both || !sp.slit) return true;
+    return sp.slit->above(s.at[k], s.normal[k]) == (sp.side == Side::Upper);
+  };
+  // The jaw (3 open, 14 thrust, 15 shift): the chin and lower lip whole, then fading.
+  if (ps.given(2, 1)) {
+    const uint32_t chin = weldAt(2, 1);
+    const float toLip = ps.given(2, 3) ? length(ps(2, 3) - ps(2, 1)) : 0.6f * mw;
+    const std::vector<float> d = s.distances(chin, 2.5f * toLip + mw);
+    std::vector<float> w(s.at.size(), 0);
+    for (uint32_t k = 0; k < s.at.size(); ++k) {
+      if (jawPart[s.component[k]])
+        w[k] = 1;
+      else if (std::isfinite(d[k]) && !mouth.above(s.at[k], s.normal[k]))
+        w[k] = falloff(d[k], 1.4f * toLip, 1.4f * toLip + 0.9f * mw);
+    }
+    for (int n : {3, 14, 15}) emit(n, w, dirVector(fapInfo(n).plusDir));
+  }
+  // Every other FAP with a field: around its own point.
+  for (int n = 4; n <= kNumFaps; ++n) {
+    if (n == 14 || n == 15 || (n >= 48 && n <= 50)) continue;
+    const FapInfo& info = fapInfo(n);
+    if (!info.fdp.valid() || !ps.given(info.fdp.group, info.fdp.index)) continue;
+    if ((n >= 19 && n <= 22) && !((n % 2 ? lidsL : lidsR))) continue;
+    if ((n == 27 || n == 28) && eyeOf[static_cast<size_t>(n - 27)] >= 0) {
+      std::vector<float> w(s.at.size(), 0);
+      for (uint32_t v : eyes_[static_cast<size_t>(eyeOf[static_cast<size_t>(n - 27)])].vertex) w[s.weldOf[v]] = 1;
+      emit(n, w, dirVector(info.plusDir));
+      continue;
+    }
+    const FieldSpec sp = specFor(n, fapu, &mouth, slitL, slitR);
+    if (sp.r1 <= 0) continue;
+    const Vec3 dir = dirVector(info.plusDir);
+    if (dot(dir, dir) == 0) continue;
+    const std::vector<float> d = s.distances(weldAt(info.fdp.group, info.fdp.index), sp.r1);
+    std::vector<float> w(s.at.size(), 0);
+    for (uint32_t k = 0; k < s.at.size(); ++k)
+      if (std::isfinite(d[k]) && sideOk(sp, k)) w[k] = falloff(d[k], sp.r0, sp.r1);
+    w[weldAt(info.fdp.group, info.fdp.index)] = 1;
+    emit(n, w, dir);
+  }
+  prepareLids(positions, eyeOf);
+  for (const Field& f : fields_) faps_.push_back(f.fap);
+  for (const Turn& t : turns_) faps_.push_back(t.fap);
+  std::sort(faps_.begin(), faps_.end());
+  if (faps_.empty())
+    throw PointRigError(
+        "no FAP has its feature point among the points given (2.x for the mouth, 3.x the eyes, 4.x the brows)");
+  prepareNormals(positions, s.weldOf);
+}
+
+void PointRig::prepareLids(std::span<const Vec3> positions, std::array<int, 2> eyeOf) {
+  // The lids near an eyeball keep at least their distance from its centre (they slide over it).
+  for (const Field& f : fields_) {
+    if (f.fap < 19 || f.fap > 22) continue;
+    const int e = eyeOf[f.fap % 2 ? 0 : 1];
+    if (e < 0) continue;
+    const Eye& eye = eyes_[static_cast<size_t>(e)];
+    for (uint32_t v : f.vertex) {
+      const float d = length(positions[v] - eye.centre);
+      if (d < 1.6f * eye.radius) lids_.push_back({v, e, d});
+    }
+  }
+  std::sort(lids_.begin(), lids_.end(), [](const LidVertex& a, const LidVertex& b) { return a.vertex < b.vertex; });
+  lids_.erase(std::unique(lids_.begin(), lids_.end(),
+                          [](const LidVertex& a, const LidVertex& b) { return a.vertex == b.vertex; }),
+              lids_.end());
+}
+
+void PointRig::prepareNormals(std::span<const Vec3> positions, std::span<const uint32_t> weldOf) {
+  // Normals: the welded slots of the moved vertices, and the triangles around them.
+  std::vector<char> moved(positions.size(), 0);
+  for (const Field& f : fields_)
+    for (uint32_t v : f.vertex) moved[v] = 1;
+  for (const Eye& e : eyes_)
+    for (uint32_t v : e.vertex) moved[v] = 0;  // turned: their normals turn with them
+  const uint32_t welds = weldOf.empty() ? 0 : *std::max_element(weldOf.begin(), weldOf.end()) + 1;
+  std::vector<int32_t> slotOfWeld(welds, -1);
+  slotOfVertex_.assign(positions.size(), -1);
+  int32_t slots = 0;
+  for (uint32_t v = 0; v < positions.size(); ++v) {
+    if (!moved[v]) continue;
+    int32_t& sl = slotOfWeld[weldOf[v]];
+    if (sl < 0) sl = slots++;
+    slotOfVertex_[v] = sl;
+    dynamic_.push_back(v);
+    dynamicWeld_.push_back(static_cast<uint32_t>(sl));
+  }
+  for (size_t t = 0; t + 2 < triangles_.size(); t += 3)
+    if (moved[triangles_[t]] || moved[triangles_[t + 1]] || moved[triangles_[t + 2]])
+      ringTriangles_.push_back(static_cast<uint32_t>(t));
+  restNormal_.assign(static_cast<size_t>(slots), Vec3{});
+  nowNormal_.assign(static_cast<size_t>(slots), Vec3{});
+  for (uint32_t t : ringTriangles_) {
+    const uint32_t a = triangles_[t], b = triangles_[t + 1], c = triangles_[t + 2];
+    const Vec3 fn = cross(positions[b] - positions[a], positions[c] - positions[a]);
+    for (uint32_t v : {a, b, c})
+      if (slotOfVertex_[v] >= 0) restNormal_[static_cast<size_t>(slotOfVertex_[v])] += fn;
+  }
+  for (Vec3& n : restNormal_) {
+    const float l = length(n);
+    if (l > 0) n = n * (1 / l);
+  }
+}
+
+int PointRig::vertexOf(FdpId id) const {
+  const int d = fdpDenseIndex(id);
+  return d < 0 ? -1 : pointVertex_[static_cast<size_t>(d)];
+}
+
+void PointRig::apply(const FapFrame& input, std::span<Vec3> pos, std::span<Vec3> nrm) {
+  const FapFrame f = expandHighLevel(input);  // on the stack
+  for (const Field& fd : fields_) {
+    const float value = f.get(fd.fap);
+    if (value == 0.0f) continue;
+    const float scale = value * fapu_.of(fapInfo(fd.fap).unit);
+    for (size_t k = 0; k < fd.vertex.size(); ++k) pos[fd.vertex[k]] += fd.perUnit[k] * scale;
+  }
+  for (const LidVertex& l : lids_) {
+    const Vec3 c = eyes_[static_cast<size_t>(l.eye)].centre;
+    // Forward only, so that the lid keeps the FAP's travel along its axis.
+    const Vec3 r = pos[l.vertex] - c;
+    const float z2 = l.radius * l.radius - r.x * r.x - r.y * r.y;
+    if (dot(r, r) < l.radius * l.radius && z2 > 0 && r.z > 0) pos[l.vertex].z = c.z + std::sqrt(z2);
+  }
+  for (const Turn& t : turns_) {
+    const float angle = f.get(t.fap) * fapu_.au;
+    if (angle == 0.0f) continue;
+    const Mat3 r = t.axis.x != 0 ? rotX(angle) : rotY(angle);
+    const Eye& e = eyes_[static_cast<size_t>(t.eye)];
+    for (uint32_t v : e.vertex) {
+      pos[v] = e.centre + r * (pos[v] - e.centre);
+      nrm[v] = r * nrm[v];
+    }
+  }
+  std::fill(nowNormal_.begin(), nowNormal_.end(), Vec3{});
+  for (uint32_t t : ringTriangles_) {
+    const uint32_t a = triangles_[t], b = triangles_[t + 1], c = triangles_[t + 2];
+    const Vec3 fn = cross(pos[b] - pos[a], pos[c] - pos[a]);
+    for (uint32_t v : {a, b, c})
+      if (slotOfVertex_[v] >= 0) nowNormal_[static_cast<size_t>(slotOfVertex_[v])] += fn;
+  }
+  for (size_t k = 0; k < dynamic_.size(); ++k) {
+    Vec3 now = nowNormal_[dynamicWeld_[k]];
+    const float l = length(now);
+    if (l <= 0) continue;
+    const Vec3 n = nrm[dynamic_[k]] + now * (1 / l) - restNormal_[dynamicWeld_[k]];
+    const float ln = length(n);
+    if (ln > 0) nrm[dynamic_[k]] = n * (1 / ln);
+  }
+}
+
+}  // namespace eriface
