@@ -9,6 +9,12 @@
 
 namespace eriface {
 
+namespace {
+const std::vector<std::string> kDrives{"auto", "arkit", "valid", "points"};
+constexpr const char* kDriveHelp =
+    "how FAPs drive a glTF avatar: auto, arkit, valid (its morph targets) or points (the feature points beside it)";
+}  // namespace
+
 void KioskCommands::add(CLI::App& app) {
   const auto nonEmpty = CLI::Validator(
       [](const std::string& s) { return s.empty() ? std::string("must not be empty") : std::string(); }, "PATH");
@@ -20,6 +26,7 @@ void KioskCommands::add(CLI::App& app) {
   render->add_option("--frames", ro.maxFrames, "render at most N frames")->check(CLI::NonNegativeNumber);
   render->add_option("--avatar", ro.avatar, "a glTF 2.0 avatar (.glb / .gltf) instead of the built-in head")
       ->check(nonEmpty);
+  render->add_option("--morphs", ro.morphs, kDriveHelp)->check(CLI::IsMember(kDrives))->capture_default_str();
 
   // A path option given as "" is a mistake, not a request for the default.
   run = app.add_subcommand("run", "Run the pipeline: camera -> face -> FAPs -> avatar -> display");
@@ -65,9 +72,7 @@ void KioskCommands::add(CLI::App& app) {
   auto* avatar = app.add_subcommand("avatar", "glTF avatars: what eriface drives in one, or the built-in head as one");
   avatarInfo = avatar->add_subcommand("info", "Print a glTF avatar's meshes, morphs and how the FAPs drive them");
   avatarInfo->add_option("file", avatarPath, "glTF 2.0 file (.glb / .gltf)")->required();
-  avatarInfo->add_option("--morphs", avatarMorphs, "arkit, valid or auto")
-      ->check(CLI::IsMember({"auto", "arkit", "valid"}))
-      ->capture_default_str();
+  avatarInfo->add_option("--morphs", avatarMorphs, kDriveHelp)->check(CLI::IsMember(kDrives))->capture_default_str();
   avatarExport = avatar->add_subcommand(
       "export", "Write the built-in head as glTF 2.0, its expressions as ARKit-named morph targets");
   avatarExport->add_option("--out", avatarOut, "the .glb to write")->required()->check(nonEmpty);

@@ -15,7 +15,8 @@ struct RenderOptions {
   std::string out;  // .avi, or a folder for PNGs
   int width = 640, height = 480;
   int maxFrames = 0;
-  std::string avatar;  // a glTF file; empty: the built-in head
+  std::string avatar;           // a glTF file; empty: the built-in head
+  std::string morphs = "auto";  // how FAPs drive it (gltfDriveNamed)
 };
 int runRender(const RenderOptions& o);
 int runAvatarInfo(const std::string& path, const std::string& morphs);

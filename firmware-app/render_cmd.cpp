@@ -22,7 +22,7 @@ int runRender(const RenderOptions& o) {
   if (o.avatar.empty())
     screen = std::make_unique<AvatarView>(AvatarParams{}, o.width, o.height, 2);
   else
-    screen = std::make_unique<GltfView>(loadGltfAvatar(o.avatar), o.width, o.height, 2);
+    screen = std::make_unique<GltfView>(loadGltfAvatar(o.avatar), o.width, o.height, 2, gltfDriveNamed(o.morphs));
   AvatarScreen& view = *screen;
   const bool toAvi = o.out.size() > 4 && o.out.substr(o.out.size() - 4) == ".avi";
   cv::VideoWriter writer;

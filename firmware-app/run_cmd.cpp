@@ -133,12 +133,12 @@ std::unique_ptr<AvatarScreen> openAvatar(const Config& cfg, Devices& d, std::opt
   std::unique_ptr<AvatarScreen> avatar;
   if (fileAvatar) {
     GltfAvatar file = std::move(*fileAvatar);
-    const MorphScheme* scheme = morphSchemeNamed(cfg.avatarScheme);  // null for "auto"
+    const GltfDrive drive = gltfDriveNamed(cfg.avatarScheme);
     if (d.screen) {
       d.screen->bind();
-      avatar = std::make_unique<GltfView>(std::move(file), std::move(d.screen), scheme);
+      avatar = std::make_unique<GltfView>(std::move(file), std::move(d.screen), drive);
     } else {
-      avatar = std::make_unique<GltfView>(std::move(file), cfg.width, cfg.height, 1, scheme);
+      avatar = std::make_unique<GltfView>(std::move(file), cfg.width, cfg.height, 1, drive);
     }
   } else {
     AvatarParams look;

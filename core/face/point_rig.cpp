@@ -175,6 +175,15 @@ struct Slit {
     const float line = yAt(q.x), tie = 1e-4f * (b.x - a.x);
     return q.y > line + tie || (q.y >= line - tie && n.y < 0);
   }
+  // How much `q` is on the lower side: 0 or 1 between the corners; beyond them the skin is
+  // one sheet, so the share goes smoothly from 1 below the line to 0 above it, over a band
+  // that widens with the distance past the corner (no crease along the line's extension).
+  float lowerShare(Vec3 q, Vec3 n) const {
+    const float beyond = std::max(a.x - q.x, q.x - b.x);
+    if (beyond <= 0) return above(q, n) ? 0.0f : 1.0f;
+    const float band = 0.6f * beyond, t = std::clamp((yAt(q.x) - q.y + band) / (2 * band), 0.0f, 1.0f);
+    return t * t * (3 - 2 * t);
+  }
 };
 
 Slit slitThrough(Vec3 c1, Vec3 c2, Vec3 mid) {
@@ -220,19 +229,29 @@ uint32_t snapPoint(std::span<const Vec3> positions, std::span<const Vec3> normal
   return best;
 }
 
-// One FAP's field: full weight within r0 of its point (geodesic), none past r1, smooth
-// between; on `side` of `slit`.
+// One FAP's field: a Gaussian blob around its point in the face's plane (x across, y up;
+// the widths of the built-in head's blobs, in ES0 or MW0), reached along the surface within
+// 3 of its widest sigma (so it stays on its own sheet of skin), on `side` of `slit`.
 struct FieldSpec {
-  float r0, r1;
-  Side side;
-  const Slit* slit;
+  float sx = 0, syUp = 0, syDown = 0;
+  Side side = Side::Both;
+  const Slit* slit = nullptr;
+  float reach() const { return 3 * std::max({sx, syUp, syDown}); }
+  // `g`: the geodesic distance; the weight tapers to nothing between 2 and 3 sigma of it, so
+  // that skin close in the plane but far around a curve (the side of the face) has no edge.
+  float weight(Vec3 q, Vec3 c, float g) const {
+    const float dx = q.x - c.x, dy = q.y - c.y, sy = dy > 0 ? syUp : syDown, s = reach() / 3;
+    float t = std::clamp((g - 2 * s) / s, 0.0f, 1.0f);
+    t = 1 - t * t * (3 - 2 * t);
+    return t * std::exp(-(dx * dx) / (2 * sx * sx) - (dy * dy) / (2 * sy * sy));
+  }
 };
 
-float falloff(float g, float r0, float r1) {
-  if (g <= r0) return 1;
-  if (g >= r1) return 0;
-  const float t = (g - r0) / (r1 - r0);
-  return 1 - t * t * (3 - 2 * t);
+constexpr float kJawGain = 2.2f;
+
+float smooth01(float t) {
+  t = std::clamp(t, 0.0f, 1.0f);
+  return t * t * (3 - 2 * t);
 }
 
 }  // namespace
@@ -281,7 +300,39 @@ Fapu fapuFromPoints(std::span<const FeaturePoint> points) {
 
 namespace {
 
-// The field's extent and side for FAP `n` (r0 = r1 = 0: not driven by a field).
+// The jaw (3 open, 14 thrust, 15 shift), as the built-in head's: below the lip line, the
+// lower lip (its corners fixed) blending within a fifth of MW0 into the jaw, which fades
+// toward the ears, below the chin and toward the back; and the loose parts in the mouth.
+// Point 2.1, under the chin, moves value x MNS; the front of the jaw and the lower lip
+// kJawGain times that, as on the built-in head, whose renders the engine learnt its FAPs
+// from (its lower lip and chin front travel 2.2 times its point 2.1): the same FAP stream
+// opens the mouth as wide on either avatar.
+std::vector<float> jawWeights(const Surface& s, uint32_t chinWeld, Vec3 chin, const Slit& mouth, Vec3 mouthMid,
+                              const std::vector<char>& jawPart, float es, float mw) {
+  const float halfMouth = (mouth.b.x - mouth.a.x) / 2;
+  const std::vector<float> d = s.distances(chinWeld, 2.5f * es);
+  std::vector<float> w(s.at.size(), 0);
+  for (uint32_t k = 0; k < s.at.size(); ++k) {
+    if (jawPart[s.component[k]]) {
+      w[k] = 1;
+      continue;
+    }
+    if (!std::isfinite(d[k])) continue;
+    const Vec3 q = s.at[k];
+    const float across = std::fabs(q.x - mouthMid.x);
+    const float lip = std::max(0.0f, 1 - (across / halfMouth) * (across / halfMouth));
+    const float jaw = (1 - smooth01((across - 0.5f * es) / (0.5f * es))) *
+                      (1 - smooth01((chin.y - q.y - 0.08f * es) / (0.47f * es))) *
+                      smooth01((q.z - (chin.z - 0.9f * es)) / (0.4f * es));
+    const float ramp = smooth01((mouth.yAt(q.x) - q.y) / (0.2f * mw));
+    const float gain = 1 + (kJawGain - 1) * smooth01((q.y - chin.y) / (0.15f * es));
+    w[k] = gain * mouth.lowerShare(q, s.normal[k]) * (lip * (1 - ramp) + jaw * ramp);
+  }
+  return w;
+}
+
+// The field's extent and side for FAP `n` (sx 0: not driven by a blob). The lids (19-22)
+// are not blobs: see lidWeight.
 FieldSpec specFor(int n, const Fapu& u, const Slit* mouth, const Slit* eyeL, const Slit* eyeR) {
   const float es = u.es * 1024, mw = u.mw * 1024;
   const bool left = fapInfo(n).name.find("_l_") != std::string_view::npos;
@@ -289,21 +340,21 @@ FieldSpec specFor(int n, const Fapu& u, const Slit* mouth, const Slit* eyeL, con
     case 4:
     case 17:
     case 51:
-      return {0.05f * mw, 0.5f * mw, Side::Upper, mouth};
+      return {0.275f * mw, 0.11f * mw, 0.01f * mw, Side::Upper, mouth};
     case 5:
     case 16:
     case 52:
-      return {0.05f * mw, 0.5f * mw, Side::Lower, mouth};
+      return {0.275f * mw, 0.01f * mw, 0.14f * mw, Side::Lower, mouth};
     case 8:
     case 9:
     case 55:
     case 56:
-      return {0.03f * mw, 0.35f * mw, Side::Upper, mouth};
+      return {0.22f * mw, 0.11f * mw, 0.01f * mw, Side::Upper, mouth};
     case 10:
     case 11:
     case 57:
     case 58:
-      return {0.03f * mw, 0.35f * mw, Side::Lower, mouth};
+      return {0.22f * mw, 0.01f * mw, 0.14f * mw, Side::Lower, mouth};
     case 6:
     case 7:
     case 12:
@@ -312,23 +363,34 @@ FieldSpec specFor(int n, const Fapu& u, const Slit* mouth, const Slit* eyeL, con
     case 54:
     case 59:
     case 60:
-      return {0.03f * mw, 0.55f * mw, Side::Both, nullptr};
+      return {0.22f * mw, 0.18f * mw, 0.18f * mw};
     case 18:
-      return {0.05f * mw, 0.45f * mw, Side::Lower, mouth};
-    case 19:
-    case 20:
-      return {0.1f * es, 0.42f * es, Side::Upper, n == 19 ? eyeL : eyeR};
-    case 21:
-    case 22:
-      return {0.1f * es, 0.42f * es, Side::Lower, n == 21 ? eyeL : eyeR};
+      return {0.28f * mw, 0.16f * mw, 0.18f * mw, Side::Lower, mouth};
     default:
       break;
   }
-  if (n >= 31 && n <= 38) return {0.05f * es, 0.4f * es, Side::Upper, left ? eyeL : eyeR};
-  if (n >= 39 && n <= 42) return {0.05f * es, 0.35f * es, Side::Both, nullptr};
-  if (n >= 61 && n <= 64) return {0.02f * es, 0.2f * es, Side::Both, nullptr};
-  if (n >= 65 && n <= 68) return {0.1f * es, 0.3f * es, Side::Both, nullptr};
-  return {0, 0, Side::Both, nullptr};
+  if (n >= 31 && n <= 36) return {0.143f * es, 0.254f * es, 0.087f * es, Side::Upper, left ? eyeL : eyeR};
+  if (n == 37 || n == 38) return {0.175f * es, 0.222f * es, 0.095f * es, Side::Upper, left ? eyeL : eyeR};
+  if (n == 39 || n == 40) return {0.238f * es, 0.238f * es, 0.238f * es};
+  if (n == 41 || n == 42) return {0.222f * es, 0.143f * es, 0.222f * es};
+  if (n >= 61 && n <= 64) return {0.12f * es, 0.12f * es, 0.12f * es};
+  if (n >= 65 && n <= 68) return {0.2f * es, 0.2f * es, 0.2f * es};
+  return {};
+}
+
+// A lid (the upper when `upper`): each column of it by the share of the opening there (an
+// ellipse between the eye's corners, whole at the middle, none at the corners), fading to
+// nothing 0.14 ES0 above the lid's edge (upper) or 0.1 ES0 below it (lower), as the built-in
+// head's lids.
+float lidWeight(Vec3 q, const Slit& edge, bool upper, float es) {
+  const float half = (edge.b.x - edge.a.x) / 2, dx = (q.x - (edge.a.x + edge.b.x) / 2) / half;
+  if (std::fabs(dx) >= 1) return 0;
+  const float column = std::sqrt(1 - dx * dx);
+  const float d = upper ? q.y - edge.yAt(q.x) : edge.yAt(q.x) - q.y;
+  const float reach = (upper ? 0.14f : 0.1f) * es;
+  if (d < -0.02f * es) return 0;
+  const float f = std::max(0.0f, 1 - std::max(d, 0.0f) / reach);
+  return column * f * f;
 }
 
 }  // namespace
@@ -412,22 +474,22 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
     }
     if (!f.vertex.empty()) fields_.push_back(std::move(f));
   };
-  auto sideOk = [&](const FieldSpec& sp, uint32_t k) {
-    if (sp.side == Side::Both || !sp.slit) return true;
-    return sp.slit->above(s.at[k], s.normal[k]) == (sp.side == Side::Upper);
+  auto sideShare = [&](const FieldSpec& sp, uint32_t k) {
+    if (sp.side == Side::Both || !sp.slit) return 1.0f;
+    const float lower = sp.slit->lowerShare(s.at[k], s.normal[k]);
+    return sp.side == Side::Lower ? lower : 1 - lower;
   };
-  // The jaw (3 open, 14 thrust, 15 shift): the chin and lower lip whole, then fading.
+  // A FAP of one side fades out across the face's midline, so that the pair sums to one there.
+  const float midX = (ps(3, 5).x + ps(3, 6).x) / 2;
+  auto sideOfFace = [&](int n, Vec3 q) {
+    const std::string_view nm = fapInfo(n).name;
+    const float h = 0.04f * es;
+    if (nm.find("_l_") != std::string_view::npos) return smooth01((q.x - midX + h) / (2 * h));
+    if (nm.find("_r_") != std::string_view::npos) return smooth01((midX - q.x + h) / (2 * h));
+    return 1.0f;
+  };
   if (ps.given(2, 1)) {
-    const uint32_t chin = weldAt(2, 1);
-    const float toLip = ps.given(2, 3) ? length(ps(2, 3) - ps(2, 1)) : 0.6f * mw;
-    const std::vector<float> d = s.distances(chin, 2.5f * toLip + mw);
-    std::vector<float> w(s.at.size(), 0);
-    for (uint32_t k = 0; k < s.at.size(); ++k) {
-      if (jawPart[s.component[k]])
-        w[k] = 1;
-      else if (std::isfinite(d[k]) && !mouth.above(s.at[k], s.normal[k]))
-        w[k] = falloff(d[k], 1.4f * toLip, 1.4f * toLip + 0.9f * mw);
-    }
+    const std::vector<float> w = jawWeights(s, weldAt(2, 1), ps(2, 1), mouth, mouthMid, jawPart, es, mw);
     for (int n : {3, 14, 15}) emit(n, w, dirVector(fapInfo(n).plusDir));
   }
   // Every other FAP with a field: around its own point.
@@ -436,20 +498,36 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
     const FapInfo& info = fapInfo(n);
     if (!info.fdp.valid() || !ps.given(info.fdp.group, info.fdp.index)) continue;
     if ((n >= 19 && n <= 22) && !((n % 2 ? lidsL : lidsR))) continue;
+    // The outer lip's FAPs (51-60) only where the inner lip's point is not given: the inner
+    // one's blob already carries the outer contour (the built-in head has no outer tables),
+    // and both would move it twice.
+    if (n >= 51 && n <= 60 && ps.given(fapInfo(n - 47).fdp.group, fapInfo(n - 47).fdp.index)) continue;
     if ((n == 27 || n == 28) && eyeOf[static_cast<size_t>(n - 27)] >= 0) {
       std::vector<float> w(s.at.size(), 0);
       for (uint32_t v : eyes_[static_cast<size_t>(eyeOf[static_cast<size_t>(n - 27)])].vertex) w[s.weldOf[v]] = 1;
       emit(n, w, dirVector(info.plusDir));
       continue;
     }
-    const FieldSpec sp = specFor(n, fapu, &mouth, slitL, slitR);
-    if (sp.r1 <= 0) continue;
     const Vec3 dir = dirVector(info.plusDir);
     if (dot(dir, dir) == 0) continue;
-    const std::vector<float> d = s.distances(weldAt(info.fdp.group, info.fdp.index), sp.r1);
+    const Vec3 c = ps(info.fdp.group, info.fdp.index);
     std::vector<float> w(s.at.size(), 0);
-    for (uint32_t k = 0; k < s.at.size(); ++k)
-      if (std::isfinite(d[k]) && sideOk(sp, k)) w[k] = falloff(d[k], sp.r0, sp.r1);
+    if (n >= 19 && n <= 22) {
+      const int e = n % 2 ? 0 : 1;
+      const bool upper = n <= 20;
+      const Slit& slit = e == 0 ? eyeL : eyeR;
+      const Slit edge = slitThrough(slit.a, slit.b, ps(3, (upper ? 1 : 3) + e));
+      const std::vector<float> d = s.distances(weldAt(info.fdp.group, info.fdp.index), 0.6f * es);
+      for (uint32_t k = 0; k < s.at.size(); ++k)
+        if (std::isfinite(d[k]) && slit.above(s.at[k], s.normal[k]) == upper)
+          w[k] = lidWeight(s.at[k], edge, upper, es);
+    } else {
+      const FieldSpec sp = specFor(n, fapu, &mouth, slitL, slitR);
+      if (sp.sx <= 0) continue;
+      const std::vector<float> d = s.distances(weldAt(info.fdp.group, info.fdp.index), sp.reach());
+      for (uint32_t k = 0; k < s.at.size(); ++k)
+        if (std::isfinite(d[k])) w[k] = sp.weight(s.at[k], c, d[k]) * sideShare(sp, k) * sideOfFace(n, s.at[k]);
+    }
     w[weldAt(info.fdp.group, info.fdp.index)] = 1;
     emit(n, w, dir);
   }

@@ -55,6 +55,8 @@ class PointRig {
   const std::vector<int>& faps() const { return faps_; }
   size_t movedVertices() const { return dynamic_.size(); }
   size_t eyeballs() const { return eyes_.size(); }
+  Vec3 eyeballCentre(size_t i) const { return eyes_[i].centre; }
+  float eyeballRadius(size_t i) const { return eyes_[i].radius; }
   // The vertex a point snapped to; -1 when the point was not given.
   int vertexOf(FdpId id) const;
   const Fapu& fapu() const { return fapu_; }

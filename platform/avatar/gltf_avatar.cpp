@@ -9,11 +9,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "avatar/glb_meshopt.hpp"
+#include "avatar/gltf_points.hpp"
 #include "util/mat.hpp"
 #include "util/read_file.hpp"
 
@@ -595,7 +597,14 @@ GltfAvatar loadGltfAvatar(const std::string& path, const GltfLoadOptions& opt) {
   } catch (const FileReadError& e) {
     throw AvatarFileError(std::string(e.what()) + " ([avatar] file: a glTF 2.0 .glb or .gltf)");
   }
-  return loadGltfAvatarFromMemory(bytes, path, opt);
+  GltfAvatar av = loadGltfAvatarFromMemory(bytes, path, opt);
+  const std::string points = featurePointsPathFor(path);
+  std::error_code ec;
+  if (std::filesystem::exists(points, ec)) {
+    av.points = readFeaturePoints(points);
+    av.pointsPath = points;
+  }
+  return av;
 }
 
 }  // namespace eriface

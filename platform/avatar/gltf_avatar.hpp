@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "face/point_rig.hpp"
 #include "util/geometry.hpp"
 
 namespace eriface {
@@ -65,6 +66,10 @@ struct GltfAvatar {
   // The FAPU the file states (asset.extras.eriface_fapu, metres per unit, as eriface's own
   // export writes it); all zero: none, estimated from the eyes (gltfFapu).
   float fapuIrisd = 0, fapuEs = 0, fapuEns = 0, fapuMns = 0, fapuMw = 0;
+  // MPEG-4 feature points marked on the mesh, from the file beside it (gltf_points.hpp);
+  // empty when there is none.
+  std::vector<FeaturePoint> points;
+  std::string pointsPath;
 
   int morphIndex(const std::string& name) const;  // -1 if none
 };
@@ -76,7 +81,8 @@ struct GltfLoadOptions {
   size_t maxFileBytes = 64u << 20;
 };
 
-// Throws AvatarFileError (a missing, non-regular or too large file among them).
+// Throws AvatarFileError (a missing, non-regular or too large file among them). Reads the
+// feature points beside the file (`head.fdp.json` for `head.glb`) when there are some.
 GltfAvatar loadGltfAvatar(const std::string& path, const GltfLoadOptions& opt = {});
 // The same from bytes already read (`name` is used in the messages; `.gltf` text or `.glb`).
 GltfAvatar loadGltfAvatarFromMemory(const std::string& bytes, const std::string& name, const GltfLoadOptions& opt = {});

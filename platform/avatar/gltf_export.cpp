@@ -12,6 +12,7 @@
 
 #include "face/face_def_table.hpp"
 #include "face/morph_schemes.hpp"
+#include "fap/fap_table.hpp"
 
 namespace eriface {
 namespace {
@@ -254,6 +255,16 @@ std::string exportBuiltinGlb(const AvatarParams& params) {
   if (!writer.WriteGltfSceneToStream(&m, out, false, true))
     throw std::runtime_error("tinygltf could not write the avatar");
   return out.str();
+}
+
+std::vector<FeaturePoint> exportedFeaturePoints(const AvatarParams& params) {
+  const Avatar av = buildAvatar(params);
+  std::vector<FeaturePoint> out;
+  for (FdpId id : allFdps()) {
+    const int v = av.fdpVertexOf(id);
+    if (v >= 0) out.push_back({id, av.mesh.neutralPositions()[static_cast<size_t>(v)] * kMetres});
+  }
+  return out;
 }
 
 }  // namespace eriface

@@ -6,13 +6,19 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "face/avatar.hpp"
+#include "face/point_rig.hpp"
 
 namespace eriface {
 
 // The .glb bytes (tinygltf writes them).
 std::string exportBuiltinGlb(const AvatarParams& params = {});
+
+// The built-in head's MPEG-4 feature points in the exported file's coordinates (metres):
+// what `avatar export` writes beside the .glb.
+std::vector<FeaturePoint> exportedFeaturePoints(const AvatarParams& params = {});
 
 // The FAP value (FAPU counts) an exported morph whose first rule drives `fap` on `sign`'s
 // side shows at weight 1 (every FAP of that morph at this value).

@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
+#include "avatar/gltf_points.hpp"
 #include "face/face_def_table.hpp"
 #include "fap/fap_table.hpp"
 
@@ -60,12 +62,46 @@ Fapu gltfFapu(const GltfAvatar& av) {
   return f;
 }
 
-GltfFace::GltfFace(GltfAvatar avatar, const MorphScheme* scheme)
-    : av_(std::move(avatar)), scheme_(scheme ? scheme : bestScheme(av_)), fapu_(gltfFapu(av_)), pivot_(av_.headPivot) {
+GltfDrive gltfDriveNamed(std::string_view name) {
+  if (name == "auto") return {};
+  if (name == "points") return {nullptr, true};
+  if (const MorphScheme* s = morphSchemeNamed(name)) return {s, false};
+  throw std::invalid_argument("\"" + std::string(name) +
+                              "\" is not a way to drive an avatar (auto, arkit, valid, points)");
+}
+
+GltfFace::GltfFace(GltfAvatar avatar, GltfDrive drive)
+    : av_(std::move(avatar)), scheme_(drive.scheme), fapu_(gltfFapu(av_)), pivot_(av_.headPivot) {
+  if (!drive.points && !scheme_) scheme_ = bestScheme(av_);
+  if (drive.points || (!scheme_ && !av_.points.empty())) {
+    scheme_ = nullptr;
+    bindPoints();
+  } else {
+    bindMorphs();
+  }
+  weight_.assign(av_.morphs.size(), 0.0f);
+  pos_ = av_.position;
+  nrm_ = av_.normal;
+}
+
+void GltfFace::bindPoints() {
+  if (av_.points.empty())
+    throw AvatarFileError(av_.path + ": no feature points beside it (" + featurePointsPathFor(av_.path) +
+                          "; the README's \"Avatars from glTF files\" says what it holds)");
+  try {
+    fapu_ = fapuFromPoints(av_.points);
+    rig_.emplace(av_.position, av_.normal, av_.index, av_.points, fapu_);
+  } catch (const PointRigError& e) {
+    throw AvatarFileError(av_.pointsPath + ": " + e.what());
+  }
+}
+
+void GltfFace::bindMorphs() {
   if (!scheme_)
     throw AvatarFileError(av_.path + ": none of its " + std::to_string(av_.morphs.size()) +
                           " morph targets has a name eriface drives (ARKit's blendshape names or the VALID "
-                          "avatars'); see the README's table");
+                          "avatars'), and there are no feature points beside it (" +
+                          featurePointsPathFor(av_.path) + "); see the README's \"Avatars from glTF files\"");
   for (const MorphRule& r : scheme_->rules) {
     const int m = av_.morphIndex(std::string(r.morph));
     if (m < 0) continue;
@@ -79,12 +115,15 @@ GltfFace::GltfFace(GltfAvatar avatar, const MorphScheme* scheme)
   if (rules_.empty())
     throw AvatarFileError(av_.path + ": its morph targets are named as in the " + std::string(scheme_->name) +
                           " scheme, but none moves the face along its FAP's axis");
-  weight_.assign(av_.morphs.size(), 0.0f);
-  pos_ = av_.position;
-  nrm_ = av_.normal;
 }
 
 void GltfFace::apply(const FapFrame& f) {
+  if (rig_) {
+    std::copy(av_.position.begin(), av_.position.end(), pos_.begin());
+    std::copy(av_.normal.begin(), av_.normal.end(), nrm_.begin());
+    rig_->apply(f, pos_, nrm_);
+    return;
+  }
   std::fill(weight_.begin(), weight_.end(), 0.0f);
   for (const BoundRule& r : rules_) {
     const float v = static_cast<float>(r.sign) * f.get(r.fap) / r.full;
@@ -110,11 +149,16 @@ Mat4 GltfFace::headModel(const FapFrame& f) const {
 }
 
 std::string GltfFace::describe() const {
+  char buf[200];
+  if (rig_) {
+    std::snprintf(buf, sizeof buf, "feature points: %zu points, %zu FAPs, %zu vertices moved, %zu eyeballs turned",
+                  av_.points.size(), rig_->faps().size(), rig_->movedVertices(), rig_->eyeballs());
+    return buf;
+  }
   size_t morphs = 0;
   std::vector<char> seen(av_.morphs.size(), 0);
   for (const BoundRule& r : rules_)
     if (!seen[static_cast<size_t>(r.morph)]++) ++morphs;
-  char buf[160];
   std::snprintf(buf, sizeof buf, "%s scheme: %zu of %zu rules, %zu of %zu morphs", std::string(scheme_->name).c_str(),
                 rules_.size(), scheme_->rules.size(), morphs, av_.morphs.size());
   return buf;

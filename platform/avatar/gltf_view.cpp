@@ -5,12 +5,12 @@
 
 namespace eriface {
 
-GltfView::GltfView(GltfAvatar avatar, int width, int height, int supersample, const MorphScheme* scheme)
-    : GltfView(std::move(avatar), std::make_unique<HeadlessEgl>(width, height, supersample), scheme) {}
+GltfView::GltfView(GltfAvatar avatar, int width, int height, int supersample, GltfDrive drive)
+    : GltfView(std::move(avatar), std::make_unique<HeadlessEgl>(width, height, supersample), drive) {}
 
-GltfView::GltfView(GltfAvatar avatar, std::unique_ptr<RenderTarget> target, const MorphScheme* scheme)
+GltfView::GltfView(GltfAvatar avatar, std::unique_ptr<RenderTarget> target, GltfDrive drive)
     : target_(std::move(target)),
-      face_(std::move(avatar), scheme),
+      face_(std::move(avatar), drive),
       renderer_((target_->bind(), face_.avatar())),
       rgba_(target_->readsBack() ? static_cast<size_t>(target_->width()) * static_cast<size_t>(target_->height()) * 4
                                  : 0) {

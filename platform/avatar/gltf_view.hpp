@@ -15,9 +15,9 @@ namespace eriface {
 class GltfView final : public AvatarScreen {
  public:
   // Headless, width x height.
-  GltfView(GltfAvatar avatar, int width, int height, int supersample = 2, const MorphScheme* scheme = nullptr);
+  GltfView(GltfAvatar avatar, int width, int height, int supersample = 2, GltfDrive drive = {});
   // On `target` (its context current in this thread).
-  GltfView(GltfAvatar avatar, std::unique_ptr<RenderTarget> target, const MorphScheme* scheme = nullptr);
+  GltfView(GltfAvatar avatar, std::unique_ptr<RenderTarget> target, GltfDrive drive = {});
   ~GltfView() override;
   GltfView(const GltfView&) = delete;
   GltfView& operator=(const GltfView&) = delete;

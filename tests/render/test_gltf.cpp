@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <meshoptimizer.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -13,6 +14,7 @@
 
 #include "avatar/glb_meshopt.hpp"
 #include "avatar/gltf_export.hpp"
+#include "avatar/gltf_points.hpp"
 #include "avatar/gltf_view.hpp"
 #include "face/face_def_table.hpp"
 #include "fap/expressions.hpp"
@@ -157,7 +159,7 @@ TEST(GltfFile, MeshoptCompressedIsTheSameMeshAsThePlainOne) {
 
 TEST(GltfFace, AFapDrivesItsMorphByTheAvatarsOwnUnits) {
   GltfFace face(loadGltfAvatarFromMemory(tinyGlb(), "tiny.glb"));
-  EXPECT_EQ(face.scheme().name, "arkit");
+  EXPECT_EQ(face.scheme()->name, "arkit");
   ASSERT_EQ(face.rules().size(), 1u);
   const BoundRule& r = face.rules()[0];
   EXPECT_EQ(r.fap, 3);
@@ -245,7 +247,7 @@ TEST(GltfView, DrawsTheTinyMeshAndTheMorphMovesIt) {
 // morph that takes two FAPs (browDown: lowered and drawn in) at another ratio than exported.
 TEST(GltfExport, TheBuiltInHeadComesBackWithTheSameFeaturePoints) {
   GltfFace face(loadGltfAvatarFromMemory(exportBuiltinGlb(), "head.glb"));
-  EXPECT_EQ(face.scheme().name, "arkit");
+  EXPECT_EQ(face.scheme()->name, "arkit");
   EXPECT_EQ(face.rules().size(), arkitScheme().rules.size()) << "every ARKit rule finds its morph";
   for (const BoundRule& r : face.rules()) EXPECT_FALSE(r.fitted) << "the file states each morph's FAP value";
   Avatar av = buildAvatar();
@@ -305,6 +307,134 @@ TEST(GltfExport, GoldenImagesThroughTheGltfPath) {
   compareGolden(ERIFACE_GOLDEN_DIR, "gltf-surprise", bgr(expressionFaps(Expression::Surprise, 63)));
 }
 
+// The feature-point file: what a bad one says, and the written one read back.
+TEST(GltfPoints, TheFileIsCheckedAndReadsBackAsWritten) {
+  const std::vector<FeaturePoint> pts = exportedFeaturePoints();
+  ASSERT_GE(pts.size(), 60u);
+  std::vector<FeaturePoint> back = parseFeaturePoints(featurePointsJson(pts), "head.fdp.json");
+  std::sort(back.begin(), back.end(), [](const FeaturePoint& a, const FeaturePoint& b) {
+    return fdpDenseIndex(a.id) < fdpDenseIndex(b.id);  // JSON objects have no order
+  });
+  ASSERT_EQ(back.size(), pts.size());
+  for (size_t k = 0; k < pts.size(); ++k) {
+    EXPECT_EQ(back[k].id, pts[k].id);
+    EXPECT_NEAR(back[k].position.x, pts[k].position.x, 1e-6f);
+    EXPECT_NEAR(back[k].position.y, pts[k].position.y, 1e-6f);
+  }
+  EXPECT_EQ(featurePointsPathFor("/var/lib/eriface/avatar.glb"), "/var/lib/eriface/avatar.fdp.json");
+  const std::pair<const char*, const char*> bad[] = {
+      {"[1, 2]", "not a JSON object"},
+      {"{\"points\": {\"2.1\": [0, 0, 0]}}", "\"eriface_feature_points\" must be 1"},
+      {"{\"eriface_feature_points\": 2, \"points\": {\"2.1\": [0, 0, 0]}}", "must be 1"},
+      {"{\"eriface_feature_points\": 1, \"points\": {}}", "\"points\" must be an object"},
+      {"{\"eriface_feature_points\": 1, \"points\": {\"2.99\": [0, 0, 0]}}", "\"2.99\" is not an MPEG-4 feature point"},
+      {"{\"eriface_feature_points\": 1, \"points\": {\"chin\": [0, 0, 0]}}", "\"chin\" is not"},
+      {"{\"eriface_feature_points\": 1, \"points\": {\"2.1\": [0, 0]}}", "point 2.1 must be [x, y, z]"},
+      {"{\"eriface_feature_points\": 1, \"points\": {\"2.1\": [0, \"a\", 0]}}", "point 2.1 must be"},
+      {"{\"eriface_feature_points\": 1, \"points\": {\"2.1\": [0, 1e300, 0]}}", "not a finite position"},
+      {"{\"eriface_feature_points\": 1, ", "not a JSON object"},
+  };
+  for (auto [text, want] : bad) {
+    try {
+      (void)parseFeaturePoints(text, "x.fdp.json");
+      ADD_FAILURE() << "no error for " << text;
+    } catch (const AvatarFileError& e) {
+      EXPECT_NE(std::string(e.what()).find(want), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind("x.fdp.json: ", 0), 0u) << e.what();
+    }
+  }
+}
+
+// Option (2): the exported head, driven by the feature points beside it, moves its points as
+// the built-in FaceDefTables move the built-in head's (the jaw translates where the built-in
+// one turns: within a quarter of its travel; the others within a tenth), allocating nothing.
+TEST(GltfPoints, TheExportedHeadDrivenByItsFeaturePoints) {
+  GltfAvatar av = loadGltfAvatarFromMemory(exportBuiltinGlb(), "head.glb");
+  av.points = exportedFeaturePoints();
+  av.pointsPath = "head.fdp.json";
+  {
+    GltfAvatar bare = av;
+    bare.morphs.clear();
+    EXPECT_NE(GltfFace(bare).rig(), nullptr) << "auto: no known morphs, feature points there";
+    EXPECT_NE(GltfFace(av).scheme(), nullptr) << "auto: the ARKit morphs first";
+    bare.points.clear();
+    try {
+      GltfFace none(bare);
+      ADD_FAILURE() << "no error";
+    } catch (const AvatarFileError& e) {
+      EXPECT_NE(std::string(e.what()).find("head.fdp.json"), std::string::npos) << e.what();
+    }
+  }
+  GltfFace face(av, gltfDriveNamed("points"));
+  ASSERT_NE(face.rig(), nullptr);
+  EXPECT_EQ(face.scheme(), nullptr);
+  EXPECT_NEAR(face.fapu().es * 1024, 0.063f, 0.001f) << "ES0 in metres, from 3.5 and 3.6";
+  Avatar builtIn = buildAvatar();
+  Deformer deformer(builtIn.tables, builtIn.mesh);
+  for (int n : {3, 4, 5, 6, 7, 12, 13, 19, 20, 21, 31, 32, 33, 35, 36}) {
+    FapFrame f;
+    f.set(n, 200);
+    deformer.apply(f, builtIn.fapu);
+    face.apply(f);
+    const int v = builtIn.fdpVertexOf(fapInfo(n).fdp);
+    const Vec3 want =
+        builtIn.mesh.positions()[static_cast<size_t>(v)] - builtIn.mesh.neutralPositions()[static_cast<size_t>(v)];
+    const int pv = face.rig()->vertexOf(fapInfo(n).fdp);
+    const Vec3 got = (face.positions()[static_cast<size_t>(pv)] - av.position[static_cast<size_t>(pv)]) * 100.0f;
+    Vec3 err = got - want;
+    // The lids: along the FAP's axis. Off it they differ by design: the rig keeps a lid at its
+    // distance from the eyeball's centre, the built-in head slides it on the face's surface.
+    if (n >= 19 && n <= 22) {
+      EXPECT_LT(std::fabs(err.z), 0.1f) << "cm, FAP " << n;
+      err.z = 0;
+    }
+    EXPECT_LE(std::sqrt(dot(err, err)), (n == 3 ? 0.25f : 0.1f) * std::sqrt(dot(want, want)) + 0.001f)
+        << "FAP " << n << ": " << got.x << " " << got.y << " " << got.z << " cm, built-in " << want.x << " " << want.y
+        << " " << want.z;
+  }
+  FapFrame joy = expressionFaps(Expression::Joy, 63);
+  const uint64_t before = heapAllocations();
+  for (int i = 0; i < 3; ++i) face.apply(joy);
+  EXPECT_EQ(heapAllocations() - before, 0u);
+}
+
+// Loaded from a path, the file beside it comes along; a broken one names itself.
+TEST(GltfPoints, TheFileBesideTheAvatarIsRead) {
+  const auto dir = std::filesystem::temp_directory_path() / "eriface-gltf-points";
+  std::filesystem::create_directories(dir);
+  const std::string glb = (dir / "head.glb").string(), fdp = (dir / "head.fdp.json").string();
+  std::ofstream(glb, std::ios::binary) << exportBuiltinGlb();
+  std::filesystem::remove(fdp);
+  EXPECT_TRUE(loadGltfAvatar(glb).points.empty());
+  std::ofstream(fdp) << featurePointsJson(exportedFeaturePoints());
+  const GltfAvatar av = loadGltfAvatar(glb);
+  EXPECT_EQ(av.points.size(), exportedFeaturePoints().size());
+  EXPECT_EQ(av.pointsPath, fdp);
+  std::ofstream(fdp) << "{\"eriface_feature_points\": 1, \"points\": {\"3.5\": [0, 0, 5]}}";
+  try {
+    GltfFace face(loadGltfAvatar(glb), gltfDriveNamed("points"));
+    ADD_FAILURE() << "no error";
+  } catch (const AvatarFileError& e) {
+    EXPECT_NE(std::string(e.what()).find(fdp + ": the FAPU need feature points"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// The pictures of the feature-point path: the exported head, its morphs set aside.
+TEST(GltfPoints, GoldenImagesDrivenByTheFeaturePoints) {
+  GltfAvatar av = loadGltfAvatarFromMemory(exportBuiltinGlb(), "head.glb");
+  av.points = exportedFeaturePoints();
+  GltfView view(std::move(av), 320, 240, 2, gltfDriveNamed("points"));
+  auto bgr = [&](const FapFrame& f) {
+    view.render(f);
+    cv::Mat rgba(240, 320, CV_8UC4, const_cast<uint8_t*>(view.rgba().data())), out;
+    cv::cvtColor(rgba, out, cv::COLOR_RGBA2BGR);
+    return out;
+  };
+  compareGolden(ERIFACE_GOLDEN_DIR, "gltf-points-joy", bgr(expressionFaps(Expression::Joy, 63)));
+  compareGolden(ERIFACE_GOLDEN_DIR, "gltf-points-surprise", bgr(expressionFaps(Expression::Surprise, 63)));
+}
+
 #ifdef ERIFACE_VALID_AVATAR
 // The VALID avatar (../shared/avatars, MIT): meshopt, quantised, skinned, WebP, 65 morphs.
 TEST(GltfValid, TheHeadIsCutAtTheNeckAndASmileRaisesTheLipCorners) {
@@ -312,7 +442,7 @@ TEST(GltfValid, TheHeadIsCutAtTheNeckAndASmileRaisesTheLipCorners) {
   const GltfFace& face = view.face();
   const GltfAvatar& av = face.avatar();
   EXPECT_TRUE(av.headOnly);
-  EXPECT_EQ(face.scheme().name, "valid");
+  EXPECT_EQ(face.scheme()->name, "valid");
   EXPECT_NEAR(av.eyeSeparation, 0.062f, 0.006f) << "metres, through the skin's matrices";
   EXPECT_GT(av.boundsMin.y, 1.40f);
   EXPECT_LT(av.boundsMax.y, 1.80f);

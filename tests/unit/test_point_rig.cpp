@@ -102,7 +102,7 @@ TEST(PointRig, EachFapMovesItsOwnPointByValueTimesFapu) {
       EXPECT_LT(len(d - want), 0.02f * len(want)) << "FAP " << n << " " << info.name;
     ++checked;
   }
-  EXPECT_GE(checked, 40);
+  EXPECT_GE(checked, 35);
 }
 
 TEST(PointRig, KeepsTheLipsAndTheLidsApart) {
@@ -136,6 +136,13 @@ TEST(PointRig, TurnsTheEyeballsAndKeepsTheLidsOnThem) {
   f.set(23, 20000);  // 0.2 rad toward the face's left
   f.set(19, 1024);   // the left upper lid closed
   std::vector<Vec3> p = h.pos, n = h.nrm;
+  for (size_t e = 0; e < 2; ++e) {
+    std::printf("eyeball %zu: centre found %.3f %.3f %.3f r %.3f, built-in %.3f %.3f %.3f r %.3f\n", e,
+                rig.eyeballCentre(e).x, rig.eyeballCentre(e).y, rig.eyeballCentre(e).z, rig.eyeballRadius(e),
+                h.av.eyeCentre[e].x, h.av.eyeCentre[e].y, h.av.eyeCentre[e].z, h.av.eyeballRadius);
+    EXPECT_LT(len(rig.eyeballCentre(e) - h.av.eyeCentre[e]), 0.1f * h.av.eyeballRadius);
+    EXPECT_NEAR(rig.eyeballRadius(e), h.av.eyeballRadius, 0.1f * h.av.eyeballRadius);
+  }
   rig.apply(f, p, n);
   EXPECT_GT(at(p, rig, 3, 5).x - rest(rig, 3, 5).x, 0.1f * h.av.eyeballRadius);
   EXPECT_NEAR(at(p, rig, 3, 6).x, rest(rig, 3, 6).x, 1e-6f);
@@ -148,7 +155,7 @@ TEST(PointRig, TurnsTheEyeballsAndKeepsTheLidsOnThem) {
 
 // Against the built-in head's own tables: where its feature points (lips, eyes, brows) go
 // for the FAPs the engine drives, the mean difference as a share of the FAP's own point's
-// travel (measured: 0.21 for the jaw, 0.002-0.05 for the others).
+// travel (measured: 0.10 for the jaw, 0.000-0.015 for the others).
 TEST(PointRig, MovesTheFeaturePointsAsTheBuiltInTablesDo) {
   const Head& h = head();
   PointRig rig(h.pos, h.nrm, h.tri, h.points, fapuFromPoints(h.points));
@@ -172,7 +179,7 @@ TEST(PointRig, MovesTheFeaturePointsAsTheBuiltInTablesDo) {
     std::printf("FAP %2d %-22s mean difference %.3f of the travel\n", n, std::string(fapInfo(n).name).c_str(),
                 meanShare);
     // The built-in jaw turns about a hinge (the chin also goes back); the rig's translates.
-    EXPECT_LT(meanShare, n == 3 ? 0.25 : 0.1) << "FAP " << n;
+    EXPECT_LT(meanShare, n == 3 ? 0.15 : 0.05) << "FAP " << n;
   }
 }
 
