@@ -10,6 +10,7 @@
 #include <numeric>
 #include <queue>
 #include <tuple>
+#include <unordered_map>
 
 #include "fap/expressions.hpp"
 #include "fap/fap_table.hpp"
@@ -160,6 +161,25 @@ struct Surface {
   }
 };
 
+// Where to test a vertex's side of a slit: a quarter of the way to the middle of the
+// triangles around it. Copies at one position on the two lips of a closed mouth (the slit
+// drawn as a seam) then fall on their own lip's side, whichever way they face.
+std::vector<Vec3> sideProbes(std::span<const Vec3> pos, std::span<const uint32_t> tri) {
+  std::vector<Vec3> sum(pos.size());
+  std::vector<uint32_t> count(pos.size(), 0);
+  for (size_t t = 0; t + 2 < tri.size(); t += 3) {
+    const Vec3 c = (pos[tri[t]] + pos[tri[t + 1]] + pos[tri[t + 2]]) * (1.0f / 3);
+    for (size_t k = 0; k < 3; ++k) {
+      sum[tri[t + k]] += c;
+      ++count[tri[t + k]];
+    }
+  }
+  std::vector<Vec3> probe(pos.begin(), pos.end());
+  for (size_t v = 0; v < pos.size(); ++v)
+    if (count[v]) probe[v] = pos[v] + (sum[v] * (1.0f / static_cast<float>(count[v])) - pos[v]) * 0.25f;
+  return probe;
+}
+
 // Which side of a slit a position is on: above or below the polyline through the corners
 // and the middle (constant beyond the corners).
 struct Slit {
@@ -178,6 +198,27 @@ struct Slit {
   // How much `q` is on the lower side: 0 or 1 between the corners; beyond them the skin is
   // one sheet, so the share goes smoothly from 1 below the line to 0 above it, over a band
   // that widens with the distance past the corner (no crease along the line's extension).
+  // With the geodesic distances from the slit's upper and lower middle points (per welded
+  // vertex): the side of a vertex is the point it is nearer to along the surface, smoothly
+  // within `band`; the skin of the two lips (or lids) meets only around the corners, so
+  // this holds where lips pressed together overlap in height. Elsewhere (no path within
+  // reach), the height against the line, as lowerShare.
+  const std::vector<float>* dUp = nullptr;
+  const std::vector<float>* dLow = nullptr;
+  const std::vector<uint32_t>* weldOf = nullptr;
+  float band = 0;
+  float lowerOf(uint32_t v, Vec3 probe, Vec3 n) const {
+    if (dUp) {
+      const uint32_t w = (*weldOf)[v];
+      const float u = (*dUp)[w], l = (*dLow)[w];
+      if (std::isfinite(u) && std::isfinite(l)) {
+        const float t = std::clamp((u - l) / (2 * band) + 0.5f, 0.0f, 1.0f);
+        return t * t * (3 - 2 * t);
+      }
+    }
+    return lowerShare(probe, n);
+  }
+  bool aboveOf(uint32_t v, Vec3 probe, Vec3 n) const { return lowerOf(v, probe, n) < 0.5f; }
   float lowerShare(Vec3 q, Vec3 n) const {
     const float beyond = std::max(a.x - q.x, q.x - b.x);
     if (beyond <= 0) return above(q, n) ? 0.0f : 1.0f;
@@ -193,7 +234,7 @@ Slit slitThrough(Vec3 c1, Vec3 c2, Vec3 mid) {
 
 enum class Side { Both, Upper, Lower };
 
-// +1 for the points on the lower side of the lip and lid slits, -1 on the upper side, 0 else.
+// -1 for the points on the upper side of the lip and lid slits, +1 on the lower side, 0 else.
 float slitSide(FdpId id) {
   if (id.group == 2 && (id.index == 2 || id.index == 6 || id.index == 7)) return -1;
   if (id.group == 2 && (id.index == 3 || id.index == 8 || id.index == 9)) return 1;
@@ -203,7 +244,7 @@ float slitSide(FdpId id) {
 }
 
 // The vertex feature point `p` lies on; PointRigError when none is within a fifth of ES0.
-uint32_t snapPoint(std::span<const Vec3> positions, std::span<const Vec3> normals, const FeaturePoint& p, float es) {
+uint32_t snapPoint(std::span<const Vec3> positions, std::span<const Vec3> probes, const FeaturePoint& p, float es) {
   uint32_t best = 0;
   float bestD = std::numeric_limits<float>::infinity();
   for (uint32_t v = 0; v < positions.size(); ++v) {
@@ -220,12 +261,12 @@ uint32_t snapPoint(std::span<const Vec3> positions, std::span<const Vec3> normal
     throw PointRigError(std::string(buf) + ": the points must lie on the mesh (glTF coordinates of the scene, metres)");
   }
   // Where copies share the position (a closed mouth, closed lids), a point on the upper
-  // side of a slit takes the copy facing down most, one on the lower side the one facing up.
+  // side of a slit takes the copy whose triangles lie highest, one on the lower side lowest.
   const float facing = slitSide(p.id);
+  auto lean = [&](uint32_t v) { return (probes[v].y - positions[v].y) * -facing; };
   if (facing != 0)
     for (uint32_t v = 0; v < positions.size(); ++v)
-      if (length(positions[v] - p.position) <= bestD + 1e-6f * es && normals[v].y * facing > normals[best].y * facing)
-        best = v;
+      if (length(positions[v] - p.position) <= bestD + 1e-6f * es && lean(v) > lean(best)) best = v;
   return best;
 }
 
@@ -314,7 +355,7 @@ std::vector<float> jawWeights(const Surface& s, uint32_t chinWeld, Vec3 chin, co
   std::vector<float> w(s.at.size(), 0);
   for (uint32_t k = 0; k < s.at.size(); ++k) {
     if (jawPart[s.component[k]]) {
-      w[k] = 1;
+      w[k] = 1;  // as the built-in head's lower teeth and tongue (they stay inside the mouth)
       continue;
     }
     if (!std::isfinite(d[k])) continue;
@@ -326,7 +367,7 @@ std::vector<float> jawWeights(const Surface& s, uint32_t chinWeld, Vec3 chin, co
                       smooth01((q.z - (chin.z - 0.9f * es)) / (0.4f * es));
     const float ramp = smooth01((mouth.yAt(q.x) - q.y) / (0.2f * mw));
     const float gain = 1 + (kJawGain - 1) * smooth01((q.y - chin.y) / (0.15f * es));
-    w[k] = gain * mouth.lowerShare(q, s.normal[k]) * (lip * (1 - ramp) + jaw * ramp);
+    w[k] = gain * (lip * (1 - ramp) + jaw * ramp);  // times the vertex's share of the lower side
   }
   return w;
 }
@@ -402,10 +443,11 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
   if (normals.size() != positions.size()) throw PointRigError("the mesh has no normal for every vertex");
   const PointSet ps(points);
   const Surface s(positions, normals, triangles);
+  const std::vector<Vec3> probe = sideProbes(positions, triangles);
   const float es = fapu.es * 1024, mw = fapu.mw * 1024;
   // Each point on its nearest vertex.
   for (const FeaturePoint& p : points)
-    pointVertex_[static_cast<size_t>(fdpDenseIndex(p.id))] = static_cast<int>(snapPoint(positions, normals, p, es));
+    pointVertex_[static_cast<size_t>(fdpDenseIndex(p.id))] = static_cast<int>(snapPoint(positions, probe, p, es));
   auto weldAt = [&](int g, int i) { return s.weldOf[static_cast<size_t>(vertexOf({uint8_t(g), uint8_t(i)}))]; };
   // The skin: the component most points are on.
   std::vector<uint32_t> votes(s.componentSize.size(), 0);
@@ -414,16 +456,32 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
   // The slits.
   const Vec3 mouthMid = ps.given(2, 3) ? (ps(2, 2) + ps(2, 3)) * 0.5f : ps(2, 2);
   const Vec3 cl = ps.given(2, 4) ? ps(2, 4) : ps(8, 3), cr = ps.given(2, 5) ? ps(2, 5) : ps(8, 4);
-  const Slit mouth = slitThrough(cl, cr, mouthMid);
+  Slit mouth = slitThrough(cl, cr, mouthMid);
   auto eyeSlit = [&](int e) {
     const Vec3 mid = (ps(3, 1 + e) + ps(3, 3 + e)) * 0.5f;
     if (ps.given(3, 7 + e) && ps.given(3, 11 + e)) return slitThrough(ps(3, 7 + e), ps(3, 11 + e), mid);
     return slitThrough(mid - Vec3{0.25f * es, 0, 0}, mid + Vec3{0.25f * es, 0, 0}, mid);
   };
   const bool lidsL = ps.given(3, 1) && ps.given(3, 3), lidsR = ps.given(3, 2) && ps.given(3, 4);
-  const Slit eyeL = lidsL ? eyeSlit(0) : Slit{}, eyeR = lidsR ? eyeSlit(1) : Slit{};
+  Slit eyeL = lidsL ? eyeSlit(0) : Slit{}, eyeR = lidsR ? eyeSlit(1) : Slit{};
   const Slit* slitL = lidsL ? &eyeL : nullptr;
   const Slit* slitR = lidsR ? &eyeR : nullptr;
+  // Each slit's sides along the surface, from its two middle points.
+  std::array<std::vector<float>, 6> sideDistances;
+  auto bySurface = [&](Slit& slit, FdpId up, FdpId low, size_t k, float band) {
+    if (!ps.given(up.group, up.index) || !ps.given(low.group, low.index)) return;
+    const uint32_t u = weldAt(up.group, up.index), l = weldAt(low.group, low.index);
+    if (u == l) return;
+    sideDistances[k] = s.distances(u, 1.2f * es);
+    sideDistances[k + 1] = s.distances(l, 1.2f * es);
+    slit.dUp = &sideDistances[k];
+    slit.dLow = &sideDistances[k + 1];
+    slit.weldOf = &s.weldOf;
+    slit.band = band;
+  };
+  bySurface(mouth, {2, 2}, {2, 3}, 0, 0.04f * mw);
+  if (lidsL) bySurface(eyeL, {3, 1}, {3, 3}, 2, 0.04f * es);
+  if (lidsR) bySurface(eyeR, {3, 2}, {3, 4}, 4, 0.04f * es);
   // Eyeballs: the pupil's component when it is not the skin and is small.
   std::array<int, 2> eyeOf{-1, -1};
   for (int e = 0; e < 2; ++e) {
@@ -448,7 +506,9 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
     turns_.push_back({23 + e, eyeOf[static_cast<size_t>(e)], {0, 1, 0}});
     turns_.push_back({25 + e, eyeOf[static_cast<size_t>(e)], {1, 0, 0}});
   }
-  // Loose parts in the mouth below the lip line (lower teeth, tongue) go with the jaw.
+  // Loose parts in the mouth (their middle below the lip line, behind the lips, above the
+  // chin, within half a mouth's width of its middle: the lower teeth, the tongue) go with
+  // the jaw.
   std::vector<char> jawPart(s.componentSize.size(), 0);
   std::vector<char> eyePart(s.componentSize.size(), 0);
   for (int e = 0; e < 2; ++e)
@@ -457,27 +517,33 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
     std::vector<Vec3> sum(s.componentSize.size());
     for (uint32_t w = 0; w < s.at.size(); ++w) sum[s.component[w]] += s.at[w];
     for (size_t c = 0; c < sum.size(); ++c) {
-      if (c == skin || s.componentSize[c] * 5 > s.at.size()) continue;
+      if (c == skin) continue;
       const Vec3 m = sum[c] * (1.0f / static_cast<float>(s.componentSize[c]));
       jawPart[c] = !eyePart[c] && m.y < mouth.yAt(m.x) && std::fabs(m.x - mouthMid.x) < 0.5f * mw && m.z < mouthMid.z &&
                    (!ps.given(2, 1) || m.y > ps(2, 1).y);
     }
   }
-  // Per-vertex copies of the welded weights.
-  auto emit = [&](int n, const std::vector<float>& weightOfWeld, Vec3 dir) {
+  // Per-vertex weights: the welded vertex's, times `side` of the vertex itself (copies at one
+  // position can be on two lips).
+  auto emit = [&](int n, const std::vector<float>& weightOfWeld, Vec3 dir,
+                  const std::function<float(uint32_t)>& side = nullptr) {
     Field f{n, {}, {}};
     for (uint32_t v = 0; v < positions.size(); ++v) {
-      const float w = weightOfWeld[s.weldOf[v]];
+      float w = weightOfWeld[s.weldOf[v]];
+      if (w < 0.004f) continue;
+      if (side) w *= side(v);
       if (w < 0.004f) continue;
       f.vertex.push_back(v);
       f.perUnit.push_back(dir * w);
     }
     if (!f.vertex.empty()) fields_.push_back(std::move(f));
   };
-  auto sideShare = [&](const FieldSpec& sp, uint32_t k) {
-    if (sp.side == Side::Both || !sp.slit) return 1.0f;
-    const float lower = sp.slit->lowerShare(s.at[k], s.normal[k]);
-    return sp.side == Side::Lower ? lower : 1 - lower;
+  auto sideShare = [&](const FieldSpec& sp) -> std::function<float(uint32_t)> {
+    if (sp.side == Side::Both || !sp.slit) return nullptr;
+    return [&, sp](uint32_t v) {
+      const float lower = sp.slit->lowerOf(v, probe[v], normals[v]);
+      return sp.side == Side::Lower ? lower : 1 - lower;
+    };
   };
   // A FAP of one side fades out across the face's midline, so that the pair sums to one there.
   const float midX = (ps(3, 5).x + ps(3, 6).x) / 2;
@@ -490,7 +556,10 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
   };
   if (ps.given(2, 1)) {
     const std::vector<float> w = jawWeights(s, weldAt(2, 1), ps(2, 1), mouth, mouthMid, jawPart, es, mw);
-    for (int n : {3, 14, 15}) emit(n, w, dirVector(fapInfo(n).plusDir));
+    auto lower = [&](uint32_t v) {
+      return jawPart[s.component[s.weldOf[v]]] ? 1.0f : mouth.lowerOf(v, probe[v], normals[v]);
+    };
+    for (int n : {3, 14, 15}) emit(n, w, dirVector(fapInfo(n).plusDir), lower);
   }
   // Every other FAP with a field: around its own point.
   for (int n = 4; n <= kNumFaps; ++n) {
@@ -512,6 +581,7 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
     if (dot(dir, dir) == 0) continue;
     const Vec3 c = ps(info.fdp.group, info.fdp.index);
     std::vector<float> w(s.at.size(), 0);
+    std::function<float(uint32_t)> side;
     if (n >= 19 && n <= 22) {
       const int e = n % 2 ? 0 : 1;
       const bool upper = n <= 20;
@@ -519,17 +589,20 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
       const Slit edge = slitThrough(slit.a, slit.b, ps(3, (upper ? 1 : 3) + e));
       const std::vector<float> d = s.distances(weldAt(info.fdp.group, info.fdp.index), 0.6f * es);
       for (uint32_t k = 0; k < s.at.size(); ++k)
-        if (std::isfinite(d[k]) && slit.above(s.at[k], s.normal[k]) == upper)
-          w[k] = lidWeight(s.at[k], edge, upper, es);
+        if (std::isfinite(d[k])) w[k] = lidWeight(s.at[k], edge, upper, es);
+      side = [&, upper, e](uint32_t v) {
+        return (e == 0 ? eyeL : eyeR).aboveOf(v, probe[v], normals[v]) == upper ? 1.0f : 0.0f;
+      };
     } else {
       const FieldSpec sp = specFor(n, fapu, &mouth, slitL, slitR);
       if (sp.sx <= 0) continue;
       const std::vector<float> d = s.distances(weldAt(info.fdp.group, info.fdp.index), sp.reach());
       for (uint32_t k = 0; k < s.at.size(); ++k)
-        if (std::isfinite(d[k])) w[k] = sp.weight(s.at[k], c, d[k]) * sideShare(sp, k) * sideOfFace(n, s.at[k]);
+        if (std::isfinite(d[k])) w[k] = sp.weight(s.at[k], c, d[k]) * sideOfFace(n, s.at[k]);
+      side = sideShare(sp);
     }
     w[weldAt(info.fdp.group, info.fdp.index)] = 1;
-    emit(n, w, dir);
+    emit(n, w, dir, side);
   }
   prepareLids(positions, eyeOf);
   for (const Field& f : fields_) faps_.push_back(f.fap);
@@ -538,7 +611,12 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
   if (faps_.empty())
     throw PointRigError(
         "no FAP has its feature point among the points given (2.x for the mouth, 3.x the eyes, 4.x the brows)");
-  prepareNormals(positions, s.weldOf);
+  std::vector<uint8_t> sides(positions.size(), 0);
+  for (uint32_t v = 0; v < positions.size(); ++v)
+    sides[v] = static_cast<uint8_t>((mouth.aboveOf(v, probe[v], normals[v]) ? 1 : 0) |
+                                    (slitL && slitL->aboveOf(v, probe[v], normals[v]) ? 2 : 0) |
+                                    (slitR && slitR->aboveOf(v, probe[v], normals[v]) ? 4 : 0));
+  prepareNormals(positions, s.weldOf, sides);
 }
 
 void PointRig::prepareLids(std::span<const Vec3> positions, std::array<int, 2> eyeOf) {
@@ -559,21 +637,23 @@ void PointRig::prepareLids(std::span<const Vec3> positions, std::array<int, 2> e
               lids_.end());
 }
 
-void PointRig::prepareNormals(std::span<const Vec3> positions, std::span<const uint32_t> weldOf) {
+void PointRig::prepareNormals(std::span<const Vec3> positions, std::span<const uint32_t> weldOf,
+                              std::span<const uint8_t> side) {
   // Normals: the welded slots of the moved vertices, and the triangles around them.
   std::vector<char> moved(positions.size(), 0);
   for (const Field& f : fields_)
     for (uint32_t v : f.vertex) moved[v] = 1;
   for (const Eye& e : eyes_)
     for (uint32_t v : e.vertex) moved[v] = 0;  // turned: their normals turn with them
-  const uint32_t welds = weldOf.empty() ? 0 : *std::max_element(weldOf.begin(), weldOf.end()) + 1;
-  std::vector<int32_t> slotOfWeld(welds, -1);
+  // A slot per welded vertex and side: copies on two lips move apart and keep two normals.
+  std::unordered_map<uint64_t, int32_t> slotOf;
   slotOfVertex_.assign(positions.size(), -1);
   int32_t slots = 0;
   for (uint32_t v = 0; v < positions.size(); ++v) {
     if (!moved[v]) continue;
-    int32_t& sl = slotOfWeld[weldOf[v]];
-    if (sl < 0) sl = slots++;
+    const auto [it, added] = slotOf.try_emplace(uint64_t{weldOf[v]} * 8 + side[v], slots);
+    if (added) ++slots;
+    const int32_t sl = it->second;
     slotOfVertex_[v] = sl;
     dynamic_.push_back(v);
     dynamicWeld_.push_back(static_cast<uint32_t>(sl));

@@ -84,7 +84,7 @@ class PointRig {
   };
 
   void prepareLids(std::span<const Vec3> positions, std::array<int, 2> eyeOf);
-  void prepareNormals(std::span<const Vec3> positions, std::span<const uint32_t> weldOf);
+  void prepareNormals(std::span<const Vec3> positions, std::span<const uint32_t> weldOf, std::span<const uint8_t> side);
 
   Fapu fapu_;
   std::vector<int> pointVertex_;  // per dense FDP index

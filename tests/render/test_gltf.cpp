@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -436,6 +437,168 @@ TEST(GltfPoints, GoldenImagesDrivenByTheFeaturePoints) {
 }
 
 #ifdef ERIFACE_VALID_AVATAR
+namespace {
+
+// The vertex a morph moves most along `dir` (the one with the largest projection), among the
+// vertices `keep` accepts; -1 when none.
+int mostMoved(const GltfAvatar& av, const char* morph, Vec3 dir, const std::function<bool(Vec3)>& keep) {
+  const int m = av.morphIndex(morph);
+  if (m < 0) return -1;
+  const GltfMorph& g = av.morphs[static_cast<size_t>(m)];
+  int best = -1;
+  float most = 0;
+  for (size_t k = 0; k < g.vertex.size(); ++k) {
+    const float d = dot(g.dPosition[k], dir);
+    if (d > most && keep(av.position[g.vertex[k]])) {
+      most = d;
+      best = static_cast<int>(g.vertex[k]);
+    }
+  }
+  return best;
+}
+
+// Feature points for the VALID avatar found from its own morphs, as a user would mark them by
+// hand (the file has none; the test writes them nowhere): each the vertex its morph moves
+// most, the pupils the front of the eyeballs, 9.15 the lowest midline point of the nose.
+std::vector<FeaturePoint> pointsFromValidMorphs(const GltfAvatar& av) {
+  const float mid = av.eyeMid.x, es = av.eyeSeparation;
+  auto midline = [&](Vec3 q) { return std::fabs(q.x - mid) < 0.002f; };
+  auto leftSide = [&](Vec3 q) { return q.x > mid; };
+  auto rightSide = [&](Vec3 q) { return q.x < mid; };
+  const Vec3 up{0, 1, 0}, down{0, -1, 0}, outL{1, 0, 0}, outR{-1, 0, 0};
+  std::vector<FeaturePoint> pts;
+  auto put = [&](uint8_t g, uint8_t i, int v) {
+    if (v >= 0) pts.push_back({{g, i}, av.position[static_cast<size_t>(v)]});
+  };
+  // 2.1, the bottom of the chin: the lowest midline vertex the jaw carries at least half-way.
+  {
+    const GltfMorph& open = av.morphs[static_cast<size_t>(av.morphIndex("MouthOpen_h"))];
+    float most = 0;
+    for (size_t k = 0; k < open.vertex.size(); ++k) most = std::max(most, -open.dPosition[k].y);
+    int chin = -1;
+    for (size_t k = 0; k < open.vertex.size(); ++k) {
+      const Vec3 q = av.position[open.vertex[k]];
+      if (midline(q) && -open.dPosition[k].y > 0.5f * most &&
+          (chin < 0 || q.y < av.position[static_cast<size_t>(chin)].y))
+        chin = static_cast<int>(open.vertex[k]);
+    }
+    put(2, 1, chin);
+  }
+  std::vector<char> morphed(av.position.size(), 0);  // the skin (the teeth and eyes have few or none)
+  for (const GltfMorph& g : av.morphs)
+    for (uint32_t v : g.vertex) morphed[v] = 1;
+  // The slit's middle: the highest midline vertex the jaw carries almost all the way (2.3),
+  // and the lowest one of the skin above it that it does not move (2.2).
+  {
+    const GltfMorph& open = av.morphs[static_cast<size_t>(av.morphIndex("MouthOpen_h"))];
+    std::vector<float> drop(av.position.size(), 0);
+    float most = 0;
+    for (size_t k = 0; k < open.vertex.size(); ++k) {
+      drop[open.vertex[k]] = -open.dPosition[k].y;
+      most = std::max(most, drop[open.vertex[k]]);
+    }
+    int lower = -1, upper = -1;
+    for (size_t v = 0; v < av.position.size(); ++v)
+      if (midline(av.position[v]) && drop[v] > 0.9f * most &&
+          (lower < 0 || av.position[v].y > av.position[static_cast<size_t>(lower)].y))
+        lower = static_cast<int>(v);
+    for (size_t v = 0; lower >= 0 && v < av.position.size(); ++v)
+      if (midline(av.position[v]) && morphed[v] && drop[v] < 0.1f * most &&
+          av.position[v].y >= av.position[static_cast<size_t>(lower)].y && av.position[v].z > av.eyeMid.z &&
+          (upper < 0 || av.position[v].y < av.position[static_cast<size_t>(upper)].y))
+        upper = static_cast<int>(v);
+    put(2, 2, upper);
+    put(2, 3, lower);
+  }
+  // The corners: what the pucker draws in most.
+  put(2, 4, mostMoved(av, "Kiss_h", outR, leftSide));
+  put(2, 5, mostMoved(av, "Kiss_h", outL, rightSide));
+  put(3, 1, mostMoved(av, "LeyeClose_h", down, leftSide));
+  put(3, 2, mostMoved(av, "ReyeClose_h", down, rightSide));
+  put(3, 3, mostMoved(av, "LlowLid_h", up, leftSide));
+  put(3, 4, mostMoved(av, "RlowLid_h", up, rightSide));
+  put(4, 1, mostMoved(av, "LbrowUp_h", up, leftSide));
+  put(4, 2, mostMoved(av, "RbrowUp_h", up, rightSide));
+  put(4, 5, mostMoved(av, "LLbrowUp_h", up, leftSide));
+  put(4, 6, mostMoved(av, "RRbrowUp_h", up, rightSide));
+  // The pupils: the foremost vertex near each eye joint that no morph moves (the eyeball).
+  for (int e = 0; e < 2; ++e) {
+    const Vec3 c = av.eyeMid + Vec3{(e == 0 ? 0.5f : -0.5f) * es, 0, 0};
+    int best = -1;
+    for (size_t v = 0; v < av.position.size(); ++v) {
+      const Vec3 d = av.position[v] - c;
+      if (!morphed[v] && std::fabs(d.x) < 0.04f * es && std::fabs(d.y) < 0.04f * es &&
+          (best < 0 || av.position[v].z > av.position[static_cast<size_t>(best)].z))
+        best = static_cast<int>(v);
+    }
+    put(3, static_cast<uint8_t>(5 + e), best);
+  }
+  // 9.15: on the midline, at least 12 mm above the upper lip, below the nose's tip, the skin
+  // that faces down most (the septum's underside).
+  const Vec3 lipUp = pts[1].position;
+  int septum = -1;
+  for (size_t v = 0; v < av.position.size(); ++v) {
+    const Vec3 q = av.position[v];
+    if (!midline(q) || q.y < lipUp.y + 0.012f || q.y > av.eyeMid.y - 0.03f || q.z < av.eyeMid.z) continue;
+    if (septum < 0 || av.normal[v].y < av.normal[static_cast<size_t>(septum)].y) septum = static_cast<int>(v);
+  }
+  put(9, 15, septum);
+  return pts;
+}
+
+}  // namespace
+
+// Option (2) on a character the project did not make: the VALID avatar, its feature points
+// found from its own morphs, driven by the rig instead of the morphs. The welded texture
+// seams, the separate eyeballs and the skinned, quantised mesh all go through it.
+TEST(GltfValid, DrivenByFeaturePointsMarkedOnItsMesh) {
+  GltfAvatar av = loadGltfAvatar(ERIFACE_VALID_AVATAR);
+  av.points = pointsFromValidMorphs(av);
+  ASSERT_EQ(av.points.size(), 16u);
+  const std::string out = std::string(ERIFACE_TEST_OUT) + "/gltf-valid";
+  std::filesystem::create_directories(out);
+  std::ofstream(out + "/points.fdp.json") << featurePointsJson(av.points);  // to look at, with the pictures
+  GltfView view(std::move(av), 320, 320, 2, gltfDriveNamed("points"));
+  const GltfFace& face = view.face();
+  const PointRig& rig = *face.rig();
+  EXPECT_EQ(rig.eyeballs(), 2u) << "the h_L_eye and h_R_eye meshes";
+  EXPECT_NEAR(face.fapu().es * 1024, face.avatar().eyeSeparation, 0.1f * face.avatar().eyeSeparation)
+      << "ES0 from the pupils found, against the eye joints";
+  std::printf("VALID by feature points: %s\n", face.describe().c_str());
+  for (size_t e = 0; e < rig.eyeballs(); ++e)
+    std::printf("eyeball %zu at %.4f %.4f %.4f r %.4f; eye joints' middle %.4f %.4f %.4f\n", e, rig.eyeballCentre(e).x,
+                rig.eyeballCentre(e).y, rig.eyeballCentre(e).z, rig.eyeballRadius(e), face.avatar().eyeMid.x,
+                face.avatar().eyeMid.y, face.avatar().eyeMid.z);
+  auto travel = [&](const FapFrame& f, FdpId id) {
+    view.render(f);
+    const int v = rig.vertexOf(id);
+    return face.positions()[static_cast<size_t>(v)] - face.avatar().position[static_cast<size_t>(v)];
+  };
+  FapFrame smile;
+  smile.set(12, 320);
+  smile.set(13, 320);
+  EXPECT_NEAR(travel(smile, {2, 4}).y, 320 * face.fapu().mns, 1e-4f) << "the corner rises by value x MNS";
+  EXPECT_NEAR(travel(smile, {2, 2}).y, 0, 0.1f * 320 * face.fapu().mns) << "the upper lip's middle hardly";
+  FapFrame open;
+  open.set(3, 500);
+  EXPECT_LT(travel(open, {2, 3}).y, -500 * face.fapu().mns) << "the lower lip drops with the jaw";
+  EXPECT_NEAR(travel(open, {2, 2}).y, 0, 0.05f * 500 * face.fapu().mns) << "the upper lip stays";
+  FapFrame blink;
+  blink.set(19, 1024);
+  blink.set(20, 1024);
+  const float lidTravel = travel(blink, {3, 1}).y;
+  EXPECT_NEAR(lidTravel, -1024 * face.fapu().irisd, 1e-4f);
+  EXPECT_NEAR(travel(blink, {3, 3}).y, 0, 0.05f * std::fabs(lidTravel)) << "the lower lid stays";
+  for (auto [name, f] : {std::pair{"points-joy", expressionFaps(Expression::Joy, 63)},
+                         {"points-surprise", expressionFaps(Expression::Surprise, 63)},
+                         {"points-blink", blink}}) {
+    view.render(f);
+    cv::Mat rgba(320, 320, CV_8UC4, const_cast<uint8_t*>(view.rgba().data())), bgr;
+    cv::cvtColor(rgba, bgr, cv::COLOR_RGBA2BGR);
+    cv::imwrite(out + "/" + name + ".png", bgr);
+  }
+}
+
 // The VALID avatar (../shared/avatars, MIT): meshopt, quantised, skinned, WebP, 65 morphs.
 TEST(GltfValid, TheHeadIsCutAtTheNeckAndASmileRaisesTheLipCorners) {
   GltfView view(loadGltfAvatar(ERIFACE_VALID_AVATAR), 320, 320, 2);
