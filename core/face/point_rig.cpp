@@ -372,6 +372,34 @@ std::vector<float> jawWeights(const Surface& s, uint32_t chinWeld, Vec3 chin, co
   return w;
 }
 
+// Gives `slit` its sides along the surface: the distances from the welded vertices `up`
+// and `low` (its two middle points), kept in `dUp` and `dLow`.
+void sidesAlongSurface(Slit& slit, const Surface& s, uint32_t up, uint32_t low, std::vector<float>& dUp,
+                       std::vector<float>& dLow, float reach, float band) {
+  if (up == low) return;
+  dUp = s.distances(up, reach);
+  dLow = s.distances(low, reach);
+  slit.dUp = &dUp;
+  slit.dLow = &dLow;
+  slit.weldOf = &s.weldOf;
+  slit.band = band;
+}
+
+// Which components move with the jaw (see the constructor).
+std::vector<char> jawParts(const Surface& s, uint32_t skin, const std::vector<char>& eyePart, const Slit& mouth,
+                           Vec3 mouthMid, float mw, float chinY) {
+  std::vector<char> jawPart(s.componentSize.size(), 0);
+  std::vector<Vec3> sum(s.componentSize.size());
+  for (uint32_t w = 0; w < s.at.size(); ++w) sum[s.component[w]] += s.at[w];
+  for (size_t c = 0; c < sum.size(); ++c) {
+    if (c == skin) continue;
+    const Vec3 m = sum[c] * (1.0f / static_cast<float>(s.componentSize[c]));
+    jawPart[c] = !eyePart[c] && m.y < mouth.yAt(m.x) && std::fabs(m.x - mouthMid.x) < 0.5f * mw && m.z < mouthMid.z &&
+                 m.y > chinY;
+  }
+  return jawPart;
+}
+
 // The field's extent and side for FAP `n` (sx 0: not driven by a blob). The lids (19-22)
 // are not blobs: see lidWeight.
 FieldSpec specFor(int n, const Fapu& u, const Slit* mouth, const Slit* eyeL, const Slit* eyeR) {
@@ -469,15 +497,9 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
   // Each slit's sides along the surface, from its two middle points.
   std::array<std::vector<float>, 6> sideDistances;
   auto bySurface = [&](Slit& slit, FdpId up, FdpId low, size_t k, float band) {
-    if (!ps.given(up.group, up.index) || !ps.given(low.group, low.index)) return;
-    const uint32_t u = weldAt(up.group, up.index), l = weldAt(low.group, low.index);
-    if (u == l) return;
-    sideDistances[k] = s.distances(u, 1.2f * es);
-    sideDistances[k + 1] = s.distances(l, 1.2f * es);
-    slit.dUp = &sideDistances[k];
-    slit.dLow = &sideDistances[k + 1];
-    slit.weldOf = &s.weldOf;
-    slit.band = band;
+    if (ps.given(up.group, up.index) && ps.given(low.group, low.index))
+      sidesAlongSurface(slit, s, weldAt(up.group, up.index), weldAt(low.group, low.index), sideDistances[k],
+                        sideDistances[k + 1], 1.2f * es, band);
   };
   bySurface(mouth, {2, 2}, {2, 3}, 0, 0.04f * mw);
   if (lidsL) bySurface(eyeL, {3, 1}, {3, 3}, 2, 0.04f * es);
@@ -488,41 +510,16 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
     if (!ps.given(3, 5 + e)) continue;
     const uint32_t c = s.component[weldAt(3, 5 + e)];
     if (c == skin || s.componentSize[c] * 5 > s.at.size()) continue;
-    Eye eye;
-    Vec3 lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
-    for (uint32_t v = 0; v < positions.size(); ++v)
-      if (s.component[s.weldOf[v]] == c) {
-        eye.vertex.push_back(v);
-        const Vec3 q = positions[v];
-        lo = {std::min(lo.x, q.x), std::min(lo.y, q.y), std::min(lo.z, q.z)};
-        hi = {std::max(hi.x, q.x), std::max(hi.y, q.y), std::max(hi.z, q.z)};
-      }
-    eye.centre = (lo + hi) * 0.5f;
-    // An eyeball is rounder than deep: the sphere through its back half (the cornea bulges).
-    eye.radius = (hi.x - lo.x) * 0.5f;
-    eye.centre.z = lo.z + eye.radius;
-    eyeOf[static_cast<size_t>(e)] = static_cast<int>(eyes_.size());
-    eyes_.push_back(std::move(eye));
-    turns_.push_back({23 + e, eyeOf[static_cast<size_t>(e)], {0, 1, 0}});
-    turns_.push_back({25 + e, eyeOf[static_cast<size_t>(e)], {1, 0, 0}});
+    eyeOf[static_cast<size_t>(e)] = addEyeball(e, c, positions, s.weldOf, s.component);
   }
   // Loose parts in the mouth (their middle below the lip line, behind the lips, above the
   // chin, within half a mouth's width of its middle: the lower teeth, the tongue) go with
   // the jaw.
-  std::vector<char> jawPart(s.componentSize.size(), 0);
   std::vector<char> eyePart(s.componentSize.size(), 0);
   for (int e = 0; e < 2; ++e)
     if (eyeOf[static_cast<size_t>(e)] >= 0) eyePart[s.component[weldAt(3, 5 + e)]] = 1;
-  {
-    std::vector<Vec3> sum(s.componentSize.size());
-    for (uint32_t w = 0; w < s.at.size(); ++w) sum[s.component[w]] += s.at[w];
-    for (size_t c = 0; c < sum.size(); ++c) {
-      if (c == skin) continue;
-      const Vec3 m = sum[c] * (1.0f / static_cast<float>(s.componentSize[c]));
-      jawPart[c] = !eyePart[c] && m.y < mouth.yAt(m.x) && std::fabs(m.x - mouthMid.x) < 0.5f * mw && m.z < mouthMid.z &&
-                   (!ps.given(2, 1) || m.y > ps(2, 1).y);
-    }
-  }
+  const std::vector<char> jawPart =
+      jawParts(s, skin, eyePart, mouth, mouthMid, mw, ps.given(2, 1) ? ps(2, 1).y : -INFINITY);
   // Per-vertex weights: the welded vertex's, times `side` of the vertex itself (copies at one
   // position can be on two lips).
   auto emit = [&](int n, const std::vector<float>& weightOfWeld, Vec3 dir,
@@ -617,6 +614,28 @@ PointRig::PointRig(std::span<const Vec3> positions, std::span<const Vec3> normal
                                     (slitL && slitL->aboveOf(v, probe[v], normals[v]) ? 2 : 0) |
                                     (slitR && slitR->aboveOf(v, probe[v], normals[v]) ? 4 : 0));
   prepareNormals(positions, s.weldOf, sides);
+}
+
+int PointRig::addEyeball(int e, uint32_t component, std::span<const Vec3> positions, std::span<const uint32_t> weldOf,
+                         std::span<const uint32_t> componentOf) {
+  Eye eye;
+  Vec3 lo{1e30f, 1e30f, 1e30f}, hi{-1e30f, -1e30f, -1e30f};
+  for (uint32_t v = 0; v < positions.size(); ++v)
+    if (componentOf[weldOf[v]] == component) {
+      eye.vertex.push_back(v);
+      const Vec3 q = positions[v];
+      lo = {std::min(lo.x, q.x), std::min(lo.y, q.y), std::min(lo.z, q.z)};
+      hi = {std::max(hi.x, q.x), std::max(hi.y, q.y), std::max(hi.z, q.z)};
+    }
+  eye.centre = (lo + hi) * 0.5f;
+  // An eyeball is rounder than deep: the sphere through its back half (the cornea bulges).
+  eye.radius = (hi.x - lo.x) * 0.5f;
+  eye.centre.z = lo.z + eye.radius;
+  const int index = static_cast<int>(eyes_.size());
+  eyes_.push_back(std::move(eye));
+  turns_.push_back({23 + e, index, {0, 1, 0}});
+  turns_.push_back({25 + e, index, {1, 0, 0}});
+  return index;
 }
 
 void PointRig::prepareLids(std::span<const Vec3> positions, std::array<int, 2> eyeOf) {

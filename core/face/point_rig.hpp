@@ -83,6 +83,9 @@ class PointRig {
     float radius;  // its neutral distance from the eyeball's centre
   };
 
+  // The eyeball made of `component` (of the welded vertices), turned by FAPs 23 + e, 25 + e.
+  int addEyeball(int e, uint32_t component, std::span<const Vec3> positions, std::span<const uint32_t> weldOf,
+                 std::span<const uint32_t> componentOf);
   void prepareLids(std::span<const Vec3> positions, std::array<int, 2> eyeOf);
   void prepareNormals(std::span<const Vec3> positions, std::span<const uint32_t> weldOf, std::span<const uint8_t> side);
 
