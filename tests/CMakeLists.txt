@@ -158,6 +158,19 @@ if(NOT ERIFACE_CORE_ONLY)
   cli_test(avatar_bad_scheme 2 "avatar.morphs.*arkit" run --config ${DATA}/config/avatar_bad_scheme.toml --display none --frames 1 --state-dir /tmp/eriface-cli-dev)
   add_test(NAME cli.avatar_export_and_info COMMAND ${CLI} 0 "arkit scheme: 32 of 32 rules, 28 of 28 morphs" bash -c
            "$<TARGET_FILE:eriface> avatar export --out /tmp/eriface-cli-head.glb && $<TARGET_FILE:eriface> avatar info /tmp/eriface-cli-head.glb")
+  # The feature points beside an avatar (option 2): written by the export, driving it when
+  # asked, and a broken or missing file named.
+  set(PTS /tmp/eriface-cli-points)
+  add_test(NAME cli.avatar_points_info COMMAND ${CLI} 0 "feature points: 82 points, 46 FAPs, [0-9]+ vertices moved, 2 eyeballs turned" bash -c
+           "rm -rf ${PTS} && $<TARGET_FILE:eriface> avatar export --out ${PTS}/head.glb && test -s ${PTS}/head.fdp.json && $<TARGET_FILE:eriface> avatar info ${PTS}/head.glb --morphs points")
+  add_test(NAME cli.avatar_points_render COMMAND ${CLI} 0 "rendered 3 frames" bash -c
+           "rm -rf ${PTS}r && $<TARGET_FILE:eriface> avatar export --out ${PTS}r/head.glb && $<TARGET_FILE:eriface> render --fap ${DATA}/good.fap --avatar ${PTS}r/head.glb --morphs points --width 160 --height 120 --out ${PTS}r/frames")
+  add_test(NAME cli.avatar_points_corrupt COMMAND ${CLI} 2 "^eriface: ${PTS}c/head.fdp.json: not a JSON object" bash -c
+           "rm -rf ${PTS}c && $<TARGET_FILE:eriface> avatar export --out ${PTS}c/head.glb && echo '{' > ${PTS}c/head.fdp.json && ${TOOLS} run --avatar ${PTS}c/head.glb --display headless --frames 1 --state-dir /tmp/eriface-cli-dev")
+  add_test(NAME cli.avatar_points_missing COMMAND ${CLI} 2 "no feature points beside it .${PTS}m/head.fdp.json" bash -c
+           "rm -rf ${PTS}m && $<TARGET_FILE:eriface> avatar export --out ${PTS}m/head.glb && rm ${PTS}m/head.fdp.json && $<TARGET_FILE:eriface> avatar info ${PTS}m/head.glb --morphs points")
+  set_tests_properties(cli.avatar_points_info cli.avatar_points_render cli.avatar_points_corrupt cli.avatar_points_missing
+                       PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
   cli_test(render_avatar_not_gltf 2 "good.fap: not a glTF 2.0 file" render --fap ${DATA}/good.fap --out /tmp/eriface-cli-render --avatar ${DATA}/good.fap)
   cli_test(record_needs_headless 2 "--record needs --display headless" run --display kms --record /tmp/eriface-cli.avi)
   cli_test(unknown_flag 2 "not expected.*--bogus" render --fap x.fap --out y.avi --bogus)
