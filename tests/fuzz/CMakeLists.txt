@@ -45,7 +45,12 @@ pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
 find_package(meshoptimizer REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 eriface_fuzz(fuzz_gltf fuzz_gltf.cpp ${PROJECT_SOURCE_DIR}/platform/avatar/glb_meshopt.cpp
-             ${PROJECT_SOURCE_DIR}/platform/avatar/gltf_avatar.cpp ${PROJECT_SOURCE_DIR}/platform/avatar/gltf_face.cpp)
+             ${PROJECT_SOURCE_DIR}/platform/avatar/gltf_avatar.cpp ${PROJECT_SOURCE_DIR}/platform/avatar/gltf_face.cpp
+             ${PROJECT_SOURCE_DIR}/platform/avatar/gltf_points.cpp)
 target_include_directories(fuzz_gltf PRIVATE ${PROJECT_SOURCE_DIR}/platform)
 target_link_libraries(fuzz_gltf PRIVATE PkgConfig::TINYGLTF PkgConfig::WEBP PkgConfig::OPENCV meshoptimizer::meshoptimizer
                       nlohmann_json::nlohmann_json)
+# The feature-point file beside an avatar and the rig built from it (on a sphere).
+eriface_fuzz(fuzz_points fuzz_points.cpp ${PROJECT_SOURCE_DIR}/platform/avatar/gltf_points.cpp)
+target_include_directories(fuzz_points PRIVATE ${PROJECT_SOURCE_DIR}/platform)
+target_link_libraries(fuzz_points PRIVATE nlohmann_json::nlohmann_json)
