@@ -156,7 +156,8 @@ void supervise(RunContext& c, const std::string& calibrationPath, const std::str
 // The statistics as Prometheus metrics ([stats] prometheus_file), `fps` over the last
 // interval; written atomically (not fsynced: they are replaced every interval). A failed
 // write is said once in the journal (and again once it works) and the run goes on.
-MetricsSnapshot metricsSnapshot(const RunContext& c, double fps, bool up);
+// `window`: the latency quantiles of the last statistics interval; null: since the start.
+MetricsSnapshot metricsSnapshot(const RunContext& c, double fps, bool up, const LatencyWindow* window = nullptr);
 void writeMetrics(RunContext& c, const MetricsSnapshot& m);
 
 }  // namespace eriface

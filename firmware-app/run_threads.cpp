@@ -484,15 +484,18 @@ class Supervisor {
     jf.face = lostNow ? "none" : faceStateName(static_cast<FaceState>(sh.faceState.load(std::memory_order_relaxed)));
     jf.camera = lostNow ? "lost" : "ok";
     jf.calibrated = cs == static_cast<int>(CalibrationState::Calibrated);
-    jf.latencyP50Ms = c_.stats.latency.quantile(0.5) * 1e-3;
-    jf.latencyP99Ms = c_.stats.latency.quantile(0.99) * 1e-3;
+    // The latency of the frames shown since the last statistics line, not since the start:
+    // a tail that comes back an hour in shows as it comes.
+    latencyWindow_.advance(c_.stats.latency);
+    jf.latencyP50Ms = latencyWindow_.quantile(0.5) * 1e-3;
+    jf.latencyP99Ms = latencyWindow_.quantile(0.99) * 1e-3;
     jf.drops = c_.stats.captureDrops.get() + c_.stats.visionDrops.get();
     char line[256];
     std::snprintf(line, sizeof line, "%.1f fps, camera %s, face %s, %s, latency p50 %.0f ms p99 %.0f ms, %llu drops",
                   fps, jf.camera, jf.face, calibrationStateName(static_cast<CalibrationState>(cs)), jf.latencyP50Ms,
                   jf.latencyP99Ms, static_cast<unsigned long long>(jf.drops));
     c_.service.logStats(line, jf);
-    if (!c_.cfg.prometheusFile.empty()) writeMetrics(c_, metricsSnapshot(c_, fps, true));
+    if (!c_.cfg.prometheusFile.empty()) writeMetrics(c_, metricsSnapshot(c_, fps, true, &latencyWindow_));
   }
 
   RunContext& c_;
@@ -500,6 +503,7 @@ class Supervisor {
   PersonalKeeper keeper_;
   std::chrono::steady_clock::time_point lastTick_ = std::chrono::steady_clock::now(), lastJournal_ = lastTick_;
   std::chrono::microseconds watchdogPeriod_{1000000};
+  LatencyWindow latencyWindow_;
   uint64_t lastVision_ = 0, lastRendered_ = 0, lastAttempts_ = 0;
   bool wasLost_ = false;
   int lastCalib_ = -1;
@@ -518,7 +522,7 @@ void installSignalHandlers() {
   signal(SIGPIPE, SIG_IGN);
 }
 
-MetricsSnapshot metricsSnapshot(const RunContext& c, double fps, bool up) {
+MetricsSnapshot metricsSnapshot(const RunContext& c, double fps, bool up, const LatencyWindow* window) {
   const RunShared& sh = c.shared;
   MetricsSnapshot m;
   m.up = up;
@@ -526,8 +530,8 @@ MetricsSnapshot metricsSnapshot(const RunContext& c, double fps, bool up) {
   m.model = c.cfg.model;
   m.startTimeS = sh.startWallS;
   m.fps = fps;
-  m.latencyP50S = c.stats.latency.quantile(0.5) * 1e-6;
-  m.latencyP99S = c.stats.latency.quantile(0.99) * 1e-6;
+  m.latencyP50S = (window ? window->quantile(0.5) : c.stats.latency.quantile(0.5)) * 1e-6;
+  m.latencyP99S = (window ? window->quantile(0.99) : c.stats.latency.quantile(0.99)) * 1e-6;
   m.framesCaptured = c.stats.captured.get();
   m.framesShown = c.stats.rendered.get();
   m.dropsVision = c.stats.captureDrops.get();

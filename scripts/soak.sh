@@ -15,7 +15,7 @@
 # alone) is. Uses the
 # tools from build/default (or ERIFACE_TOOLS). Writes OUT/stats.json (the run's
 # --stats-json), OUT/rss.tsv (every 10 s: seconds, VmRSS kB, open descriptors, threads, the
-# statistics line's fps, latency p50 / p99 since the start and drops) and OUT/summary.txt;
+# statistics line's fps and latency p50 / p99 of its 10 s, and the drops) and OUT/summary.txt;
 # scripts/soak-plot.py OUT draws it (OUT/soak.png).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -33,6 +33,11 @@ drops_per_mille=${MAX_RENDER_DROPS_PER_MILLE:-1}
 # day), and a burst of it can hold the vision thread off for a frame: the test command's
 # four minutes allow 2 in a thousand (11 frames), counted; the kiosk renders on its GPU.
 vision_per_mille=${MAX_VISION_DROPS_PER_MILLE:-0}
+# Latency steady: the median of the statistics lines' p99 (each of its own 10 s) after the
+# first minute of the run at most this many times the first minute's (the hour: 1.1; the
+# histogram's buckets are 19 % wide, so that is "the same bucket"). The test command's four
+# minutes share the host and allow 3.
+latency_slack=${LATENCY_P99_SLACK:-1.1}
 [ -x "$bin" ] || { echo "soak: $bin is missing: build first (cmake --preset default && cmake --build --preset default)" >&2; exit 2; }
 rm -rf "$out"
 mkdir -p "$out/state"
@@ -52,8 +57,8 @@ while kill -0 "$pid" 2>/dev/null; do
   rss=$(awk '/^VmRSS:/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
   threads=$(awk '/^Threads:/ {print $2}' "/proc/$pid/status" 2>/dev/null || true)
   fds=$(ls "/proc/$pid/fd" 2>/dev/null | wc -l || true)
-  # The run's last statistics line (every 10 s): the frame rate of that interval, the
-  # latency quantiles since the start, the drops so far.
+  # The run's last statistics line (every 10 s): the frame rate and the latency quantiles
+  # of that interval, the drops so far.
   line=$(grep -E '^eriface: [0-9.]+ fps, ' "$out/run.log" | tail -1 || true)
   fps=$(sed -n 's/^eriface: \([0-9.]*\) fps.*/\1/p' <<<"$line")
   p50=$(sed -n 's/.*latency p50 \([0-9]*\) ms.*/\1/p' <<<"$line")
@@ -72,10 +77,12 @@ fail() { echo "soak FAILED: $*" | tee -a "$out/summary.txt" >&2; exit 1; }
 : > "$out/summary.txt"
 [ "$rc" -eq 0 ] || fail "the run exited $rc (see $out/run.log)"
 [ -s "$out/stats.json" ] || fail "no statistics were written"
-python3 - "$out" "$slack" "$calibrations" "$frames" "$drops_per_mille" "$vision_per_mille" "${started:-0}" <<'EOF' | tee -a "$out/summary.txt"
-import json, sys
+python3 - "$out" "$slack" "$calibrations" "$frames" "$drops_per_mille" "$vision_per_mille" "${started:-0}" \
+  "$latency_slack" <<'EOF' | tee -a "$out/summary.txt"
+import json, statistics, sys
 out, slack, calibrations, frames = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
 per_mille, vision_per_mille, started = int(sys.argv[5]), int(sys.argv[6]), int(sys.argv[7])
+latency_slack = float(sys.argv[8])
 s = json.load(open(f"{out}/stats.json"))
 rows = [l.split("\t") for l in open(f"{out}/rss.tsv").read().split("\n")[1:] if l]
 rss = [(int(r[0]), int(r[1])) for r in rows]
@@ -118,6 +125,16 @@ if len(after) < 2:
     bad.append(f"the run was too short to judge its memory (no two samples after {warm} s)")
 if growth > slack:
     bad.append(f"memory grew by {growth} kB")
+# Latency steady: the statistics lines' p99, each of its own 10 s (sampled every 10 s).
+p99 = [(int(r[0]), float(r[6])) for r in rows if r[6] != "-"]
+first = [v for t, v in p99 if started < t <= started + 60]
+later = [v for t, v in p99 if t > started + 60]
+if first and later:
+    f, l = statistics.median(first), statistics.median(later)
+    print(f"latency p99 of each 10 s: first minute median {f:.0f} ms; after it median {l:.0f} ms, "
+          f"highest {max(later):.0f} ms (at most {latency_slack:g} x the first minute's median)")
+    if l > latency_slack * f:
+        bad.append(f"the latency p99 grew: median {l:.0f} ms after the first minute, {f:.0f} ms in it")
 if bad:
     print("soak FAILED: " + "; ".join(bad))
     sys.exit(1)

@@ -354,5 +354,5 @@ endif()
 if(TARGET eriface-tools AND NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
   add_test(NAME soak.four_minutes COMMAND ${PROJECT_SOURCE_DIR}/scripts/soak.sh 240 ${CMAKE_CURRENT_BINARY_DIR}/soak)
   set_tests_properties(soak.four_minutes PROPERTIES LABELS soak RUN_SERIAL TRUE TIMEOUT 900
-                       ENVIRONMENT "ERIFACE_TOOLS=$<TARGET_FILE:eriface-tools>;MAX_RENDER_DROPS_PER_MILLE=50;MAX_VISION_DROPS_PER_MILLE=2")
+                       ENVIRONMENT "ERIFACE_TOOLS=$<TARGET_FILE:eriface-tools>;MAX_RENDER_DROPS_PER_MILLE=50;MAX_VISION_DROPS_PER_MILLE=2;LATENCY_P99_SLACK=3")
 endif()

@@ -33,26 +33,65 @@ class LatencyHistogram {
     count_.fetch_add(1, std::memory_order_relaxed);
   }
   uint64_t count() const { return count_.load(std::memory_order_relaxed); }
-  // The q-quantile (0..1) in microseconds: the centre of the bucket that holds it; 0 when empty.
-  double quantile(double q) const {
-    uint64_t total = 0;
-    std::array<uint64_t, kBuckets> snap{};
+
+  // The bucket counts as they are now.
+  using Snapshot = std::array<uint64_t, kBuckets>;
+  void snapshot(Snapshot& out) const {
     for (int b = 0; b < kBuckets; ++b)
-      total += snap[static_cast<size_t>(b)] = buckets_[static_cast<size_t>(b)].load(std::memory_order_relaxed);
+      out[static_cast<size_t>(b)] = buckets_[static_cast<size_t>(b)].load(std::memory_order_relaxed);
+  }
+  // The q-quantile (0..1) of `counts` in microseconds: the centre of the bucket that holds
+  // it; 0 when empty.
+  static double quantileOf(const Snapshot& counts, double q) {
+    uint64_t total = 0;
+    for (uint64_t c : counts) total += c;
     if (total == 0) return 0;
     const double want = q * static_cast<double>(total);
     uint64_t acc = 0;
     for (int b = 0; b < kBuckets; ++b) {
-      acc += snap[static_cast<size_t>(b)];
-      if (static_cast<double>(acc) >= want && snap[static_cast<size_t>(b)] > 0)
+      acc += counts[static_cast<size_t>(b)];
+      if (static_cast<double>(acc) >= want && counts[static_cast<size_t>(b)] > 0)
         return std::exp2((b + 0.5) / kPerOctave);
     }
     return std::exp2((kBuckets - 0.5) / kPerOctave);
+  }
+  // Over everything added since the start.
+  double quantile(double q) const {
+    Snapshot snap;
+    snapshot(snap);
+    return quantileOf(snap, q);
   }
 
  private:
   std::array<std::atomic<uint64_t>, kBuckets> buckets_{};
   std::atomic<uint64_t> count_{0};
+};
+
+// The quantiles of what a histogram received between two reads (the last statistics
+// interval), from the difference of its snapshots: a tail that comes and goes shows, where
+// the quantiles since the start flatten it. One reader; no allocation.
+class LatencyWindow {
+ public:
+  // Reads `h`; the quantiles of the samples since the previous read (or the start).
+  void advance(const LatencyHistogram& h) {
+    LatencyHistogram::Snapshot now;
+    h.snapshot(now);
+    for (size_t b = 0; b < now.size(); ++b) {
+      // A bucket only grows (and one thread's loads of it never go back), so this is what
+      // it gained; a sample added while the buckets are read counts in this window or the next.
+      diff_[b] = now[b] - last_[b];
+      last_[b] = now[b];
+    }
+  }
+  double quantile(double q) const { return LatencyHistogram::quantileOf(diff_, q); }
+  uint64_t count() const {
+    uint64_t n = 0;
+    for (uint64_t c : diff_) n += c;
+    return n;
+  }
+
+ private:
+  LatencyHistogram::Snapshot last_{}, diff_{};
 };
 
 }  // namespace eriface

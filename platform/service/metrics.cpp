@@ -72,8 +72,12 @@ std::string formatPrometheus(const MetricsSnapshot& m) {
            "version=\"" + prometheusLabelValue(m.version) + "\",model=\"" + prometheusLabelValue(m.model) + "\"");
   w.one("eriface_start_time_seconds", "gauge", "when the process started, seconds since the epoch", m.startTimeS);
   w.one("eriface_fps", "gauge", "frames shown per second over the last interval", m.fps);
-  w.one("eriface_latency_p50_seconds", "gauge", "median time from capture to screen since start", m.latencyP50S);
-  w.one("eriface_latency_p99_seconds", "gauge", "99th percentile of the time from capture to screen since start",
+  w.one("eriface_latency_p50_seconds", "gauge",
+        "median time from capture to screen over the last statistics interval (since start at start and exit)",
+        m.latencyP50S);
+  w.one("eriface_latency_p99_seconds", "gauge",
+        "99th percentile of the time from capture to screen over the last statistics interval (since start at start "
+        "and exit)",
         m.latencyP99S);
   w.one("eriface_frames_captured_total", "counter", "frames the camera delivered", count(m.framesCaptured));
   w.one("eriface_frames_shown_total", "counter", "frames drawn on the screen", count(m.framesShown));

@@ -17,7 +17,7 @@ struct MetricsSnapshot {
   std::string version, model;
   double startTimeS = 0;                    // the process's start, seconds since the epoch (wall clock)
   double fps = 0;                           // frames shown per second over the last interval
-  double latencyP50S = 0, latencyP99S = 0;  // capture to shown, since start
+  double latencyP50S = 0, latencyP99S = 0;  // capture to shown, over the last statistics interval
   uint64_t framesCaptured = 0, framesShown = 0, dropsVision = 0, dropsRender = 0;
   bool cameraUp = false, faceTracked = false, calibrated = false, personalModel = false;
   uint64_t calibrationsAccepted = 0, calibrationsRejected = 0, cameraLosses = 0;

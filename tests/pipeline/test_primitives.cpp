@@ -130,6 +130,53 @@ TEST(LatencyHistogram, ConcurrentWritersLoseNothing) {
   EXPECT_GT(h.quantile(0.75), 10000.0);
 }
 
+// The statistics line's quantiles: of the last interval only. An hour of 20 ms frames then
+// ten seconds at 200 ms: since the start the p99 hardly moves; the window's is the tail.
+TEST(LatencyWindow, QuantilesOfTheLastIntervalOnly) {
+  LatencyHistogram h;
+  LatencyWindow w;
+  for (int i = 0; i < 86400; ++i) h.add(20000);
+  w.advance(h);
+  EXPECT_EQ(w.count(), 86400u);
+  EXPECT_NEAR(w.quantile(0.99), 20000, 0.1 * 20000);
+  for (int i = 0; i < 240; ++i) h.add(200000);
+  w.advance(h);
+  EXPECT_EQ(w.count(), 240u);
+  EXPECT_NEAR(w.quantile(0.5), 200000, 0.1 * 200000);
+  EXPECT_NEAR(h.quantile(0.99), 20000, 0.1 * 20000) << "since the start the tail is under 1 %";
+  w.advance(h);
+  EXPECT_EQ(w.count(), 0u);
+  EXPECT_EQ(w.quantile(0.99), 0.0) << "nothing shown in the interval";
+}
+
+// A reader advancing while two threads add (ThreadSanitizer runs this): the windows add up
+// to everything added.
+TEST(LatencyWindow, WindowsAddUpWhileWritersRun) {
+  LatencyHistogram h;
+  LatencyWindow w;
+  std::atomic<bool> done{false};
+  uint64_t seen = 0;
+  std::thread a([&] {
+    for (int i = 0; i < 50000; ++i) h.add(100 + i % 1000);
+  });
+  std::thread b([&] {
+    for (int i = 0; i < 50000; ++i) h.add(30000);
+  });
+  std::thread reader([&] {
+    while (!done.load()) {
+      w.advance(h);
+      seen += w.count();
+    }
+  });
+  a.join();
+  b.join();
+  done = true;
+  reader.join();
+  w.advance(h);
+  seen += w.count();
+  EXPECT_EQ(seen, 100000u);
+}
+
 TEST(OneEuro, StillSignalSmoothedStepFollowedQuickly) {
   OneEuroFilter f;
   const float dt = 1.0f / 24;
