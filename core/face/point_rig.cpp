@@ -313,30 +313,27 @@ Fapu fapuFromPoints(std::span<const FeaturePoint> points) {
     throw PointRigError("the FAPU need feature points " + missing +
                         " (MPEG-4: ES0 from 3.5/3.6, IRISD0 from 3.1/3.3, ENS0 and MNS0 from 9.15 and 2.2, MW0 "
                         "from 8.3/8.4 or 2.4/2.5)");
-  float irisd = p(3, 1).y - p(3, 3).y;
-  if (p.given(3, 2) && p.given(3, 4)) irisd = (irisd + p(3, 2).y - p(3, 4).y) / 2;
-  const float es = p(3, 5).x - p(3, 6).x;
-  const float ens = (p(3, 5).y + p(3, 6).y) / 2 - p(9, 15).y;
-  const float mns = p(9, 15).y - p(2, 2).y;
-  const float mw = outerCorners ? p(8, 3).x - p(8, 4).x : p(2, 4).x - p(2, 5).x;
-  auto check = [](float v, const char* what) {
-    if (!(v > 0))
-      throw PointRigError(std::string(what) +
-                          " is not positive: the points must be in glTF's axes (+y up, the face toward +z, its "
-                          "left eye at +x)");
-  };
-  check(es, "ES0 (3.5.x - 3.6.x)");
-  check(irisd, "IRISD0 (3.1.y - 3.3.y)");
-  check(ens, "ENS0 (3.5.y - 9.15.y)");
-  check(mns, "MNS0 (9.15.y - 2.2.y)");
-  check(mw, outerCorners ? "MW0 (8.3.x - 8.4.x)" : "MW0 (2.4.x - 2.5.x)");
-  Fapu f;
-  f.irisd = irisd / 1024;
-  f.es = es / 1024;
-  f.ens = ens / 1024;
-  f.mns = mns / 1024;
-  f.mw = mw / 1024;
-  return f;
+  // MPEG-4's definitions (computeFapu), both eyes' lids and pupils averaged where given.
+  FapuPoints fp{p(3, 1),
+                p(3, 3),
+                p(3, 5),
+                p(3, 6),
+                p(9, 15),
+                p(2, 2),
+                outerCorners ? p(8, 3) : p(2, 4),
+                outerCorners ? p(8, 4) : p(2, 5)};
+  if (p.given(3, 2) && p.given(3, 4)) {
+    fp.p3_1.y = (fp.p3_1.y + p(3, 2).y) / 2;
+    fp.p3_3.y = (fp.p3_3.y + p(3, 4).y) / 2;
+  }
+  fp.p3_5.y = (p(3, 5).y + p(3, 6).y) / 2;
+  try {
+    return computeFapu(fp);
+  } catch (const std::invalid_argument& e) {
+    throw PointRigError(std::string(e.what()) +
+                        ": the points must be in glTF's axes (+y up, the face toward +z, its left eye at +x)" +
+                        (outerCorners ? "" : "; MW0 from 2.4 / 2.5 (no 8.3 / 8.4)"));
+  }
 }
 
 namespace {
