@@ -2,10 +2,11 @@
 // targets eriface knows: the FAPU by the standard's definitions on the neutral points, and
 // per FAP a displacement field around the FAP's feature point, built as the built-in head's
 // FaceDefTables are (the point moves exactly value x FAPU along the FAP's axis, its
-// neighbourhood less with distance). Distance is geodesic over the mesh with the vertices
-// that share a position welded (texture seams), so the field does not jump the lip or lid
-// slit nor reach the teeth or the eyeballs; a plane through the mouth corners and one through
-// each eye's corners keep the upper and lower lips and lids apart where the mesh joins them.
+// neighbourhood by a blob of the built-in head's widths). The blobs are reached along the
+// mesh, its vertices that share a position and face alike welded (texture seams), so they
+// do not reach the teeth or the eyeballs; a vertex is on the upper or the lower lip (lid) by
+// which of the slit's middle points is nearer along the surface (lips pressed together may
+// overlap in height), and beyond the corners by its height against the line through them.
 // An eyeball that is a part of its own (the component of the pupil's point) turns with FAPs
 // 23-26, the lids slide over it, and loose parts in the mouth below the lips (the lower
 // teeth, the tongue) move with the jaw.
