@@ -80,17 +80,13 @@ struct Surface {
   std::vector<float> len;
   std::vector<uint32_t> component;  // per welded vertex
   std::vector<uint32_t> componentSize;
-  std::vector<Vec3> at, normal;  // per welded vertex
+  std::vector<Vec3> at;  // per welded vertex
 
   Surface(std::span<const Vec3> pos, std::span<const Vec3> nrm, std::span<const uint32_t> tri) {
     uint32_t n = 0;
     weldOf = weld(pos, nrm, n);
     at.resize(n);
-    normal.resize(n);
-    for (size_t v = 0; v < pos.size(); ++v) {
-      at[weldOf[v]] = pos[v];
-      normal[weldOf[v]] = nrm[v];
-    }
+    for (size_t v = 0; v < pos.size(); ++v) at[weldOf[v]] = pos[v];
     std::vector<std::pair<uint32_t, uint32_t>> edges;
     edges.reserve(tri.size() * 2);
     for (size_t t = 0; t + 2 < tri.size(); t += 3)
