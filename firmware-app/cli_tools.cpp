@@ -42,10 +42,12 @@ void ToolCommands::addReduce(CLI::App& app) {
   reduce
       ->add_option("--select", ro.select,
                    "how the kept support vectors are chosen: importance (largest coefficients over the group's "
-                   "FAPs) or spread")
-      ->check(CLI::IsMember({"importance", "spread"}))
+                   "FAPs), spread, or greedy (rounds of refitting and adding those that best explain the rest)")
+      ->check(CLI::IsMember({"importance", "spread", "greedy"}))
       ->capture_default_str();
   reduce->add_flag("!--no-mirror", ro.mirror, "do not also take each frame mirrored");
+  reduce->add_flag("!--no-keep-svs", ro.keepSvs,
+                   "the --keep-data frames join the fit (weighted) but their support vectors are not forced in");
 }
 
 void ToolCommands::addTrain(CLI::App& app) {
@@ -171,6 +173,9 @@ void ToolCommands::add(CLI::App& app) {
                    "else the rescale) or rescale (each generic estimate's gain and offset only)")
       ->check(CLI::IsMember({"ridge", "rescale"}))
       ->capture_default_str();
+  eval->add_option("--enroll-dump", eo.enrollDump,
+                   "with --enroll: also write the enrollment's taken frames and the scored frames after it (folder, "
+                   "enroll or free, step, the personal model's integer input z0.., the labels) to this CSV");
   eval->add_option("--dump", eo.dump, "also write every scored label and estimate to this CSV (to pool runs)");
   eval->add_option("--features-out", eo.featuresOut,
                    "also write every frame's whitened features (what the SVRs see) to this CSV");

@@ -104,6 +104,7 @@ struct ReduceOptions {
   std::vector<std::string> detectorDirs;  // also taken as the product's alignment finds the face
   std::vector<std::string> keepDirs;      // their frames' support vectors are always kept
   float keepWeight = 10;                  // and their frames weigh this much in the fit
+  bool keepSvs = true;                    // their support vectors forced in (else they only join the fit)
   double noise = 0;                       // each sample also with this much noise on every feature
   std::vector<int> budgets = {1500};      // support vectors per SVR group: one value, or one per group
   int every = 4;                          // every N-th frame of each sequence is a sample
@@ -128,6 +129,9 @@ struct EvalOptions {
   bool enroll = false;
   int enrollFeatures = 10;          // eigen-ERI features the personal model reads
   std::string enrollFit = "ridge";  // or "rescale" (gain and offset of the generic estimate only)
+  // A CSV of every enrollment frame the recorder took and every scored frame after it: the
+  // personal model's integer input and the labels (for fits tried outside the project).
+  std::string enrollDump;
 };
 int runEval(const EvalOptions& o);
 int runEvalEnroll(const EvalOptions& o);  // eval --enroll (enroll_eval.cpp)

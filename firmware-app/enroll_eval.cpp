@@ -2,6 +2,7 @@
 // --imitate`), the device's enrollment replayed (the recorder, the fit, the fixed-point
 // personal model), then the rest of the sequence scored with the generic model and with the
 // personal one. The enrollment's frames are never scored.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -76,11 +77,29 @@ int runEvalEnroll(const EvalOptions& o) {
   PersonalApplier inputOf(m, layout);
   std::vector<float> est(faps.size()), per(faps.size());
   nlohmann::json seqs = nlohmann::json::array();
+  std::ofstream dump;
+  if (!o.enrollDump.empty()) {
+    dump.open(o.enrollDump);
+    if (!dump) throw UsageError(o.enrollDump + ": cannot open for writing");
+    dump << "folder,kind,frame,step";
+    for (size_t j = 0; j < layout.inputs(); ++j) dump << ",z" << j;
+    for (const int f : faps) dump << ",fap" << f;
+    dump << "\n";
+  }
+  const auto dumpRow = [&](const std::string& dir, const char* kind, int frame, int step, std::span<const int32_t> z,
+                           const auto& labelOf) {
+    if (!dump.is_open()) return;
+    dump << dir << ',' << kind << ',' << frame << ',' << step;
+    for (const int32_t v : z) dump << ',' << v;
+    for (const int f : faps) dump << ',' << labelOf(f);
+    dump << '\n';
+  };
   const Alignment align = o.align == "oracle" ? Alignment::Oracle : Alignment::Detector;
   forEachSequence(o.dataDirs, m.geometry, m.mask, align, m.flows, m.light, [&](size_t, LoadedSequence& s) {
     const EnrollBlock b = enrollmentOf(s.dir);
     EnrollmentRecorder rec(plan, layout.inputs(), layout.featureCount, 24.0);
     EnrollmentEnd end = EnrollmentEnd::Running;
+    std::vector<int> takenFrame;
     const int last = std::min(b.start + b.frames, static_cast<int>(s.eriQ12.size()));
     for (int i = b.start; i < last && end == EnrollmentEnd::Running; ++i) {
       const bool face = !s.eriQ12[static_cast<size_t>(i)].empty();
@@ -90,6 +109,10 @@ int runEvalEnroll(const EvalOptions& o) {
         z = inputOf.input(engine.features(), est);
       }
       end = rec.feed((i - b.start) / 24.0, face, z);
+      // Which frames the recorder holds (a step it refuses drops its frames).
+      const auto held = static_cast<size_t>(rec.frames());
+      if (takenFrame.size() > held) takenFrame.resize(held);
+      if (takenFrame.size() < held) takenFrame.push_back(i);
     }
     if (end == EnrollmentEnd::Running) end = rec.feed(plan.durationS() + 1, false, {});
     nlohmann::json sj = {{"folder", s.dir}, {"end", enrollmentEndName(end)}, {"frames_taken", rec.frames()}};
@@ -100,6 +123,14 @@ int runEvalEnroll(const EvalOptions& o) {
     nlohmann::json stepFrames = nlohmann::json::object();
     for (size_t k = 0; k < plan.steps.size(); ++k) stepFrames[plan.steps[k].name] = rec.stepFrames(static_cast<int>(k));
     sj["step_frames"] = stepFrames;
+    for (int i = 0; i < rec.frames(); ++i) {
+      const auto lab = rec.label(i);
+      dumpRow(s.dir, "enroll", takenFrame[static_cast<size_t>(i)], rec.step(i), rec.z(i), [&](int f) {
+        const auto& rf = rec.faps();
+        const auto it = std::find(rf.begin(), rf.end(), f);
+        return it == rf.end() ? 0.0f : lab[static_cast<size_t>(it - rf.begin())];
+      });
+    }
     std::optional<PersonalApplier> personal;
     if (end == EnrollmentEnd::Done) {
       PersonalFitReport rep;
@@ -122,9 +153,11 @@ int runEvalEnroll(const EvalOptions& o) {
     for (size_t i = static_cast<size_t>(b.start + b.frames); i < s.eriQ12.size(); ++i) {
       if (s.eriQ12[i].empty()) continue;
       engine.estimate(s.eriQ12[i], est);
+      const FapFrame& truth = s.labels.frames[i];
+      dumpRow(s.dir, "free", static_cast<int>(i), -1, inputOf.input(engine.features(), est),
+              [&](int f) { return truth.has(f) ? truth.get(f) : 0.0f; });
       per = est;
       if (personal) personal->apply(engine.features(), per);
-      const FapFrame& truth = s.labels.frames[i];
       for (size_t f = 0; f < faps.size(); ++f) {
         if (!truth.has(faps[f])) continue;
         gen[f].add(truth.get(faps[f]), est[f]);

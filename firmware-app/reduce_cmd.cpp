@@ -154,7 +154,7 @@ int runReduce(const ReduceOptions& o) {
   std::vector<float> weights(fit.size(), 1.0f);
   const std::vector<std::vector<int>> keep = keptSupportVectors(m, o, mirror, fit, weights);
   ReduceConfig cfg;
-  cfg.keep = keep;
+  if (o.keepSvs) cfg.keep = keep;
   cfg.budgets = o.budgets;
   cfg.ridge = o.ridge;
   cfg.select = o.select;
@@ -184,6 +184,7 @@ int runReduce(const ReduceOptions& o) {
                         {"detector_data", o.detectorDirs.size()},
                         {"keep_data", o.keepDirs.size()},
                         {"keep_weight", o.keepWeight},
+                        {"keep_support_vectors", o.keepSvs},
                         {"select", o.select},
                         {"mirrored", o.mirror},
                         {"fit_samples", fit.size()},

@@ -236,6 +236,10 @@ if(NOT ERIFACE_CORE_ONLY)
   if(NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
     add_test(NAME cli.enrollment COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/enrollment.sh ${TOOLS} ${BIN} ${TMP}/enrollment)
     set_tests_properties(cli.enrollment PROPERTIES LABELS synth RUN_SERIAL TRUE TIMEOUT 600 ENVIRONMENT "${EGL_TEST_ENV}")
+    # eval --enroll and its dump on an imitating synthetic person (rendering 870 frames: left
+    # out of the sanitizer builds for time; the fit's own tests run there).
+    add_test(NAME cli.eval_enroll COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_enroll.sh ${TOOLS} ${TMP}/eval-enroll)
+    set_tests_properties(cli.eval_enroll PROPERTIES LABELS synth TIMEOUT 600)
   endif()
 
   # The state directory made unwritable (immutable for root), or full (a small tmpfs: root),

@@ -105,6 +105,79 @@ void rewriteGroup(SvrGroup& g, const std::vector<int>& keep, const Mat& beta) {
   }
 }
 
+double rms(const Eigen::VectorXd& v);
+
+// Greedy selection (a batched kernel matching pursuit): from the kept support vectors, each
+// round refits the chosen centres by weighted least squares and adds the candidates whose
+// kernel column best explains what is left (summed over the group's FAPs, each scaled by its
+// spread), a sixteenth of the budget at a time. Kall: every sample against every support
+// vector; Y: the full model's outputs. Returns the chosen (stored order) and their weights.
+struct Greedy {
+  std::vector<int> keep;
+  Mat beta;
+};
+
+Greedy greedyCentres(const Mat& Kall, const Mat& Y, const Eigen::VectorXd& w, int budget, double ridge,
+                     const std::vector<int>& must) {
+  const Eigen::Index n = Kall.rows(), m = Kall.cols(), nf = Y.cols();
+  Eigen::VectorXd sd(nf);
+  for (Eigen::Index f = 0; f < nf; ++f) sd[f] = std::max(rms((Y.col(f).array() - Y.col(f).mean()).matrix()), 1e-9);
+  const Mat Ys = Y * sd.cwiseInverse().asDiagonal();
+  const Eigen::VectorXd colNorm = (Kall.array().square().colwise() * w.array()).colwise().sum().transpose();
+  std::vector<char> taken(static_cast<size_t>(m), 0);
+  std::vector<int> chosen;
+  for (int k : must)
+    if (k >= 0 && k < m && !taken[static_cast<size_t>(k)]) taken[static_cast<size_t>(k)] = 1, chosen.push_back(k);
+  Mat Kc(n, budget), G = Mat::Zero(budget, budget), B = Mat::Zero(budget, nf);
+  const Mat WYs = w.asDiagonal() * Ys;
+  int filled = 0;
+  const auto add = [&](const std::vector<int>& cols) {
+    const auto c0 = static_cast<Eigen::Index>(filled), nb = static_cast<Eigen::Index>(cols.size());
+    for (Eigen::Index j = 0; j < nb; ++j) Kc.col(c0 + j) = Kall.col(cols[static_cast<size_t>(j)]);
+    const Mat WKn = w.asDiagonal() * Kc.middleCols(c0, nb);
+    G.block(0, c0, c0 + nb, nb) = Kc.leftCols(c0 + nb).transpose() * WKn;
+    G.block(c0, 0, nb, c0) = G.block(0, c0, c0, nb).transpose();
+    B.middleRows(c0, nb) = Kc.middleCols(c0, nb).transpose() * WYs;
+    filled += static_cast<int>(nb);
+  };
+  const auto solve = [&]() {
+    const auto c = static_cast<Eigen::Index>(filled);
+    Mat A = G.topLeftCorner(c, c);
+    A.diagonal().array() += ridge * A.diagonal().mean();
+    return Mat(A.llt().solve(B.topRows(c)));
+  };
+  if (!chosen.empty()) add(chosen);
+  const int step = std::max(1, budget / 16);
+  while (filled < budget) {
+    const Mat R = filled ? Mat(Ys - Kc.leftCols(filled) * solve()) : Ys;
+    const Mat C = Kall.transpose() * (w.asDiagonal() * R);  // m x nf
+    const Eigen::VectorXd score = C.rowwise().squaredNorm().cwiseQuotient(colNorm.cwiseMax(1e-300));
+    std::vector<int> order;
+    for (int k = 0; k < m; ++k)
+      if (!taken[static_cast<size_t>(k)]) order.push_back(k);
+    const auto nb = static_cast<size_t>(std::min<long>(step, budget - filled));
+    if (order.empty()) break;
+    const auto mid = order.begin() + static_cast<std::ptrdiff_t>(std::min(nb, order.size()));
+    std::partial_sort(order.begin(), mid, order.end(), [&](int a, int b) { return score[a] > score[b]; });
+    order.erase(mid, order.end());
+    for (int k : order) taken[static_cast<size_t>(k)] = 1;
+    add(order);
+    chosen.insert(chosen.end(), order.begin(), order.end());
+  }
+  // Back to the outputs' own units, the centres in the stored order.
+  const Mat beta = solve() * sd.asDiagonal();
+  std::vector<size_t> idx(chosen.size());
+  std::iota(idx.begin(), idx.end(), size_t{0});
+  std::sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return chosen[a] < chosen[b]; });
+  Greedy out;
+  out.beta.resize(static_cast<Eigen::Index>(chosen.size()), nf);
+  for (size_t r = 0; r < idx.size(); ++r) {
+    out.keep.push_back(chosen[idx[r]]);
+    out.beta.row(static_cast<Eigen::Index>(r)) = beta.row(static_cast<Eigen::Index>(idx[r]));
+  }
+  return out;
+}
+
 double rms(const Eigen::VectorXd& v) {
   return v.size() ? std::sqrt(v.squaredNorm() / static_cast<double>(v.size())) : 0;
 }
@@ -123,8 +196,8 @@ std::vector<ReduceGroupReport> reduceSupportSets(EriModel& m, const std::vector<
   if (cfg.budgets.size() != 1 && cfg.budgets.size() != m.groups.size())
     throw std::invalid_argument("reduce: the budget takes one value or one per SVR group (" +
                                 std::to_string(m.groups.size()) + "), not " + std::to_string(cfg.budgets.size()));
-  if (cfg.select != "importance" && cfg.select != "spread")
-    throw std::invalid_argument("reduce: centres are chosen by importance or spread, not '" + cfg.select + "'");
+  if (cfg.select != "importance" && cfg.select != "spread" && cfg.select != "greedy")
+    throw std::invalid_argument("reduce: centres are chosen by importance, spread or greedy, not '" + cfg.select + "'");
   for (const auto* set : {&fit, &heldOut})
     for (const auto& z : *set)
       if (static_cast<int>(z.size()) != m.basis.count)
@@ -146,24 +219,38 @@ std::vector<ReduceGroupReport> reduceSupportSets(EriModel& m, const std::vector<
                                   std::to_string(budget) + " centres (need at least twice as many)");
     const Mat S = supportRows(g), A = coefficients(g);
     const Mat Zf = featureRows(fit, g), Zh = featureRows(heldOut, g);
-    const Mat Yf = kernel(Zf, S, g.gamma) * A, Yh = kernel(Zh, S, g.gamma) * A;  // the full model, less its bias
     const std::vector<int> none;
     const std::vector<int>& must = cfg.keep.empty() ? none : cfg.keep[gi];
     if (static_cast<int>(must.size()) > budget)
       throw std::invalid_argument("reduce: group " + std::to_string(gi) + " must keep " + std::to_string(must.size()) +
                                   " support vectors, more than its budget of " + std::to_string(budget));
-    const std::vector<int> keep = chooseCentres(g, A, budget, cfg.select, must);
+    Eigen::VectorXd w = Eigen::VectorXd::Ones(Zf.rows());
+    for (size_t i = 0; i < fitWeight.size(); ++i) w[static_cast<Eigen::Index>(i)] = fitWeight[i];
+    const Mat Yh = kernel(Zh, S, g.gamma) * A;  // the full model, less its bias
+    Mat Yf;
+    std::vector<int> keep;
+    Mat beta;
+    if (cfg.select == "greedy") {
+      const Mat Kall = kernel(Zf, S, g.gamma);
+      Yf = Kall * A;
+      Greedy gr = greedyCentres(Kall, Yf, w, budget, cfg.ridge, must);
+      keep = std::move(gr.keep);
+      beta = std::move(gr.beta);
+    } else {
+      Yf = kernel(Zf, S, g.gamma) * A;
+      keep = chooseCentres(g, A, budget, cfg.select, must);
+    }
     Mat C(static_cast<Eigen::Index>(keep.size()), g.featureCount);
     for (size_t k = 0; k < keep.size(); ++k) C.row(static_cast<Eigen::Index>(k)) = S.row(keep[k]);
     const Mat Kf = kernel(Zf, C, g.gamma), Kh = kernel(Zh, C, g.gamma);
-    // Weighted least squares: K^T W K beta = K^T W y.
-    Eigen::VectorXd w = Eigen::VectorXd::Ones(Kf.rows());
-    for (size_t i = 0; i < fitWeight.size(); ++i) w[static_cast<Eigen::Index>(i)] = fitWeight[i];
-    const Mat WK = w.asDiagonal() * Kf;
-    Mat G = Kf.transpose() * WK;
-    const double lambda = cfg.ridge * G.diagonal().mean();
-    G.diagonal().array() += lambda;
-    const Mat beta = G.llt().solve(WK.transpose() * Yf);
+    if (cfg.select != "greedy") {
+      // Weighted least squares: K^T W K beta = K^T W y.
+      const Mat WK = w.asDiagonal() * Kf;
+      Mat G = Kf.transpose() * WK;
+      const double lambda = cfg.ridge * G.diagonal().mean();
+      G.diagonal().array() += lambda;
+      beta = G.llt().solve(WK.transpose() * Yf);
+    }
     const Mat Rf = Kf * beta - Yf, Rh = Kh * beta - Yh;
     for (size_t f = 0; f < g.faps.size(); ++f) {
       const auto c = static_cast<Eigen::Index>(f);

@@ -571,3 +571,51 @@ TEST(Reduce, SpreadFillsTheBudgetBesidesTheKeptSupportVectors) {
                              m.groups[gi].svQ10.begin() + static_cast<std::ptrdiff_t>(k * F)));
   }
 }
+
+// Greedy centres (rounds of refitting and adding the support vectors that best explain the
+// rest) follow the full model on new faces at least as well as the largest coefficients do
+// with a fifth of the support vectors, and keep the ones they must.
+TEST(Reduce, GreedyCentresFollowTheFullModelBetterThanTheLargestCoefficients) {
+  Problem p = makeProblem();
+  TrainReport report;
+  const EriModel trained = trainModel(p.g, p.mask, p.samples, p.cfg, report);
+  EriEngine engine(trained);
+  std::vector<int16_t> eri(p.mask.size()), z(static_cast<size_t>(trained.basis.count));
+  Rng r(7);
+  auto features = [&](double jitter) {
+    std::vector<std::vector<float>> out;
+    for (const auto& s : p.samples) {
+      for (size_t k = 0; k < eri.size(); ++k)
+        eri[k] = static_cast<int16_t>(std::lround((s.eri[k] + jitter * r.uniform(-1, 1)) * 4096));
+      engine.project(eri, z);
+      out.emplace_back(z.begin(), z.end());
+      for (float& v : out.back()) v /= 4096.0f;
+    }
+    return out;
+  };
+  const auto fit = features(0), heldOut = features(0.01);
+  double total[2] = {0, 0};
+  for (int how = 0; how < 2; ++how) {
+    EriModel m = trained;
+    ReduceConfig cfg;
+    cfg.select = how ? "greedy" : "importance";
+    cfg.ridge = 1e-7;
+    for (const auto& g : m.groups) {
+      cfg.budgets.push_back(std::max(3, g.count / 5));
+      cfg.keep.push_back({g.count - 1});  // the last of each group
+    }
+    const auto rep = reduceSupportSets(m, fit, heldOut, cfg);
+    for (size_t gi = 0; gi < m.groups.size(); ++gi) {
+      EXPECT_EQ(m.groups[gi].count, cfg.budgets[gi]);
+      const size_t F = static_cast<size_t>(m.groups[gi].featureCount);
+      const auto last = trained.groups[gi].svQ10.end() - static_cast<std::ptrdiff_t>(F);
+      EXPECT_TRUE(
+          std::equal(last, trained.groups[gi].svQ10.end(), m.groups[gi].svQ10.end() - static_cast<std::ptrdiff_t>(F)))
+          << cfg.select << ": group " << gi << " lost the support vector it must keep";
+      for (const auto& f : rep[gi].faps) total[how] += f.heldOutRmse / (f.outputSd + 1e-9);
+    }
+  }
+  std::printf("held-out RMSE over the output sd, summed over the FAPs: importance %.3f, greedy %.3f\n", total[0],
+              total[1]);
+  EXPECT_LT(total[1], total[0]);
+}
