@@ -24,7 +24,7 @@
 # costliest) and the model's 8 MB; the shipped model is then reduced (below). Data is cached in build/data-v2 (v2: pupils as
 # eye truth, outer lips following the inner ones); the report goes to
 # build/model-report/index.html. On 2 cores: 35-50 minutes the first time (20-38 of them
-# rendering the people), about 23 with the data cached.
+# rendering the people), about 30 with the data cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # The tools as built from this checkout (an incremental build: a stale binary would train
@@ -47,11 +47,14 @@ while IFS=$'\t' read -r folder person use src; do
   if [ "$use" = train ]; then args+=(--data "build/realfaces/$folder"); fi
 done < <(tail -n +2 build/realfaces/index.tsv)
 "$bin" train "${args[@]}" --theta 0.96,0.95,0.985,0.985,0.95 --max-j 160 --svr-samples 4500,4500,10500 --out build/default-full.erim --report build/model-report
-# The device's budget: each SVR group keeps 2000 / 1300 / 3000 of its 5,900 / 5,500 /
-# 10,800 support vectors (the upper face's, the whole face's, the mouth's), refitted to the
-# full model's outputs on every 4th frame of the synthetic people (and its mirror image),
-# the real people's frames always kept where they are support vectors and weighing 10 in
-# the fit (eriface-tools reduce; 5-6 minutes, about 8 GB of memory). The engine's SVR then costs a quarter.
+# The device's budget: each SVR group keeps 2000 / 1300 / 3000 of its 5,900 / 4,900 /
+# 11,300 support vectors (the upper face's, the whole face's, the mouth's), chosen greedily
+# (rounds of refitting and adding those that best explain what is left) and refitted to the
+# full model's outputs on every 4th frame of the synthetic people (and its mirror image) and
+# on every real frame, weighing 30 (eriface-tools reduce; 8-10 minutes, about 10 GB of
+# memory). The engine's SVR then costs a quarter. Forcing the real people's support vectors
+# in instead (the release before) left a fifth to a third of the budget to choose: seeds
+# 201-225 0.868 against the full model's 0.890; greedily 0.884 (README, "The default model").
 keep=()
 while IFS=$'\t' read -r folder person use src; do
   if [ "$use" = train ]; then keep+=(--keep-data "build/realfaces/$folder"); fi
@@ -59,7 +62,7 @@ done < <(tail -n +2 build/realfaces/index.tsv)
 synth_only=()
 for s in $train_seeds; do synth_only+=(--data "$data/seed$s"); done
 "$bin" reduce --model build/default-full.erim "${synth_only[@]}" "${keep[@]}" --budget 2000,1300,3000 --every 4 \
-  --ridge 1e-7 --keep-weight 10 --out models/default.erim > build/model-report/reduce.txt
+  --select greedy --no-keep-svs --ridge 1e-7 --keep-weight 30 --out models/default.erim > build/model-report/reduce.txt
 eval_args=()
 for s in $eval_seeds; do eval_args+=(--data "$data/seed$s"); done
 "$bin" eval --model models/default.erim "${eval_args[@]}"
@@ -71,3 +74,6 @@ real_args=()
 while IFS=$'\t' read -r folder person use src; do real_args+=(--data "build/realfaces/$folder"); done \
   < <(tail -n +2 build/realfaces/index.tsv)
 "$bin" eval --model models/default.erim "${real_args[@]}" --json > build/model-report/eval-real.json
+# What the reduction costs: the full model on the same people.
+"$bin" eval --model build/default-full.erim "${eval_args[@]}" --json > build/model-report/eval-full.json
+"$bin" eval --model build/default-full.erim "${real_args[@]}" --json > build/model-report/eval-real-full.json
