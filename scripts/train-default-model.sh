@@ -23,8 +23,8 @@
 # exceed the device's per-frame budget (eriface bench: the lower face's group is the
 # costliest) and the model's 8 MB; the shipped model is then reduced (below). Data is cached in build/data-v2 (v2: pupils as
 # eye truth, outer lips following the inner ones); the report goes to
-# build/model-report/index.html. On 2 cores: 35-50 minutes the first time (20-38 of them
-# rendering the people), about 30 with the data cached.
+# build/model-report/index.html. On 2 cores: about 50 minutes the first time (about 30 of
+# them rendering and labelling the people), about 20 with the data cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # The tools as built from this checkout (an incremental build: a stale binary would train
