@@ -88,7 +88,6 @@ int runEvalEnroll(const EvalOptions& o) {
   }
   const auto dumpRow = [&](const std::string& dir, const char* kind, int frame, int step, std::span<const int32_t> z,
                            const auto& labelOf) {
-    if (!dump.is_open()) return;
     dump << dir << ',' << kind << ',' << frame << ',' << step;
     for (const int32_t v : z) dump << ',' << v;
     for (const int f : faps) dump << ',' << labelOf(f);
@@ -123,7 +122,7 @@ int runEvalEnroll(const EvalOptions& o) {
     nlohmann::json stepFrames = nlohmann::json::object();
     for (size_t k = 0; k < plan.steps.size(); ++k) stepFrames[plan.steps[k].name] = rec.stepFrames(static_cast<int>(k));
     sj["step_frames"] = stepFrames;
-    for (int i = 0; i < rec.frames(); ++i) {
+    for (int i = 0; dump.is_open() && i < rec.frames(); ++i) {
       const auto lab = rec.label(i);
       dumpRow(s.dir, "enroll", takenFrame[static_cast<size_t>(i)], rec.step(i), rec.z(i), [&](int f) {
         const auto& rf = rec.faps();
@@ -154,8 +153,9 @@ int runEvalEnroll(const EvalOptions& o) {
       if (s.eriQ12[i].empty()) continue;
       engine.estimate(s.eriQ12[i], est);
       const FapFrame& truth = s.labels.frames[i];
-      dumpRow(s.dir, "free", static_cast<int>(i), -1, inputOf.input(engine.features(), est),
-              [&](int f) { return truth.has(f) ? truth.get(f) : 0.0f; });
+      if (dump.is_open())
+        dumpRow(s.dir, "free", static_cast<int>(i), -1, inputOf.input(engine.features(), est),
+                [&](int f) { return truth.has(f) ? truth.get(f) : 0.0f; });
       per = est;
       if (personal) personal->apply(engine.features(), per);
       for (size_t f = 0; f < faps.size(); ++f) {

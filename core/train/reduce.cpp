@@ -105,7 +105,16 @@ void rewriteGroup(SvrGroup& g, const std::vector<int>& keep, const Mat& beta) {
   }
 }
 
-double rms(const Eigen::VectorXd& v);
+double rms(const Eigen::VectorXd& v) {
+  return v.size() ? std::sqrt(v.squaredNorm() / static_cast<double>(v.size())) : 0;
+}
+
+// (G + lambda I) beta = rhs, lambda = ridge x the mean of G's diagonal: the weighted least
+// squares of every fit here (G = K^T W K, rhs = K^T W y).
+Mat ridgeSolve(Mat G, const Mat& rhs, double ridge) {
+  G.diagonal().array() += ridge * G.diagonal().mean();
+  return G.llt().solve(rhs);
+}
 
 // Greedy selection (a batched kernel matching pursuit): from the kept support vectors, each
 // round refits the chosen centres by weighted least squares and adds the candidates whose
@@ -142,9 +151,7 @@ Greedy greedyCentres(const Mat& Kall, const Mat& Y, const Eigen::VectorXd& w, in
   };
   const auto solve = [&]() {
     const auto c = static_cast<Eigen::Index>(filled);
-    Mat A = G.topLeftCorner(c, c);
-    A.diagonal().array() += ridge * A.diagonal().mean();
-    return Mat(A.llt().solve(B.topRows(c)));
+    return ridgeSolve(G.topLeftCorner(c, c), B.topRows(c), ridge);
   };
   if (!chosen.empty()) add(chosen);
   const int step = std::max(1, budget / 16);
@@ -176,10 +183,6 @@ Greedy greedyCentres(const Mat& Kall, const Mat& Y, const Eigen::VectorXd& w, in
     out.beta.row(static_cast<Eigen::Index>(r)) = beta.row(static_cast<Eigen::Index>(idx[r]));
   }
   return out;
-}
-
-double rms(const Eigen::VectorXd& v) {
-  return v.size() ? std::sqrt(v.squaredNorm() / static_cast<double>(v.size())) : 0;
 }
 
 }  // namespace
@@ -227,29 +230,25 @@ std::vector<ReduceGroupReport> reduceSupportSets(EriModel& m, const std::vector<
     Eigen::VectorXd w = Eigen::VectorXd::Ones(Zf.rows());
     for (size_t i = 0; i < fitWeight.size(); ++i) w[static_cast<Eigen::Index>(i)] = fitWeight[i];
     const Mat Yh = kernel(Zh, S, g.gamma) * A;  // the full model, less its bias
-    Mat Yf;
+    Mat Kall = kernel(Zf, S, g.gamma);
+    const Mat Yf = Kall * A;
+    const bool greedy = cfg.select == "greedy";
     std::vector<int> keep;
     Mat beta;
-    if (cfg.select == "greedy") {
-      const Mat Kall = kernel(Zf, S, g.gamma);
-      Yf = Kall * A;
+    if (greedy) {
       Greedy gr = greedyCentres(Kall, Yf, w, budget, cfg.ridge, must);
       keep = std::move(gr.keep);
       beta = std::move(gr.beta);
     } else {
-      Yf = kernel(Zf, S, g.gamma) * A;
       keep = chooseCentres(g, A, budget, cfg.select, must);
     }
+    Kall.resize(0, 0);  // the largest matrix here, gone before the centres' kernels
     Mat C(static_cast<Eigen::Index>(keep.size()), g.featureCount);
     for (size_t k = 0; k < keep.size(); ++k) C.row(static_cast<Eigen::Index>(k)) = S.row(keep[k]);
     const Mat Kf = kernel(Zf, C, g.gamma), Kh = kernel(Zh, C, g.gamma);
-    if (cfg.select != "greedy") {
-      // Weighted least squares: K^T W K beta = K^T W y.
+    if (!greedy) {  // weighted least squares: K^T W K beta = K^T W y
       const Mat WK = w.asDiagonal() * Kf;
-      Mat G = Kf.transpose() * WK;
-      const double lambda = cfg.ridge * G.diagonal().mean();
-      G.diagonal().array() += lambda;
-      beta = G.llt().solve(WK.transpose() * Yf);
+      beta = ridgeSolve(Kf.transpose() * WK, WK.transpose() * Yf, cfg.ridge);
     }
     const Mat Rf = Kf * beta - Yf, Rh = Kh * beta - Yh;
     for (size_t f = 0; f < g.faps.size(); ++f) {
