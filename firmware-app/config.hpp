@@ -61,8 +61,10 @@ struct Config {
 
   int fitDelayMs = 0;  // a finished enrollment fit is held back this long
 
-  int cameraLostAfterFrames = 0;  // the source goes away after this many frames ...
-  double cameraLostForS = 0;      // ... for this long, then comes back
+  int cameraLostAfterFrames = 0;      // the source goes away after this many frames ...
+  double cameraLostForS = 0;          // ... for this long, then comes back
+  int captureHeldOffEveryFrames = 0;  // the capture thread is held off after every this many frames ...
+  int captureHeldOffMs = 60;          // ... for this long, before it hands the frame on
 };
 
 inline constexpr const char* kDefaultConfigPath = "/etc/eriface/eriface.toml";

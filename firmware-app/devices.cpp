@@ -50,6 +50,30 @@ SynthSpec parseSynth(const std::string& s) {
                    "imitate=0.8/0.4)");
 }
 
+// Test-only fault injection ([testing] capture_held_off_every_frames, capture_held_off_ms):
+// the capture thread is held off (as by another process on the same cores) between taking
+// a frame and handing it on, so the next frame is overdue and follows at once: a burst.
+class HeldOffSource final : public FrameSource {
+ public:
+  HeldOffSource(std::unique_ptr<FrameSource> s, int everyFrames, int ms)
+      : s_(std::move(s)), every_(everyFrames), ms_(ms) {}
+  int width() const override { return s_->width(); }
+  int height() const override { return s_->height(); }
+  double fps() const override { return s_->fps(); }
+  std::string describe() const override { return s_->describe(); }
+  const char* lostReason() const override { return s_->lostReason(); }
+  const FapFrame* truth(int index) const override { return s_->truth(index); }
+  ReadStatus read(GreyFrame& out) override {
+    const ReadStatus r = s_->read(out);
+    if (r == ReadStatus::Frame && ++n_ % every_ == 0) std::this_thread::sleep_for(std::chrono::milliseconds(ms_));
+    return r;
+  }
+
+ private:
+  std::unique_ptr<FrameSource> s_;
+  int every_, ms_, n_ = 0;
+};
+
 // Test-only fault injection ([testing] camera_lost_after_frames): the source reports Lost
 // for a while, as an unplugged camera does while the backend tries to reopen it.
 class UnpluggingSource final : public FrameSource {
@@ -186,6 +210,9 @@ void finishSource(Devices& d, const Config& cfg, const DeviceKinds& k, int frame
                    spec.frames, spec.seed);
     d.source = synth(spec);
   }
+  if (cfg.captureHeldOffEveryFrames > 0)
+    d.source =
+        std::make_unique<HeldOffSource>(std::move(d.source), cfg.captureHeldOffEveryFrames, cfg.captureHeldOffMs);
   if (cfg.cameraLostAfterFrames > 0)
     d.source = std::make_unique<UnpluggingSource>(std::move(d.source), cfg.cameraLostAfterFrames, cfg.cameraLostForS);
 }

@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "storage/storage.hpp"
+#include "util/alloc_count.hpp"
 #include "util/read_file.hpp"
 
 namespace eriface {
@@ -100,6 +101,7 @@ void PersonalKeeper::poll() {
 void PersonalKeeper::fit() {
   // Below the frame threads: the fit waits for them, never they for it.
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
+  const uint64_t allocations = threadHeapAllocations();
   try {
     fitted_ = fitPersonal(c_.stage.personalLayout(), c_.stage.recorder(), {}, &report_);
     fitError_.clear();
@@ -108,6 +110,8 @@ void PersonalKeeper::fit() {
   }
   // Test-only ([testing] fit_delay_ms): a slow fit, so that a test can calibrate meanwhile.
   if (c_.cfg.fitDelayMs > 0) std::this_thread::sleep_for(std::chrono::milliseconds(c_.cfg.fitDelayMs));
+  if (c_.shared.warm.load(std::memory_order_acquire))
+    c_.shared.fitAllocations.fetch_add(threadHeapAllocations() - allocations, std::memory_order_relaxed);
   fitDone_.store(true, std::memory_order_release);
 }
 

@@ -1,12 +1,15 @@
 // `eriface run`'s pipeline: what its threads share and the loop each one runs.
 //
-//   capture ──frame mailbox──► vision ──FAP mailbox──► render
-//                                 ▲
+//   capture ──frame ring──► vision ──FAP mailbox──► render
+//                              ▲
 //   signals / button / `eriface calibrate` ─┘ (command queue)   supervisor (main thread)
 //
-// Each arrow is a lock-free triple buffer (pipeline/mailbox.hpp): the writer never waits
-// and the reader takes the newest value, so a slow stage drops frames (counted) instead of
-// queueing latency. Everything here is allocated before the threads start.
+// No arrow ever makes its writer wait. Frames go through a ring of four
+// (pipeline/frame_ring.hpp): a burst of two (a capture thread held off reads the queued
+// buffers back to back) is processed in full, a longer backlog is skipped to the newest.
+// FAPs go through a triple buffer (pipeline/mailbox.hpp): the render takes the newest.
+// A slow stage drops frames (counted) instead of queueing latency. Everything here is
+// allocated before the threads start.
 #pragma once
 
 #include <atomic>
@@ -21,6 +24,7 @@
 #include "config.hpp"
 #include "devices.hpp"
 #include "fap/fap_frame.hpp"
+#include "pipeline/frame_ring.hpp"
 #include "pipeline/mailbox.hpp"
 #include "pipeline/spsc_queue.hpp"
 #include "pipeline/stats.hpp"
@@ -87,6 +91,10 @@ struct RunShared {
   std::atomic<bool> warm{false};
   std::atomic<uint64_t> warmTotal{0};
   std::atomic<uint64_t> frameThreadAllocations{0};
+  // The same for the supervisor (main) thread and the personal model's fit thread: what they
+  // allocate (journal lines, a calibration's bytes on its way to the file, the fit's
+  // matrices) is off the frame path, counted apart so that the total is accounted for.
+  std::atomic<uint64_t> supervisorAllocations{0}, fitAllocations{0};
   // Supervisor -> the metrics file (and main, which writes the last one after the threads).
   std::atomic<uint64_t> calibrationsAccepted{0}, calibrationsRejected{0};
   std::atomic<uint64_t> enrollmentsDone{0}, enrollmentsFailed{0};
@@ -133,7 +141,7 @@ struct RunContext {
   FapRecording& recording;
   int maxFrames;  // 0: until the source ends or a signal
   bool lossless;  // --free-run on a file: stages wait for each other, nothing dropped
-  Mailbox<GreyFrame> frames;
+  FrameRing<GreyFrame> frames;
   Mailbox<FapMessage> messages;
   SpscQueue<Command, 16> commands;
   RunStats stats;

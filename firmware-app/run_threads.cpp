@@ -17,22 +17,24 @@ namespace eriface {
 
 namespace {
 
-// A frame thread's allocation count after warm-up: noted when `warm` is first seen, added
-// to the shared total when the thread ends.
+// A thread's allocation count after warm-up: noted when `warm` is first seen, added to
+// `total` (the frame threads', the supervisor's or the fit's) when the thread ends.
 class AllocationWatch {
  public:
-  explicit AllocationWatch(RunShared& s) : s_(s) {}
+  AllocationWatch(RunShared& s, std::atomic<uint64_t>& total) : s_(s), total_(total) {}
+  explicit AllocationWatch(RunShared& s) : AllocationWatch(s, s.frameThreadAllocations) {}
   AllocationWatch(const AllocationWatch&) = delete;
   AllocationWatch& operator=(const AllocationWatch&) = delete;
   void poll() {
     if (!noted_ && s_.warm.load(std::memory_order_acquire)) noted_ = true, base_ = threadHeapAllocations();
   }
   ~AllocationWatch() {
-    if (noted_) s_.frameThreadAllocations.fetch_add(threadHeapAllocations() - base_, std::memory_order_relaxed);
+    if (noted_) total_.fetch_add(threadHeapAllocations() - base_, std::memory_order_relaxed);
   }
 
  private:
   RunShared& s_;
+  std::atomic<uint64_t>& total_;
   bool noted_ = false;
   uint64_t base_ = 0;
 };
@@ -140,8 +142,12 @@ void visionLoop(RunContext& c) {
           c.stage.personal().clear();
         }
       }
-      if (!c.frames.take()) {
-        if (sh.captureDone.load(std::memory_order_acquire) && !c.frames.take()) break;
+      uint64_t skipped = 0;  // a backlog passed over (the vision stage slower than the camera)
+      const bool got =
+          c.frames.take(skipped) || (sh.captureDone.load(std::memory_order_acquire) ? c.frames.take(skipped) : false);
+      if (skipped) c.stats.captureDrops.add(skipped);
+      if (!got) {
+        if (sh.captureDone.load(std::memory_order_acquire)) break;
         std::this_thread::sleep_for(std::chrono::microseconds(300));
         continue;
       }
@@ -564,8 +570,10 @@ void writeMetrics(RunContext& c, const MetricsSnapshot& m) {
 
 void supervise(RunContext& c, const std::string& calibrationPath, const std::string& personalPath) {
   Supervisor s(c, calibrationPath, personalPath);
+  AllocationWatch watch(c.shared, c.shared.supervisorAllocations);
   while (!c.shared.stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    watch.poll();
     if (!s.tick()) break;
   }
 }

@@ -1,27 +1,52 @@
 #!/usr/bin/env bash
 # The long fuzzing run (the test command gives each target ERIFACE_FUZZ_SECONDS, 20 s):
-# builds the "fuzz" preset (clang, ASan + UBSan) and runs every libFuzzer target for
-# FUZZ_RUNS executions (default 10 million) from its seed corpus and its kept regressions,
-# in build/fuzz/long/NAME. A finding stops that target and leaves its input there as crash-*
-# (or leak-, timeout-, oom-); fix the bug, then keep the input in tests/fuzz/regressions/NAME.
-#   scripts/fuzz.sh [TARGET...]        (default: all; FUZZ_RUNS=N to change the count,
+# builds the "fuzz" preset (clang, ASan + UBSan) and runs every libFuzzer target until it has
+# FUZZ_RUNS executions in total (default 10 million) from its seed corpus and its kept
+# regressions, in build/fuzz/long/NAME. The count is kept there (`executions`, and one line
+# per run in `log`), so a run stopped by FUZZ_SECONDS or by hand goes on where it stopped the
+# next time, with the corpus it had grown. A finding stops that target and leaves its input
+# there as crash-* (or leak-, timeout-, oom-); fix the bug, then keep the input in
+# tests/fuzz/regressions/NAME.
+#   scripts/fuzz.sh [TARGET...]        (default: all; FUZZ_RUNS=N to change the total,
 #                                       FUZZ_SECONDS=S to stop each target after S seconds)
+#   scripts/fuzz.sh --status           (the totals so far)
 # At this machine's rates (executions per second: fap 2,600, model 1,200, calibration
 # 25,000, config 13,000, v4l2 600, cascade_xml 50: OpenCV's parse runs in a child process
 # per input) 10 million take from 7 minutes to 4.6 hours a target, days for cascade_xml.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+runs=${FUZZ_RUNS:-10000000}
+if [ "${1:-}" = --status ]; then
+  for d in build/fuzz/long/*/; do
+    t=$(basename "$d")
+    printf '%-18s %12s of %s\n' "$t" "$(cat "$d/executions" 2>/dev/null || echo 0)" "$runs"
+  done
+  exit 0
+fi
 cmake --preset fuzz >/dev/null
 cmake --build --preset fuzz
-runs=${FUZZ_RUNS:-10000000}
 targets=("$@")
 if ! ((${#targets[@]})); then
   for t in build/fuzz/tests/fuzz/fuzz_*; do [ -x "$t" ] && targets+=("$(basename "$t")"); done
 fi
 seconds=${FUZZ_SECONDS:-0}
 for t in "${targets[@]}"; do
-  echo "== $t: $runs executions"
+  work=build/fuzz/long/$t
+  mkdir -p "$work"
+  done_so_far=$(cat "$work/executions" 2>/dev/null || echo 0)
+  left=$((runs - done_so_far))
+  if ((left <= 0)); then
+    echo "== $t: $done_so_far executions already, nothing left to run"
+    continue
+  fi
+  echo "== $t: $left executions ($done_so_far so far)"
+  rc=0
   tests/fuzz/run-fuzz.sh "build/fuzz/tests/fuzz/$t" "$seconds" "tests/fuzz/corpus/$t" "tests/fuzz/regressions/$t" \
-    "build/fuzz/long/$t" -runs="$runs" 2>&1 | grep -E "^#[0-9]+ *DONE|stat::number_of_executed_units|ERROR|SUMMARY|artifact" || true
-  [ "${PIPESTATUS[0]}" -eq 0 ] || { echo "fuzz.sh: $t found a bug: see build/fuzz/long/$t" >&2; exit 1; }
+    "$work" -runs="$left" >"$work/last.txt" 2>&1 || rc=$?
+  grep -E "^#[0-9]+ *DONE|stat::number_of_executed_units|ERROR|SUMMARY|artifact" "$work/last.txt" || true
+  n=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/last.txt" | tail -1)
+  n=${n:-0}
+  echo "$((done_so_far + n))" >"$work/executions"
+  echo "$(date -u +%FT%TZ) +$n total $((done_so_far + n)) exit $rc" >>"$work/log"
+  [ "$rc" -eq 0 ] || { echo "fuzz.sh: $t found a bug (exit $rc): see $work/last.txt" >&2; exit 1; }
 done

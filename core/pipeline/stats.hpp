@@ -31,8 +31,16 @@ class LatencyHistogram {
     // Relaxed: each bucket is an independent count; readers tolerate a sample in flight.
     buckets_[static_cast<size_t>(b)].fetch_add(1, std::memory_order_relaxed);
     count_.fetch_add(1, std::memory_order_relaxed);
+    // The largest exactly (whole microseconds): one slow frame in an hour shows here, where a
+    // bucket's quantile hides it. Relaxed compare-exchange: only the value matters.
+    const uint64_t us = microseconds > 0 ? static_cast<uint64_t>(std::min(microseconds, 1e15)) : 0;
+    uint64_t seen = maxUs_.load(std::memory_order_relaxed);
+    while (us > seen && !maxUs_.compare_exchange_weak(seen, us, std::memory_order_relaxed)) {
+    }
   }
   uint64_t count() const { return count_.load(std::memory_order_relaxed); }
+  // The largest duration added, in microseconds (0 when empty).
+  double max() const { return static_cast<double>(maxUs_.load(std::memory_order_relaxed)); }
 
   // The bucket counts as they are now.
   using Snapshot = std::array<uint64_t, kBuckets>;
@@ -65,6 +73,7 @@ class LatencyHistogram {
  private:
   std::array<std::atomic<uint64_t>, kBuckets> buckets_{};
   std::atomic<uint64_t> count_{0};
+  std::atomic<uint64_t> maxUs_{0};
 };
 
 // The quantiles of what a histogram received between two reads (the last statistics

@@ -76,11 +76,11 @@ void Service::log(int priority, const std::string& m) {
 #endif
 }
 
-void Service::logStats(const std::string& m, const JournalFields& f) {
-  if (toStderr_) std::fprintf(stderr, "eriface: %s\n", m.c_str());
+void Service::logStats(const char* m, const JournalFields& f) {
+  if (toStderr_) std::fprintf(stderr, "eriface: %s\n", m);
 #ifdef ERIFACE_HAVE_SYSTEMD
   if (toJournal_)
-    sd_journal_send("MESSAGE=%s", m.c_str(), "PRIORITY=6", "SYSLOG_IDENTIFIER=eriface", "ERIFACE_FPS=%.1f", f.fps,
+    sd_journal_send("MESSAGE=%s", m, "PRIORITY=6", "SYSLOG_IDENTIFIER=eriface", "ERIFACE_FPS=%.1f", f.fps,
                     "ERIFACE_FACE=%s", f.face, "ERIFACE_CAMERA=%s", f.camera, "ERIFACE_CALIBRATED=%d",
                     f.calibrated ? 1 : 0, "ERIFACE_LATENCY_P50_MS=%.1f", f.latencyP50Ms, "ERIFACE_LATENCY_P99_MS=%.1f",
                     f.latencyP99Ms, "ERIFACE_DROPS=%llu", static_cast<unsigned long long>(f.drops), nullptr);

@@ -28,7 +28,7 @@ class Service {
   void stopping();
   // One journal entry; `priority` as syslog (3 error, 4 warning, 5 notice, 6 info).
   void log(int priority, const std::string& message);
-  void logStats(const std::string& message, const JournalFields& f);
+  void logStats(const char* message, const JournalFields& f);  // allocates nothing (a C string)
 
  private:
   uint64_t watchdogUs_ = 0;

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <thread>
 
+#include "pipeline/frame_ring.hpp"
 #include "pipeline/mailbox.hpp"
 #include "pipeline/one_euro.hpp"
 #include "pipeline/personal_slots.hpp"
@@ -61,6 +62,93 @@ TEST(Mailbox, ReaderGetsNewestCompleteValuesInOrderUnderStress) {
   EXPECT_EQ(reads + drops, kWrites);  // every value was either read or counted as dropped
 }
 
+// The capture -> vision ring: under a writer as fast as it goes, every frame is read whole
+// and in order, or counted as a drop (the writer's when full, the reader's when it skips a
+// backlog), never both and never lost.
+TEST(FrameRing, EveryFrameReadWholeInOrderOrCountedUnderStress) {
+  FrameRing<Big> ring;
+  constexpr uint64_t kWrites = 200000;
+  std::atomic<bool> done{false};
+  uint64_t writerDrops = 0;
+  std::thread writer([&] {
+    for (uint64_t s = 1; s <= kWrites; ++s) {
+      Big& b = ring.writeSlot();
+      b.seq = s;
+      for (auto& w : b.words) w = s;
+      if (ring.publish()) ++writerDrops;
+    }
+    done.store(true, std::memory_order_release);
+  });
+  uint64_t last = 0, reads = 0, torn = 0, backwards = 0, skipped = 0;
+  while (true) {
+    const bool finished = done.load(std::memory_order_acquire);
+    if (ring.take(skipped)) {
+      const Big& b = ring.readSlot();
+      for (uint64_t w : b.words) torn += (w != b.seq);
+      backwards += (b.seq <= last);
+      last = b.seq;
+      ++reads;
+    } else if (finished) {
+      break;
+    }
+  }
+  writer.join();
+  EXPECT_EQ(torn, 0u);
+  EXPECT_EQ(backwards, 0u);
+  EXPECT_GT(reads, 0u);
+  EXPECT_EQ(reads + writerDrops + skipped, kWrites);
+}
+
+// What the ring is for: a burst of two frames back to back (a capture thread that was held
+// off) is read in full, where the mailbox drops the first; a backlog of three (a vision
+// stage slower than the camera) skips to the newest; a full ring drops the writer's frame.
+TEST(FrameRing, BurstsAreKeptBacklogsSkippedToTheNewest) {
+  FrameRing<int> ring;
+  uint64_t skipped = 0;
+  EXPECT_FALSE(ring.take(skipped));
+  ring.writeSlot() = 1;
+  EXPECT_FALSE(ring.publish());
+  ring.writeSlot() = 2;
+  EXPECT_FALSE(ring.publish());
+  ASSERT_TRUE(ring.take(skipped));
+  EXPECT_EQ(ring.readSlot(), 1);
+  ASSERT_TRUE(ring.take(skipped));
+  EXPECT_EQ(ring.readSlot(), 2);
+  EXPECT_EQ(skipped, 0u) << "a burst of two is processed in full";
+  EXPECT_FALSE(ring.take(skipped));
+
+  Mailbox<int> box;  // the same burst through the newest-value mailbox
+  box.writeSlot() = 1;
+  box.publish();
+  box.writeSlot() = 2;
+  EXPECT_TRUE(box.publish()) << "the mailbox overwrites the first of a burst";
+
+  for (int v = 3; v <= 5; ++v) {
+    ring.writeSlot() = v;
+    EXPECT_FALSE(ring.publish());
+  }
+  ASSERT_TRUE(ring.take(skipped));
+  EXPECT_EQ(ring.readSlot(), 5) << "a backlog of three skips to the newest";
+  EXPECT_EQ(skipped, 2u);
+
+  // Held: the reader keeps 5 while 6, 7, 8 arrive; the ring (4) is then full, and 9 is dropped.
+  for (int v = 6; v <= 8; ++v) {
+    ring.writeSlot() = v;
+    EXPECT_FALSE(ring.publish());
+  }
+  EXPECT_EQ(ring.readSlot(), 5) << "the slot being read is not written";
+  ring.writeSlot() = 9;
+  EXPECT_TRUE(ring.publish()) << "full: the writer's frame is the drop";
+  ASSERT_TRUE(ring.take(skipped));
+  EXPECT_EQ(ring.readSlot(), 8);
+  EXPECT_EQ(skipped, 4u);
+  EXPECT_FALSE(ring.take(skipped));
+  ring.writeSlot() = 10;
+  EXPECT_FALSE(ring.publish()) << "room again once the reader gave its slot back";
+  ASSERT_TRUE(ring.take(skipped));
+  EXPECT_EQ(ring.readSlot(), 10);
+}
+
 TEST(Mailbox, NothingNewNothingRead) {
   Mailbox<int> box;
   EXPECT_FALSE(box.take());
@@ -111,6 +199,7 @@ TEST(LatencyHistogram, PercentilesWithinHalfABucket) {
   EXPECT_EQ(h.count(), 1000u);
   EXPECT_NEAR(h.quantile(0.5), 500000.0, 0.1 * 500000.0);
   EXPECT_NEAR(h.quantile(0.99), 990000.0, 0.1 * 990000.0);
+  EXPECT_EQ(h.max(), 1000000.0) << "the largest is kept exactly, not as its bucket's centre";
 }
 
 TEST(LatencyHistogram, ConcurrentWritersLoseNothing) {
@@ -128,6 +217,7 @@ TEST(LatencyHistogram, ConcurrentWritersLoseNothing) {
   EXPECT_EQ(c.get(), 200000u);
   EXPECT_LT(h.quantile(0.25), 200.0);
   EXPECT_GT(h.quantile(0.75), 10000.0);
+  EXPECT_EQ(h.max(), 20000.0);
 }
 
 // The statistics line's quantiles: of the last interval only. An hour of 20 ms frames then

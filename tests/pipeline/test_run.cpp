@@ -146,8 +146,20 @@ TEST(Run, RealTimeFixedMemoryAndStatistics) {
       s["allocations_after_warmup"].get<int>());
   EXPECT_EQ(s["frames_captured"].get<int>(), 1200);
   EXPECT_EQ(s["allocations_after_warmup"].get<int>(), 0);
+  // Every allocation after warm-up is someone's: the frame threads' (none), the supervisor's
+  // (at most one calibration's, about 50, should its save come after warm-up; the
+  // statistics lines none), the fit's (no enrollment here) and the shutdown's.
+  const auto& by = s["allocations_after_warmup_by_thread"];
+  EXPECT_EQ(by["frame_threads"].get<int>(), 0);
+  EXPECT_LE(by["supervisor"].get<int>(), 80);
+  EXPECT_EQ(by["fit"].get<int>(), 0);
+  EXPECT_EQ(by["frame_threads"].get<int>() + by["supervisor"].get<int>() + by["fit"].get<int>() +
+                by["shutdown_and_other"].get<int>(),
+            s["allocations_after_warmup_all_threads"].get<int>());
   EXPECT_EQ(s["calibration"].get<std::string>(), "calibrated");
   EXPECT_GT(s["latency_ms"]["p99"].get<double>(), 0.0);
+  EXPECT_GE(s["latency_ms"]["max"].get<double>(), s["latency_ms"]["p99"].get<double>() * 0.9);
+  EXPECT_GE(s["vision_ms"]["max"].get<double>(), s["vision_ms"]["p50"].get<double>() * 0.9);
   EXPECT_GE(s["latency_ms"]["p99"].get<double>(), s["latency_ms"]["p50"].get<double>());
   // Every frame vision took was either shown or overwritten by a newer one (counted), and
   // every processed frame is counted once by the face state it had.
@@ -167,6 +179,33 @@ TEST(Run, RealTimeFixedMemoryAndStatistics) {
   EXPECT_LE(s["dropped"]["vision"].get<int>(), 2);
 #endif
   EXPECT_TRUE(fs::exists(dir + "/calibration.eric"));
+}
+
+// A capture thread held off for more than a frame (another process on the same cores)
+// hands on the late frame and the next, overdue one back to back. Through the frame ring
+// both are processed: no vision drop for 20 such bursts (the newest-value mailbox before it
+// dropped the first of each, 19 here), so the tracker and the filters see every frame. The
+// screen shows the newer of the two (they are a millisecond apart; a display cannot show
+// both): the older one's FAPs are a render drop, counted. Every frame is accounted for.
+TEST(Run, ACaptureThreadHeldOffLosesNoFrame) {
+  const std::string dir = tmpDir("heldoff");
+  const pid_t pid = spawn({ERIFACE_BINARY, "run", "--config", std::string(ERIFACE_TEST_DATA) + "/config/held_off.toml",
+                           "--source", "synth:seed=5", "--display", "headless", "--frames", "480", "--stats-json",
+                           dir + "/stats.json", "--state-dir", dir});
+  ASSERT_EQ(waitExit(pid), 0);
+  const auto s = readJson(dir + "/stats.json");
+  std::printf("held off 20 times: dropped vision %d render %d, latency max %.1f ms\n",
+              s["dropped"]["vision"].get<int>(), s["dropped"]["render"].get<int>(),
+              s["latency_ms"]["max"].get<double>());
+  EXPECT_EQ(s["frames_captured"].get<int>(), 480);
+  EXPECT_EQ(s["frames_processed"].get<int>() + s["dropped"]["vision"].get<int>(), 480);
+  EXPECT_EQ(s["frames_displayed"].get<int>() + s["dropped"]["render"].get<int>(), s["frames_processed"].get<int>());
+  EXPECT_GE(s["latency_ms"]["max"].get<double>(), 60.0) << "the held-off frames were shown late, not lost";
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  std::printf("sanitizer build: drops not asserted (a sanitised vision stage is slower than the camera)\n");
+#else
+  EXPECT_EQ(s["dropped"]["vision"].get<int>(), 0);
+#endif
 }
 
 // --free-run on a file is offline processing on the file's own frame times: the same file

@@ -3,11 +3,14 @@
 // label values are escaped, and the figures are the snapshot's.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <map>
 #include <sstream>
 #include <string>
 
 #include "service/metrics.hpp"
+#include "service/service.hpp"
+#include "util/alloc_count.hpp"
 
 namespace eriface {
 namespace {
@@ -141,6 +144,21 @@ TEST(Metrics, LabelValuesAreEscaped) {
   EXPECT_EQ(prometheusLabelValue("a\"b"), "a\\\"b");
   EXPECT_EQ(prometheusLabelValue("a\\b"), "a\\\\b");
   EXPECT_EQ(prometheusLabelValue("a\nb"), "a\\nb");
+}
+
+// The supervisor writes a statistics line every 10 s for months: the line and its journal
+// fields go out without a heap allocation (the call took a std::string before: one each).
+TEST(Service, TheStatisticsLineAllocatesNothing) {
+  Service service;
+  JournalFields f;
+  f.fps = 24.0;
+  f.face = "tracking";
+  char line[256];
+  std::snprintf(line, sizeof line, "%.1f fps, camera %s, face %s, %s, latency p50 %.0f ms p99 %.0f ms, %d drops", 24.0,
+                "ok", "tracking", "calibrated", 18.0, 25.0, 0);
+  const uint64_t before = threadHeapAllocations();
+  service.logStats(line, f);
+  EXPECT_EQ(threadHeapAllocations() - before, 0u);
 }
 
 }  // namespace
