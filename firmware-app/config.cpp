@@ -177,6 +177,8 @@ Config parseConfig(std::string_view text, const std::string& path) {
         {"fit_delay_ms", {integer(c.fitDelayMs, 0, 60000)}},
         {"camera_lost_after_frames", {integer(c.cameraLostAfterFrames, 0, 100000000)}},
         {"camera_lost_for_s", {real(c.cameraLostForS, 0, 3600)}},
+        {"display_lost_after_frames", {integer(c.displayLostAfterFrames, 0, 100000000)}},
+        {"display_lost_for_s", {real(c.displayLostForS, 0, 3600)}},
         {"capture_held_off_every_frames", {integer(c.captureHeldOffEveryFrames, 0, 100000000)}},
         {"capture_held_off_ms", {integer(c.captureHeldOffMs, 0, 10000)}}}},
   };

@@ -23,8 +23,8 @@ class DeviceError : public std::runtime_error {
 
 struct Devices {
   std::unique_ptr<FrameSource> source;
-  std::unique_ptr<KmsDisplay> screen;  // kms displays only
-  std::unique_ptr<GpioButton> button;  // [gpio] enabled only
+  std::unique_ptr<RenderTarget> screen;  // kms displays (and the tests' losing one) only
+  std::unique_ptr<GpioButton> button;    // [gpio] enabled only
 };
 
 // What kind of source and display the config names (checked: UsageError otherwise).

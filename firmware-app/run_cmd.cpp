@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <bitset>
 #include <cerrno>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -155,6 +157,63 @@ std::unique_ptr<AvatarScreen> openAvatar(const Config& cfg, Devices& d, std::opt
   return avatar;
 }
 
+// Test-only fault injection ([testing] display_lost_after_frames, display_lost_for_s): a
+// headless screen that fails as a KMS display whose device went away does (the page flip
+// fails), and a display that cannot be opened again for a while, then can.
+struct DisplayFault {
+  int afterFrames = 0;
+  int64_t forNs = 0;
+  std::shared_ptr<std::atomic<int64_t>> lostAt = std::make_shared<std::atomic<int64_t>>(0);
+};
+
+class LosingTarget final : public RenderTarget {
+ public:
+  LosingTarget(std::unique_ptr<RenderTarget> t, DisplayFault f) : t_(std::move(t)), f_(std::move(f)) {}
+  int width() const override { return t_->width(); }
+  int height() const override { return t_->height(); }
+  int fbWidth() const override { return t_->fbWidth(); }
+  int fbHeight() const override { return t_->fbHeight(); }
+  void bind() override { t_->bind(); }
+  void release() override { t_->release(); }
+  int64_t finish(std::span<uint8_t> rgba) override {
+    if (++frames_ > f_.afterFrames) {
+      f_.lostAt->store(monotonicNs());
+      throw RenderError("display: page flip failed: No such device (test: [testing] display_lost_after_frames)");
+    }
+    return t_->finish(rgba);
+  }
+  bool readsBack() const override { return t_->readsBack(); }
+  std::string describe() const override { return t_->describe() + " (test: loses its display)"; }
+
+ private:
+  std::unique_ptr<RenderTarget> t_;
+  DisplayFault f_;
+  int frames_ = 0;
+};
+
+// What run draws on after a display came back: the screen opened as at start-up and the
+// avatar made again on it (the avatar file read again). Empty where a render error is not
+// a display going away (headless EGL).
+ScreenOpener screenOpener(const Config& cfg, const DeviceKinds& kinds, const DisplayFault& fault) {
+  if (kinds.kms)
+    return [&cfg] {
+      Devices d;
+      d.screen = std::make_unique<KmsDisplay>(KmsOptions{cfg.kmsDevice, cfg.kmsConnector, cfg.kmsMode});
+      std::optional<GltfAvatar> file;
+      if (!cfg.avatarFile.empty()) file = loadGltfAvatar(cfg.avatarFile);
+      return openAvatar(cfg, d, std::move(file));
+    };
+  if (fault.afterFrames <= 0) return {};
+  return [&cfg, fault] {
+    if (monotonicNs() - fault.lostAt->load() < fault.forNs)
+      throw RenderError("display: no KMS device with a connected screen (test: [testing] display_lost_for_s)");
+    Devices d;
+    std::optional<GltfAvatar> file;
+    if (!cfg.avatarFile.empty()) file = loadGltfAvatar(cfg.avatarFile);
+    return openAvatar(cfg, d, std::move(file));
+  };
+}
+
 // The pid file `eriface calibrate` reads: written once the threads run, removed when the
 // run ends however it ends (a stale one would name whatever process gets the pid next).
 class PidFile {
@@ -251,15 +310,18 @@ void report(const RunOptions& opt, RunContext& c, double secs) {
          {{"tracking", st.faceTracking.get()}, {"lost", st.faceLost.get()}, {"searching", st.faceSearching.get()}}},
         {"calibration", calibrationStateName(c.stage.calibrator().state())},
         {"camera", {{"lost", sh.cameraLosses.load()}, {"back", sh.cameraReturns.load()}}},
+        {"screen", {{"lost", sh.displayLosses.load()}, {"back", sh.displayReturns.load()}}},
         {"allocations_after_warmup", allocAfterWarm},
         {"allocations_after_warmup_all_threads", allocAfterWarmAll},
         {"allocations_after_warmup_by_thread",
          {{"frame_threads", allocAfterWarm},
           {"supervisor", sh.supervisorAllocations.load()},
           {"fit", sh.fitAllocations.load()},
+          {"screen_reopened", sh.screenAllocations.load()},
           {"shutdown_and_other",
-           allocAfterWarmAll - std::min(allocAfterWarmAll,
-                                        allocAfterWarm + sh.supervisorAllocations.load() + sh.fitAllocations.load())}}},
+           allocAfterWarmAll -
+               std::min(allocAfterWarmAll, allocAfterWarm + sh.supervisorAllocations.load() + sh.fitAllocations.load() +
+                                               sh.screenAllocations.load())}}},
         {"mean_r_vs_truth", meanR},
         {"faps_scored", rCount}};
     writeFileAtomically(opt.statsJson, j.dump(1) + '\n');
@@ -311,6 +373,10 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   const std::string calibrationNote = adoptSavedCalibration(cfg, calibrationPath, model.geometry, stage);
   const std::string personalPath = (std::filesystem::path(cfg.stateDir) / kPersonalFileName).string();
   const std::string personalNote = PersonalKeeper::loadAtStart(cfg, personalPath, stage);
+  DisplayFault displayFault{cfg.displayLostAfterFrames, static_cast<int64_t>(cfg.displayLostForS * 1e9)};
+  if (displayFault.afterFrames > 0 && cfg.display == "headless")
+    devices.screen = std::make_unique<LosingTarget>(
+        std::make_unique<HeadlessEgl>(cfg.width, cfg.height, cfg.avatarFile.empty() ? 2 : 1), displayFault);
   std::unique_ptr<AvatarScreen> avatar = openAvatar(cfg, devices, std::move(fileAvatar));
   const int screenW = avatar ? avatar->width() : cfg.width, screenH = avatar ? avatar->height() : cfg.height;
   DebugOverlay layer(screenW, screenH, model.geometry, model.mask);
@@ -334,7 +400,15 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   // --free-run on a file is offline processing: nothing may be dropped, so each stage waits
   // for the next one to take its value (a live source never waits).
   const bool lossless = kinds.file && cfg.freeRun;
-  RunContext c(cfg, service, devices, stage, avatar.get(), layer, writer, recording, opt.frames, lossless);
+  RunContext c(cfg, service, devices, stage, avatar, layer, writer, recording, opt.frames, lossless);
+  c.reopenScreen = screenOpener(cfg, kinds, displayFault);
+  // Said before the threads start: from then on the screen is the render thread's.
+  const std::string startLine = "source " + source.describe() + ", display " +
+                                (avatar ? avatar->target().describe() : cfg.display) +
+                                (avatar ? ", avatar " + avatar->describe() : std::string()) + ", model " + cfg.model +
+                                " (" + std::to_string(stage.faps().size()) + " FAPs)" +
+                                (devices.button ? ", button " + devices.button->describe() : std::string()) + "; " +
+                                calibrationNote + "; " + personalNote;
   c.frames.forEachSlot([&](GreyFrame& f) {
     f.pixels.assign(static_cast<size_t>(source.width()) * static_cast<size_t>(source.height()), 0);
   });
@@ -354,11 +428,7 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
   } catch (const std::exception& e) {
     service.log(3, std::string("pid file: ") + e.what() + " (eriface calibrate cannot reach this run)");
   }
-  service.log(6, "source " + source.describe() + ", display " + (avatar ? avatar->target().describe() : cfg.display) +
-                     (avatar ? ", avatar " + avatar->describe() : std::string()) + ", model " + cfg.model + " (" +
-                     std::to_string(stage.faps().size()) + " FAPs)" +
-                     (devices.button ? ", button " + devices.button->describe() : std::string()) + "; " +
-                     calibrationNote + "; " + personalNote);
+  service.log(6, startLine);
   service.ready(std::string(calibrationPrompt(stage.calibrator().state(), CalibrationReject::None)));
   const auto start = std::chrono::steady_clock::now();
   if (!cfg.prometheusFile.empty()) writeMetrics(c, metricsSnapshot(c, 0, true));

@@ -15,6 +15,8 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <mutex>
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
@@ -69,6 +71,9 @@ struct RunShared {
   std::atomic<uint64_t> captureAttempts{0};   // capture -> supervisor: reads returned (alive)
   std::atomic<uint64_t> cameraLosses{0};      // capture -> report
   std::atomic<uint64_t> cameraReturns{0};     // capture -> report
+  std::atomic<bool> displayLost{false};       // render -> supervisor (STATUS): the screen is away
+  std::atomic<uint64_t> displayLosses{0};     // render -> report
+  std::atomic<uint64_t> displayReturns{0};    // render -> report
   std::atomic<uint64_t> visionSeen{0};        // vision -> capture (lossless), supervisor (watchdog, end)
   std::atomic<bool> calibrationReady{false};  // vision sets, supervisor clears: save the record
   // vision sets (a CalibrationReject, why the last calibration was refused), supervisor
@@ -95,6 +100,8 @@ struct RunShared {
   // allocate (journal lines, a calibration's bytes on its way to the file, the fit's
   // matrices) is off the frame path, counted apart so that the total is accounted for.
   std::atomic<uint64_t> supervisorAllocations{0}, fitAllocations{0};
+  // The render thread's while it makes the screen again after the display went away.
+  std::atomic<uint64_t> screenAllocations{0};
   // Supervisor -> the metrics file (and main, which writes the last one after the threads).
   std::atomic<uint64_t> calibrationsAccepted{0}, calibrationsRejected{0};
   std::atomic<uint64_t> enrollmentsDone{0}, enrollmentsFailed{0};
@@ -117,10 +124,16 @@ struct FapRecording {
   std::vector<int64_t> times;
 };
 
+// Makes the screen and the avatar on it again, as at start-up, after the display went away
+// (a KMS device unplugged or its driver unbound). Throws (RenderError, or the avatar
+// file's error) while there is no display to open.
+using ScreenOpener = std::function<std::unique_ptr<AvatarScreen>()>;
+
 // Everything the loops use, wired once by runRun().
 struct RunContext {
-  RunContext(const Config& cfg_, Service& service_, Devices& devices_, VisionStage& stage_, AvatarScreen* avatar_,
-             DebugOverlay& layer_, cv::VideoWriter& writer_, FapRecording& recording_, int maxFrames_, bool lossless_)
+  RunContext(const Config& cfg_, Service& service_, Devices& devices_, VisionStage& stage_,
+             std::unique_ptr<AvatarScreen>& avatar_, DebugOverlay& layer_, cv::VideoWriter& writer_,
+             FapRecording& recording_, int maxFrames_, bool lossless_)
       : cfg(cfg_),
         service(service_),
         devices(devices_),
@@ -135,9 +148,12 @@ struct RunContext {
   Service& service;
   Devices& devices;
   VisionStage& stage;
-  AvatarScreen* avatar;     // null with --display none
-  DebugOverlay& layer;      // the prompt or the debug overlay over the avatar
-  cv::VideoWriter& writer;  // --record (else not opened)
+  // Null with --display none. The render thread's once the threads run: it makes it again
+  // (reopenScreen) when the display went away and came back.
+  std::unique_ptr<AvatarScreen>& avatar;
+  ScreenOpener reopenScreen;  // empty: a display error ends the run (headless EGL)
+  DebugOverlay& layer;        // the prompt or the debug overlay over the avatar
+  cv::VideoWriter& writer;    // --record (else not opened)
   FapRecording& recording;
   int maxFrames;  // 0: until the source ends or a signal
   bool lossless;  // --free-run on a file: stages wait for each other, nothing dropped

@@ -31,6 +31,22 @@ class AllocationWatch {
   ~AllocationWatch() {
     if (noted_) total_.fetch_add(threadHeapAllocations() - base_, std::memory_order_relaxed);
   }
+  // Runs `f` (a rare event off the frame path: the screen made again) with its allocations,
+  // and those since `since` (the failed frame's: its exception), counted in `other` instead.
+  template <class F>
+  auto offPath(std::atomic<uint64_t>& other, F&& f, uint64_t since = threadHeapAllocations()) {
+    const uint64_t before = since;
+    struct Moved {
+      AllocationWatch& w;
+      std::atomic<uint64_t>& other;
+      uint64_t before;
+      ~Moved() {
+        const uint64_t n = threadHeapAllocations() - before;
+        if (w.noted_) w.base_ += n, other.fetch_add(n, std::memory_order_relaxed);
+      }
+    } moved{*this, other, before};
+    return f();
+  }
 
  private:
   RunShared& s_;
@@ -241,6 +257,12 @@ class Renderer {
     return shown;
   }
   int64_t lastShownNs() const { return lastShownNs_; }
+  // A new screen (the display came back): its layer texture is empty, so the next frame
+  // uploads the layer again.
+  void screenChanged() {
+    prompt_.invalidate();
+    layerIsOverlay_ = true;
+  }
 
  private:
   void paintOverlay(const FapMessage& m, bool lost) {
@@ -278,6 +300,74 @@ class Renderer {
   cv::Mat recordBgr_;
 };
 
+// The display went away (its device unplugged, its driver unbound: a page flip or a swap
+// fails): said once in the journal, the screen and the avatar's GL objects dropped, and
+// made again every 2 s until a display opens. Meanwhile the frames vision sends are not
+// shown (counted as render drops), and the watchdog is still fed (it follows the vision
+// thread): systemd does not restart a service that waits for its screen, and the visitor
+// sees the avatar again as soon as it is back. Without an opener (headless EGL) a render
+// error ends the run, as before.
+class ScreenKeeper {
+ public:
+  explicit ScreenKeeper(RunContext& c)
+      : c_(c), w_(c.avatar ? c.avatar->width() : 0), h_(c.avatar ? c.avatar->height() : 0) {}
+  bool lost() const { return lost_; }
+
+  void lose(const RenderError& e) {
+    if (!c_.reopenScreen) throw e;
+    c_.service.log(3, "display lost: " + withoutPrefix(e.what()) + "; trying to open it again every 2 s");
+    c_.shared.displayLosses.fetch_add(1, std::memory_order_relaxed);
+    c_.shared.displayLost.store(true, std::memory_order_relaxed);
+    c_.avatar.reset();  // its context is gone with the device; what it can free, it frees
+    lost_ = true;
+    nextTryNs_ = monotonicNs() + kRetryNs;
+    lastError_.clear();
+  }
+
+  // While lost: an attempt every 2 s. True when the screen is back. A display that comes
+  // back at another size (another monitor) ends the run, so that the service restarts at it.
+  bool retry() {
+    if (monotonicNs() < nextTryNs_) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      return false;
+    }
+    nextTryNs_ = monotonicNs() + kRetryNs;
+    std::unique_ptr<AvatarScreen> screen;
+    try {
+      screen = c_.reopenScreen();
+      // First frames (the neutral face, under the layer and without it) here, where their
+      // allocations are the reconnection's: the GL driver builds each shader's code at its first draw in a new
+      // context (llvmpipe's LLVM allocates thousands of times).
+      screen->render(FapFrame{}, {}, c_.layer.rgba(), true);
+      screen->render(FapFrame{}, {}, c_.layer.rgba(), false);
+      screen->render(FapFrame{});
+    } catch (const std::exception& e) {
+      if (lastError_ != e.what()) c_.service.log(4, "display still away: " + withoutPrefix(e.what()));
+      lastError_ = e.what();
+      return false;
+    }
+    if (screen->width() != w_ || screen->height() != h_)
+      throw RenderError("display: it came back at " + std::to_string(screen->width()) + "x" +
+                        std::to_string(screen->height()) + ", not the " + std::to_string(w_) + "x" +
+                        std::to_string(h_) + " of the start: the service ends so that it restarts at the new size");
+    c_.avatar = std::move(screen);
+    lost_ = false;
+    c_.shared.displayReturns.fetch_add(1, std::memory_order_relaxed);
+    c_.shared.displayLost.store(false, std::memory_order_relaxed);
+    c_.service.log(5, "display back: " + c_.avatar->target().describe());
+    return true;
+  }
+
+ private:
+  static constexpr int64_t kRetryNs = 2'000'000'000;
+  static std::string withoutPrefix(const std::string& m) { return m.rfind("display: ", 0) == 0 ? m.substr(9) : m; }
+  RunContext& c_;
+  int w_, h_;
+  bool lost_ = false;
+  int64_t nextTryNs_ = 0;
+  std::string lastError_;
+};
+
 }  // namespace
 
 void renderLoop(RunContext& c) {
@@ -285,23 +375,44 @@ void renderLoop(RunContext& c) {
   try {
     AllocationWatch watch(sh);
     Renderer r(c);
+    ScreenKeeper screen(c);
     FapMessage idle;  // what the screen shows while the camera is away
     while (true) {
       watch.poll();
+      if (screen.lost()) {
+        if (sh.visionDone.load(std::memory_order_acquire)) break;
+        if (watch.offPath(sh.screenAllocations, [&] { return screen.retry(); })) r.screenChanged();
+        continue;
+      }
       if (!c.messages.take()) {
         if (sh.visionDone.load(std::memory_order_acquire) && !c.messages.take()) break;
         // No camera: keep the screen alive (the idle avatar, 10 frames a second) and say so.
         if (sh.cameraLost.load(std::memory_order_acquire) && monotonicNs() - r.lastShownNs() > 100000000) {
           idleFaps(static_cast<double>(monotonicNs()) * 1e-9, idle.faps);
           idle.calibration = static_cast<CalibrationState>(sh.calibState.load(std::memory_order_relaxed));
-          r.show(idle, true);
+          const uint64_t before = threadHeapAllocations();
+          try {
+            r.show(idle, true);
+          } catch (const RenderError& e) {
+            watch.offPath(
+                sh.screenAllocations, [&] { screen.lose(e); }, before);
+          }
           continue;
         }
         std::this_thread::sleep_for(std::chrono::microseconds(300));
         continue;
       }
       const FapMessage& m = c.messages.readSlot();
-      const int64_t shown = r.show(m, false);
+      int64_t shown = 0;
+      const uint64_t before = threadHeapAllocations();
+      try {
+        shown = r.show(m, false);
+      } catch (const RenderError& e) {
+        watch.offPath(
+            sh.screenAllocations, [&] { screen.lose(e); }, before);  // this frame was not shown
+        c.stats.visionDrops.add();
+        continue;
+      }
       c.stats.latency.add(static_cast<double>(shown - m.captureNs) * 1e-3);
       c.stats.rendered.add();
       sh.renderSeen.store(c.stats.rendered.get(), std::memory_order_release);
@@ -349,12 +460,15 @@ class Supervisor {
     keeper_.poll();
     const int cs = sh.calibState.load(std::memory_order_relaxed);
     const bool lostNow = sh.cameraLost.load(std::memory_order_acquire);
-    if (cs != lastCalib_ || lostNow != wasLost_) {
+    const bool noDisplay = sh.displayLost.load(std::memory_order_relaxed);
+    if (cs != lastCalib_ || lostNow != wasLost_ || noDisplay != wasNoDisplay_) {
       c_.service.status(
-          lostNow ? std::string("no camera: ") + c_.source().lostReason() + "; reconnecting"
-                  : std::string(calibrationPrompt(static_cast<CalibrationState>(cs), CalibrationReject::None)));
+          noDisplay ? std::string("no display: reconnecting (the journal says why)")
+          : lostNow ? std::string("no camera: ") + c_.source().lostReason() + "; reconnecting"
+                    : std::string(calibrationPrompt(static_cast<CalibrationState>(cs), CalibrationReject::None)));
       lastCalib_ = cs;
       wasLost_ = lostNow;
+      wasNoDisplay_ = noDisplay;
     }
     const auto now = std::chrono::steady_clock::now();
     if (now - lastTick_ >= watchdogPeriod_) heartbeat(now, cs, lostNow);
@@ -511,7 +625,7 @@ class Supervisor {
   std::chrono::microseconds watchdogPeriod_{1000000};
   LatencyWindow latencyWindow_;
   uint64_t lastVision_ = 0, lastRendered_ = 0, lastAttempts_ = 0;
-  bool wasLost_ = false;
+  bool wasLost_ = false, wasNoDisplay_ = false;
   int lastCalib_ = -1;
 };
 

@@ -23,7 +23,7 @@ seconds=${1:-3600}
 out=${2:-build/soak}
 bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
 every=${CALIBRATE_EVERY:-60}
-slack=${RSS_SLACK_KB:-2048}
+slack=${RSS_SLACK_KB:-1024}
 # Render drops allowed per thousand frames: 1 for the hour on a quiet machine; the test
 # command's four minutes share the host with whatever else runs there and allow 50 (they
 # still count every frame as shown or dropped: the accounting is the check).

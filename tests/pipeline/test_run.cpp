@@ -15,6 +15,7 @@
 #include <functional>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <random>
@@ -313,6 +314,64 @@ TEST(Run, CameraLostAndBackKeepsTheServiceAlive) {
   int recorded = 0;
   for (cv::Mat f; rec.read(f);) ++recorded;
   EXPECT_GE(recorded, s["frames_displayed"].get<int>() + 10);
+}
+
+// The display goes away (as a KMS display does when its device is unplugged: the page flip
+// fails) after 48 frames and cannot be opened again for 3 s: the journal says so, STATUS
+// says "no display", systemd's watchdog keeps being petted (vision goes on: a missing
+// screen is not a hung program, and a restart would not bring it back), the screen and
+// the avatar are made again, frames are shown again, every frame is accounted for, and the
+// reconnection's allocations are counted apart from the frame path's (none).
+TEST(Run, DisplayLostAndBackKeepsTheServiceAlive) {
+  const std::string dir = tmpDir("display");
+  const std::string sock = dir + "/notify.sock";
+  const int fd = notifySocket(sock);
+  ASSERT_GE(fd, 0);
+  const pid_t pid =
+      spawn({ERIFACE_BINARY, "run", "--config", std::string(ERIFACE_TEST_DATA) + "/config/display_lost.toml",
+             "--source", "synth:seed=4", "--display", "headless", "--frames", "240", "--state-dir", dir, "--stats-json",
+             dir + "/stats.json", "--record", dir + "/avatar.avi"},
+            {"NOTIFY_SOCKET=" + sock, "WATCHDOG_USEC=900000"}, dir + "/stderr.txt");
+  bool noDisplay = false, back = false;
+  int watchdogWhileLost = 0;
+  const int status = notifyUntilExit(fd, pid, 120, [&](const std::string& m) {
+    if (m.find("STATUS=no display") != std::string::npos)
+      noDisplay = true;
+    else if (noDisplay && m.find("STATUS=") != std::string::npos)
+      back = true;
+    if (noDisplay && !back && m.find("WATCHDOG=1") != std::string::npos) ++watchdogWhileLost;
+  });
+  close(fd);
+  ASSERT_EQ(status, 0);
+  EXPECT_TRUE(noDisplay) << "STATUS=no display while it was away";
+  EXPECT_TRUE(back) << "STATUS changed back when it returned";
+  EXPECT_GE(watchdogWhileLost, 4) << "3 s or more without a display, watchdog period 300 ms";
+  std::ifstream err(dir + "/stderr.txt");
+  const std::string log((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("display lost: page flip failed: No such device"), std::string::npos) << log;
+  EXPECT_NE(log.find("display still away: no KMS device"), std::string::npos) << log;
+  EXPECT_NE(log.find("display back: headless"), std::string::npos) << log;
+  const auto s = readJson(dir + "/stats.json");
+  EXPECT_EQ(s["screen"]["lost"].get<int>(), 1);
+  EXPECT_EQ(s["screen"]["back"].get<int>(), 1);
+  EXPECT_EQ(s["frames_captured"].get<int>(), 240);
+  EXPECT_EQ(s["dropped"]["vision"].get<int>(), 0) << "vision went on while the screen was away";
+  const int shown = s["frames_displayed"].get<int>();
+  EXPECT_EQ(shown + s["dropped"]["render"].get<int>(), s["frames_processed"].get<int>());
+  EXPECT_GT(shown, 48 + 24) << "frames were shown again after it came back";
+  EXPECT_EQ(s["allocations_after_warmup"].get<int>(), 0);
+  EXPECT_GT(s["allocations_after_warmup_by_thread"]["screen_reopened"].get<int>(), 0);
+  // The recording is what the screen showed: the frames before the loss and after it, the
+  // avatar drawn on the new screen (its face, not the background, in the middle).
+  cv::VideoCapture rec(dir + "/avatar.avi");
+  std::vector<cv::Mat> frames;
+  for (cv::Mat f; rec.read(f);) frames.push_back(f.clone());
+  EXPECT_EQ(static_cast<int>(frames.size()), shown);
+  ASSERT_FALSE(frames.empty());
+  const cv::Mat& last = frames.back();
+  const cv::Vec3b centre = last.at<cv::Vec3b>(last.rows / 2, last.cols / 2), corner = last.at<cv::Vec3b>(2, 2);
+  EXPECT_GT(cv::norm(cv::Vec3d(centre) - cv::Vec3d(corner)), 40.0) << "the last frame shows the avatar";
+  cv::imwrite(dir + "/after.png", last);
 }
 
 // Cameras slower and faster than the 24 fps the product is tuned for: the same synthetic

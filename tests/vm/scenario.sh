@@ -3,7 +3,7 @@
 # host's folder /mnt/vmtest, and reports every step on the serial console ("VMTEST: step
 # NAME ok|FAIL ...") and in /mnt/vmtest/results/steps.txt; tests/vm/check.py judges them.
 # Boot 1: READY and "not calibrated" -> frames fed -> button -> calibration saved ->
-# expressions (screendumps at neutral and at a smile) -> camera unplugged and back ->
+# expressions (screendumps at neutral and at a smile) -> camera unplugged and back -> the display's GPU removed from the PCI bus and back ->
 # GPIO chip removed and back -> node-exporter scraped, the journal uploaded to journal-remote ->
 # restart, with a glTF avatar ([avatar] file; screendump) ->
 # watchdog restart -> reboot.
@@ -157,6 +157,32 @@ show 0 neutral
   fail camera "the service restarted (pid $pid -> $(prop MainPID))"
 ok camera "$(since "$c" | grep -m1 'camera lost') / $(since "$c" | grep -m1 'camera back'); same pid $pid"
 sleep 5
+
+# ---- the display goes away and comes back ----------------------------------------------------------
+# The virtual GPU (bochs-drm, QEMU's -vga std) removed from the PCI bus while the service
+# holds it (what a display adapter's driver going away does: every ioctl on the open device
+# fails with ENODEV), then found again by a rescan: the service says so, goes on feeding
+# the watchdog, opens the new DRM device by itself and shows the avatar again, same process.
+pid=$(prop MainPID)
+restarts=$(prop NRestarts)
+c=$(cursor)
+gpu=$(readlink -f /sys/class/drm/card0/device)
+[ -e "$gpu/remove" ] || fail display "no PCI device behind /sys/class/drm/card0 ($gpu)"
+echo 1 > "$gpu/remove" || fail display "cannot remove $gpu"
+wait_for 30 logged "$c" "display lost" || fail display "no 'display lost' in the journal after $gpu was removed"
+st=$(prop StatusText)
+case $st in "no display"*) ;; *) fail display "status while the display was away: '$st'" ;; esac
+sleep 5
+[ "$(prop MainPID)" = "$pid" ] || fail display "the service restarted while the display was away (pid $pid -> $(prop MainPID))"
+echo 1 > /sys/bus/pci/rescan || fail display "cannot rescan the PCI bus"
+udevadm settle
+wait_for 60 logged "$c" "display back" || fail display "no 'display back' in the journal after the rescan ($(ls /dev/dri 2>&1 | tr '\n' ' '))"
+sleep 3
+say "screen display"
+sleep 2
+[ "$(prop MainPID)" = "$pid" ] && [ "$(prop NRestarts)" = "$restarts" ] ||
+  fail display "the service restarted (pid $pid -> $(prop MainPID))"
+ok display "$(since "$c" | grep -m1 'display lost') / $(since "$c" | grep -m1 'display back'); same pid $pid"
 
 # ---- the GPIO chip goes away and comes back ----------------------------------------------------------
 # gpio-sim's chip removed while the service holds the line (what unplugging a USB GPIO

@@ -20,6 +20,7 @@ STEPS = [
     ("button", "the button press calibrated the neutral face, the file saved eriface:eriface 640"),
     ("expressions", "the expressions were shown; the journal reported them"),
     ("camera", "the camera was unplugged and came back without a restart"),
+    ("display", "the display's GPU was removed from the bus and found again; the avatar back on it, without a restart"),
     ("gpio", "the GPIO chip went away and came back; the button worked again, without a restart"),
     ("metrics", "node-exporter served the service's metrics, consistent with the journal"),
     ("journal_remote", "journal-upload sent the journal to journal-remote, ERIFACE_* fields received"),
@@ -138,7 +139,7 @@ def check(out):
         summary.append(f"journal (journalctl -o json): {sum(faces.values())} ERIFACE_* lines, faces {faces}; calibrated "
                        f"and tracking: {len(fps)} lines, fps median {statistics.median(fps) if fps else 0:.1f}, latency "
                        f"p50 median {statistics.median(p50) if p50 else 0:.0f} ms, p99 max {max(p99) if p99 else 0:.0f} ms")
-        if not fps and last in ("expressions", "camera", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
+        if not fps and last in ("expressions", "camera", "display", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
             problems.append("the journal has no ERIFACE_* line with ERIFACE_CALIBRATED=1 and ERIFACE_FACE=tracking")
     # The FAPs the service estimated against what it was shown.
     fpath, lpath = os.path.join(res, "faps.csv"), os.path.join(res, "feed.log")
@@ -184,8 +185,19 @@ def check(out):
                        f"{mouth:.1f}/255 on average, a screen corner by {corner:.1f}; avatar on screen: {on_screen}")
         if (w, h) != (w2, h2) or not on_screen or mouth < 3.0 or mouth < 3 * corner:
             problems.append("the screendumps do not show the avatar's mouth changing between neutral and smile")
-    elif last in ("expressions", "camera", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
+    elif last in ("expressions", "camera", "display", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
         problems.append("the host took no screendump at neutral and at the smile")
+    # The screen after the display's GPU came back: the avatar on it again.
+    back = os.path.join(out, "screen-display.ppm")
+    if os.path.exists(back):
+        w4, h4, d = read_ppm(back)
+        centre = [d[((h4 // 2) * w4 + x) * 3] for x in range(0, w4, 8)]
+        summary.append(f"screendump after the display came back: screen-display.png ({w4}x{h4}); avatar on screen: "
+                       f"{max(centre) - min(centre) > 40}")
+        if not max(centre) - min(centre) > 40:
+            problems.append("the screendump after the display came back does not show the avatar")
+    elif last in ("gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
+        problems.append("the host took no screendump after the display came back")
     # The glTF avatar at the same smile: on the screen, and not the built-in head.
     avatar = os.path.join(out, "screen-avatar.ppm")
     if os.path.exists(avatar) and os.path.exists(smile):
@@ -204,6 +216,7 @@ def check(out):
     elif last in ("avatar", "watchdog", "reboot"):
         problems.append("the host took no screendump of the glTF avatar")
     summary.append(f"faults: camera unplugged and back without a restart: {'yes' if steps.get('camera', ('',))[0] == 'ok' else 'no'}; "
+                   f"display's GPU removed and back without a restart: {'yes' if steps.get('display', ('',))[0] == 'ok' else 'no'}; "
                    f"watchdog restart after a stall: {'yes, ' + v('watchdog_restart_s', ' s') if steps.get('watchdog', ('',))[0] == 'ok' else 'no'}; "
                    f"calibration kept across the reboot: {'yes' if steps.get('reboot', ('',))[0] == 'ok' else 'no'}")
     print("vm summary:")
