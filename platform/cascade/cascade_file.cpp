@@ -2,12 +2,14 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -148,79 +150,132 @@ double cpuSecondsOf(pid_t pid) {
   return static_cast<double>(utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
 
-enum class ReadEnd { kEof, kCpuLimit, kWallLimit };
+enum class ReadEnd { kDone, kEof, kCpuLimit, kWallLimit };
 
-// Reads all of `fd` into `out` until EOF, or until the child `pid` has used `cpuLimitS`
-// seconds of CPU, or `wallLimitNs` have passed.
-ReadEnd readAll(int fd, std::string& out, pid_t pid, double cpuLimitS, int64_t wallLimitNs) {
+// Reads exactly `n` bytes of `fd` into `out`, unless the peer closes it (kEof), or the
+// child `pid` has used `cpuLimitS` seconds of CPU more than `cpuStartS`, or `wallLimitNs`
+// have passed.
+ReadEnd readReply(int fd, char* out, size_t n, pid_t pid, double cpuStartS, double cpuLimitS, int64_t wallLimitNs) {
   const int64_t deadline = monotonicNs() + wallLimitNs;
-  char buf[512];
-  while (true) {
+  size_t got = 0;
+  while (got < n) {
     const int64_t left = deadline - monotonicNs();
     if (left <= 0) return ReadEnd::kWallLimit;
-    if (cpuSecondsOf(pid) >= cpuLimitS) return ReadEnd::kCpuLimit;
+    if (cpuSecondsOf(pid) - cpuStartS >= cpuLimitS) return ReadEnd::kCpuLimit;
     pollfd p{fd, POLLIN, 0};
     const int r = ::poll(&p, 1, static_cast<int>(std::min<int64_t>(left / 1000000 + 1, 100)));
     if (r < 0 && errno == EINTR) continue;
     if (r < 0) return ReadEnd::kWallLimit;
     if (r == 0) continue;
-    const ssize_t n = ::read(fd, buf, sizeof buf);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return ReadEnd::kEof;
-    out.append(buf, static_cast<size_t>(n));
+    const ssize_t k = ::read(fd, out + got, n - got);
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) return ReadEnd::kEof;
+    got += static_cast<size_t>(k);
   }
+  return ReadEnd::kDone;
 }
 
-// OpenCV's parser first runs in a child process: OpenCV 4.6's XML and YAML parsers crash
-// on some corrupt files (a 30-byte XML with a bad declaration is a SEGV; found by fuzzing,
-// tests/fuzz/regressions/fuzz_cascade_xml), and a cascade file corrupted on the kiosk's
-// flash must be an error naming it, not a crash at every restart. The child exits 0 when
-// the text parses and validates, 1 with the error text on the pipe when it does not, and
-// anything else is a crash in the parser. It gets 5 s of CPU time: a parser caught in a loop
-// spins, and a loaded machine must not make a good file fail (under AddressSanitizer on a
-// busy CI machine the default cascade once took more than 5 s of the clock). A
-// child that does not run at all for 120 s is a stall, reported as such. It is forked, so
-// it must be called before the caller starts threads: a lock another thread held at the
-// fork stays held in the child. When no child can be made (fork or pipe failing), the parse
-// runs here as it would without the check.
-void probeInChild(const std::string& text, const std::string& path) {
-  int fds[2];
-  if (::pipe2(fds, O_CLOEXEC) != 0) return;
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(fds[0]);
-    ::close(fds[1]);
-    return;
+bool readFull(int fd, void* buf, size_t n) {
+  auto* p = static_cast<char*>(buf);
+  for (size_t got = 0; got < n;) {
+    const ssize_t k = ::read(fd, p + got, n - got);
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) return false;
+    got += static_cast<size_t>(k);
   }
-  if (pid == 0) {
-    ::close(fds[0]);
-    const int devnull = ::open("/dev/null", O_WRONLY);
-    if (devnull >= 0) ::dup2(devnull, 2);  // the parser's own noise (and a sanitizer's report)
-    int code = 0;
+  return true;
+}
+
+bool sendFull(int fd, const void* buf, size_t n) {
+  const auto* p = static_cast<const char*>(buf);
+  for (size_t off = 0; off < n;) {
+    const ssize_t k = ::send(fd, p + off, n - off, MSG_NOSIGNAL);  // a dead peer is EPIPE, not SIGPIPE
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) return false;
+    off += static_cast<size_t>(k);
+  }
+  return true;
+}
+
+// The checking child's loop: a request is the text's and the name's lengths (two uint64)
+// and their bytes; the reply is a code (0 parses and validates, 1 a CascadeError, 3 another
+// exception) and the message's length (two uint32) and its bytes. EOF ends it.
+[[noreturn]] void serveChecks(int fd) {
+  const int devnull = ::open("/dev/null", O_WRONLY);
+  if (devnull >= 0) ::dup2(devnull, 2);  // the parser's own noise (and a sanitizer's report)
+  std::string text, path;
+  while (true) {
+    uint64_t len[2];
+    if (!readFull(fd, len, sizeof len) || len[0] > kMaxCascadeBytes || len[1] > 4096) ::_exit(0);
+    text.resize(len[0]);
+    path.resize(len[1]);
+    if (!readFull(fd, text.data(), text.size()) || !readFull(fd, path.data(), path.size())) ::_exit(0);
+    uint32_t reply[2] = {0, 0};
     std::string msg;
     try {
       (void)parseInProcess(text, path);
     } catch (const CascadeError& e) {
       msg = e.what();
-      code = 1;
+      reply[0] = 1;
     } catch (...) {
-      code = 3;
+      reply[0] = 3;
     }
-    for (size_t off = 0; off < msg.size();) {
-      const ssize_t n = ::write(fds[1], msg.data() + off, msg.size() - off);
-      if (n <= 0) break;
-      off += static_cast<size_t>(n);
-    }
-    ::_exit(code);
+    reply[1] = static_cast<uint32_t>(msg.size());
+    if (!sendFull(fd, reply, sizeof reply) || !sendFull(fd, msg.data(), msg.size())) ::_exit(0);
   }
-  ::close(fds[1]);
+}
+
+}  // namespace
+
+// OpenCV's parser first runs in a child process: OpenCV 4.6's XML and YAML parsers crash
+// on some corrupt files (a 30-byte XML with a bad declaration is a SEGV; found by fuzzing,
+// tests/fuzz/regressions/fuzz_cascade_xml), and a cascade file corrupted on the kiosk's
+// flash must be an error naming it, not a crash at every restart. The child answers 0 when
+// the text parses and validates, 1 with the error text when it does not; a child that dies
+// instead crashed in the parser. Each file gets 5 s of the child's CPU time: a parser caught
+// in a loop spins, and a loaded machine must not make a good file fail (under
+// AddressSanitizer on a busy CI machine the default cascade once took more than 5 s of the
+// clock). A child that does not run at all for 120 s is a stall, reported as such. It is
+// forked, so it must be made before the caller starts threads: a lock another thread held
+// at the fork stays held in the child. When no child can be made (fork or socketpair
+// failing), the parse runs here as it would without the check.
+void CascadeChecker::check(const std::string& text, const std::string& path) {
+  if (pid_ < 0) {
+    int fds[2];
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, fds) != 0) return;
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+      ::close(fds[0]);
+      ::close(fds[1]);
+      return;
+    }
+    if (pid == 0) {
+      ::close(fds[0]);
+      serveChecks(fds[1]);
+    }
+    ::close(fds[1]);
+    pid_ = pid;
+    fd_ = fds[0];
+  }
+  const double cpuStart = std::max(0.0, cpuSecondsOf(pid_));
+  const uint64_t len[2] = {text.size(), std::min<uint64_t>(path.size(), 4096)};
+  uint32_t reply[2] = {0, 0};
   std::string msg;
-  const ReadEnd end = readAll(fds[0], msg, pid, 5.0, 120'000'000'000);
-  ::close(fds[0]);
-  if (end != ReadEnd::kEof) ::kill(pid, SIGKILL);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  ReadEnd end = ReadEnd::kEof;
+  if (sendFull(fd_, len, sizeof len) && sendFull(fd_, text.data(), text.size()) &&
+      sendFull(fd_, path.data(), static_cast<size_t>(len[1]))) {
+    end = readReply(fd_, reinterpret_cast<char*>(reply), sizeof reply, pid_, cpuStart, 5.0, 120'000'000'000);
+    if (end == ReadEnd::kDone && reply[1] > 0) {
+      msg.resize(std::min<uint32_t>(reply[1], 1u << 20));
+      end = readReply(fd_, msg.data(), msg.size(), pid_, cpuStart, 5.0, 120'000'000'000);
+    }
   }
+  if (end == ReadEnd::kDone && reply[0] == 0) return;
+  if (end == ReadEnd::kDone && reply[0] == 1 && !msg.empty()) throw CascadeError(msg);
+  // The child is spent (it crashed, spun or stalled, or threw what it should not): the next
+  // check makes another.
+  if (end != ReadEnd::kEof) ::kill(pid_, SIGKILL);
+  const int status = stop();
   if (end == ReadEnd::kCpuLimit)
     fail(path,
          "OpenCV's parser ran 5 s of CPU time without finishing: the file is corrupt (use a cascade from opencv-data)");
@@ -228,19 +283,34 @@ void probeInChild(const std::string& text, const std::string& path) {
     fail(
         path,
         "the check of the file in a child process stalled for 120 s without running (load it before starting threads)");
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return;
-  if (WIFEXITED(status) && WEXITSTATUS(status) == 1 && !msg.empty()) throw CascadeError(msg);
-  const std::string how = WIFSIGNALED(status) ? std::string("signal ") + std::to_string(WTERMSIG(status))
-                                              : "exit " + std::to_string(WEXITSTATUS(status));
+  const std::string how = end == ReadEnd::kDone ? "an unexpected exception"
+                          : WIFSIGNALED(status) ? std::string("signal ") + std::to_string(WTERMSIG(status))
+                                                : "exit " + std::to_string(WEXITSTATUS(status));
   fail(path, "OpenCV's parser crashed on it (" + how +
                  "): the file is corrupt (reinstall opencv-data, or use a valid LBP cascade)");
 }
 
-}  // namespace
+int CascadeChecker::stop() {
+  if (pid_ < 0) return 0;
+  ::close(fd_);  // the child reads EOF and exits
+  fd_ = -1;
+  int status = 0;
+  while (::waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+  }
+  pid_ = -1;
+  return status;
+}
+
+CascadeChecker::~CascadeChecker() { stop(); }
+
+LbpCascade parseLbpCascade(const std::string& text, const std::string& path, CascadeChecker& checker) {
+  checker.check(text, path);
+  return parseInProcess(text, path);
+}
 
 LbpCascade parseLbpCascade(const std::string& text, const std::string& path) {
-  probeInChild(text, path);
-  return parseInProcess(text, path);
+  CascadeChecker checker;
+  return parseLbpCascade(text, path, checker);
 }
 
 }  // namespace eriface

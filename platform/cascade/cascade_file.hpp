@@ -15,11 +15,31 @@ inline constexpr const char* kDefaultFaceCascade = "/usr/share/opencv4/lbpcascad
 // Larger files are refused before they are read.
 inline constexpr unsigned long kMaxCascadeBytes = 16ul << 20;
 
+// OpenCV's parser in a child process, so that a file it crashes on is an error and not a
+// crash of the program (cascade_file.cpp says why). The child is forked at the first check
+// (and again after one crashed) and serves every check until the checker ends: a caller
+// that parses many files (the fuzzer) keeps one, and each file costs a round trip on a
+// socket instead of a fork. Make it before the process starts threads; one thread uses it.
+class CascadeChecker {
+ public:
+  CascadeChecker() = default;
+  ~CascadeChecker();
+  CascadeChecker(const CascadeChecker&) = delete;
+  CascadeChecker& operator=(const CascadeChecker&) = delete;
+  // Throws CascadeError naming `path` when OpenCV's parser refuses the text, or crashes,
+  // spins or stalls on it.
+  void check(const std::string& text, const std::string& path);
+
+ private:
+  int stop();  // ends the child; its wait status
+  int pid_ = -1, fd_ = -1;
+};
+
 // Throws CascadeError naming the file and the problem.
 LbpCascade loadLbpCascade(const std::string& path);
-// The same for a file's contents (`path` names it in the errors). OpenCV's parser runs in
-// a child process first, so that a file it crashes on is a CascadeError here; call them
-// before the process starts threads (the child is forked).
+// The same for a file's contents (`path` names it in the errors), checked first by a
+// CascadeChecker of its own (or `checker`); call them before the process starts threads.
 LbpCascade parseLbpCascade(const std::string& text, const std::string& path);
+LbpCascade parseLbpCascade(const std::string& text, const std::string& path, CascadeChecker& checker);
 
 }  // namespace eriface

@@ -326,9 +326,14 @@ int64_t KmsDisplay::flipAndWait(uint32_t fb) {
     const int r = ::poll(&p, 1, 1000);
     if (r < 0 && errno == EINTR) continue;  // a signal is not a failed flip
     if (r <= 0) throw RenderError("display: no page-flip event within 1 s (the display stopped?)");
+    // A device that went away (unplugged, its driver unbound) wakes poll with an error or
+    // hang-up, or fails the read: never spin on it.
+    if (p.revents & (POLLERR | POLLHUP | POLLNVAL))
+      throw RenderError("display: " + dev_ + " went away while waiting for a page flip");
     const int64_t before = flipNs_;
     flipNs_ = 0;
-    drmHandleEvent(fd_, &ev);
+    if (drmHandleEvent(fd_, &ev) != 0)
+      throw RenderError(std::string("display: reading the page-flip event failed: ") + std::strerror(errno));
     if (flipNs_ != 0)
       flipPending_ = false;
     else

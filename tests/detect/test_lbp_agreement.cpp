@@ -2,9 +2,12 @@
 // settings (scale 1.1, minNeighbors 3, OpenCV's default minimum size), on synthetic people
 // and on real photographs from Debian packages (fetched by scripts/fetch-test-images.sh).
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -111,6 +114,38 @@ TEST(LbpCascadeFile, CorruptFilesAreErrorsNotCrashes) {
   EXPECT_NE(cascadeError(empty).find("is empty"), std::string::npos);
   // The good one still loads, through the same checks.
   EXPECT_EQ(cascadeError(kDefaultFaceCascade), "");
+}
+
+// One checker for many files (as the fuzzer keeps): a file OpenCV's parser crashes on
+// ends its child, the next check forks another, and good and bad files after it are told
+// apart as with a checker each. Its end leaves no child behind.
+TEST(LbpCascadeFile, OneCheckerServesManyFilesAndOutlivesACrash) {
+  auto slurp = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  const std::string good = slurp(kDefaultFaceCascade);
+  const std::string crash = slurp(ERIFACE_FUZZ_REGRESSIONS "/fuzz_cascade_xml/xml_bad_declaration_segv");
+  ASSERT_FALSE(good.empty());
+  ASSERT_FALSE(crash.empty());
+  {
+    CascadeChecker checker;
+    for (int round = 0; round < 3; ++round) {
+      SCOPED_TRACE(round);
+      EXPECT_NO_THROW(parseLbpCascade(good, "good.xml", checker));
+      try {
+        parseLbpCascade(crash, "crash.xml", checker);
+        ADD_FAILURE() << "a file OpenCV's parser crashes on was accepted";
+      } catch (const CascadeError& e) {
+        EXPECT_NE(std::string(e.what()).find("crash.xml: OpenCV's parser crashed on it ("), std::string::npos)
+            << e.what();
+      }
+      EXPECT_THROW(parseLbpCascade("<?xml version=\"1.0\"?>\n<opencv_storage></opencv_storage>\n", "none.xml", checker),
+                   CascadeError);
+    }
+  }
+  int status = 0;
+  EXPECT_EQ(::waitpid(-1, &status, WNOHANG), -1) << "a checking child was left behind";
 }
 
 // Values no trained cascade has, which the fixed-point detector cannot hold: refused by

@@ -15,7 +15,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace eriface;
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
-    const LbpCascade c = parseLbpCascade(text, "fuzz.xml");
+    // One checking child for the whole run (forked again after a crash): a fork per input
+    // held the target at 45 executions a second.
+    static CascadeChecker checker;
+    const LbpCascade c = parseLbpCascade(text, "fuzz.xml", checker);
     const int w = 64, h = 48;
     std::vector<uint8_t> pixels(static_cast<size_t>(w) * h);
     for (size_t i = 0; i < pixels.size(); ++i) pixels[i] = static_cast<uint8_t>(i * 37 + i / 64 * 11);
