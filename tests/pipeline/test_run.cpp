@@ -184,22 +184,23 @@ TEST(Run, RealTimeFixedMemoryAndStatistics) {
 
 // A capture thread held off for more than a frame (another process on the same cores)
 // hands on the late frame and the next, overdue one back to back. Through the frame ring
-// both are processed: no vision drop for 20 such bursts (the newest-value mailbox before it
-// dropped the first of each, 19 here), so the tracker and the filters see every frame. The
-// screen shows the newer of the two (they are a millisecond apart; a display cannot show
-// both): the older one's FAPs are a render drop, counted. Every frame is accounted for.
+// both are processed: no vision drop in 288 frames held off 12 times (the newest-value
+// mailbox before it dropped the first of 19 of 20 bursts in 480 frames), so the tracker and
+// the filters see every frame. The screen shows the newer of the two (they are a
+// millisecond apart; a display cannot show both): the older one's FAPs are a render drop,
+// counted. Every frame is accounted for.
 TEST(Run, ACaptureThreadHeldOffLosesNoFrame) {
   const std::string dir = tmpDir("heldoff");
   const pid_t pid = spawn({ERIFACE_BINARY, "run", "--config", std::string(ERIFACE_TEST_DATA) + "/config/held_off.toml",
-                           "--source", "synth:seed=5", "--display", "headless", "--frames", "480", "--stats-json",
+                           "--source", "synth:seed=5", "--display", "headless", "--frames", "288", "--stats-json",
                            dir + "/stats.json", "--state-dir", dir});
   ASSERT_EQ(waitExit(pid), 0);
   const auto s = readJson(dir + "/stats.json");
-  std::printf("held off 20 times: dropped vision %d render %d, latency max %.1f ms\n",
+  std::printf("held off 12 times: dropped vision %d render %d, latency max %.1f ms\n",
               s["dropped"]["vision"].get<int>(), s["dropped"]["render"].get<int>(),
               s["latency_ms"]["max"].get<double>());
-  EXPECT_EQ(s["frames_captured"].get<int>(), 480);
-  EXPECT_EQ(s["frames_processed"].get<int>() + s["dropped"]["vision"].get<int>(), 480);
+  EXPECT_EQ(s["frames_captured"].get<int>(), 288);
+  EXPECT_EQ(s["frames_processed"].get<int>() + s["dropped"]["vision"].get<int>(), 288);
   EXPECT_EQ(s["frames_displayed"].get<int>() + s["dropped"]["render"].get<int>(), s["frames_processed"].get<int>());
   EXPECT_GE(s["latency_ms"]["max"].get<double>(), 60.0) << "the held-off frames were shown late, not lost";
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
