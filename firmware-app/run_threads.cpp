@@ -1,9 +1,11 @@
 // The loops of `eriface run`'s threads (run_pipeline.hpp says what they share).
+#include <execinfo.h>
 #include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
@@ -631,7 +633,40 @@ class Supervisor {
 
 }  // namespace
 
+namespace {
+
+// A fatal signal (a crash: in the project's code or a library's) leaves its backtrace in
+// the journal before the process dies as it would have (systemd then restarts it): the
+// frames' addresses with the library or program they are in, for addr2line on the build's
+// binary. backtrace() is called once at start-up, so that the handler does not load libgcc
+// (which allocates); backtrace_symbols_fd() writes without allocating.
+extern "C" void onFatalSignal(int s) {
+  char head[96];
+  const int n = std::snprintf(head, sizeof head, "eriface: fatal signal %d (%s); backtrace:\n", s, strsignal(s));
+  if (n > 0) (void)!::write(2, head, static_cast<size_t>(n));
+  void* frames[48];
+  const int depth = backtrace(frames, 48);
+  backtrace_symbols_fd(frames, depth, 2);
+  signal(s, SIG_DFL);
+  raise(s);
+}
+
+void installFatalSignalHandlers() {
+  void* warm[2];
+  (void)backtrace(warm, 2);
+  struct sigaction sa {};
+  sa.sa_handler = onFatalSignal;
+  sa.sa_flags = SA_RESETHAND | SA_ONSTACK;
+  sigemptyset(&sa.sa_mask);
+  for (int s : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) sigaction(s, &sa, nullptr);
+}
+
+}  // namespace
+
 void installSignalHandlers() {
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+  installFatalSignalHandlers();  // the sanitizers report a crash themselves, better
+#endif
   struct sigaction sa {};
   sa.sa_sigaction = onSignal;
   sa.sa_flags = SA_SIGINFO;

@@ -4,7 +4,8 @@
 # FUZZ_RUNS executions in total (default 10 million) from its seed corpus and its kept
 # regressions, in build/fuzz/long/NAME. The count is kept there (`executions`, and one line
 # per run in `log`), so a run stopped by FUZZ_SECONDS or by hand goes on where it stopped the
-# next time, with the corpus it had grown. A finding stops that target and leaves its input
+# next time, with the corpus it had grown (stop one with SIGINT, Ctrl-C: libFuzzer then
+# prints the count). A finding stops that target and leaves its input
 # there as crash-* (or leak-, timeout-, oom-); fix the bug, then keep the input in
 # tests/fuzz/regressions/NAME.
 #   scripts/fuzz.sh [TARGET...]        (default: all; FUZZ_RUNS=N to change the total,
@@ -49,5 +50,7 @@ for t in "${targets[@]}"; do
   n=${n:-0}
   echo "$((done_so_far + n))" >"$work/executions"
   echo "$(date -u +%FT%TZ) +$n total $((done_so_far + n)) exit $rc" >>"$work/log"
+  # 72: libFuzzer's exit when interrupted (Ctrl-C, SIGINT): the count so far is kept.
+  [ "$rc" -ne 72 ] || { echo "fuzz.sh: $t interrupted after $n executions; run it again to go on" >&2; exit 130; }
   [ "$rc" -eq 0 ] || { echo "fuzz.sh: $t found a bug (exit $rc): see $work/last.txt" >&2; exit 1; }
 done

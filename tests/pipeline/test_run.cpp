@@ -375,6 +375,36 @@ TEST(Run, DisplayLostAndBackKeepsTheServiceAlive) {
   cv::imwrite(dir + "/after.png", last);
 }
 
+// A crash (here a SIGSEGV sent to it) leaves a backtrace in the journal (stderr) and the
+// process still dies of the signal, so that systemd restarts it and counts the failure.
+TEST(Run, AFatalSignalLeavesItsBacktraceInTheJournal) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "the sanitizers install their own crash handlers (and report a crash themselves)";
+#endif
+  const std::string dir = tmpDir("fatal");
+  const std::string err = dir + "/stderr.txt";
+  const pid_t pid = spawn(
+      {ERIFACE_BINARY, "run", "--source", "synth:seed=3", "--display", "none", "--frames", "480", "--state-dir", dir},
+      {}, err);
+  std::string log;
+  for (int i = 0; i < 600 && log.find("eriface: source ") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    std::ifstream in(err);
+    log.assign((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+  ASSERT_NE(log.find("eriface: source "), std::string::npos) << log;
+  kill(pid, SIGSEGV);
+  EXPECT_EQ(waitExit(pid), 128 + SIGSEGV);
+  std::ifstream in(err);
+  log.assign((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t at = log.find("eriface: fatal signal 11 (Segmentation fault); backtrace:");
+  ASSERT_NE(at, std::string::npos) << log;
+  int frames = 0;
+  for (size_t p = log.find("eriface-tools(", at); p != std::string::npos; p = log.find("eriface-tools(", p + 1))
+    ++frames;
+  EXPECT_GE(frames, 3) << log;
+}
+
 // Cameras slower and faster than the 24 fps the product is tuned for: the same synthetic
 // person as a 5 fps and a 60 fps file, played at its rate. At 5 fps every frame is taken,
 // and the calibration is the same second as at 24 fps (5 frames; 24 frames, 4.8 s of a
