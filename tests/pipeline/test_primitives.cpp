@@ -25,41 +25,54 @@ struct Big {
   std::array<uint64_t, 512> words{};
 };
 
-}  // namespace
+// A writer as fast as it goes (200,000 values) against a reader taking what it can, on
+// two threads: what the reader saw, and what each side counted as dropped.
+struct Stress {
+  static constexpr uint64_t kWrites = 200000;
+  uint64_t last = 0, reads = 0, torn = 0, backwards = 0, writerDrops = 0, readerSkips = 0;
+};
 
-TEST(Mailbox, ReaderGetsNewestCompleteValuesInOrderUnderStress) {
-  Mailbox<Big> box;
-  constexpr uint64_t kWrites = 200000;
+// `take(skips)` is the reader's take (its skips added to `skips`), `read()` its slot.
+template <class Box, class Take, class Read>
+Stress stress(Box& box, Take take, Read read) {
+  Stress r;
   std::atomic<bool> done{false};
-  uint64_t drops = 0;
   std::thread writer([&] {
-    for (uint64_t s = 1; s <= kWrites; ++s) {
+    for (uint64_t s = 1; s <= Stress::kWrites; ++s) {
       Big& b = box.writeSlot();
       b.seq = s;
       for (auto& w : b.words) w = s;
-      if (box.publish()) ++drops;
+      if (box.publish()) ++r.writerDrops;
     }
     done.store(true, std::memory_order_release);
   });
-  uint64_t last = 0, reads = 0, torn = 0, backwards = 0;
   while (true) {
     const bool finished = done.load(std::memory_order_acquire);
-    if (box.take()) {
-      const Big& b = box.readSlot();
-      for (uint64_t w : b.words) torn += (w != b.seq);
-      backwards += (b.seq <= last);
-      last = b.seq;
-      ++reads;
+    if (take(r.readerSkips)) {
+      const Big& b = read();
+      for (uint64_t w : b.words) r.torn += (w != b.seq);
+      r.backwards += (b.seq <= r.last);
+      r.last = b.seq;
+      ++r.reads;
     } else if (finished) {
       break;
     }
   }
   writer.join();
-  EXPECT_EQ(torn, 0u);
-  EXPECT_EQ(backwards, 0u);
-  EXPECT_EQ(last, kWrites);  // the newest value always arrives
-  EXPECT_GT(reads, 0u);
-  EXPECT_EQ(reads + drops, kWrites);  // every value was either read or counted as dropped
+  return r;
+}
+
+}  // namespace
+
+TEST(Mailbox, ReaderGetsNewestCompleteValuesInOrderUnderStress) {
+  Mailbox<Big> box;
+  const Stress r = stress(
+      box, [&](uint64_t&) { return box.take(); }, [&]() -> const Big& { return box.readSlot(); });
+  EXPECT_EQ(r.torn, 0u);
+  EXPECT_EQ(r.backwards, 0u);
+  EXPECT_EQ(r.last, Stress::kWrites);  // the newest value always arrives
+  EXPECT_GT(r.reads, 0u);
+  EXPECT_EQ(r.reads + r.writerDrops, Stress::kWrites);  // every value was either read or counted as dropped
 }
 
 // The capture -> vision ring: under a writer as fast as it goes, every frame is read whole
@@ -67,36 +80,12 @@ TEST(Mailbox, ReaderGetsNewestCompleteValuesInOrderUnderStress) {
 // backlog), never both and never lost.
 TEST(FrameRing, EveryFrameReadWholeInOrderOrCountedUnderStress) {
   FrameRing<Big> ring;
-  constexpr uint64_t kWrites = 200000;
-  std::atomic<bool> done{false};
-  uint64_t writerDrops = 0;
-  std::thread writer([&] {
-    for (uint64_t s = 1; s <= kWrites; ++s) {
-      Big& b = ring.writeSlot();
-      b.seq = s;
-      for (auto& w : b.words) w = s;
-      if (ring.publish()) ++writerDrops;
-    }
-    done.store(true, std::memory_order_release);
-  });
-  uint64_t last = 0, reads = 0, torn = 0, backwards = 0, skipped = 0;
-  while (true) {
-    const bool finished = done.load(std::memory_order_acquire);
-    if (ring.take(skipped)) {
-      const Big& b = ring.readSlot();
-      for (uint64_t w : b.words) torn += (w != b.seq);
-      backwards += (b.seq <= last);
-      last = b.seq;
-      ++reads;
-    } else if (finished) {
-      break;
-    }
-  }
-  writer.join();
-  EXPECT_EQ(torn, 0u);
-  EXPECT_EQ(backwards, 0u);
-  EXPECT_GT(reads, 0u);
-  EXPECT_EQ(reads + writerDrops + skipped, kWrites);
+  const Stress r = stress(
+      ring, [&](uint64_t& skips) { return ring.take(skips); }, [&]() -> const Big& { return ring.readSlot(); });
+  EXPECT_EQ(r.torn, 0u);
+  EXPECT_EQ(r.backwards, 0u);
+  EXPECT_GT(r.reads, 0u);
+  EXPECT_EQ(r.reads + r.writerDrops + r.readerSkips, Stress::kWrites);
 }
 
 // What the ring is for: a burst of two frames back to back (a capture thread that was held
