@@ -289,7 +289,21 @@ void KmsDisplay::teardown() {
   fd_ = -1;
 }
 
+// A device that went away (unplugged, its driver unbound) fails every ioctl with ENODEV.
+// Mesa's software path (kms_swrast: llvmpipe on a dumb buffer) maps the buffer when a frame's
+// first draw begins and does not check that map: after the device is gone it rasterizes
+// through a null pointer (a SEGV in the kiosk VM when its GPU was removed mid-frame). So
+// the device is asked before each frame is drawn, and before its swap, with an ioctl that
+// allocates nothing: a loss is an error here, and only a removal in the microseconds between
+// the question and Mesa's map can still reach Mesa.
+void KmsDisplay::checkDevice() const {
+  uint64_t cap = 0;
+  if (drmGetCap(fd_, DRM_CAP_DUMB_BUFFER, &cap) != 0 && (errno == ENODEV || errno == EIO))
+    throw RenderError("display: " + dev_ + " went away (" + std::strerror(errno) + ")");
+}
+
 void KmsDisplay::bind() {
+  checkDevice();
   if (eglGetCurrentContext() != context_ && !eglMakeCurrent(display_, eglSurface_, eglSurface_, context_))
     throw RenderError("display: cannot make the KMS context current in this thread (" + eglErr() + ")");
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
@@ -344,6 +358,7 @@ int64_t KmsDisplay::flipAndWait(uint32_t fb) {
 
 int64_t KmsDisplay::finish(std::span<uint8_t>) {
   gbm_surface* surface = surface_;
+  checkDevice();  // again: it may have gone while the frame was drawn
   if (!eglSwapBuffers(display_, eglSurface_)) throw RenderError("display: eglSwapBuffers failed (" + eglErr() + ")");
   gbm_bo* bo = gbm_surface_lock_front_buffer(surface);
   if (!bo) throw RenderError("display: no front buffer after the swap");

@@ -60,6 +60,7 @@ class KmsDisplay final : public RenderTarget {
   void teardown();  // undoes what the constructor did, in reverse; safe to call twice
   uint32_t framebufferFor(gbm_bo* bo);
   int64_t flipAndWait(uint32_t fb);
+  void checkDevice() const;  // throws RenderError when the device went away
 
   std::string dev_;
   int fd_ = -1;
