@@ -290,9 +290,10 @@ void KmsDisplay::teardown() {
 }
 
 // A device that went away (unplugged, its driver unbound) fails every ioctl with ENODEV.
-// Mesa's software path (kms_swrast: llvmpipe on a dumb buffer) maps the buffer when a frame's
-// first draw begins and does not check that map: after the device is gone it rasterizes
-// through a null pointer (a SEGV in the kiosk VM when its GPU was removed mid-frame). So
+// Mesa's software path (kms_swrast: llvmpipe on a dumb buffer) maps the buffer for each
+// frame, and its map gives a null pointer when the map ioctl fails, which the rasterizer
+// does not check: the kiosk VM's service died once of a SIGSEGV when its GPU was removed
+// mid-frame (before the backtrace handler; this is the likely path). So
 // the device is asked before each frame is drawn, and before its swap, with an ioctl that
 // allocates nothing: a loss is an error here, and only a removal in the microseconds between
 // the question and Mesa's map can still reach Mesa.
