@@ -1,6 +1,8 @@
 // The loops of `eriface run`'s threads (run_pipeline.hpp says what they share).
 #include <execinfo.h>
+#include <fcntl.h>
 #include <signal.h>
+#include <ucontext.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -635,15 +637,90 @@ class Supervisor {
 
 namespace {
 
-// A fatal signal (a crash: in the project's code or a library's) leaves its backtrace in
-// the journal before the process dies as it would have (systemd then restarts it): the
-// frames' addresses with the library or program they are in, for addr2line on the build's
-// binary. backtrace() is called once at start-up, so that the handler does not load libgcc
-// (which allocates); backtrace_symbols_fd() writes without allocating.
-extern "C" void onFatalSignal(int s) {
+// A fatal signal (a crash: in the project's code or a library's) leaves in the journal the
+// faulting address, the instruction's address with the mapping it is in (program or
+// library, and the offset for addr2line), then the backtrace, before the process dies as
+// it would have (systemd then restarts it). The mapping comes first: unwinding through
+// code without unwind tables (a JIT's, Mesa's llvmpipe) can fault again, which ends the
+// handler. Only async-signal-safe calls (write, open, read); backtrace() was called once
+// at start-up, so that it does not load libgcc here (which allocates).
+void writeStr(const char* s) { (void)!::write(2, s, std::strlen(s)); }
+
+void writeHex(uintptr_t v) {
+  char b[19] = "0x";
+  int n = 2;
+  for (int shift = 60; shift >= 0; shift -= 4) {
+    const unsigned d = static_cast<unsigned>(v >> shift) & 15u;
+    if (d || n > 2 || shift == 0) b[n++] = static_cast<char>(d < 10 ? '0' + d : 'a' + d - 10);
+  }
+  (void)!::write(2, b, static_cast<size_t>(n));
+}
+
+uintptr_t parseHex(const char*& p) {
+  uintptr_t v = 0;
+  for (;; ++p) {
+    const char c = *p;
+    const int d = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+    if (d < 0) return v;
+    v = v << 4 | static_cast<uintptr_t>(d);
+  }
+}
+
+// The line of /proc/self/maps whose range holds `pc`, written out as it is.
+void writeMappingOf(uintptr_t pc) {
+  const int fd = ::open("/proc/self/maps", O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return;
+  char buf[4096], line[512];
+  size_t len = 0;
+  for (ssize_t n; (n = ::read(fd, buf, sizeof buf)) > 0;) {
+    for (ssize_t i = 0; i < n; ++i) {
+      if (buf[i] != '\n') {
+        if (len + 1 < sizeof line) line[len++] = buf[i];
+        continue;
+      }
+      line[len] = 0;
+      const char* q = line;
+      const uintptr_t lo = parseHex(q);
+      ++q;
+      const uintptr_t hi = parseHex(q);
+      if (pc >= lo && pc < hi) {
+        writeStr("eriface: in mapping ");
+        (void)!::write(2, line, len);
+        writeStr("\n");
+        ::close(fd);
+        return;
+      }
+      len = 0;
+    }
+  }
+  ::close(fd);
+}
+
+uintptr_t programCounter(const void* context) {
+  const auto* uc = static_cast<const ucontext_t*>(context);
+#if defined(__x86_64__)
+  return static_cast<uintptr_t>(uc->uc_mcontext.gregs[REG_RIP]);
+#elif defined(__aarch64__)
+  return static_cast<uintptr_t>(uc->uc_mcontext.pc);
+#elif defined(__arm__)
+  return static_cast<uintptr_t>(uc->uc_mcontext.arm_pc);
+#else
+  (void)uc;
+  return 0;
+#endif
+}
+
+extern "C" void onFatalSignal(int s, siginfo_t* info, void* context) {
   char head[96];
-  const int n = std::snprintf(head, sizeof head, "eriface: fatal signal %d (%s); backtrace:\n", s, strsignal(s));
+  const int n = std::snprintf(head, sizeof head, "eriface: fatal signal %d (%s) at address ", s, strsignal(s));
   if (n > 0) (void)!::write(2, head, static_cast<size_t>(n));
+  writeHex(info ? reinterpret_cast<uintptr_t>(info->si_addr) : 0);
+  const uintptr_t pc = context ? programCounter(context) : 0;
+  writeStr(", instruction ");
+  writeHex(pc);
+  writeStr("\n");
+  if (pc) writeMappingOf(pc);
+  writeStr("eriface: backtrace:\n");
   void* frames[48];
   const int depth = backtrace(frames, 48);
   backtrace_symbols_fd(frames, depth, 2);
@@ -655,8 +732,8 @@ void installFatalSignalHandlers() {
   void* warm[2];
   (void)backtrace(warm, 2);
   struct sigaction sa {};
-  sa.sa_handler = onFatalSignal;
-  sa.sa_flags = SA_RESETHAND | SA_ONSTACK;
+  sa.sa_sigaction = onFatalSignal;
+  sa.sa_flags = SA_SIGINFO | SA_RESETHAND | SA_ONSTACK;
   sigemptyset(&sa.sa_mask);
   for (int s : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) sigaction(s, &sa, nullptr);
 }

@@ -375,8 +375,9 @@ TEST(Run, DisplayLostAndBackKeepsTheServiceAlive) {
   cv::imwrite(dir + "/after.png", last);
 }
 
-// A crash (here a SIGSEGV sent to it) leaves a backtrace in the journal (stderr) and the
-// process still dies of the signal, so that systemd restarts it and counts the failure.
+// A crash (here a SIGSEGV sent to it) leaves its address, the mapping the instruction is in
+// and a backtrace in the journal (stderr), and the process still dies of the signal, so
+// that systemd restarts it and counts the failure.
 TEST(Run, AFatalSignalLeavesItsBacktraceInTheJournal) {
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
   GTEST_SKIP() << "the sanitizers install their own crash handlers (and report a crash themselves)";
@@ -397,7 +398,10 @@ TEST(Run, AFatalSignalLeavesItsBacktraceInTheJournal) {
   EXPECT_EQ(waitExit(pid), 128 + SIGSEGV);
   std::ifstream in(err);
   log.assign((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const size_t at = log.find("eriface: fatal signal 11 (Segmentation fault); backtrace:");
+  ASSERT_NE(log.find("eriface: fatal signal 11 (Segmentation fault) at address 0x"), std::string::npos) << log;
+  // Where it was: the instruction's mapping (a library or the program, with the offset).
+  EXPECT_NE(log.find("eriface: in mapping "), std::string::npos) << log;
+  const size_t at = log.find("eriface: backtrace:");
   ASSERT_NE(at, std::string::npos) << log;
   int frames = 0;
   for (size_t p = log.find("eriface-tools(", at); p != std::string::npos; p = log.find("eriface-tools(", p + 1))
