@@ -166,23 +166,31 @@ sleep 5
 pid=$(prop MainPID)
 restarts=$(prop NRestarts)
 c=$(cursor)
-gpu=$(readlink -f /sys/class/drm/card0/device)
-[ -e "$gpu/remove" ] || fail display "no PCI device behind /sys/class/drm/card0 ($gpu)"
-echo 1 > "$gpu/remove" || fail display "cannot remove $gpu"
-wait_for 30 logged "$c" "display lost" || fail display "no 'display lost' in the journal after $gpu was removed"
-st=$(prop StatusText)
-case $st in "no display"*) ;; *) fail display "status while the display was away: '$st'" ;; esac
-sleep 5
-[ "$(prop MainPID)" = "$pid" ] || fail display "the service restarted while the display was away (pid $pid -> $(prop MainPID))"
-echo 1 > /sys/bus/pci/rescan || fail display "cannot rescan the PCI bus"
-udevadm settle
-wait_for 60 logged "$c" "display back" || fail display "no 'display back' in the journal after the rescan ($(ls /dev/dri 2>&1 | tr '\n' ' '))"
-sleep 3
+# Three times: a removal can come at any point of a frame (drawing, swapping, waiting for
+# the flip), and each must be an error the service takes, not a crash.
+for round in 1 2 3; do
+  cr=$(cursor)
+  gpu=$(readlink -f /sys/class/drm/card0/device)
+  [ -e "$gpu/remove" ] || fail display "no PCI device behind /sys/class/drm/card0 ($gpu), round $round"
+  echo 1 > "$gpu/remove" || fail display "cannot remove $gpu"
+  wait_for 30 logged "$cr" "display lost" ||
+    fail display "no 'display lost' in the journal after $gpu was removed (round $round; $(since "$cr" | grep -m1 'fatal signal') $(since "$cr" | grep -m1 'in mapping'))"
+  st=$(prop StatusText)
+  case $st in "no display"*) ;; *) fail display "status while the display was away: '$st' (round $round)" ;; esac
+  sleep 4
+  [ "$(prop MainPID)" = "$pid" ] || fail display "the service restarted while the display was away (pid $pid -> $(prop MainPID), round $round)"
+  echo 1 > /sys/bus/pci/rescan || fail display "cannot rescan the PCI bus"
+  udevadm settle
+  wait_for 60 logged "$cr" "display back" ||
+    fail display "no 'display back' in the journal after the rescan (round $round; $(ls /dev/dri 2>&1 | tr '\n' ' '))"
+  sleep $((round + 1))  # the next removal at another point of a frame
+done
+sleep 2
 say "screen display"
 sleep 2
 [ "$(prop MainPID)" = "$pid" ] && [ "$(prop NRestarts)" = "$restarts" ] ||
   fail display "the service restarted (pid $pid -> $(prop MainPID))"
-ok display "$(since "$c" | grep -m1 'display lost') / $(since "$c" | grep -m1 'display back'); same pid $pid"
+ok display "3 rounds: $(since "$c" | grep -c 'display lost') x 'display lost', $(since "$c" | grep -c 'display back') x 'display back' ($(since "$c" | grep -m1 'display lost')); same pid $pid"
 
 # ---- the GPIO chip goes away and comes back ----------------------------------------------------------
 # gpio-sim's chip removed while the service holds the line (what unplugging a USB GPIO
