@@ -3,10 +3,10 @@
 # host's folder /mnt/vmtest, and reports every step on the serial console ("VMTEST: step
 # NAME ok|FAIL ...") and in /mnt/vmtest/results/steps.txt; tests/vm/check.py judges them.
 # Boot 1: READY and "not calibrated" -> frames fed -> button -> calibration saved ->
-# expressions (screendumps at neutral and at a smile) -> camera unplugged and back -> the display's GPU removed from the PCI bus and back ->
+# expressions (screendumps at neutral and at a smile) -> camera unplugged and back ->
 # GPIO chip removed and back -> node-exporter scraped, the journal uploaded to journal-remote ->
 # restart, with a glTF avatar ([avatar] file; screendump) ->
-# watchdog restart -> reboot.
+# watchdog restart -> the display's GPU removed from the PCI bus and back -> reboot.
 # Boot 2: the calibration is still there.
 set -u
 S=/mnt/vmtest
@@ -158,40 +158,6 @@ show 0 neutral
 ok camera "$(since "$c" | grep -m1 'camera lost') / $(since "$c" | grep -m1 'camera back'); same pid $pid"
 sleep 5
 
-# ---- the display goes away and comes back ----------------------------------------------------------
-# The virtual GPU (bochs-drm, QEMU's -vga std) removed from the PCI bus while the service
-# holds it (what a display adapter's driver going away does: every ioctl on the open device
-# fails with ENODEV), then found again by a rescan: the service says so, goes on feeding
-# the watchdog, opens the new DRM device by itself and shows the avatar again, same process.
-pid=$(prop MainPID)
-restarts=$(prop NRestarts)
-c=$(cursor)
-# Three times: a removal can come at any point of a frame (drawing, swapping, waiting for
-# the flip), and each must be an error the service takes, not a crash.
-for round in 1 2 3; do
-  cr=$(cursor)
-  gpu=$(readlink -f /sys/class/drm/card0/device)
-  [ -e "$gpu/remove" ] || fail display "no PCI device behind /sys/class/drm/card0 ($gpu), round $round"
-  echo 1 > "$gpu/remove" || fail display "cannot remove $gpu"
-  wait_for 30 logged "$cr" "display lost" ||
-    fail display "no 'display lost' in the journal after $gpu was removed (round $round; $(since "$cr" | grep -m1 'fatal signal') $(since "$cr" | grep -m1 'in mapping'))"
-  st=$(prop StatusText)
-  case $st in "no display"*) ;; *) fail display "status while the display was away: '$st' (round $round)" ;; esac
-  sleep 4
-  [ "$(prop MainPID)" = "$pid" ] || fail display "the service restarted while the display was away (pid $pid -> $(prop MainPID), round $round)"
-  echo 1 > /sys/bus/pci/rescan || fail display "cannot rescan the PCI bus"
-  udevadm settle
-  wait_for 60 logged "$cr" "display back" ||
-    fail display "no 'display back' in the journal after the rescan (round $round; $(ls /dev/dri 2>&1 | tr '\n' ' '))"
-  sleep $((round + 1))  # the next removal at another point of a frame
-done
-sleep 2
-say "screen display"
-sleep 2
-[ "$(prop MainPID)" = "$pid" ] && [ "$(prop NRestarts)" = "$restarts" ] ||
-  fail display "the service restarted (pid $pid -> $(prop MainPID))"
-ok display "3 rounds: $(since "$c" | grep -c 'display lost') x 'display lost', $(since "$c" | grep -c 'display back') x 'display back' ($(since "$c" | grep -m1 'display lost')); same pid $pid"
-
 # ---- the GPIO chip goes away and comes back ----------------------------------------------------------
 # gpio-sim's chip removed while the service holds the line (what unplugging a USB GPIO
 # adapter does), then made again: the service says so, keeps running, takes the button back
@@ -292,6 +258,38 @@ logged "$c" "calibration loaded from $CAL" || fail watchdog "the service restart
 st=$(prop StatusText)
 case $st in *"$UNCALIBRATED"*) fail watchdog "status after the watchdog restart: '$st'" ;; esac
 ok watchdog "$(since "$c" | grep -m1 'Watchdog timeout'); new pid $(prop MainPID), calibration loaded"
+
+# ---- the display goes away and comes back ----------------------------------------------------------
+# The virtual GPU (bochs-drm, QEMU's -vga std) removed from the PCI bus while the service
+# holds it (what a display adapter's driver going away does: every ioctl on the open device
+# fails with ENODEV), then found again by a rescan: the service says so, goes on feeding
+# the watchdog, opens the new DRM device by itself and shows the avatar (the glTF one the
+# avatar step set, read again) again, same process. Once, and the last step before the
+# reboot: Debian 12's kernel (6.1) corrupted its own slab after three removals of bochs-drm
+# in a row (a general protection fault in kmem_cache_alloc at the next service start).
+pid=$(prop MainPID)
+restarts=$(prop NRestarts)
+c=$(cursor)
+cr=$c
+gpu=$(readlink -f /sys/class/drm/card0/device)
+[ -e "$gpu/remove" ] || fail display "no PCI device behind /sys/class/drm/card0 ($gpu)"
+echo 1 > "$gpu/remove" || fail display "cannot remove $gpu"
+wait_for 30 logged "$cr" "display lost" ||
+  fail display "no 'display lost' in the journal after $gpu was removed ($(since "$cr" | grep -m1 'fatal signal') $(since "$cr" | grep -m1 'in mapping'))"
+st=$(prop StatusText)
+case $st in "no display"*) ;; *) fail display "status while the display was away: '$st'" ;; esac
+sleep 4
+[ "$(prop MainPID)" = "$pid" ] || fail display "the service restarted while the display was away (pid $pid -> $(prop MainPID))"
+echo 1 > /sys/bus/pci/rescan || fail display "cannot rescan the PCI bus"
+udevadm settle
+wait_for 60 logged "$cr" "display back" ||
+  fail display "no 'display back' in the journal after the rescan ($(ls /dev/dri 2>&1 | tr '\n' ' '))"
+sleep 2
+say "screen display"
+sleep 2
+[ "$(prop MainPID)" = "$pid" ] && [ "$(prop NRestarts)" = "$restarts" ] ||
+  fail display "the service restarted (pid $pid -> $(prop MainPID))"
+ok display "$(since "$c" | grep -m1 'display lost') / $(since "$c" | grep -m1 'display back'); same pid $pid"
 
 # ---- reboot ------------------------------------------------------------------------------------
 sha256sum < $CAL > /var/lib/vmtest/calibration.sha

@@ -20,13 +20,13 @@ STEPS = [
     ("button", "the button press calibrated the neutral face, the file saved eriface:eriface 640"),
     ("expressions", "the expressions were shown; the journal reported them"),
     ("camera", "the camera was unplugged and came back without a restart"),
-    ("display", "the display's GPU was removed from the bus and found again; the avatar back on it, without a restart"),
     ("gpio", "the GPIO chip went away and came back; the button worked again, without a restart"),
     ("metrics", "node-exporter served the service's metrics, consistent with the journal"),
     ("journal_remote", "journal-upload sent the journal to journal-remote, ERIFACE_* fields received"),
     ("restart", "a restarted service loaded the calibration"),
     ("avatar", "with [avatar] file set, the restarted service drove the glTF avatar on the screen"),
     ("watchdog", "a hung service was restarted by systemd's watchdog, calibration kept"),
+    ("display", "the display's GPU was removed from the bus and found again; the avatar back on it, without a restart"),
     ("reboot", "after a reboot the calibration was loaded at boot"),
 ]
 HOLD_S = 2.0          # each expression frame is held this long
@@ -139,7 +139,7 @@ def check(out):
         summary.append(f"journal (journalctl -o json): {sum(faces.values())} ERIFACE_* lines, faces {faces}; calibrated "
                        f"and tracking: {len(fps)} lines, fps median {statistics.median(fps) if fps else 0:.1f}, latency "
                        f"p50 median {statistics.median(p50) if p50 else 0:.0f} ms, p99 max {max(p99) if p99 else 0:.0f} ms")
-        if not fps and last in ("expressions", "camera", "display", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
+        if not fps and last in ("expressions", "camera", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "display", "reboot"):
             problems.append("the journal has no ERIFACE_* line with ERIFACE_CALIBRATED=1 and ERIFACE_FACE=tracking")
     # The FAPs the service estimated against what it was shown.
     fpath, lpath = os.path.join(res, "faps.csv"), os.path.join(res, "feed.log")
@@ -165,7 +165,7 @@ def check(out):
             r = statistics.correlation(xs, ys) if len(xs) > 2 and len(set(xs)) > 1 and len(set(ys)) > 1 else float("nan")
             values[f"r{fap}"] = r
             summary.append(f"FAP {fap} {name}: Pearson r {r:.2f} over {len(xs)} held frames")
-        if last in ("restart", "avatar", "watchdog", "reboot") and not values["r3"] >= 0.5:
+        if last in ("restart", "avatar", "watchdog", "display", "reboot") and not values["r3"] >= 0.5:
             problems.append(f"the estimated jaw opening does not follow the shown faces (r {values['r3']:.2f} < 0.5)")
     # The screen at neutral and at the smile.
     neutral, smile = os.path.join(out, "screen-neutral.ppm"), os.path.join(out, "screen-smile.ppm")
@@ -185,7 +185,7 @@ def check(out):
                        f"{mouth:.1f}/255 on average, a screen corner by {corner:.1f}; avatar on screen: {on_screen}")
         if (w, h) != (w2, h2) or not on_screen or mouth < 3.0 or mouth < 3 * corner:
             problems.append("the screendumps do not show the avatar's mouth changing between neutral and smile")
-    elif last in ("expressions", "camera", "display", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
+    elif last in ("expressions", "camera", "gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "display", "reboot"):
         problems.append("the host took no screendump at neutral and at the smile")
     # The screen after the display's GPU came back: the avatar on it again.
     back = os.path.join(out, "screen-display.ppm")
@@ -196,7 +196,7 @@ def check(out):
                        f"{max(centre) - min(centre) > 40}")
         if not max(centre) - min(centre) > 40:
             problems.append("the screendump after the display came back does not show the avatar")
-    elif last in ("gpio", "metrics", "journal_remote", "restart", "avatar", "watchdog", "reboot"):
+    elif last in ("display", "reboot"):
         problems.append("the host took no screendump after the display came back")
     # The glTF avatar at the same smile: on the screen, and not the built-in head.
     avatar = os.path.join(out, "screen-avatar.ppm")
@@ -213,7 +213,7 @@ def check(out):
                        f"the face region differs from the built-in head's by {face:.1f}/255; avatar on screen: {on_screen}")
         if not on_screen or face < 10:
             problems.append("the screendump with [avatar] file set does not show another avatar on the screen")
-    elif last in ("avatar", "watchdog", "reboot"):
+    elif last in ("avatar", "watchdog", "display", "reboot"):
         problems.append("the host took no screendump of the glTF avatar")
     summary.append(f"faults: camera unplugged and back without a restart: {'yes' if steps.get('camera', ('',))[0] == 'ok' else 'no'}; "
                    f"display's GPU removed and back without a restart: {'yes' if steps.get('display', ('',))[0] == 'ok' else 'no'}; "
