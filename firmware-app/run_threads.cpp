@@ -728,7 +728,7 @@ extern "C" void onFatalSignal(int s, siginfo_t* info, void* context) {
   raise(s);
 }
 
-void installFatalSignalHandlers() {
+[[maybe_unused]] void installFatalSignalHandlers() {  // unused under the sanitizers
   void* warm[2];
   (void)backtrace(warm, 2);
   struct sigaction sa {};

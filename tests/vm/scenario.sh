@@ -198,9 +198,17 @@ scraped() { scrape && grep -q '^eriface_up 1' /run/vmtest/scrape.txt && [ "$(met
 wait_for 60 scraped || fail metrics "node-exporter does not serve eriface_up 1 with the camera loss counted ($(grep -c '^eriface_' /run/vmtest/scrape.txt 2>/dev/null) eriface lines; $(systemctl is-active prometheus-node-exporter))"
 cp /run/vmtest/scrape.txt "$R/scrape.txt"
 # As the journal says: calibrated and tracking in its last line, one "camera lost" in this process.
-last=$(journalctl -u eriface -o export -n 200 --no-pager | grep -a '^ERIFACE_CALIBRATED=' | tail -1)
-[ "$last" = "ERIFACE_CALIBRATED=$(metric eriface_calibrated)" ] ||
-  fail metrics "eriface_calibrated $(metric eriface_calibrated), the journal's last line $last"
+# The file and the journal line are written at the same tick, every 10 s; a scrape just
+# before a tick and the journal read just after it (the gpio step's press has just
+# recalibrated) differ, so the two are taken again until they agree, for up to 30 s.
+agree() {
+  last=$(journalctl -u eriface -o export -n 200 --no-pager | grep -a '^ERIFACE_CALIBRATED=' | tail -1)
+  [ "$last" = "ERIFACE_CALIBRATED=$(metric eriface_calibrated)" ] && return 0
+  scrape
+  return 1
+}
+wait_for 30 agree || fail metrics "eriface_calibrated $(metric eriface_calibrated), the journal's last line $last"
+cp /run/vmtest/scrape.txt "$R/scrape.txt"
 [ "$(metric eriface_camera_up)" = 1 ] || fail metrics "eriface_camera_up $(metric eriface_camera_up) after the camera came back"
 shown=$(metric eriface_frames_shown_total)
 [ "${shown:-0}" -gt 0 ] 2>/dev/null || fail metrics "eriface_frames_shown_total '$shown'"
