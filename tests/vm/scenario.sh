@@ -273,8 +273,9 @@ ok watchdog "$(since "$c" | grep -m1 'Watchdog timeout'); new pid $(prop MainPID
 # fails with ENODEV), then found again by a rescan: the service says so, goes on feeding
 # the watchdog, opens the new DRM device by itself and shows the avatar (the glTF one the
 # avatar step set, read again) again, same process. Once, and the last step before the
-# reboot: Debian 12's kernel (6.1) corrupted its own slab after three removals of bochs-drm
-# in a row (a general protection fault in kmem_cache_alloc at the next service start).
+# reboot: the guest kernel (Debian 12's 6.1) now and then corrupts its own slab (a general
+# protection fault in kmem_cache_alloc at a service start), seen after three removals in a
+# row and once after none; a removal should not add to it before the steps that restart.
 pid=$(prop MainPID)
 restarts=$(prop NRestarts)
 c=$(cursor)
