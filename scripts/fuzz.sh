@@ -5,7 +5,7 @@
 # regressions, in build/fuzz/long/NAME. The count is kept there (`executions`, and one line
 # per run in `log`), so a run stopped by FUZZ_SECONDS or by hand goes on where it stopped the
 # next time, with the corpus it had grown (stop one with SIGINT, Ctrl-C: libFuzzer then
-# prints the count). A finding stops that target and leaves its input
+# prints the count; not SIGSTOP: the input in flight would come back as a false timeout-*). A finding stops that target and leaves its input
 # there as crash-* (or leak-, timeout-, oom-); fix the bug, then keep the input in
 # tests/fuzz/regressions/NAME.
 #   scripts/fuzz.sh [TARGET...]        (default: all; FUZZ_RUNS=N to change the total,
