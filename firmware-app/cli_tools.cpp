@@ -148,6 +148,15 @@ void ToolCommands::add(CLI::App& app) {
   synth->add_option("--imitate", so.imitate,
                     "GAIN,DELAY: first copy the avatar through the enrollment at GAIN of its size (e.g. 0.6-1.2), "
                     "DELAY seconds late (e.g. 0.2-0.6), then perform --frames of one's own");
+  synth
+      ->add_option("--head-turn", so.variation.headTurn,
+                   "scale of the head's rotation: 1 the default people (yaw within 6-15 degrees, pitch 4-10, roll "
+                   "3-8), 2 twice that, as real people turn in stills and clips")
+      ->check(CLI::Range(0.0, 3.0))
+      ->capture_default_str();
+  synth->add_flag("--winks", so.variation.winks,
+                  "also wink every few seconds: one upper lid closes, the other stays (the default people close both "
+                  "together)");
 
   addTrain(app);
 

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "synth/synth_script.hpp"
+
 namespace eriface {
 
 class FrameSource;
@@ -30,6 +32,7 @@ struct SynthOptions {
   // enrollment (after the neutral opening), then performs `frames` frames of their own;
   // meta.json's "enrollment" says where.
   std::string imitate;
+  SynthVariation variation;  // --head-turn, --winks
 };
 int runSynth(const SynthOptions& o);
 

@@ -33,6 +33,10 @@ int runSynth(const SynthOptions& o) {
   int total = o.frames, enrollStart = 0, enrollFrames = 0;
   ImitationParams ip;
   std::vector<SynthFrame> script;
+  if (!o.imitate.empty() && (o.variation.headTurn != 1.0 || o.variation.winks))
+    throw UsageError(
+        "synth: --head-turn or --winks with --imitate: an imitating visitor follows the enrollment's "
+        "script; give one or the other");
   if (!o.imitate.empty()) {
     char* end = nullptr;
     ip.gain = std::strtod(o.imitate.c_str(), &end);
@@ -47,7 +51,7 @@ int runSynth(const SynthOptions& o) {
     enrollFrames = static_cast<int>(script.size()) - kImitationLeadFrames - o.frames;
     total = static_cast<int>(script.size());
   } else {
-    script = synthPerformance(o.seed, o.frames, SynthCamera::kFps);
+    script = synthPerformance(o.seed, o.frames, SynthCamera::kFps, o.variation);
   }
   SynthCamera cam(o.seed, std::move(script));
   const std::string videoPath = (fs::path(o.outDir) / "video.avi").string();
@@ -82,6 +86,8 @@ int runSynth(const SynthOptions& o) {
   nlohmann::json meta = cam.describe();
   meta["frames"] = frames;
   meta["frame_count"] = total;
+  if (o.variation.headTurn != 1.0) meta["head_turn_scale"] = o.variation.headTurn;
+  if (o.variation.winks) meta["winks"] = true;
   if (enrollFrames > 0)
     meta["enrollment"] = {{"start_frame", enrollStart},
                           {"frames", enrollFrames},

@@ -78,7 +78,7 @@ AvatarParams randomIdentity(uint32_t seed) {
   return p;
 }
 
-std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps) {
+std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps, const SynthVariation& v) {
   Rng r(seed, 2);
   std::vector<SynthFrame> out(static_cast<size_t>(std::max(0, frames)));
   const double neutralEnd = 1.25;  // seconds of still neutral at the start
@@ -149,9 +149,23 @@ std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps) 
     ph[i] = r.uniform(0, 6.283185307);
     fr[i] = r.uniform(0.08, 0.35);
   }
-  const double yawAmp = r.uniform(6, 15), pitchAmp = r.uniform(4, 10), rollAmp = r.uniform(3, 8);
+  const double yawAmp = v.headTurn * r.uniform(6, 15), pitchAmp = v.headTurn * r.uniform(4, 10),
+               rollAmp = v.headTurn * r.uniform(3, 8);
   const double deg = 3.14159265358979 / 180.0;
   const double au = 1e-5;
+  // Winks from a stream of their own, so that the rest of the performance is the seed's.
+  struct Wink {
+    double start, len, depth;
+    int fap;
+  };
+  std::vector<Wink> winks;
+  if (v.winks) {
+    Rng w(seed, 23);
+    for (double b = neutralEnd + w.uniform(1.0, 3.0); b < total; b += w.uniform(2.5, 5.0)) {
+      const int fap = w.uniformInt(0, 1) == 0 ? 19 : 20;
+      winks.push_back({b, w.uniform(0.5, 0.9), w.uniform(0.75, 1.0), fap});
+    }
+  }
 
   for (int i = 0; i < frames; ++i) {
     const double ts = i / fps;
@@ -172,6 +186,12 @@ std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps) 
         for (int n : {19, 20}) f.set(n, f.get(n) + static_cast<float>(w * (1024 - f.get(n))));
         if (w > 0.5) sf.label += "+blink";
       }
+    }
+    for (const Wink& k : winks) {
+      const double w = envelope(ts - k.start, k.len, 0.12);
+      if (w <= 0) continue;
+      f.set(k.fap, f.get(k.fap) + static_cast<float>(w * (k.depth * 1024 - f.get(k.fap))));
+      if (w > 0.5) sf.label += k.fap == 19 ? "+wink_left" : "+wink_right";
     }
     const double motion = std::clamp((ts - neutralEnd) / 1.0, 0.0, 1.0);
     auto wave = [&](size_t k) {

@@ -26,8 +26,17 @@ struct SynthFrame {
 
 // `frames` frames at `fps`: at least one second of still neutral, then the six
 // expressions in a random order and mixed low-level FAP segments, with blinks and head
-// motion (rotation within +-15 degrees, translation within a few cm).
-std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps);
+// motion (rotation within +-15 degrees, translation within a few cm). A variation changes
+// what it names and nothing else: the same person, expressions, blinks and timing.
+struct SynthVariation {
+  // Scales the head's rotation (yaw, pitch and roll): 1 the default people, 2 turns up to
+  // about +-30 degrees, as real people turn in stills and clips.
+  double headTurn = 1.0;
+  // Winks every 2.5-5 s after the opening: one upper lid closes (75-100 %) for 0.5-0.9 s,
+  // the other stays; the default people close both lids together only (blinks, expressions).
+  bool winks = false;
+};
+std::vector<SynthFrame> synthPerformance(uint32_t seed, int frames, double fps, const SynthVariation& v = {});
 
 // A visitor who copies the avatar through an enrollment (issue 21): the seed's person
 // still and neutral for the opening of synthPerformance (kImitationLeadFrames at 24 fps),

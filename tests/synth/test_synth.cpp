@@ -2,6 +2,8 @@
 // detector trained on real faces finds the synthetic people.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +16,7 @@
 
 #include "fap/fap_file.hpp"
 #include "synth/synth_camera.hpp"
+#include "synth/synth_script.hpp"
 
 using namespace eriface;
 namespace fs = std::filesystem;
@@ -85,6 +88,49 @@ TEST(Synth, SameSeedSameBytes) {
 // OpenCV's LBP frontal face cascade (trained on photographs), scale factor 1.1,
 // minNeighbors 3, minimum 24x24: it must find the synthetic face in >= 90 % of the frames.
 // Seeds here are not the ones the renderer was tuned on.
+// A variation changes what it names and nothing else: winks close one upper lid while the
+// other stays open, and --head-turn scales the head's rotation; the expressions, blinks and
+// the rest of the motion are the seed's.
+TEST(Synth, VariationsChangeOnlyWhatTheyName) {
+  const std::vector<SynthFrame> plain = synthPerformance(203, 480, 24.0);
+  SynthVariation wv;
+  wv.winks = true;
+  const std::vector<SynthFrame> winks = synthPerformance(203, 480, 24.0, wv);
+  SynthVariation tv;
+  tv.headTurn = 2.5;
+  const std::vector<SynthFrame> turned = synthPerformance(203, 480, 24.0, tv);
+  ASSERT_EQ(winks.size(), plain.size());
+  ASSERT_EQ(turned.size(), plain.size());
+  int winkFrames = 0, plainOneSided = 0, changedLids = 0;
+  double maxYaw = 0, maxTurnedYaw = 0;
+  for (size_t i = 0; i < plain.size(); ++i) {
+    const FapFrame &p = plain[i].fap, &w = winks[i].fap, &t = turned[i].fap;
+    for (int n : synthFaps()) {
+      if (n != 19 && n != 20) {
+        EXPECT_EQ(w.get(n), p.get(n)) << "frame " << i << " FAP " << n;
+      }
+      if (n < 48 || n > 50) {
+        EXPECT_EQ(t.get(n), p.get(n)) << "frame " << i << " FAP " << n;
+      }
+    }
+    for (int n : {48, 49, 50}) EXPECT_NEAR(t.get(n), 2.5 * p.get(n), 2.0) << "frame " << i << " FAP " << n;
+    const bool left = w.get(19) > 600 && w.get(20)<200, right = w.get(20)> 600 && w.get(19) < 200;
+    if (left || right) {
+      ++winkFrames;
+      EXPECT_NE(winks[i].label.find(left ? "+wink_left" : "+wink_right"), std::string::npos) << winks[i].label;
+    }
+    if (std::abs(p.get(19) - p.get(20)) > 400) ++plainOneSided;
+    if (w.get(19) != p.get(19) || w.get(20) != p.get(20)) ++changedLids;
+    maxYaw = std::max(maxYaw, std::abs(static_cast<double>(p.get(49))));
+    maxTurnedYaw = std::max(maxTurnedYaw, std::abs(static_cast<double>(t.get(49))));
+  }
+  EXPECT_EQ(plainOneSided, 0);  // the default people never close one lid alone
+  EXPECT_GE(winkFrames, 30);    // 20 s: about five winks of 0.5-0.9 s
+  EXPECT_LT(changedLids, 240);  // and only around them
+  EXPECT_GT(maxTurnedYaw, 2.4 * maxYaw);
+  EXPECT_FALSE(winks[0].fap.get(19) != 0 || winks[0].fap.get(20) != 0);  // the neutral opening stays
+}
+
 TEST(Synth, RealFaceDetectorFindsTheSyntheticPeople) {
   cv::CascadeClassifier cascade(ERIFACE_CASCADE);
   ASSERT_FALSE(cascade.empty()) << ERIFACE_CASCADE << " (Debian package opencv-data)";
