@@ -22,6 +22,33 @@ double eyeErrorPct(const EyePair& truth, const EyePair& found) {
   return iod > 0 ? 50.0 * (l + r) / iod : 0.0;
 }
 
+void printSummary(const nlohmann::json& out, const std::vector<int>& faps, const std::string& align) {
+  const nlohmann::json& fj = out["faps"];
+  std::printf("%-24s %8s %8s %6s %6s\n", "FAP", "RMSE", "MAE", "r", "gain");
+  for (int fap : faps) {
+    if (!fj.contains(std::to_string(fap))) continue;
+    const auto& e = fj[std::to_string(fap)];
+    std::printf("%2d %-21s %8.1f %8.1f %6.3f %6.2f\n", fap, std::string(fapInfo(fap).name).c_str(),
+                e["rmse"].get<double>(), e["mae"].get<double>(), e["r"].get<double>(), e["gain"].get<double>());
+  }
+  if (out.contains("eye_error_pct"))
+    std::printf("eyes against meta.json's: mean %.1f %%, median %.1f %%, p90 %.1f %% of the inter-ocular distance\n",
+                out["eye_error_pct"]["mean"].get<double>(), out["eye_error_pct"]["median"].get<double>(),
+                out["eye_error_pct"]["p90"].get<double>());
+  if (out.contains("winks"))
+    std::printf(
+        "winks (one upper lid closed, the other open): %ld frames, the closed lid's estimate above the open one's "
+        "in %.0f %%, by a third of the labels' difference in %.0f %%; the estimates' difference %.2f of the "
+        "labels'\n",
+        out["winks"]["frames"].get<long>(), 100 * out["winks"]["closed_above_open"].get<double>(),
+        100 * out["winks"]["closed_above_open_by_a_third"].get<double>(),
+        out["winks"]["difference_ratio"].get<double>());
+  std::printf(
+      "frames %ld (%ld more without a face), alignment %s, mean r %.3f (expression FAPs; head pose "
+      "48-50 not included)\n",
+      out["frames"].get<long>(), out["frames_without_face"].get<long>(), align.c_str(), out["mean_r"].get<double>());
+}
+
 }  // namespace
 
 int runEval(const EvalOptions& o) {
@@ -36,6 +63,9 @@ int runEval(const EvalOptions& o) {
   // The alignment's eye centres against meta.json's (the truth, or the teacher's), per frame:
   // the mean of the two eyes' distances in % of the inter-ocular distance.
   std::vector<double> eyeErr;
+  WinkScore winks;
+  const auto at = [&](int fap) { return static_cast<size_t>(std::find(faps.begin(), faps.end(), fap) - faps.begin()); };
+  const size_t lidL = at(19), lidR = at(20);
   std::string dump = "folder,frame,fap,label,estimate\n";
   // The whitened eigen-ERI features the SVRs see, per frame (to compare real people's with
   // the synthetic people's: how far outside the training distribution they fall).
@@ -84,6 +114,8 @@ int runEval(const EvalOptions& o) {
           dump += s.dir + ',' + std::to_string(i) + ',' + std::to_string(faps[f]) + ',' +
                   std::to_string(truth.get(faps[f])) + ',' + std::to_string(est[f]) + '\n';
       }
+      if (lidL < faps.size() && lidR < faps.size() && truth.has(19) && truth.has(20))
+        winks.add(truth.get(19), truth.get(20), est[lidL], est[lidR]);
       ++frames;
       if (s.eyeTruth[i] && s.eyesFound[i]) eyeErr.push_back(eyeErrorPct(*s.eyeTruth[i], *s.eyesFound[i]));
     }
@@ -132,25 +164,15 @@ int runEval(const EvalOptions& o) {
                             {"over_10_pct", static_cast<double>(over10) / static_cast<double>(eyeErr.size())},
                             {"frames", eyeErr.size()}};
   }
-  if (o.json) {
+  if (winks.n > 0)
+    out["winks"] = {{"frames", winks.n},
+                    {"closed_above_open", winks.aboveShare()},
+                    {"closed_above_open_by_a_third", winks.aboveThirdShare()},
+                    {"difference_ratio", winks.ratio()}};
+  if (o.json)
     std::printf("%s\n", out.dump(1).c_str());
-  } else {
-    std::printf("%-24s %8s %8s %6s %6s\n", "FAP", "RMSE", "MAE", "r", "gain");
-    for (int fap : faps) {
-      if (!fj.contains(std::to_string(fap))) continue;
-      const auto& e = fj[std::to_string(fap)];
-      std::printf("%2d %-21s %8.1f %8.1f %6.3f %6.2f\n", fap, std::string(fapInfo(fap).name).c_str(),
-                  e["rmse"].get<double>(), e["mae"].get<double>(), e["r"].get<double>(), e["gain"].get<double>());
-    }
-    if (out.contains("eye_error_pct"))
-      std::printf("eyes against meta.json's: mean %.1f %%, median %.1f %%, p90 %.1f %% of the inter-ocular distance\n",
-                  out["eye_error_pct"]["mean"].get<double>(), out["eye_error_pct"]["median"].get<double>(),
-                  out["eye_error_pct"]["p90"].get<double>());
-    std::printf(
-        "frames %ld (%ld more without a face), alignment %s, mean r %.3f (expression FAPs; head pose "
-        "48-50 not included)\n",
-        frames, noFace, o.align.c_str(), out["mean_r"].get<double>());
-  }
+  else
+    printSummary(out, faps, o.align);
   return 0;
 }
 

@@ -19,6 +19,7 @@ add_executable(core_tests
   unit/test_eri_light.cpp
   unit/test_digest.cpp
   unit/test_enrollment.cpp
+  unit/test_accuracy.cpp
   teacher/test_mesh_faps.cpp)
 target_link_libraries(core_tests PRIVATE eriface_core eriface_test_support GTest::gtest_main)
 target_compile_definitions(core_tests PRIVATE ERIFACE_DEFAULT_MODEL="${PROJECT_SOURCE_DIR}/models/default.erim")

@@ -44,4 +44,30 @@ struct FapAccuracy {
   double varY() const { return syy / n - (sy / n) * (sy / n); }
 };
 
+// Winks: frames whose labels close one upper lid (FAP 19 or 20 above kClosed, in IRISD/1024)
+// while the other stays open (below kOpen). How often the closed lid's estimate is above the
+// open one's, above it by a third of the labels' difference, and the estimates' mean
+// difference over the labels' (1: the avatar winks as far as the person).
+struct WinkScore {
+  static constexpr double kClosed = 600, kOpen = 200;
+  long n = 0, above = 0, aboveThird = 0;
+  double labelDiff = 0, estimateDiff = 0;
+
+  void add(double left, double right, double estimateLeft, double estimateRight) {
+    double side = 0;
+    if (left > kClosed && right < kOpen) side = 1;
+    if (right > kClosed && left < kOpen) side = -1;
+    if (side == 0) return;
+    const double dl = side * (left - right), de = side * (estimateLeft - estimateRight);
+    ++n;
+    above += de > 0 ? 1 : 0;
+    aboveThird += de > dl / 3 ? 1 : 0;
+    labelDiff += dl;
+    estimateDiff += de;
+  }
+  double aboveShare() const { return n ? static_cast<double>(above) / static_cast<double>(n) : 0.0; }
+  double aboveThirdShare() const { return n ? static_cast<double>(aboveThird) / static_cast<double>(n) : 0.0; }
+  double ratio() const { return labelDiff > 0 ? estimateDiff / labelDiff : 0.0; }
+};
+
 }  // namespace eriface
