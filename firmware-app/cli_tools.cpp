@@ -107,6 +107,9 @@ void ToolCommands::addTrain(CLI::App& app) {
                    "the share of the linear term's fit that the real people's frames weigh (0: each frame once)")
       ->check(CLI::Range(0.0, 0.95))
       ->capture_default_str();
+  train->add_flag("!--no-linear-eyes", to.linearEyes,
+                  "the upper lids' linear terms read the flow only (by default also the ERI's pixels over the eyes, "
+                  "whose ratios a closing lid raises)");
   train
       ->add_option("--linear-faps", to.linearFaps,
                    "which FAPs get a linear term: upper-and-mouth (the brows', lids' and mouth's, whose motion "

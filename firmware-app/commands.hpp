@@ -95,6 +95,7 @@ struct TrainOptions {
   bool linear = true;                          // a linear term per FAP on the flow features (TrainConfig::linear)
   double linearRidge = 3.0;                    // TrainConfig::linearRidge
   double linearRealShare = 0.9;                // TrainConfig::linearRealShare
+  bool linearEyes = true;                      // TrainConfig::linearEyes
   std::string linearFaps = "upper-and-mouth";  // which FAPs get one: that, "all", or a list
   std::string align = "detector";       // the training frames' alignment: the device's ("detector") or meta.json's
   std::string light = "median-halves";  // the ERI's light normalisation: none or median-halves

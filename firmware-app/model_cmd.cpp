@@ -31,10 +31,15 @@ int runModelInfo(const std::string& path) {
     std::printf("  gamma %.5f, %d shared support vectors over features %d-%d:\n", g.gamma, g.count, g.featureBegin,
                 g.featureBegin + g.featureCount - 1);
     for (const auto& f : g.faps) {
-      const auto linear = std::count_if(f.linearQ.begin(), f.linearQ.end(), [](int32_t q) { return q != 0; });
+      const auto nonZero = [](const std::vector<int32_t>& q) {
+        return std::count_if(q.begin(), q.end(), [](int32_t v) { return v != 0; });
+      };
+      const auto linear = nonZero(f.linearQ), eri = nonZero(f.linearEriQ);
+      std::string term;
+      if (linear || eri) term = ", and a linear term on " + std::to_string(linear) + " flow features";
+      if (eri) term += " and " + std::to_string(eri) + " ERI pixels";
       std::printf("    FAP %2d %-22s %5d support vectors, CV RMSE %.1f FAPU%s\n", f.fap,
-                  std::string(fapInfo(f.fap).name).c_str(), f.supportVectors, f.cvRmse,
-                  linear ? (", and a linear term on " + std::to_string(linear) + " flow features").c_str() : "");
+                  std::string(fapInfo(f.fap).name).c_str(), f.supportVectors, f.cvRmse, term.c_str());
     }
   }
   std::printf("training data: %s\n", m.summary.c_str());

@@ -306,29 +306,31 @@ int runTrain(const TrainOptions& o) {
   cfg.linear = o.linear;
   cfg.linearRidge = o.linearRidge;
   cfg.linearRealShare = o.linearRealShare;
+  cfg.linearEyes = o.linearEyes;
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
   EriModel m = trainModel(g, mask, samples, cfg, report, flows);
   m.light = light;
-  m.summary = nlohmann::json(
-                  {{"sequences", sequences},
-                   {"samples", samples.size()},
-                   {"svr", o.svr},
-                   {"theta", o.theta},
-                   {"max_j", o.maxJ},
-                   {"svr_samples", o.svrSamples},
-                   {"grid_samples", o.gridSamples},
-                   {"mirrored", o.mirror},
-                   {"upper_face_flow", o.upperFlow},
-                   {"upper_face_flow_alone", o.upperFlowAlone},
-                   {"lips_from", o.lipsFrom},
-                   {"jaw_from", o.jawFrom},
-                   {"light", eriLightName(light)},
-                   {"real_weight", o.realWeight},
-                   {"whiten", o.whiten},
-                   {"linear", o.linear ? nlohmann::json({{"ridge", o.linearRidge}, {"real_share", o.linearRealShare}})
-                                       : nlohmann::json(false)},
-                   {"alignment", o.align == "oracle" ? kOracleAlignment : kDeviceAlignment}})
+  m.summary = nlohmann::json({{"sequences", sequences},
+                              {"samples", samples.size()},
+                              {"svr", o.svr},
+                              {"theta", o.theta},
+                              {"max_j", o.maxJ},
+                              {"svr_samples", o.svrSamples},
+                              {"grid_samples", o.gridSamples},
+                              {"mirrored", o.mirror},
+                              {"upper_face_flow", o.upperFlow},
+                              {"upper_face_flow_alone", o.upperFlowAlone},
+                              {"lips_from", o.lipsFrom},
+                              {"jaw_from", o.jawFrom},
+                              {"light", eriLightName(light)},
+                              {"real_weight", o.realWeight},
+                              {"whiten", o.whiten},
+                              {"linear", o.linear ? nlohmann::json({{"ridge", o.linearRidge},
+                                                                    {"real_share", o.linearRealShare},
+                                                                    {"eyes_eri", o.linearEyes}})
+                                                  : nlohmann::json(false)},
+                              {"alignment", o.align == "oracle" ? kOracleAlignment : kDeviceAlignment}})
                   .dump();
   auto parent = std::filesystem::path(o.out).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);

@@ -11,7 +11,9 @@
 #   scripts/realfaces-kfold.sh [K]          (default K = 4)
 #
 # Environment: ERIFACE_SHARED (default ../shared) as label-realfaces.sh takes it;
-# KFOLD_SYNTH_SEEDS (default "101-180 301-420", the default model's training people);
+# KFOLD_SYNTH_SEEDS (default "101-180 301-420", the default model's training people), of
+# which those in KFOLD_WINK_SEEDS (default "301-420", as the default model) wink (synth
+# --winks, cached in build/data-v2-winks; "" for none);
 # KFOLD_TRAIN_ARGS (default: the default model's training options); KFOLD_OUT (default
 # build/kfold: a fold whose model is there is not trained again). With the full synthetic
 # set, one fold trains in about 15 minutes here: K = 4 with the baseline is about 2 hours.
@@ -23,22 +25,35 @@ bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
 real=build/realfaces
 [ -f "$real/index.tsv" ] || ERIFACE_TOOLS="$bin" scripts/label-realfaces.sh
 data=build/data-v2
+winks=build/data-v2-winks
 out=${KFOLD_OUT:-build/kfold}
-mkdir -p "$out" "$data"
+mkdir -p "$out" "$data" "$winks"
 seeds=()
 for range in ${KFOLD_SYNTH_SEEDS:-101-180 301-420}; do
   seeds+=($(seq "${range%-*}" "${range#*-}"))
 done
-export bin data
-synth() { [ -f "$data/seed$1/meta.json" ] || "$bin" synth --out "$data/seed$1" --frames 480 --seed "$1" >/dev/null; }
+declare -A winking=()
+for range in ${KFOLD_WINK_SEEDS-301-420}; do
+  for s in $(seq "${range%-*}" "${range#*-}"); do winking[$s]=1; done
+done
+export bin data winks
+synth() {
+  if [ "$2" = 1 ]; then
+    [ -f "$winks/seed$1/meta.json" ] || "$bin" synth --out "$winks/seed$1" --frames 480 --seed "$1" --winks >/dev/null
+  else
+    [ -f "$data/seed$1/meta.json" ] || "$bin" synth --out "$data/seed$1" --frames 480 --seed "$1" >/dev/null
+  fi
+}
 export -f synth
-printf '%s\n' "${seeds[@]}" | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
+for s in "${seeds[@]}"; do echo "$s ${winking[$s]:-0}"; done | xargs -P "$(nproc)" -L 1 bash -c 'synth "$0" "$1"'
 read -r -a train_args <<<"${KFOLD_TRAIN_ARGS:---theta 0.96,0.95,0.985,0.985,0.95 --max-j 160 --svr-samples 6000,6000,12000}"
 synth_args=()
-for s in "${seeds[@]}"; do synth_args+=(--data "$data/seed$s"); done
+for s in "${seeds[@]}"; do
+  if [ -n "${winking[$s]:-}" ]; then synth_args+=(--data "$winks/seed$s"); else synth_args+=(--data "$data/seed$s"); fi
+done
 
 synthetic_model=models/default.erim
-if [ -n "${KFOLD_SYNTH_SEEDS:-}${KFOLD_TRAIN_ARGS:-}" ]; then
+if [ -n "${KFOLD_SYNTH_SEEDS:-}${KFOLD_TRAIN_ARGS:-}" ] || [ "${KFOLD_WINK_SEEDS-301-420}" != 301-420 ]; then
   synthetic_model="$out/synthetic.erim"
   [ -f "$synthetic_model" ] || "$bin" train "${synth_args[@]}" "${train_args[@]}" --out "$synthetic_model" \
     2> "$out/synthetic.train.log"
@@ -69,7 +84,7 @@ done
 # What the figures came from, beside them.
 {
   echo "folds: $K (people sorted by name, in turn)"
-  echo "synthetic seeds: ${KFOLD_SYNTH_SEEDS:-101-180 301-420}"
+  echo "synthetic seeds: ${KFOLD_SYNTH_SEEDS:-101-180 301-420} (winking: ${KFOLD_WINK_SEEDS-301-420})"
   echo "train options: ${train_args[*]}"
   echo "labels' head motion: $(python3 -c 'import json, sys; print(json.load(open(sys.argv[1])).get("head_motion", "similarity"))' \
     "$real/$(tail -n +2 "$real/index.tsv" | head -1 | cut -f1)/meta.json")"

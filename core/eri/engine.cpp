@@ -30,6 +30,29 @@ int32_t expQ22(int64_t tQ20) {
 }
 
 // ---- inference ----------------------------------------------------------------------------
+namespace {
+
+// A FAP's linear weights (|q| <= 2^23): their non-zero span, and each as hi * 2^12 + lo
+// with |hi| <= 2^11 and |lo| <= 2^11, so that two int16 dot products (SIMD, dot()'s
+// precondition) give the same integer as one int64 sum.
+void addLinearWeights(const std::vector<int32_t>& q, std::vector<std::pair<size_t, size_t>>& spans,
+                      std::vector<std::vector<int16_t>>& his, std::vector<std::vector<int16_t>>& los) {
+  size_t a = 0, e = q.size();
+  while (a < e && q[a] == 0) ++a;
+  while (e > a && q[e - 1] == 0) --e;
+  spans.emplace_back(a, e);
+  std::vector<int16_t> hi(e - a), lo(e - a);
+  for (size_t i = a; i < e; ++i) {
+    const int32_t h = (q[i] + (q[i] >= 0 ? 2048 : -2048)) / 4096;
+    hi[i - a] = static_cast<int16_t>(h);
+    lo[i - a] = static_cast<int16_t>(q[i] - h * 4096);
+  }
+  his.push_back(std::move(hi));
+  los.push_back(std::move(lo));
+}
+
+}  // namespace
+
 EriEngine::EriEngine(const EriModel& m)
     : m_(m),
       features_(static_cast<size_t>(m.basis.count)),
@@ -62,26 +85,14 @@ EriEngine::EriEngine(const EriModel& m)
       for (size_t e = 0; e < f && twin < 0; ++e)
         if (g.faps[e].coefQ == g.faps[f].coefQ && g.faps[e].coefScale == g.faps[f].coefScale &&
             g.faps[e].bias == g.faps[f].bias && g.faps[e].linearQ == g.faps[f].linearQ &&
-            g.faps[e].linearScale == g.faps[f].linearScale)
+            g.faps[e].linearScale == g.faps[f].linearScale && g.faps[e].linearEriQ == g.faps[f].linearEriQ)
           twin = static_cast<int>(sameAs_.size() - f + e);
       sameAs_.push_back(twin);
       // The linear term's non-zero span (a mouth FAP's weights are zero over the upper
-      // face's patch, and the other way round).
-      const auto& q = g.faps[f].linearQ;
-      size_t a = 0, e = q.size();
-      while (a < e && q[a] == 0) ++a;
-      while (e > a && q[e - 1] == 0) --e;
-      linearSpan_.emplace_back(a, e);
-      // Each weight (|q| <= 2^23) as hi * 2^12 + lo with |hi| <= 2^11 and |lo| <= 2^11: two
-      // int16 dot products (SIMD, dot()'s precondition) give the same integer as one int64 sum.
-      std::vector<int16_t> hi(e - a), lo(e - a);
-      for (size_t i = a; i < e; ++i) {
-        const int32_t h = (q[i] + (q[i] >= 0 ? 2048 : -2048)) / 4096;
-        hi[i - a] = static_cast<int16_t>(h);
-        lo[i - a] = static_cast<int16_t>(q[i] - h * 4096);
-      }
-      linearHi_.push_back(std::move(hi));
-      linearLo_.push_back(std::move(lo));
+      // face's patch, and the other way round), and of its ERI weights (the eyes' pixels).
+      addLinearWeights(g.faps[f].linearQ, linearSpan_, linearHi_, linearLo_);
+      addLinearWeights(g.faps[f].linearEriQ, linearEriSpan_, linearEriHi_, linearEriLo_);
+      eriLessOne_.resize(std::max(eriLessOne_.size(), linearEriHi_.back().size()));
     }
   // A region's basis vectors are zero outside it: the dot products only need the span
   // between the first and the last non-zero entry (the upper face's vectors stop half-way
@@ -161,7 +172,7 @@ void EriEngine::predict(std::span<const int16_t> z, std::span<float> faps) {
   }
 }
 
-void EriEngine::addLinear(std::span<const int16_t> inputQ, std::span<float> faps) const {
+void EriEngine::addLinear(std::span<const int16_t> inputQ, std::span<float> faps) {
   const size_t E = m_.mask.size();
   size_t out = 0;
   for (const SvrGroup& g : m_.groups)
@@ -172,7 +183,19 @@ void EriEngine::addLinear(std::span<const int16_t> inputQ, std::span<float> faps
         const int16_t* x = inputQ.data() + E + linearSpan_[out].first;
         const size_t n = linearHi_[out].size();
         const int64_t lin = dot(linearHi_[out].data(), x, n) * 4096 + dot(linearLo_[out].data(), x, n);
-        faps[out] += static_cast<float>(static_cast<double>(lin) * f.linearScale / kFlowOne);
+        double value = static_cast<double>(lin) / kFlowOne;
+        // ERI pixels: the ratio less 1 (Q12; the ERI is within [0, 4], clamped here again so
+        // that |x| < 2^14, dot()'s precondition, whatever the input) times weights (|q| <=
+        // 2^23) over at most 2^20 pixels (the model's check).
+        if (const size_t ne = linearEriHi_[out].size(); ne > 0) {
+          const int16_t* r = inputQ.data() + linearEriSpan_[out].first;
+          for (size_t i = 0; i < ne; ++i)
+            eriLessOne_[i] = static_cast<int16_t>(std::clamp<int>(r[i], 0, 4 * 4096) - 4096);
+          const int64_t le = dot(linearEriHi_[out].data(), eriLessOne_.data(), ne) * 4096 +
+                             dot(linearEriLo_[out].data(), eriLessOne_.data(), ne);
+          value += static_cast<double>(le) / 4096.0;
+        }
+        faps[out] += static_cast<float>(value * f.linearScale);
       } else if (sameAs_[out] >= 0) {
         faps[out] = faps[static_cast<size_t>(sameAs_[out])];
       }
@@ -195,6 +218,9 @@ void addLinearFloat(const EriModel& m, std::span<const float> in, std::span<floa
       for (size_t i = 0; i < f.linearQ.size(); ++i)
         lin += f.linearQ[i] * static_cast<double>(f.linearScale) *
                std::clamp(static_cast<double>(in[E + i]), -double{kFlowClamp}, double{kFlowClamp});
+      for (size_t i = 0; i < f.linearEriQ.size(); ++i)
+        lin += f.linearEriQ[i] * static_cast<double>(f.linearScale) *
+               (std::clamp(static_cast<double>(in[i]), 0.0, 4.0) - 1.0);
       faps[out++] += static_cast<float>(lin);
     }
 }

@@ -34,9 +34,9 @@ class EriEngine {
   void project(std::span<const int16_t> inputQ, std::span<int16_t> featuresQ12);
   // One value per model FAP (FAPU), eq. 12.
   void predict(std::span<const int16_t> featuresQ12, std::span<float> faps);
-  // Adds each FAP's linear term over the input's flow features (Q9) to `faps` (predict's
-  // output).
-  void addLinear(std::span<const int16_t> inputQ, std::span<float> faps) const;
+  // Adds each FAP's linear term over the input's flow features (Q9) and, where it has them,
+  // its ERI pixels (Q12) to `faps` (predict's output).
+  void addLinear(std::span<const int16_t> inputQ, std::span<float> faps);
   const EriModel& model() const { return m_; }
   // The eigen-ERI features (Q12) of the last project() or estimate().
   std::span<const int16_t> features() const { return features_; }
@@ -61,7 +61,11 @@ class EriEngine {
   std::vector<int> sameAs_;
   std::vector<std::pair<size_t, size_t>> linearSpan_;      // per model FAP, its linear weights' non-zero span
   std::vector<std::vector<int16_t>> linearHi_, linearLo_;  // those weights as hi * 2^12 + lo (addLinear)
-  std::vector<int16_t> centred_;                           // eri - psi
+  // The same for its weights on the ERI's pixels (empty: none), and the span's ratios less 1.
+  std::vector<std::pair<size_t, size_t>> linearEriSpan_;
+  std::vector<std::vector<int16_t>> linearEriHi_, linearEriLo_;
+  std::vector<int16_t> eriLessOne_;
+  std::vector<int16_t> centred_;  // eri - psi
 };
 
 // Float references of the projection and the SVR, computed from the same model; the

@@ -52,7 +52,7 @@ constexpr char kMagic[4] = {'E', 'R', 'I', 'M'};
 std::string encodeModel(const EriModel& m, uint32_t version) {
   ByteWriter o;
   o.bytes(kMagic, 4);
-  if (version != 6 && version != EriModel::kVersion)
+  if (version != 6 && version != 7 && version != EriModel::kVersion)
     throw std::invalid_argument("model format " + std::to_string(version) + " cannot be written");
   o.put<uint32_t>(version);
   const auto& g = m.geometry;
@@ -124,6 +124,12 @@ std::string encodeModel(const EriModel& m, uint32_t version) {
       } else if (f.hasLinear()) {
         throw std::invalid_argument("model format 6 has no linear terms (FAP " + std::to_string(f.fap) + " has one)");
       }
+      if (version >= 8) {
+        o.vec(f.linearEriQ);
+      } else if (!f.linearEriQ.empty()) {
+        throw std::invalid_argument("model format " + std::to_string(version) + " has no linear ERI weights (FAP " +
+                                    std::to_string(f.fap) + " has them)");
+      }
     }
   }
   o.str(m.summary);
@@ -148,9 +154,9 @@ EriModel decodeModel(std::string_view buf, const std::string& source) {
     throw ModelError(source + ": wrong magic (expected \"ERIM\"): not an eriface model (.erim)");
   uint32_t version = 0;
   std::memcpy(&version, buf.data() + 4, 4);
-  if (version != EriModel::kVersion && version != 6)
+  if (version != EriModel::kVersion && version != 6 && version != 7)
     throw ModelError(source + ": model format version " + std::to_string(version) +
-                     ", this eriface reads versions 6 and " + std::to_string(EriModel::kVersion) +
+                     ", this eriface reads versions 6 to " + std::to_string(EriModel::kVersion) +
                      ": retrain the model with this eriface");
   uint32_t stored = 0, actual = 0;
   if (!crcMatches(buf, &stored, &actual))
@@ -175,7 +181,7 @@ namespace {
 // A FAP's linear term (format 7): none, or one weight per flow feature of the input. The
 // engine sums |q| <= 2^23 times flow features below 2^13 (Q9, clamped at 12 px) over at
 // most 2^14 features (2^50 in int64); the scale keeps the term finite and within range.
-void readLinear(ByteReader& in, int flowDims, SvrFap& f) {
+void readLinear(ByteReader& in, uint32_t version, int flowDims, size_t maskPixels, SvrFap& f) {
   const std::string what = "FAP " + std::to_string(f.fap) + ": ";
   f.linearQ = in.vec<int32_t>(SIZE_MAX, "linear weights");
   if (!f.linearQ.empty() && f.linearQ.size() != static_cast<size_t>(flowDims))
@@ -186,6 +192,17 @@ void readLinear(ByteReader& in, int flowDims, SvrFap& f) {
   f.linearScale = in.get<float>();
   if (!(std::isfinite(f.linearScale) && f.linearScale >= 0 && f.linearScale <= 1e-2f))
     in.fail(what + "linear scale " + std::to_string(f.linearScale) + " out of range");
+  if (version < 8) return;
+  // Format 8: the weights on the ERI's pixels, |q| <= 2^23 times a ratio less 1 in Q12
+  // (|x| < 2^14) over at most 2^20 pixels: below 2^57 in int64.
+  f.linearEriQ = in.vec<int32_t>(SIZE_MAX, "linear ERI weights");
+  if (!f.linearEriQ.empty() && maskPixels > (size_t{1} << 20))
+    in.fail(what + "linear ERI weights over " + std::to_string(maskPixels) + " mask pixels (at most 2^20)");
+  if (!f.linearEriQ.empty() && f.linearEriQ.size() != maskPixels)
+    in.fail(what + std::to_string(f.linearEriQ.size()) + " linear ERI weights for " + std::to_string(maskPixels) +
+            " mask pixels");
+  for (int32_t q : f.linearEriQ)
+    if (q < -(1 << 23) || q > (1 << 23)) in.fail(what + "a linear ERI weight outside +-2^23");
 }
 
 EriModel decodeBody(ByteReader& in, uint32_t version) {
@@ -326,7 +343,7 @@ EriModel decodeBody(ByteReader& in, uint32_t version) {
           !(std::isfinite(f.bias) && std::fabs(f.bias) <= 1e6f))
         in.fail("FAP " + std::to_string(f.fap) + ": coefficient scale " + std::to_string(f.coefScale) + " or bias " +
                 std::to_string(f.bias) + " out of range");
-      if (version >= 7) readLinear(in, m.flowDims(), f);
+      if (version >= 7) readLinear(in, version, m.flowDims(), m.mask.size(), f);
       gr.faps.push_back(std::move(f));
     }
     m.groups.push_back(std::move(gr));

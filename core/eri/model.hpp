@@ -67,7 +67,12 @@ struct SvrFap {
   // alone and the SVR on what it leaves (docs/architecture.md).
   std::vector<int32_t> linearQ;
   float linearScale = 0;
-  bool hasLinear() const { return !linearQ.empty(); }
+  // Its weights on the ERI's pixels (format 8; empty: none, else one per mask pixel, most
+  // zero): real = q * linearScale per unit of the pixel's ratio less 1 (its change since
+  // the neutral face). The upper lids' read the pixels over the eyes: a closing lid covers
+  // the dark iris, whatever the person (docs/architecture.md, "The lids' ERI").
+  std::vector<int32_t> linearEriQ;
+  bool hasLinear() const { return !linearQ.empty() || !linearEriQ.empty(); }
 };
 struct SvrGroup {
   float gamma = 0;
@@ -79,7 +84,7 @@ struct SvrGroup {
 };
 
 struct EriModel {
-  static constexpr uint32_t kVersion = 7;  // 6: no linear terms (still read)
+  static constexpr uint32_t kVersion = 8;  // 7: no linear ERI weights, 6: no linear terms (both still read)
   CanonicalGeometry geometry;
   std::vector<uint16_t> mask;
   FlowPatches flows;                // where the flow is measured (the mouth, the upper face); empty: none
@@ -99,8 +104,8 @@ struct EriModel {
 };
 
 // The file's bytes (the project's codec, util/codec.hpp), CRC-32 last. `version` 6 writes
-// the format before linear terms (for tools that read it; std::invalid_argument when a FAP
-// has one).
+// the format before linear terms, 7 the one before their ERI weights (for tools that read
+// them; std::invalid_argument when a FAP has what the version cannot hold).
 std::string encodeModel(const EriModel& m, uint32_t version = EriModel::kVersion);
 // Decoding validates magic, version, sizes, ranges and CRC; errors name `source`.
 EriModel decodeModel(std::string_view bytes, const std::string& source);

@@ -117,7 +117,9 @@ class ModelTrainer {
         M(static_cast<int>(samples.size())),
         E(static_cast<int>(mask.size())),
         D(flowDims(flows)),
-        P(E + D) {}
+        P(E + D),
+        eyes_(cfg.linear && cfg.linearEyes && D > 0 ? eyePixels(g, mask) : std::vector<int>{}),
+        L(D + static_cast<int>(eyes_.size())) {}
 
   EriModel run() {
     checkInputs();
@@ -338,7 +340,7 @@ class ModelTrainer {
         resid_[static_cast<size_t>(k) * F + f] = samples_[static_cast<size_t>(k)].target[f];
     linear_.assign(F, {});
     linearBias_.assign(F, 0.0);
-    if (!cfg_.linear || D == 0) return;
+    if (!cfg_.linear || L == 0) return;
     // Kinds of sample: (real?, the FAPs it labels) -> the rows' [x 1]^T [x 1] and [x 1]^T y.
     struct Kind {
       Eigen::MatrixXd A;
@@ -356,16 +358,16 @@ class ModelTrainer {
     }
     for (const auto& [key, rows] : rowsOf) {
       Kind& kd = kinds[key];
-      kd.A = Eigen::MatrixXd::Zero(D + 1, D + 1);
-      kd.B = Eigen::MatrixXd::Zero(D + 1, static_cast<Eigen::Index>(F));
+      kd.A = Eigen::MatrixXd::Zero(L + 1, L + 1);
+      kd.B = Eigen::MatrixXd::Zero(L + 1, static_cast<Eigen::Index>(F));
       kd.n = static_cast<double>(rows.size());
       for (size_t r0 = 0; r0 < rows.size(); r0 += kBlock) {
         const auto n = static_cast<Eigen::Index>(std::min<size_t>(kBlock, rows.size() - r0));
-        Eigen::MatrixXd X(n, D + 1), T(n, static_cast<Eigen::Index>(F));
+        Eigen::MatrixXd X(n, L + 1), T(n, static_cast<Eigen::Index>(F));
         for (Eigen::Index i = 0; i < n; ++i) {
           const TrainSample& s = samples_[static_cast<size_t>(rows[r0 + static_cast<size_t>(i)])];
-          for (int d = 0; d < D; ++d) X(i, d) = s.eri[static_cast<size_t>(E + d)];
-          X(i, D) = 1.0;
+          for (int d = 0; d < L; ++d) X(i, d) = linearInput(s, d);
+          X(i, L) = 1.0;
           for (size_t f = 0; f < F; ++f) T(i, static_cast<Eigen::Index>(f)) = labelled(s.target[f]) ? s.target[f] : 0.0;
         }
         kd.A.selfadjointView<Eigen::Lower>().rankUpdate(X.transpose());
@@ -377,8 +379,28 @@ class ModelTrainer {
     parallelFapsAll([&](size_t f) { fitLinearTerm(f, kinds, cols[f]); });
   }
 
-  // Per FAP, the input's flow features (0-based within the flow) of the patches whose
-  // regions its SVR sees.
+  // Column d of the linear fit for sample s: a flow feature (patch pixels), or an eye
+  // pixel's ratio less 1 (its change since the neutral face).
+  double linearInput(const TrainSample& s, int d) const {
+    if (d < D) return s.eri[static_cast<size_t>(E + d)];
+    return s.eri[static_cast<size_t>(eyes_[static_cast<size_t>(d - D)])] - 1.0;
+  }
+
+  // The mask pixels (indices into the mask) whose centres lie within 5.5 columns and 3.5
+  // rows of an eye's centre: the lid, the iris and the white of the eye (12 x 8 each, the
+  // two boxes each other's mirror image, as the training's mirrored frames need).
+  static std::vector<int> eyePixels(const CanonicalGeometry& g, const std::vector<uint16_t>& mask) {
+    std::vector<int> out;
+    for (size_t i = 0; i < mask.size(); ++i) {
+      const float x = static_cast<float>(mask[i] % g.width) + 0.5f, y = static_cast<float>(mask[i] / g.width) + 0.5f;
+      for (float cx : {g.eyeLeftX, g.eyeRightX})
+        if (std::fabs(x - cx) <= 5.5f && std::fabs(y - g.eyeY) <= 3.5f) out.push_back(static_cast<int>(i));
+    }
+    return out;
+  }
+
+  // Per FAP, the linear fit's columns: the input's flow features (0-based within the flow)
+  // of the patches whose regions its SVR sees; for the upper lids also the eye pixels.
   std::vector<std::vector<int>> linearColumns() const {
     std::vector<int> patchBegin;
     int at = 0;
@@ -396,6 +418,8 @@ class ModelTrainer {
         const int b = patchBegin[static_cast<size_t>(reg.flowPatch)];
         for (int d = 0; d < flows_[static_cast<size_t>(reg.flowPatch)].dims(); ++d) cols[f].push_back(b + d);
       }
+      if (!cols[f].empty() && (cfg_.faps[f] == 19 || cfg_.faps[f] == 20))
+        for (int d = D; d < L; ++d) cols[f].push_back(d);
     }
     return cols;
   }
@@ -413,7 +437,7 @@ class ModelTrainer {
     const double realWeight =
         share > 0 && share < 1 && nReal > 0 && nSynth > 0 ? share / (1 - share) * nSynth / nReal : 1.0;
     std::vector<int> idx(cols.begin(), cols.end());
-    idx.push_back(D);  // the intercept
+    idx.push_back(L);  // the intercept
     const auto n = static_cast<Eigen::Index>(idx.size());
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
     Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
@@ -432,17 +456,19 @@ class ModelTrainer {
       A(i, i) += cfg_.linearRidge * W * var;
     }
     const Eigen::VectorXd v = A.ldlt().solve(b);
-    linear_[f].assign(static_cast<size_t>(D), 0.0);
+    linear_[f].assign(static_cast<size_t>(L), 0.0);
     for (Eigen::Index i = 0; i < d; ++i) linear_[f][static_cast<size_t>(cols[static_cast<size_t>(i)])] = v[i];
     linearBias_[f] = v[d];
     for (int k = 0; k < M; ++k) {
       const TrainSample& s = samples_[static_cast<size_t>(k)];
       if (!labelled(s.target[f])) continue;
       double p = v[d];
-      for (Eigen::Index i = 0; i < d; ++i) p += v[i] * s.eri[static_cast<size_t>(E + cols[static_cast<size_t>(i)])];
+      for (Eigen::Index i = 0; i < d; ++i) p += v[i] * linearInput(s, cols[static_cast<size_t>(i)]);
       resid_[static_cast<size_t>(k) * F + f] = static_cast<float>(s.target[f] - p);
     }
-    sayLocked("linear term FAP " + std::to_string(cfg_.faps[f]) + ": " + std::to_string(d) + " flow features");
+    const auto eyeCols = std::count_if(cols.begin(), cols.end(), [&](int c) { return c >= D; });
+    sayLocked("linear term FAP " + std::to_string(cfg_.faps[f]) + ": " + std::to_string(d - eyeCols) +
+              " flow features" + (eyeCols ? ", " + std::to_string(eyeCols) + " eye pixels" : std::string()));
   }
 
   // The cross-validation fold of sample k: by sequence, so identities stay apart; with fewer
@@ -752,14 +778,20 @@ class ModelTrainer {
 
   // The linear term's weights as the engine reads them (|q| <= 2^23), its intercept into the
   // bias.
+  // The eye pixels' weights go to their mask positions (linearEriQ; none when all are 0).
   void quantiseLinear(size_t f, SvrFap& sf) const {
     if (linear_[f].empty()) return;
     double mx = 1e-12;
     for (double v : linear_[f]) mx = std::max(mx, std::fabs(v));
     sf.linearScale = static_cast<float>(mx / (1 << 23));
-    sf.linearQ.resize(linear_[f].size());
-    for (size_t j = 0; j < linear_[f].size(); ++j)
-      sf.linearQ[j] = static_cast<int32_t>(std::lround(linear_[f][j] / sf.linearScale));
+    const auto q = [&](size_t j) { return static_cast<int32_t>(std::lround(linear_[f][j] / sf.linearScale)); };
+    sf.linearQ.resize(static_cast<size_t>(D));
+    for (size_t j = 0; j < static_cast<size_t>(D); ++j) sf.linearQ[j] = q(j);
+    for (size_t k = 0; k < eyes_.size(); ++k) {
+      if (q(static_cast<size_t>(D) + k) == 0) continue;
+      sf.linearEriQ.resize(static_cast<size_t>(E), 0);
+      sf.linearEriQ[static_cast<size_t>(eyes_[k])] = q(static_cast<size_t>(D) + k);
+    }
     sf.bias = static_cast<float>(sf.bias + linearBias_[f]);
   }
 
@@ -774,7 +806,11 @@ class ModelTrainer {
   TrainReport& report_;
   const FlowPatches flows_;
   const int M, E, D, P;  // samples; ERI pixels, flow features after them, both
-  int J = 0;             // eigen-ERIs of all regions
+  // The mask pixels over the eyes the upper lids' linear terms read (TrainConfig::linearEyes),
+  // and the linear fit's columns: the flow features, then those pixels.
+  const std::vector<int> eyes_;
+  const int L;
+  int J = 0;  // eigen-ERIs of all regions
   Eigen::VectorXd psi_;
   std::vector<RegionBasis> rb_;
   std::vector<int> regionBegin_, regionCount_;

@@ -64,6 +64,12 @@ struct TrainConfig {
   double linearRidge = 3.0;      // lambda over the fit's summed weight, on standardised features
   double linearRealShare = 0.9;  // share of the fit's weight on the real people's frames (0: weight 1 each)
   std::vector<int> linearFaps;   // the FAPs that get one (empty: every FAP whose SVR sees a flow region)
+  // The upper lids' (19, 20) linear terms also read the ERI's pixels over the eyes (12 x 8
+  // about each eye's centre, as the ratio less 1): a closing lid covers the
+  // dark iris and the white of the eye, which raises their ratios on any face. On the real
+  // people's person-disjoint folds (the linear fit alone) the lids' r went 0.71 / 0.70 ->
+  // 0.80 / 0.79 (docs/architecture.md, "The lids' ERI").
+  bool linearEyes = true;
   std::function<void(const std::string&)> progress;
 };
 

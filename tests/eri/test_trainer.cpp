@@ -345,6 +345,63 @@ TEST(Trainer, ALinearTermOnTheFlowHoldsWhenTheEriIsUnlikeTheTrainings) {
   EXPECT_LT(svrFar, 80.0f);
 }
 
+// The upper lids' linear terms also read the ERI's pixels over the eyes (TrainConfig::
+// linearEyes): a lid that closes raises its eye's ratios, here the only cue (the flow is
+// noise), each eye on its own (a wink). The weights land on the eye boxes' mask pixels
+// alone, and the fixed-point engine follows each lid; without them the term has none.
+TEST(Trainer, TheUpperLidsLinearTermsReadTheEyesPixels) {
+  Problem p;
+  p.mask = makeMask(p.g);
+  const FlowPatch fp = upperFaceFlowPatch();
+  Rng r(31);
+  const auto inBox = [&](uint16_t px, float cx) {
+    const float x = static_cast<float>(px % p.g.width) + 0.5f, y = static_cast<float>(px / p.g.width) + 0.5f;
+    return std::fabs(x - cx) <= 5.5f && std::fabs(y - p.g.eyeY) <= 3.5f;
+  };
+  for (int seq = 0; seq < 6; ++seq)
+    for (int i = 0; i < 40; ++i) {
+      const double left = r.uniform(0, 1) < 0.4 ? r.uniform(0, 1) : 0,
+                   right = r.uniform(0, 1) < 0.4 ? r.uniform(0, 1) : 0;
+      TrainSample s;
+      s.sequence = seq;
+      for (uint16_t px : p.mask) {
+        double v = 1.0 + 0.02 * r.normal();
+        if (inBox(px, p.g.eyeLeftX)) v += 0.6 * left;
+        if (inBox(px, p.g.eyeRightX)) v += 0.6 * right;
+        s.eri.push_back(static_cast<float>(v));
+      }
+      for (int k = 0; k < fp.dims(); ++k) s.eri.push_back(0.05f * static_cast<float>(r.normal()));
+      s.target = {static_cast<float>(1000 * left), static_cast<float>(1000 * right)};
+      p.samples.push_back(std::move(s));
+    }
+  p.cfg.faps = {19, 20};
+  p.cfg.regions = {{"upper face", 0, 42, {}, false}, {"upper face flow", 0, 0, {19, 20}, false}};
+  p.cfg.regions[1].flowPatch = 0;
+  p.cfg.regions[1].withPrevious = true;
+  p.cfg.svrSamples = 240;
+  const int E = static_cast<int>(p.mask.size());
+  TrainReport report;
+  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report, std::span<const FlowPatch>(&fp, 1));
+  int lids = 0;
+  for (const auto& g : m.groups)
+    for (const auto& f : g.faps) {
+      ASSERT_EQ(f.linearEriQ.size(), p.mask.size()) << f.fap;
+      for (size_t k = 0; k < p.mask.size(); ++k)
+        if (f.linearEriQ[k] != 0) {
+          ASSERT_TRUE(inBox(p.mask[k], p.g.eyeLeftX) || inBox(p.mask[k], p.g.eyeRightX)) << k;
+        }
+      ++lids;
+    }
+  EXPECT_EQ(lids, 2);
+  EXPECT_LT(engineErrorShare(m, p.samples, E, 19, 0), 0.1);
+  EXPECT_LT(engineErrorShare(m, p.samples, E, 20, 1), 0.1);
+  p.cfg.linearEyes = false;
+  report = {};
+  const EriModel flowOnly = trainModel(p.g, p.mask, p.samples, p.cfg, report, std::span<const FlowPatch>(&fp, 1));
+  for (const auto& g : flowOnly.groups)
+    for (const auto& f : g.faps) EXPECT_TRUE(f.linearEriQ.empty()) << f.fap;
+}
+
 // One person's recording (a single sequence) still cross-validates: by blocks of frames.
 TEST(Trainer, OneSequenceCrossValidatesByBlocksOfFrames) {
   Problem p = makeProblem();

@@ -162,10 +162,10 @@ TEST(EriModel, ProjectionAndSvrMatchFloat) {
   EXPECT_LE(worstF, 0.6) << worstF;
 }
 
-// Linear terms beside the SVRs, over the input's flow features: the fixed path adds
-// sum q x * scale over the Q9 flow; the float twin agrees, and the term adds what its weights
-// say. The model gets the mouth's flow patch (zero basis entries there: the projection is
-// as before).
+// Linear terms beside the SVRs, over the input's flow features and (format 8) ERI pixels:
+// the fixed path adds sum q x * scale over the Q9 flow and the Q12 ratios less 1; the float
+// twin agrees, and the term adds what its weights say. The model gets the mouth's flow patch
+// (zero basis entries there: the projection is as before).
 TEST(EriModel, LinearTermsMatchFloatAndAddTheirWeightedFlow) {
   EriModel m = randomModel(21);
   m.flows = {mouthFlowPatch()};
@@ -188,6 +188,10 @@ TEST(EriModel, LinearTermsMatchFloatAndAddTheirWeightedFlow) {
       for (double& x : v) mx = std::max(mx, std::fabs(x = 3 * r.normal()));
       sf.linearScale = static_cast<float>(mx / (1 << 23));
       for (double x : v) sf.linearQ.push_back(static_cast<int32_t>(std::lround(x / sf.linearScale)));
+      if (f % 4 != 0) continue;  // and every fourth also ERI pixels: 300 of a band, up to the weights' bound
+      sf.linearEriQ.assign(E, 0);
+      for (size_t k = 0; k < 300; ++k)
+        sf.linearEriQ[E / 3 + k] = static_cast<int32_t>(std::clamp(r.normal() * (1 << 22), -8388608.0, 8388608.0));
     }
   EriEngine engine(m), base(plain);
   const size_t F = m.faps().size();
@@ -215,6 +219,8 @@ TEST(EriModel, LinearTermsMatchFloatAndAddTheirWeightedFlow) {
         double term = 0;
         for (size_t i = 0; i < sf.linearQ.size(); ++i)
           term += sf.linearQ[i] * static_cast<double>(sf.linearScale) * inF[E + i];
+        for (size_t i = 0; i < sf.linearEriQ.size(); ++i)
+          term += sf.linearEriQ[i] * static_cast<double>(sf.linearScale) * (inF[i] - 1.0);
         worstTerm = std::max(worstTerm, std::fabs(fix[out] - without[out] - term));
         worstFloat = std::max(worstFloat, static_cast<double>(std::fabs(fix[out] - ref[out])));
         ++out;
@@ -230,7 +236,11 @@ TEST(EriModel, LinearTermsMatchFloatAndAddTheirWeightedFlow) {
   const EriModel back = readModel(is, "lin.erim");
   EXPECT_EQ(back.groups[0].faps[0].linearQ, m.groups[0].faps[0].linearQ);
   EXPECT_EQ(back.groups[0].faps[0].linearScale, m.groups[0].faps[0].linearScale);
+  ASSERT_FALSE(m.groups[0].faps[0].linearEriQ.empty());
+  EXPECT_EQ(back.groups[0].faps[0].linearEriQ, m.groups[0].faps[0].linearEriQ);
   EXPECT_FALSE(back.groups[0].faps[1].hasLinear());
+  // Format 7 holds flow weights only.
+  EXPECT_THROW(encodeModel(m, 7), std::invalid_argument);
 }
 
 TEST(EriModel, InferenceAllocatesNothing) {
@@ -299,11 +309,22 @@ TEST(EriModel, RoundTripAndCorruptFiles) {
   shortLinear.groups[0].faps[0].linearQ = {1, 2, 3};
   shortLinear.groups[0].faps[0].linearScale = 1e-6f;
   EXPECT_NE(errorOf(written(shortLinear)).find("3 linear weights for 0 flow features"), std::string::npos);
+  EriModel shortEri = m;
+  shortEri.groups[0].faps[0].linearEriQ = {1, 2};
+  EXPECT_NE(
+      errorOf(written(shortEri)).find("2 linear ERI weights for " + std::to_string(m.mask.size()) + " mask pixels"),
+      std::string::npos);
+  EriModel bigEri = m;
+  bigEri.groups[0].faps[0].linearEriQ.assign(m.mask.size(), 0);
+  bigEri.groups[0].faps[0].linearEriQ[5] = -(1 << 23) - 1;
+  EXPECT_NE(errorOf(written(bigEri)).find("a linear ERI weight outside +-2^23"), std::string::npos);
   EriModel nanLinear = m;
   nanLinear.groups[0].faps[0].linearScale = std::numeric_limits<float>::quiet_NaN();
   EXPECT_NE(errorOf(written(nanLinear)).find("linear scale nan out of range"), std::string::npos);
-  // A format 6 file (no linear terms) is still read.
+  // Format 7 and 6 files (no ERI weights; no linear terms) are still read.
   {
+    std::istringstream i7(encodeModel(m, 7));
+    EXPECT_EQ(readModel(i7, "v7.erim").groups[1].faps[0].coefQ, m.groups[1].faps[0].coefQ);
     std::string v6 = encodeModel(m, 6);
     std::istringstream i6(v6);
     const EriModel old = readModel(i6, "v6.erim");
