@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Trains models/default.erim from synthetic and real people, deterministically:
 #   training identities: synth seeds 101-180 and 301-420 (200 people, 480 frames each, 24 fps),
-#     each frame also mirrored (the trainer's default)
+#     each frame also mirrored (the trainer's default); seeds 301-420 also wink (synth
+#     --winks: one upper lid closes, the other stays), so that the lids learn apart: trained
+#     on people who close both lids together only, a model gave a wink's closed lid 3 % of the
+#     lids' difference above the open one (README, "Winks")
 #   real people: the GRID speakers and the ORL people (scripts/label-realfaces.sh labels them
 #     with the landmark teacher; the folders its index marks "train", whose licences allow a
 #     shipped model), each frame also mirrored; their unlabelled FAPs learn from the
@@ -21,10 +24,12 @@
 # (about 1,740 with the mirror copies) joins each: about the 6000 / 12000 of the synthetic-only model (on 25 held-out
 # identities FAP 12 / 13 r 0.894 / 0.909 with 6000, 0.912 / 0.923 with 12000). More would
 # exceed the device's per-frame budget (eriface bench: the lower face's group is the
-# costliest) and the model's 8 MB; the shipped model is then reduced (below). Data is cached in build/data-v2 (v2: pupils as
-# eye truth, outer lips following the inner ones); the report goes to
-# build/model-report/index.html. On 2 cores: about 50 minutes the first time (about 30 of
-# them rendering and labelling the people), about 20 with the data cached.
+# costliest) and the model's 8 MB; the shipped model is then reduced (below). Data is cached
+# in build/data-v2 (v2: pupils as eye truth, outer lips following the inner ones) and
+# build/data-v2-winks (the winking people: 301-420 to train, 201-225 to evaluate the winks);
+# the report goes to build/model-report/index.html. On 2 cores: about an hour the first time
+# (about 40 minutes of it rendering and labelling the people), about 20 minutes with the data
+# cached.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # The tools as built from this checkout (an incremental build: a stale binary would train
@@ -32,17 +37,27 @@ cd "$(dirname "$0")/.."
 bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
 [ -n "${ERIFACE_TOOLS:-}" ] || { cmake --preset default >/dev/null && cmake --build --preset default; }
 data=build/data-v2
-mkdir -p "$data" models
+winks=build/data-v2-winks
+mkdir -p "$data" "$winks" models
 synth() {
   if [ ! -f "$data/seed$1/meta.json" ]; then "$bin" synth --out "$data/seed$1" --frames 480 --seed "$1" >/dev/null; fi
 }
-export -f synth; export bin data
-train_seeds="$(seq 101 180) $(seq 301 420)"
+synth_winks() {
+  if [ ! -f "$winks/seed$1/meta.json" ]; then
+    "$bin" synth --out "$winks/seed$1" --frames 480 --seed "$1" --winks >/dev/null
+  fi
+}
+export -f synth synth_winks; export bin data winks
+plain_seeds="$(seq 101 180)"
+wink_seeds="$(seq 301 420)"
 eval_seeds="$(seq 201 225)"
-echo $train_seeds $eval_seeds | tr ' ' '\n' | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
+echo $plain_seeds $eval_seeds | tr ' ' '\n' | xargs -P "$(nproc)" -I{} bash -c 'synth {}'
+echo $wink_seeds $eval_seeds | tr ' ' '\n' | xargs -P "$(nproc)" -I{} bash -c 'synth_winks {}'
 ERIFACE_TOOLS="$bin" ./scripts/label-realfaces.sh
-args=()
-for s in $train_seeds; do args+=(--data "$data/seed$s"); done
+synth_only=()
+for s in $plain_seeds; do synth_only+=(--data "$data/seed$s"); done
+for s in $wink_seeds; do synth_only+=(--data "$winks/seed$s"); done
+args=("${synth_only[@]}")
 while IFS=$'\t' read -r folder person use src; do
   if [ "$use" = train ]; then args+=(--data "build/realfaces/$folder"); fi
 done < <(tail -n +2 build/realfaces/index.tsv)
@@ -59,14 +74,16 @@ keep=()
 while IFS=$'\t' read -r folder person use src; do
   if [ "$use" = train ]; then keep+=(--keep-data "build/realfaces/$folder"); fi
 done < <(tail -n +2 build/realfaces/index.tsv)
-synth_only=()
-for s in $train_seeds; do synth_only+=(--data "$data/seed$s"); done
 "$bin" reduce --model build/default-full.erim "${synth_only[@]}" "${keep[@]}" --budget 2000,1300,3000 --every 4 \
   --select greedy --no-keep-svs --ridge 1e-7 --keep-weight 30 --out models/default.erim > build/model-report/reduce.txt
 eval_args=()
 for s in $eval_seeds; do eval_args+=(--data "$data/seed$s"); done
 "$bin" eval --model models/default.erim "${eval_args[@]}"
 "$bin" eval --model models/default.erim "${eval_args[@]}" --json > build/model-report/eval.json
+# The same held-out people winking (synth --winks): whether the avatar winks with them.
+wink_eval=()
+for s in $eval_seeds; do wink_eval+=(--data "$winks/seed$s"); done
+"$bin" eval --model models/default.erim "${wink_eval[@]}" --json > build/model-report/eval-winks.json
 # The real people, all of them (the evaluation-only ones too): how the model does against
 # the teacher with the device's alignment. They are in its training data but the evaluation-
 # only ones: scripts/realfaces-kfold.sh gives the person-disjoint figures.
