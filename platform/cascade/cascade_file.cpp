@@ -25,6 +25,13 @@ namespace {
 
 [[noreturn]] void fail(const std::string& path, const std::string& what) { throw CascadeError(path + ": " + what); }
 
+// "5", "0.3": a limit as the message gives it.
+std::string formatSeconds(double s) {
+  std::ostringstream out;
+  out << s;
+  return out.str();
+}
+
 }  // namespace
 
 LbpCascade loadLbpCascade(const std::string& path) {
@@ -233,12 +240,12 @@ bool sendFull(int fd, const void* buf, size_t n) {
 // flash must be an error naming it, not a crash at every restart. The child answers 0 when
 // the text parses and validates, 1 with the error text when it does not; a child that dies
 // instead crashed in the parser. Each file gets 5 s of the child's CPU time: a parser caught
-// in a loop spins, and a loaded machine must not make a good file fail (under
-// AddressSanitizer on a busy CI machine the default cascade once took more than 5 s of the
-// clock). A child that does not run at all for 120 s is a stall, reported as such. It is
-// forked, so it must be made before the caller starts threads: a lock another thread held
-// at the fork stays held in the child. When no child can be made (fork or socketpair
-// failing), the parse runs here as it would without the check.
+// in a loop spins (OpenCV 4.6's YAML parser loops for ever on some corrupt files: found by
+// fuzzing, tests/fuzz/regressions/fuzz_cascade_xml/yaml_parser_loops), and a loaded machine must not make a good file
+// fail (under AddressSanitizer on a busy CI machine the default cascade once took more than 5 s of the clock). A child
+// that does not run at all for 120 s is a stall, reported as such. It is forked, so it must be made before the caller
+// starts threads: a lock another thread held at the fork stays held in the child. When no child can be made (fork or
+// socketpair failing), the parse runs here as it would without the check.
 void CascadeChecker::check(const std::string& text, const std::string& path) {
   if (pid_ < 0) {
     int fds[2];
@@ -264,10 +271,10 @@ void CascadeChecker::check(const std::string& text, const std::string& path) {
   ReadEnd end = ReadEnd::kEof;
   if (sendFull(fd_, len, sizeof len) && sendFull(fd_, text.data(), text.size()) &&
       sendFull(fd_, path.data(), static_cast<size_t>(len[1]))) {
-    end = readReply(fd_, reinterpret_cast<char*>(reply), sizeof reply, pid_, cpuStart, 5.0, 120'000'000'000);
+    end = readReply(fd_, reinterpret_cast<char*>(reply), sizeof reply, pid_, cpuStart, cpuLimitS_, 120'000'000'000);
     if (end == ReadEnd::kDone && reply[1] > 0) {
       msg.resize(std::min<uint32_t>(reply[1], 1u << 20));
-      end = readReply(fd_, msg.data(), msg.size(), pid_, cpuStart, 5.0, 120'000'000'000);
+      end = readReply(fd_, msg.data(), msg.size(), pid_, cpuStart, cpuLimitS_, 120'000'000'000);
     }
   }
   if (end == ReadEnd::kDone && reply[0] == 0) return;
@@ -277,8 +284,8 @@ void CascadeChecker::check(const std::string& text, const std::string& path) {
   if (end != ReadEnd::kEof) ::kill(pid_, SIGKILL);
   const int status = stop();
   if (end == ReadEnd::kCpuLimit)
-    fail(path,
-         "OpenCV's parser ran 5 s of CPU time without finishing: the file is corrupt (use a cascade from opencv-data)");
+    fail(path, "OpenCV's parser ran " + formatSeconds(cpuLimitS_) +
+                   " s of CPU time without finishing: the file is corrupt (use a cascade from opencv-data)");
   if (end == ReadEnd::kWallLimit)
     fail(
         path,

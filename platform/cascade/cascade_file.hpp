@@ -22,7 +22,10 @@ inline constexpr unsigned long kMaxCascadeBytes = 16ul << 20;
 // socket instead of a fork. Make it before the process starts threads; one thread uses it.
 class CascadeChecker {
  public:
-  CascadeChecker() = default;
+  // `cpuLimitSeconds` of the child's CPU time per file (the program's 5 s: cascade_file.cpp
+  // says why); the fuzzer gives less, so that a file OpenCV's parser loops on costs it a
+  // fraction of a second instead of five.
+  explicit CascadeChecker(double cpuLimitSeconds = 5.0) : cpuLimitS_(cpuLimitSeconds) {}
   ~CascadeChecker();
   CascadeChecker(const CascadeChecker&) = delete;
   CascadeChecker& operator=(const CascadeChecker&) = delete;
@@ -32,6 +35,7 @@ class CascadeChecker {
 
  private:
   int stop();  // ends the child; its wait status
+  double cpuLimitS_;
   int pid_ = -1, fd_ = -1;
 };
 

@@ -148,6 +148,27 @@ TEST(LbpCascadeFile, OneCheckerServesManyFilesAndOutlivesACrash) {
   EXPECT_EQ(::waitpid(-1, &status, WNOHANG), -1) << "a checking child was left behind";
 }
 
+// A YAML file OpenCV 4.6's parser loops on for ever (found by fuzzing): the child is
+// stopped at its CPU limit, the error names the file and the limit, and the next file gets
+// a new child. The limit is the checker's (the program's is 5 s; 0.5 s here keeps it quick).
+TEST(LbpCascadeFile, AParserThatLoopsIsStoppedAtItsCpuLimit) {
+  std::ifstream in(ERIFACE_FUZZ_REGRESSIONS "/fuzz_cascade_xml/yaml_parser_loops", std::ios::binary);
+  const std::string loops((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_FALSE(loops.empty());
+  CascadeChecker checker(0.5);
+  try {
+    parseLbpCascade(loops, "loops.yml", checker);
+    ADD_FAILURE() << "a file OpenCV's parser loops on was accepted";
+  } catch (const CascadeError& e) {
+    EXPECT_NE(std::string(e.what()).find("loops.yml: OpenCV's parser ran 0.5 s of CPU time without finishing"),
+              std::string::npos)
+        << e.what();
+  }
+  std::ifstream goodIn(kDefaultFaceCascade, std::ios::binary);
+  const std::string good((std::istreambuf_iterator<char>(goodIn)), std::istreambuf_iterator<char>());
+  EXPECT_FALSE(parseLbpCascade(good, "good.xml", checker).stages.empty());
+}
+
 // Values no trained cascade has, which the fixed-point detector cannot hold: refused by
 // the validation (a NaN threshold, leaves whose stage sum passes the int32 range). And a
 // white 4096 x 4096 frame, whose integral image passes 2^32 (it wraps, defined): every

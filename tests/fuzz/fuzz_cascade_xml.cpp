@@ -16,8 +16,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   try {
     // One checking child for the whole run (forked again after a crash): a fork per input
-    // held the target at 45 executions a second.
-    static CascadeChecker checker;
+    // held the target at 45 executions a second. A file OpenCV's YAML parser loops on gets
+    // 0.3 s of the child's CPU (the program's 5 s held the grown corpus at 12 a second).
+    static CascadeChecker checker(0.3);
     const LbpCascade c = parseLbpCascade(text, "fuzz.xml", checker);
     const int w = 64, h = 48;
     std::vector<uint8_t> pixels(static_cast<size_t>(w) * h);
