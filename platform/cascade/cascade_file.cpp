@@ -164,13 +164,15 @@ enum class ReadEnd { kDone, kEof, kCpuLimit, kWallLimit };
 // have passed.
 ReadEnd readReply(int fd, char* out, size_t n, pid_t pid, double cpuStartS, double cpuLimitS, int64_t wallLimitNs) {
   const int64_t deadline = monotonicNs() + wallLimitNs;
+  // The child's CPU time is looked at every tenth of its limit (at most every 100 ms).
+  const int64_t pollMs = std::clamp<int64_t>(static_cast<int64_t>(cpuLimitS * 100.0), 1, 100);
   size_t got = 0;
   while (got < n) {
     const int64_t left = deadline - monotonicNs();
     if (left <= 0) return ReadEnd::kWallLimit;
     if (cpuSecondsOf(pid) - cpuStartS >= cpuLimitS) return ReadEnd::kCpuLimit;
     pollfd p{fd, POLLIN, 0};
-    const int r = ::poll(&p, 1, static_cast<int>(std::min<int64_t>(left / 1000000 + 1, 100)));
+    const int r = ::poll(&p, 1, static_cast<int>(std::min<int64_t>(left / 1000000 + 1, pollMs)));
     if (r < 0 && errno == EINTR) continue;
     if (r < 0) return ReadEnd::kWallLimit;
     if (r == 0) continue;
