@@ -92,7 +92,7 @@ TEST(FrameRing, EveryFrameReadWholeInOrderOrCountedUnderStress) {
 // off) is read in full, where the mailbox drops the first; a backlog of three (a vision
 // stage slower than the camera) skips to the newest; a full ring drops the writer's frame.
 TEST(FrameRing, BurstsAreKeptBacklogsSkippedToTheNewest) {
-  FrameRing<int> ring;
+  FrameRing<int, 4> ring;
   uint64_t skipped = 0;
   EXPECT_FALSE(ring.take(skipped));
   ring.writeSlot() = 1;
@@ -136,6 +136,30 @@ TEST(FrameRing, BurstsAreKeptBacklogsSkippedToTheNewest) {
   EXPECT_FALSE(ring.publish()) << "room again once the reader gave its slot back";
   ASSERT_TRUE(ring.take(skipped));
   EXPECT_EQ(ring.readSlot(), 10);
+}
+
+// The run's ring (eight slots): a burst of six is read in full and in order, one of seven
+// skips to the newest.
+TEST(FrameRing, EightSlotsKeepABurstOfSix) {
+  FrameRing<int, 8> ring;
+  uint64_t skipped = 0;
+  for (int v = 1; v <= 6; ++v) {
+    ring.writeSlot() = v;
+    EXPECT_FALSE(ring.publish());
+  }
+  for (int v = 1; v <= 6; ++v) {
+    ASSERT_TRUE(ring.take(skipped));
+    EXPECT_EQ(ring.readSlot(), v);
+  }
+  EXPECT_EQ(skipped, 0u);
+  EXPECT_FALSE(ring.take(skipped));
+  for (int v = 7; v <= 13; ++v) {
+    ring.writeSlot() = v;
+    EXPECT_FALSE(ring.publish());
+  }
+  ASSERT_TRUE(ring.take(skipped));
+  EXPECT_EQ(ring.readSlot(), 13);
+  EXPECT_EQ(skipped, 6u);
 }
 
 TEST(Mailbox, NothingNewNothingRead) {
