@@ -5,6 +5,8 @@ set -euo pipefail
 
 PKGS=(
   build-essential cmake ninja-build pkg-config git
+  # a compiler cache (CMakeLists.txt: the test command builds seven configurations)
+  ccache
   # images, video files, cascades, reference detector
   libopencv-dev opencv-data
   # headless and KMS rendering (Mesa)
