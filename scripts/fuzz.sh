@@ -12,9 +12,9 @@
 #                                       FUZZ_SECONDS=S to stop each target after S seconds)
 #   scripts/fuzz.sh --status           (the totals so far)
 # At this machine's rates (executions per second: fap 2,600, model 1,200, calibration
-# 25,000, config 13,000, points 9,500, v4l2 600, cascade_xml 1,550: OpenCV's parse runs in
-# a checking child process kept for the run) 10 million take from 7 minutes to 4.6 hours a
-# target.
+# 25,000, config 13,000, points 9,500, v4l2 600, cascade_xml 390 on its grown corpus:
+# OpenCV's parse runs in a checking child process kept for the run) 10 million take from
+# 7 minutes to 7 hours a target.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${FUZZ_RUNS:-10000000}

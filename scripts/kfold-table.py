@@ -10,7 +10,10 @@ for the latter also the gain (the least-squares slope of the estimate on the lab
 right amount, below 1 the avatar moves too little) and the direction (of the quarter of
 frames with the largest |label|, the share whose estimate has the label's sign). A second
 table gives the mean r per kind of recording (the GRID clips, the ORL stills, the other
-clips), as the stills and the clips fail differently. Writes OUT/table.md and OUT/pooled.json.
+clips), as the stills and the clips fail differently, and a third the r per FAP and kind of
+recording for the model with real people, beside the labels' sd there (a FAP the people of a
+kind hardly move, as the GRID speakers their brows, has an r that says little). Writes
+OUT/table.md and OUT/pooled.json.
 """
 import csv
 import json
@@ -60,6 +63,14 @@ def pooled(rows, keep=lambda folder: True):
     return {fap: stats(xy) for fap, xy in sorted(by.items())}
 
 
+def label_sd(rows, keep):
+    by = {}
+    for folder, fap, label, _ in rows:
+        if keep(folder):
+            by.setdefault(fap, []).append(label)
+    return {fap: math.sqrt(sum((x - sum(v) / len(v)) ** 2 for x in v) / len(v)) for fap, v in by.items()}
+
+
 def main():
     out = sys.argv[1]
     k = int(sys.argv[2]) if len(sys.argv) > 2 else 4
@@ -82,6 +93,17 @@ def main():
         frames = next(iter(kb.values()))[2]
         kinds[name] = {"frames": frames, "r_synthetic": mean(ka, 0), "r_real": mean(kb, 0), "gain": mean(kb, 3)}
         lines.append(f"| {name} | {frames} | {mean(ka, 0):.3f} | {mean(kb, 0):.3f} | {mean(kb, 3):.2f} |")
+    names = sorted(kinds)
+    lines += ["", "| FAP | " + " | ".join(f"r {n} (labels' sd)" for n in names) + " |",
+              "|---|" + "---|" * len(names)]
+    per_kind = {n: pooled(real_rows, lambda f, n=n: kind(f) == n) for n in names}
+    sds = {n: label_sd(real_rows, lambda f, n=n: kind(f) == n) for n in names}
+    for fap in sorted(b):
+        cells = [f"{per_kind[n][fap][0]:.3f} ({sds[n][fap]:.0f})" if fap in per_kind[n] else "" for n in names]
+        lines.append(f"| {fap} | " + " | ".join(cells) + " |")
+    for n in names:
+        kinds[n]["r_real_by_fap"] = {str(f): v[0] for f, v in per_kind[n].items()}
+        kinds[n]["label_sd_by_fap"] = {str(f): v for f, v in sds[n].items()}
     with open(f"{out}/table.md", "w") as fh:
         fh.write("\n".join(lines) + "\n")
     with open(f"{out}/pooled.json", "w") as fh:
