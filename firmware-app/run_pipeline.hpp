@@ -158,9 +158,10 @@ struct RunContext {
   int maxFrames;  // 0: until the source ends or a signal
   bool lossless;  // --free-run on a file: stages wait for each other, nothing dropped
   // Eight slots: a burst of up to six frames (250 ms at 24 fps) is processed in full. Four
-  // (a burst of two) lost a frame every half hour in the hour's soak, when llvmpipe's
-  // render on the same two cores held the vision thread off; the catch-up is quick (the
-  // vision stage takes about 5 ms a frame here). Nine frames of pixels: 2.8 MB at 640 x 480.
+  // (a burst of two) lost two frames in an hour's soak on an idle machine (llvmpipe renders
+  // on the same two cores here); eight lost none. The catch-up is quick (the vision stage
+  // takes about 5 ms a frame here). Nine frames of pixels: 0.7 MB at 320 x 240, 2.8 MB at
+  // 640 x 480.
   FrameRing<GreyFrame, 8> frames;
   Mailbox<FapMessage> messages;
   SpscQueue<Command, 16> commands;

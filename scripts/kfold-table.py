@@ -68,7 +68,11 @@ def label_sd(rows, keep):
     for folder, fap, label, _ in rows:
         if keep(folder):
             by.setdefault(fap, []).append(label)
-    return {fap: math.sqrt(sum((x - sum(v) / len(v)) ** 2 for x in v) / len(v)) for fap, v in by.items()}
+    sds = {}
+    for fap, v in by.items():
+        m = sum(v) / len(v)
+        sds[fap] = math.sqrt(sum((x - m) ** 2 for x in v) / len(v))
+    return sds
 
 
 def main():

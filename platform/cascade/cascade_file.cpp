@@ -249,6 +249,7 @@ bool sendFull(int fd, const void* buf, size_t n) {
 // starts threads: a lock another thread held at the fork stays held in the child. When no child can be made (fork or
 // socketpair failing), the parse runs here as it would without the check.
 void CascadeChecker::check(const std::string& text, const std::string& path) {
+  lastHitCpuLimit_ = false;
   if (pid_ < 0) {
     int fds[2];
     if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, fds) != 0) return;
@@ -285,6 +286,7 @@ void CascadeChecker::check(const std::string& text, const std::string& path) {
   // check makes another.
   if (end != ReadEnd::kEof) ::kill(pid_, SIGKILL);
   const int status = stop();
+  lastHitCpuLimit_ = end == ReadEnd::kCpuLimit;
   if (end == ReadEnd::kCpuLimit)
     fail(path, "OpenCV's parser ran " + formatSeconds(cpuLimitS_) +
                    " s of CPU time without finishing: the file is corrupt (use a cascade from opencv-data)");

@@ -32,10 +32,13 @@ class CascadeChecker {
   // Throws CascadeError naming `path` when OpenCV's parser refuses the text, or crashes,
   // spins or stalls on it.
   void check(const std::string& text, const std::string& path);
+  // Whether the last check was stopped at the CPU limit (the fuzzer keeps no such file).
+  bool lastHitCpuLimit() const { return lastHitCpuLimit_; }
 
  private:
   int stop();  // ends the child; its wait status
   double cpuLimitS_;
+  bool lastHitCpuLimit_ = false;
   int pid_ = -1, fd_ = -1;
 };
 

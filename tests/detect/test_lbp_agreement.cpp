@@ -164,9 +164,11 @@ TEST(LbpCascadeFile, AParserThatLoopsIsStoppedAtItsCpuLimit) {
               std::string::npos)
         << e.what();
   }
+  EXPECT_TRUE(checker.lastHitCpuLimit());
   std::ifstream goodIn(kDefaultFaceCascade, std::ios::binary);
   const std::string good((std::istreambuf_iterator<char>(goodIn)), std::istreambuf_iterator<char>());
   EXPECT_FALSE(parseLbpCascade(good, "good.xml", checker).stages.empty());
+  EXPECT_FALSE(checker.lastHitCpuLimit());
 }
 
 // Values no trained cascade has, which the fixed-point detector cannot hold: refused by
