@@ -319,9 +319,9 @@ class ScreenKeeper {
 
   void lose(const RenderError& e) {
     if (!c_.reopenScreen) throw e;
-    c_.service.log(3, "display lost: " + withoutPrefix(e.what()) + "; trying to open it again every 2 s");
     c_.shared.displayLosses.fetch_add(1, std::memory_order_relaxed);
-    c_.shared.displayLost.store(true, std::memory_order_relaxed);
+    c_.shared.displayLost.store(true, std::memory_order_relaxed);  // STATUS= follows at the next tick
+    c_.service.log(3, "display lost: " + withoutPrefix(e.what()) + "; trying to open it again every 2 s");
     c_.avatar.reset();  // its context is gone with the device; what it can free, it frees
     lost_ = true;
     nextTryNs_ = monotonicNs() + kRetryNs;

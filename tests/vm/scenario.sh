@@ -52,6 +52,8 @@ wait_for() {
 logged() { since "$1" | grep -q -- "$2"; }
 field() { journalctl -u eriface --after-cursor="$1" -o export --no-pager | grep -q "^$2\$"; }
 active() { [ "$(prop ActiveState)" = active ]; }
+# The STATUS= line follows the journal's line within a supervisor tick (50 ms), not with it.
+status_starts() { case $(prop StatusText) in "$1"*) return 0 ;; esac; return 1; }
 
 start_feeder() {
   rm -f /run/vmtest/cmd
@@ -142,8 +144,7 @@ restarts=$(prop NRestarts)
 c=$(cursor)
 echo vivid.0 > /sys/bus/platform/drivers/vivid/unbind || fail camera "cannot unbind vivid"
 wait_for 30 logged "$c" "camera lost" || fail camera "no 'camera lost' in the journal after vivid was unbound"
-st=$(prop StatusText)
-case $st in "no camera"*) ;; *) fail camera "status while unplugged: '$st'" ;; esac
+wait_for 5 status_starts "no camera" || fail camera "status while unplugged: '$(prop StatusText)'"
 sleep 5
 exec 3>&-   # the feeder reads its end of file and lets go of the dead device
 wait "$feeder" 2>/dev/null
@@ -285,8 +286,7 @@ gpu=$(readlink -f /sys/class/drm/card0/device)
 echo 1 > "$gpu/remove" || fail display "cannot remove $gpu"
 wait_for 30 logged "$cr" "display lost" ||
   fail display "no 'display lost' in the journal after $gpu was removed ($(since "$cr" | grep -m1 'fatal signal') $(since "$cr" | grep -m1 'in mapping'))"
-st=$(prop StatusText)
-case $st in "no display"*) ;; *) fail display "status while the display was away: '$st'" ;; esac
+wait_for 5 status_starts "no display" || fail display "status while the display was away: '$(prop StatusText)'"
 sleep 4
 [ "$(prop MainPID)" = "$pid" ] || fail display "the service restarted while the display was away (pid $pid -> $(prop MainPID))"
 echo 1 > /sys/bus/pci/rescan || fail display "cannot rescan the PCI bus"
