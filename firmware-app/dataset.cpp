@@ -18,6 +18,7 @@
 
 #include "cascade/cascade_file.hpp"
 #include "cli_error.hpp"
+#include "detect/registration.hpp"
 #include "fap/fap_file.hpp"
 #include "pipeline/vision_stage.hpp"
 
@@ -56,12 +57,6 @@ std::vector<std::optional<EyePair>> metaEyes(const nlohmann::json& meta, const s
       throw UsageError(metaPath + ": frame " + std::to_string(i) + " has no eye_left / eye_right");
   }
   return out;
-}
-
-// Where the canonical face's eye centres land in the frame under `a`.
-EyePair canonicalEyesIn(const CanonicalGeometry& g, const Affine& a) {
-  return {a.xu * g.eyeLeftX + a.xv * g.eyeY + a.tx, a.yu * g.eyeLeftX + a.yv * g.eyeY + a.ty,
-          a.xu * g.eyeRightX + a.xv * g.eyeY + a.tx, a.yu * g.eyeRightX + a.yv * g.eyeY + a.ty};
 }
 
 // The device's face cascade, read once. Its parse forks a checking child, so it is first
@@ -173,10 +168,13 @@ LoadedSequence loadSequence(const std::string& dir, const CanonicalGeometry& g, 
   double resid = 0;
   int residFrames = 0;
   s.eyesFound.assign(static_cast<size_t>(n), std::nullopt);
+  s.yawFound.assign(static_cast<size_t>(n), std::nullopt);
   for (int i = 0; i < n; ++i) {
     std::vector<int16_t> eri;
     if (warp(i)) {
-      s.eyesFound[static_cast<size_t>(i)] = canonicalEyesIn(g, stage.lastAlignment().transform);
+      const AlignResult& a = stage.lastAlignment();
+      s.eyesFound[static_cast<size_t>(i)] = eyesOf(a.transform, g);
+      if (a.registered) s.yawFound[static_cast<size_t>(i)] = headYawFap(a.transform);
       eri.resize(stage.featureSize());
       stage.features(eri);
       if (i < neutralFrames) {

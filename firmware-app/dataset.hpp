@@ -25,6 +25,9 @@ struct LoadedSequence {
   // Per frame: the eye centres meta.json gives (synthetic truth or the teacher's; none where
   // it has none), and where the alignment put the canonical face's eyes (none: no face).
   std::vector<std::optional<EyePair>> eyeTruth, eyesFound;
+  // Per frame, the head's yaw (FAP 49) the registration found (none: not registered), which
+  // the device shows instead of the model's estimate (VisionStage::estimateInto).
+  std::vector<std::optional<float>> yawFound;
   // Frames at the start that repeat the neutral frames (a labelled real person's neutral
   // block, meta.json "neutral": {"block": N}): they calibrate but are not scored or learnt
   // from, being copies of frames that come again in the sequence.

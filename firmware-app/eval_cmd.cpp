@@ -66,6 +66,7 @@ int runEval(const EvalOptions& o) {
   WinkScore winks;
   const auto at = [&](int fap) { return static_cast<size_t>(std::find(faps.begin(), faps.end(), fap) - faps.begin()); };
   const size_t lidL = at(19), lidR = at(20);
+  const size_t yawAt = at(49);
   std::string dump = "folder,frame,fap,label,estimate\n";
   // The whitened eigen-ERI features the SVRs see, per frame (to compare real people's with
   // the synthetic people's: how far outside the training distribution they fall).
@@ -94,6 +95,7 @@ int runEval(const EvalOptions& o) {
         continue;
       }
       engine.estimate(s.eriQ12[i], est);
+      if (yawAt < faps.size() && s.yawFound[i]) est[yawAt] = *s.yawFound[i];  // as the device shows it
       if (!o.inputsOut.empty()) addInputRow(s, i);
       if (!o.featuresOut.empty()) {
         engine.project(s.eriQ12[i], z);

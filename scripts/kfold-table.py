@@ -12,8 +12,10 @@ frames with the largest |label|, the share whose estimate has the label's sign).
 table gives the mean r per kind of recording (the GRID clips, the ORL stills, the other
 clips), as the stills and the clips fail differently, and a third the r per FAP and kind of
 recording for the model with real people, beside the labels' sd there (a FAP the people of a
-kind hardly move, as the GRID speakers their brows, has an r that says little). Writes
-OUT/table.md and OUT/pooled.json.
+kind hardly move, as the GRID speakers their brows, has an r that says little), and a fourth
+the mean r of the ORL stills by how far the head turned since the neutral still (meta.json's
+head_turn_deg, the teacher's 3-D fit; read from the folders the dumps name, relative to the
+working directory: run it from the project's root). Writes OUT/table.md and OUT/pooled.json.
 """
 import csv
 import json
@@ -51,21 +53,49 @@ def load(out, k, variant):
     for f in range(k):
         with open(f"{out}/fold{f}-{variant}.csv") as fh:
             for row in csv.DictReader(fh):
-                rows.append((row["folder"], int(row["fap"]), float(row["label"]), float(row["estimate"])))
+                rows.append((row["folder"], int(row["fap"]), float(row["label"]), float(row["estimate"]),
+                             int(row["frame"])))
     return rows
 
 
 def pooled(rows, keep=lambda folder: True):
     by = {}
-    for folder, fap, label, est in rows:
+    for folder, fap, label, est, _ in rows:
         if keep(folder):
             by.setdefault(fap, []).append((label, est))
     return {fap: stats(xy) for fap, xy in sorted(by.items())}
 
 
+TURNS = [("within 5°", 0, 5), ("5–15°", 5, 15), ("over 15°", 15, 360)]
+
+
+def turn_table(real_rows):
+    """Mean r of the ORL stills by the head's turn since the neutral still; [] without meta.json."""
+    turns = {}
+    for folder in {f for f, *_ in real_rows if kind(f) == "ORL stills"}:
+        try:
+            with open(f"{folder}/meta.json") as fh:
+                frames = json.load(fh)["frames"]
+        except (OSError, KeyError, ValueError):
+            return []
+        turns[folder] = {fr["index"]: fr.get("head_turn_deg") for fr in frames}
+    lines = ["| ORL stills, the head's turn since the neutral | frames | mean r with real people | mean gain |",
+             "|---|---|---|---|"]
+    for name, lo, hi in TURNS:
+        rows = [(f, fap, lab, est, fr) for f, fap, lab, est, fr in real_rows
+                if f in turns and turns[f].get(fr) is not None and lo <= turns[f][fr] < hi]
+        if not rows:
+            continue
+        by = pooled(rows)
+        frames = len({(f, fr) for f, _, _, _, fr in rows})
+        lines.append(f"| {name} | {frames} | {sum(v[0] for v in by.values()) / len(by):.3f} | "
+                     f"{sum(v[3] for v in by.values()) / len(by):.2f} |")
+    return lines
+
+
 def label_sd(rows, keep):
     by = {}
-    for folder, fap, label, _ in rows:
+    for folder, fap, label, _, _ in rows:
         if keep(folder):
             by.setdefault(fap, []).append(label)
     sds = {}
@@ -108,6 +138,9 @@ def main():
     for n in names:
         kinds[n]["r_real_by_fap"] = {str(f): v[0] for f, v in per_kind[n].items()}
         kinds[n]["label_sd_by_fap"] = {str(f): v for f, v in sds[n].items()}
+    turn_lines = turn_table(real_rows)
+    if turn_lines:
+        lines += [""] + turn_lines
     with open(f"{out}/table.md", "w") as fh:
         fh.write("\n".join(lines) + "\n")
     with open(f"{out}/pooled.json", "w") as fh:

@@ -11,6 +11,10 @@ FaceAligner::FaceAligner(const LbpCascade& cascade, const CanonicalGeometry& g, 
 
 namespace {
 
+// The sine of 40 degrees: a depth column past it is a fit that ran away (the tracker loses
+// a face turned that far before).
+constexpr float kMaxTurn = 0.64f;
+
 // The canonical point that `t` maps to (x, y).
 bool unmap(const Affine& t, float x, float y, float& u, float& v) {
   const float det = t.xu * t.yv - t.xv * t.yu;
@@ -39,10 +43,11 @@ Box FaceAligner::boxFor(const Affine& t) const {
 }
 
 bool FaceAligner::follow(const GreyView& frame, AlignResult& r) {
-  if (!reg_.hasReference() || !havePrev_ || meanResidual_ < 0 || sinceDetect_ + 1 >= ap_.detectEvery) return false;
+  if (!registering() || !havePrev_ || meanResidual_ < 0 || sinceDetect_ + 1 >= ap_.detectEvery) return false;
   const RegistrationResult fromPrev = reg_.refine(frame, prev_);
   const float s0 = scaleOf(prev_), s1 = scaleOf(fromPrev.transform);
-  if (fromPrev.residual > ap_.followResidual * meanResidual_ + ap_.followSlack || std::abs(s1 / s0 - 1.f) > 0.1f)
+  if (fromPrev.residual > ap_.followResidual * meanResidual_ + ap_.followSlack || std::abs(s1 / s0 - 1.f) > 0.1f ||
+      turnOf(fromPrev.transform) > kMaxTurn)
     return false;
   // The face is where the registration found it: the eyes are searched in the box it
   // implies, and the registration from their similarity competes as on a tracker frame.
@@ -52,7 +57,9 @@ bool FaceAligner::follow(const GreyView& frame, AlignResult& r) {
   RegistrationResult best = fromPrev;
   if (o.eyesMeasured) {
     const RegistrationResult fromEyes = reg_.refine(frame, similarityFor(g_, o.eyes));
-    if (fromEyes.residual < best.residual && std::abs(scaleOf(fromEyes.transform) / s0 - 1.f) < 0.1f) best = fromEyes;
+    if (fromEyes.residual < best.residual && std::abs(scaleOf(fromEyes.transform) / s0 - 1.f) < 0.1f &&
+        turnOf(fromEyes.transform) <= kMaxTurn)
+      best = fromEyes;
   }
   ++sinceDetect_;
   ++followed_;
@@ -92,7 +99,7 @@ AlignResult FaceAligner::align(const GreyView& frame) {
   }
   const Similarity fromEyes = similarityFor(g_, o.eyes);
   r.transform = fromEyes;
-  if (reg_.hasReference()) {
+  if (registering()) {
     // Two starts: the eyes' similarity and the last frame's registration (which carries
     // the alignment through blinks, when the eye locator has nothing to find); the fit
     // with the lower residual wins.
@@ -101,9 +108,10 @@ AlignResult FaceAligner::align(const GreyView& frame) {
       const RegistrationResult fromPrev = reg_.refine(frame, prev_);
       if (fromPrev.residual < best.residual) best = fromPrev;
     }
-    // A fit that ran away (scale far from the eyes' estimate) is not trusted.
+    // A fit that ran away (scale far from the eyes' estimate, a turn past 40 degrees) is
+    // not trusted.
     const float s0 = std::hypot(fromEyes.a, fromEyes.b), s1 = scaleOf(best.transform);
-    if (std::abs(s1 / s0 - 1.f) < 0.2f) {
+    if (std::abs(s1 / s0 - 1.f) < 0.2f && turnOf(best.transform) <= kMaxTurn) {
       accept(best, o, r);
       return r;
     }

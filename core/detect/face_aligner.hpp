@@ -41,6 +41,13 @@ class FaceAligner {
     meanResidual_ = -1;
   }
   bool hasReference() const { return reg_.hasReference(); }
+  // Off while a calibration is being taken: the frames are aligned by the eyes alone, as for
+  // the first calibration, not registered to the last visitor's neutral face (another face:
+  // its fit, free to turn, wanders from frame to frame, and the calibration saw motion).
+  void setRegistering(bool on) {
+    if (on != registering_) havePrev_ = false;
+    registering_ = on;
+  }
   FaceTracker& tracker() { return tracker_; }
   // Frames aligned by the registration alone (no cascade, no eye search) so far.
   long followed() const { return followed_; }
@@ -48,6 +55,7 @@ class FaceAligner {
  private:
   // The registration from the last alignment alone; false when it does not fit well enough.
   bool follow(const GreyView& frame, AlignResult& r);
+  bool registering() const { return registering_ && reg_.hasReference(); }
   // The tracker's box in canonical units of the alignment `t` (its centre and side), so that
   // on a followed frame it moves with the face.
   void remember(const Box& box, const Affine& t);
@@ -61,6 +69,7 @@ class FaceAligner {
   NeutralRegistration reg_;
   Affine prev_{};
   bool havePrev_ = false;
+  bool registering_ = true;
   float meanResidual_ = -1;  // running mean of the accepted registrations' residuals
   int sinceDetect_ = 0;
   long followed_ = 0;

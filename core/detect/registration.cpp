@@ -7,10 +7,16 @@ namespace eriface {
 
 namespace {
 
-// A similarity (scale, rotation, translation), not a full affine map: the affine map's
-// extra freedom follows the brows and lids more than the head, and the eyes it implies
-// land further from the truth on synthetic people with head motion.
-constexpr int kParams = 4;
+// A similarity (scale, rotation, translation) and a yaw: the depth column along the face's
+// own horizontal axis (a generic face's depth times a sideways shift, the first-order image
+// motion of a turn under scaled orthographic projection). Not a full affine map: its extra
+// freedom (shear, unequal scales) follows the brows and lids more than the head, and the
+// eyes it implies landed further from the truth on synthetic people with head motion. Not
+// a pitch either: the upper face's vertical motion against the nose is what brows and lids
+// do, and a pitch column took it (the linear fit of scripts/flow-ridge-kfold.py on the real
+// people's folds: upper lids 0.715 / 0.701 with the similarity, 0.646 / 0.619 with yaw and
+// pitch, 0.704 / 0.665 with the yaw alone; the mean 0.528, 0.561, 0.572).
+constexpr int kParams = 5;
 
 // Solves the symmetric positive system A x = b (Gaussian elimination, partial pivoting).
 bool solve(float A[kParams][kParams], float b[kParams], float x[kParams]) {
@@ -41,8 +47,9 @@ bool solve(float A[kParams][kParams], float b[kParams], float x[kParams]) {
 
 EyePair eyesOf(const Affine& s, const CanonicalGeometry& g) {
   auto map = [&](float u, float v, float& x, float& y) {
-    x = s.xu * u + s.xv * v + s.tx;
-    y = s.yu * u + s.yv * v + s.ty;
+    const float z = s.hasDepth() ? canonicalDepth(g, u, v) : 0.f;
+    x = s.xu * u + s.xv * v + s.xz * z + s.tx;
+    y = s.yu * u + s.yv * v + s.yz * z + s.ty;
   };
   EyePair e;
   map(g.eyeLeftX, g.eyeY, e.leftX, e.leftY);
@@ -54,6 +61,22 @@ float rollOf(const Affine& s) { return std::atan2(s.yu - s.xv, s.xu + s.yv); }
 
 float scaleOf(const Affine& s) { return std::sqrt(std::abs(s.xu * s.yv - s.xv * s.yu)); }
 
+float yawOf(const Affine& s) {
+  const float det = s.xu * s.yv - s.xv * s.yu;
+  return std::abs(det) > 1e-12f ? (s.yv * s.xz - s.xv * s.yz) / det : 0.f;
+}
+
+float headYawFap(const Affine& s) {
+  // The sign and the depth's scale are the synthetic people's: against their truth's FAP 49
+  // r 0.97-1.00, gain 1.1-1.3 (FaceAligner.EyesNeutralResidualAndRollOnSyntheticPeople).
+  return std::asin(std::clamp(yawOf(s), -1.f, 1.f)) * 1e5f;
+}
+
+float turnOf(const Affine& s) {
+  const float sc = scaleOf(s);
+  return sc > 0 ? std::hypot(s.xz, s.yz) / sc : 0.f;
+}
+
 NeutralRegistration::NeutralRegistration(const CanonicalGeometry& g) : g_(g) {
   const int n = g.width * g.height;
   ref_.assign(static_cast<size_t>(n), 0.f);
@@ -62,10 +85,11 @@ NeutralRegistration::NeutralRegistration(const CanonicalGeometry& g) : g_(g) {
   smooth_.assign(static_cast<size_t>(n), 0);
   // Rigid parts, in units of the canonical eye distance (ed) from the eye line: the
   // forehead above the brows, the nose bridge, the band of the eyes and their corners,
-  // and (half) the skin just below the lower lids: all near one plane, so a turned head
-  // moves them together. The nose tip stands out of that plane (it would pull the fit
-  // sideways under yaw); brows, mouth and jaw move with expressions: weight 0. Blinks
-  // and lid motion inside the eye band are what the Huber weights are for.
+  // (half) the skin just below the lower lids, and the nose down to its tip. The nose
+  // stands out of the others' plane: a turned head moves it sideways against them, which
+  // is what the depth column measures the turn by. Brows, mouth, cheeks and jaw move with
+  // expressions: weight 0. Blinks and lid motion inside the eye band are what the Huber
+  // weights are for.
   const float ed = static_cast<float>(g.eyeDistance());
   const float mx = 0.5f * (g.eyeLeftX + g.eyeRightX);
   for (int v = 0; v < g.height; ++v)
@@ -83,11 +107,14 @@ NeutralRegistration::NeutralRegistration(const CanonicalGeometry& g) : g_(g) {
       else if (y < 0.22f)
         w = 1;  // eyes, corners, bridge
       else if (y < 0.45f)
-        w = 0.5f;  // below the lower lids
+        w = std::abs(x) < 0.2f ? 1.f : 0.5f;  // the nose; below the lower lids
+      else if (y < 0.62f)
+        w = std::abs(x) < 0.2f ? 1.f : 0.f;  // the nose to its tip
       rigid_[static_cast<size_t>(v * g.width + u)] = w;
       if (w > 0) pix_.push_back(v * g.width + u);
     }
   sd_.assign(pix_.size() * kParams, 0.f);
+  depthQ4_ = depthGridQ4(g);
   // Rows the fit reads: to the last rigid pixel's, plus the one below it the 3x3 box
   // average takes (the box average of fewer rows repeats its last row, which no rigid
   // pixel then sees).
@@ -111,6 +138,8 @@ void NeutralRegistration::setReference(const NeutralRecord& n) {
     sd[1] = -tx * pv + ty * pu;
     sd[2] = tx;
     sd[3] = ty;
+    const float z = static_cast<float>(depthQ4_[static_cast<size_t>(i)]) / 16.f;
+    sd[4] = tx * z;  // + (d4, 0) z(p)
   }
   haveRef_ = true;
 }
@@ -124,7 +153,7 @@ RegistrationResult NeutralRegistration::refine(const GreyView& frame, const Affi
   Affine m = start;
   constexpr float kHuber = 10.f;  // grey levels
   for (int it = 0; it < maxIterations; ++it) {
-    warpToCanonical(frame, m, g_, warped_, rows_);
+    warpToCanonical(frame, m, g_, warped_, rows_, depthQ4_);
     boxAverageQ4(std::span<const uint8_t>(warped_).first(static_cast<size_t>(W * rows_)), W, rows_, smooth_);
     // Brightness offset between frame and reference (weighted mean), then Huber weights.
     double off = 0, wsum = 0;
@@ -167,10 +196,13 @@ RegistrationResult NeutralRegistration::refine(const GreyView& frame, const Affi
     n.yv = m.yu * i12 + m.yv * i22;
     n.tx = m.tx - (n.xu * wx + n.xv * wy);
     n.ty = m.ty - (n.yu * wx + n.yv * wy);
+    // The depth column: z(W^-1(p)) taken as z(p), which the next iteration corrects.
+    n.xz = m.xz - n.xu * d[4];
+    n.yz = m.yz - n.yu * d[4];
     m = n;
     float big = 0;
-    for (int p = 0; p < 2; ++p) big = std::max(big, std::abs(d[p]) * 30.f);  // ~pixels at the face's edge
-    big = std::max({big, std::abs(d[2]), std::abs(d[3])});
+    for (int p = 0; p < 2; ++p) big = std::max(big, std::abs(d[p]) * 30.f);       // ~pixels at the face's edge
+    big = std::max({big, std::abs(d[2]), std::abs(d[3]), std::abs(d[4]) * 8.f});  // ~the nose's depth
     if (big < 0.01f) {
       r.converged = true;
       break;

@@ -1,5 +1,6 @@
 // Sub-pixel registration of the face to the person's neutral face: inverse-compositional
-// Lucas-Kanade (Baker & Matthews 2004) over a similarity (scale, rotation, translation),
+// Lucas-Kanade (Baker & Matthews 2004) over a similarity (scale, rotation, translation)
+// and a yaw (Affine's depth column: a generic face's depth times a sideways shift),
 // weighted to the rigid parts of the face (forehead, nose, the skin under the eyes) and
 // made robust with Huber weights, so that an expression does not drag the alignment.
 // The reference's gradients are computed once per calibration; each frame then costs a
@@ -37,10 +38,11 @@ class NeutralRegistration {
  private:
   CanonicalGeometry g_;
   bool haveRef_ = false;
-  std::vector<float> ref_;    // reference grey, box-averaged
-  std::vector<float> rigid_;  // prior weights
-  std::vector<int> pix_;      // pixels with rigid weight > 0
-  std::vector<float> sd_;     // steepest-descent images, 4 per pixel in pix_
+  std::vector<float> ref_;        // reference grey, box-averaged
+  std::vector<float> rigid_;      // prior weights
+  std::vector<int> pix_;          // pixels with rigid weight > 0
+  std::vector<float> sd_;         // steepest-descent images, 5 per pixel in pix_
+  std::vector<int16_t> depthQ4_;  // the canonical face's depth (depthGridQ4)
   std::vector<uint8_t> warped_;
   std::vector<uint16_t> smooth_;
   int rows_ = 0;  // canonical rows each iteration warps
@@ -53,5 +55,13 @@ EyePair eyesOf(const Affine& s, const CanonicalGeometry& g);
 float rollOf(const Affine& s);
 // Its scale (camera pixels per canonical pixel).
 float scaleOf(const Affine& s);
+// Its depth column over its scale: about the sine of the head's turn since the neutral face.
+float turnOf(const Affine& s);
+// The same, signed, along the face's own horizontal axis (positive: the canonical face's
+// depth moves toward its left eye, +u): the yaw's sine.
+float yawOf(const Affine& s);
+// The head's yaw as FAP 49 (1e-5 rad) from the map's depth column: the registration takes
+// the turn out of the ERI, so this is where the avatar's turn comes from.
+float headYawFap(const Affine& s);
 
 }  // namespace eriface

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 namespace eriface {
 
@@ -29,8 +31,56 @@ Similarity similarityFor(const CanonicalGeometry& g, const EyePair& e) {
   return s;
 }
 
-void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out,
-                     int rows) {
+float canonicalDepth(const CanonicalGeometry& g, float u, float v) {
+  const float k = static_cast<float>(g.eyeDistance()) / 6.3f;                         // canonical pixels per cm
+  const float x = (u - 0.5f * (g.eyeLeftX + g.eyeRightX)) / k, y = (v - g.eyeY) / k;  // cm, y down
+  constexpr float a = 7.5f, b = 11.4f, c = 9.4f;                                      // the built-in head's half-axes
+  const float e = 1.f - (x / a) * (x / a) - (y / b) * (y / b);
+  float z = c * std::sqrt(std::max(e, 0.f)) - c;
+  const float eyeX = 3.15f;
+  for (float ex : {-eyeX, eyeX}) z -= 0.6f * std::exp(-((x - ex) * (x - ex) + y * y) / 2.f);
+  // The nose: its ridge rises from the bridge (y 0) to the tip (y 3.6) and falls to the
+  // upper lip (y 4.5); above the bridge it fades into the brow ridge by y -1.5.
+  constexpr float tipY = 3.6f, baseY = 4.5f;
+  float h = 0;
+  if (y >= -1.5f && y < 0)
+    h = 0.8f * (1.f + y / 1.5f);
+  else if (y >= 0 && y < tipY)
+    h = 0.8f + 1.4f * y / tipY;
+  else if (y >= tipY && y < baseY)
+    h = 2.2f * (baseY - y) / (baseY - tipY);
+  const float sigma = 0.5f + 0.5f * std::clamp(y / tipY, 0.f, 1.f);
+  z += h * std::exp(-x * x / (2.f * sigma * sigma));
+  // Scaled by 1.5: the depth that moves as the synthetic people's heads do. With the
+  // proportions alone the registration's yaw read 1.42 times their true yaw (seeds 101-106,
+  // eval's FAP 49 gain), with 1.5 times them 0.94; the real people's fit was the same
+  // (flow-ridge-kfold.py's mean 0.572 and 0.571).
+  constexpr float kDepthScale = 1.5f;
+  return z * k * kDepthScale;
+}
+
+std::vector<int16_t> depthGridQ4(const CanonicalGeometry& g, float u0, float v0, float step, int width, int height) {
+  std::vector<int16_t> d(static_cast<size_t>(width) * static_cast<size_t>(height));
+  for (int j = 0; j < height; ++j)
+    for (int i = 0; i < width; ++i)
+      d[static_cast<size_t>(j) * static_cast<size_t>(width) + static_cast<size_t>(i)] =
+          static_cast<int16_t>(std::lround(16.f * canonicalDepth(g, u0 + step * (static_cast<float>(i) + 0.5f),
+                                                                 v0 + step * (static_cast<float>(j) + 0.5f))));
+  return d;
+}
+
+namespace {
+
+void needDepth(const Affine& s, std::span<const int16_t> depthQ4, size_t pixels) {
+  if (s.hasDepth() && depthQ4.size() < pixels)
+    throw std::invalid_argument("warpToCanonical: the map has a depth column but no depth grid of " +
+                                std::to_string(pixels) + " pixels was given");
+}
+
+}  // namespace
+
+void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<uint8_t> out, int rows,
+                     std::span<const int16_t> depthQ4) {
   // Q16 coordinates of pixel centres; the sample point of canonical pixel (u, v) is at
   // (u + 0.5, v + 0.5) and lands at camera (x + 0.5, y + 0.5) convention-wise.
   const auto q16 = [](float v) { return static_cast<int32_t>(std::lround(v * 65536.0f)); };
@@ -39,13 +89,25 @@ void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeomet
   const int32_t y00 = q16(s.yu * 0.5f + s.yv * 0.5f + s.ty - 0.5f);
   const int32_t maxX = (src.width - 1), maxY = (src.height - 1);
   const int height = rows < 0 ? g.height : std::min(rows, g.height);
+  needDepth(s, depthQ4, static_cast<size_t>(height) * static_cast<size_t>(g.width));
+  // The depth column in Q12 (|xz| < 8 camera pixels per canonical pixel), times depth Q4:
+  // Q16 offsets (depths of at most 2,047 pixels, so the product fits in 32 bits).
+  const bool depth = s.hasDepth();
+  const auto q12 = [](float v) { return static_cast<int32_t>(std::lround(std::clamp(v, -7.99f, 7.99f) * 4096.0f)); };
+  const int32_t dxdz = q12(s.xz), dydz = q12(s.yz);
   for (int v = 0; v < height; ++v) {
     int32_t x = x00 + v * dxdv, y = y00 + v * dydv;
     uint8_t* o = out.data() + static_cast<size_t>(v) * g.width;
+    const int16_t* zr = depth ? depthQ4.data() + static_cast<size_t>(v) * g.width : nullptr;
     for (int u = 0; u < g.width; ++u, x += dxdu, y += dydu) {
+      int32_t px = x, py = y;
+      if (depth) {
+        px += dxdz * zr[u];
+        py += dydz * zr[u];
+      }
       // Arithmetic shift of a negative coordinate floors, which is what bilinear wants.
-      int32_t ix = x >> 16, iy = y >> 16;
-      int32_t fx = (x >> 8) & 0xFF, fy = (y >> 8) & 0xFF;
+      int32_t ix = px >> 16, iy = py >> 16;
+      int32_t fx = (px >> 8) & 0xFF, fy = (py >> 8) & 0xFF;
       int32_t ix1 = ix + 1, iy1 = iy + 1;
       ix = std::clamp(ix, 0, maxX);
       ix1 = std::clamp(ix1, 0, maxX);
@@ -60,11 +122,16 @@ void warpToCanonical(const GreyView& src, const Affine& s, const CanonicalGeomet
   }
 }
 
-void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<float> out) {
+void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalGeometry& g, std::span<float> out,
+                          std::span<const int16_t> depthQ4) {
+  needDepth(s, depthQ4, static_cast<size_t>(g.width) * static_cast<size_t>(g.height));
   for (int v = 0; v < g.height; ++v)
     for (int u = 0; u < g.width; ++u) {
+      const size_t i = static_cast<size_t>(v) * g.width + u;
+      const float z = s.hasDepth() ? static_cast<float>(depthQ4[i]) / 16.f : 0.f;
       const float cu = u + 0.5f, cv = v + 0.5f;
-      const float x = s.xu * cu + s.xv * cv + s.tx - 0.5f, y = s.yu * cu + s.yv * cv + s.ty - 0.5f;
+      const float x = s.xu * cu + s.xv * cv + s.xz * z + s.tx - 0.5f,
+                  y = s.yu * cu + s.yv * cv + s.yz * z + s.ty - 0.5f;
       const float fx0 = std::floor(x), fy0 = std::floor(y);
       const float fx = x - fx0, fy = y - fy0;
       auto px = [&](int xx, int yy) {
@@ -73,8 +140,8 @@ void warpToCanonicalFloat(const GreyView& src, const Affine& s, const CanonicalG
         return static_cast<float>(src.data[static_cast<size_t>(yy) * src.stride + xx]);
       };
       const int ix = static_cast<int>(fx0), iy = static_cast<int>(fy0);
-      out[static_cast<size_t>(v) * g.width + u] = (px(ix, iy) * (1 - fx) + px(ix + 1, iy) * fx) * (1 - fy) +
-                                                  (px(ix, iy + 1) * (1 - fx) + px(ix + 1, iy + 1) * fx) * fy;
+      out[i] = (px(ix, iy) * (1 - fx) + px(ix + 1, iy) * fx) * (1 - fy) +
+               (px(ix, iy + 1) * (1 - fx) + px(ix + 1, iy + 1) * fx) * fy;
     }
 }
 

@@ -94,8 +94,11 @@ inline float sample(const float* p, int w, int h, float x, float y) { return Tap
 }  // namespace
 
 Affine FlowPatch::toCamera(const Affine& c) const {
-  return Affine(c.xu * step, c.xv * step, c.xu * u0 + c.xv * v0 + c.tx, c.yu * step, c.yv * step,
-                c.yu * u0 + c.yv * v0 + c.ty);
+  Affine a(c.xu * step, c.xv * step, c.xu * u0 + c.xv * v0 + c.tx, c.yu * step, c.yv * step,
+           c.yu * u0 + c.yv * v0 + c.ty);
+  a.xz = c.xz;  // depth is in canonical pixels whatever the grid (the patch's depth grid)
+  a.yz = c.yz;
+  return a;
 }
 
 std::string FlowPatch::check() const {

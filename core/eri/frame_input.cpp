@@ -21,18 +21,24 @@ FrameInput::FrameInput(const CanonicalGeometry& g, std::span<const uint16_t> mas
     flows_.emplace_back(p);
   }
   patchImg_.resize(pixels);
+  canonDepth_ = depthGridQ4(g);
+  for (const FlowPatch& p : patches_) {
+    const std::vector<int16_t> d = depthGridQ4(g, p.u0, p.v0, p.step, p.width, p.height);
+    patchDepth_.insert(patchDepth_.end(), d.begin(), d.end());
+  }
   if (light == EriLight::MedianHalves) light_.emplace(g, mask);
   flowXY_.resize(2 * pixels);
 }
 
 void FrameInput::warp(const GreyView& frame, const Affine& where) {
-  warpToCanonical(frame, where, g_, canon_);
+  warpToCanonical(frame, where, g_, canon_, -1, canonDepth_);
   for (size_t k = 0; k < patches_.size(); ++k) {
     CanonicalGeometry pg;  // the warp only needs the output size
     pg.width = patches_[k].width;
     pg.height = patches_[k].height;
     warpToCanonical(frame, patches_[k].toCamera(where), pg,
-                    std::span<uint8_t>(patchImg_).subspan(patchAt_[k], patchSize(k)));
+                    std::span<uint8_t>(patchImg_).subspan(patchAt_[k], patchSize(k)), -1,
+                    std::span<const int16_t>(patchDepth_).subspan(patchAt_[k], patchSize(k)));
   }
 }
 

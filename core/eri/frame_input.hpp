@@ -61,6 +61,7 @@ class FrameInput {
   std::vector<size_t> patchAt_, featureAt_;  // each patch's first pixel, first feature
   size_t flowDims_ = 0;
   std::vector<uint8_t> canon_, patchImg_;
+  std::vector<int16_t> canonDepth_, patchDepth_;  // the grids' depth (Q4), for a map's depth column
   std::vector<uint16_t> smooth_;
   std::vector<float> flowXY_;
   std::vector<DenseFlow> flows_;

@@ -84,6 +84,7 @@ bool VisionStage::warp(const GreyView& frame, const Affine* given) {
 
 VisionStage::Event VisionStage::process(const VisionFrame& f, bool overlay, FapMessage& m) {
   if (!engine_) throw std::logic_error("VisionStage::process needs the stage made from a model (it estimates FAPs)");
+  aligner_->setRegistering(calibrator_.state() != CalibrationState::Collecting);
   warp(f.image);
   const FaceObservation& face = *align_.face;
   Event event = Event::None;
@@ -192,7 +193,14 @@ void VisionStage::estimateInto(const VisionFrame& f, float dt, FapMessage& m) {
     m.hasEri = true;
   }
   held_ = FapFrame{};
-  for (size_t k = 0; k < faps_.size(); ++k) held_.set(faps_[k], std::round(filters_[k].filter(est_[k], dt)));
+  // The head's yaw (FAP 49) is the registration's (its depth column: yawOf), which takes
+  // the turn out of the ERI that the model's own estimate of it reads; the model's is the
+  // fallback when the frame was not registered (the eyes' similarity, or a given map).
+  const float yaw = headYawFap(align_.transform);
+  for (size_t k = 0; k < faps_.size(); ++k) {
+    const float v = faps_[k] == 49 && align_.registered ? yaw : est_[k];
+    held_.set(faps_[k], std::round(filters_[k].filter(v, dt)));
+  }
   held_.set(50, std::round(-align_.roll * 1e5f));  // FAP 50 counter-clockwise positive; image y is down
   m.faps = held_;
   m.estimated = true;

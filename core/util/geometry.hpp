@@ -45,16 +45,20 @@ struct GreyView {
 struct Similarity {
   float a = 1, b = 0, tx = 0, ty = 0;
 };
-// The general map canonical (u, v) -> camera (x, y): x = xu*u + xv*v + tx,
-// y = yu*u + yv*v + ty. Registration refines the eyes' similarity to an affine map, which
-// also follows the foreshortening of a turned or tilted head.
+// The map canonical (u, v) -> camera (x, y) of a face: x = xu*u + xv*v + xz*z + tx,
+// y = yu*u + yv*v + yz*z + ty, where z = z(u, v) is a generic face's depth at the canonical
+// point (canonicalDepth()). Under scaled orthographic projection a head turned by a small
+// yaw (pitch) moves each point sideways (up) in proportion to its depth: that is the
+// column (xz, yz). The eyes' similarity has none; registration fits it.
 struct Affine {
   float xu = 1, xv = 0, tx = 0, yu = 0, yv = 1, ty = 0;
+  float xz = 0, yz = 0;  // the depth column
   Affine() = default;
   Affine(float xu_, float xv_, float tx_, float yu_, float yv_, float ty_)
       : xu(xu_), xv(xv_), tx(tx_), yu(yu_), yv(yv_), ty(ty_) {}
   Affine(const Similarity& s)
       : xu(s.a), xv(-s.b), tx(s.tx), yu(s.b), yv(s.a), ty(s.ty) {}  // NOLINT: implicit on purpose
+  bool hasDepth() const { return xz != 0 || yz != 0; }
 };
 
 }  // namespace eriface

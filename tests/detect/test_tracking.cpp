@@ -4,10 +4,12 @@
 
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "cascade/cascade_file.hpp"
 #include "detect/eyes.hpp"
 #include "detect/face_aligner.hpp"
+#include "detect/registration.hpp"
 #include "synth/synth_camera.hpp"
 
 using namespace eriface;
@@ -45,6 +47,7 @@ namespace {
 struct SequenceFigures {
   int frames = 0, measured = 0;
   double eyeRms = 0, eyeRmsBeforeRegistration = 0, rollRmsDeg = 0, neutralResidual = 0, rollSign = 0;
+  double yawR = 0, yawGain = 0;  // the registration's yaw (FAP 49) against the truth's
 };
 
 // Calibrates on the first 24 frames (neutral), then aligns the rest.
@@ -58,10 +61,12 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
   std::vector<uint8_t> canon(static_cast<size_t>(g.width * g.height));
   std::vector<uint16_t> smooth(canon.size());
   std::vector<int16_t> eri(mask.size());
+  const std::vector<int16_t> depth = depthGridQ4(g);
   std::vector<cv::Mat> neutralFrames;
   cv::Mat bgr, grey;
   SequenceFigures f;
   double se = 0, se0 = 0, sr = 0, rollDot = 0;
+  std::vector<double> yawTruth, yawFound;
   for (int i = 0; i < frames; ++i) {
     const auto& truth = cam.render(i, bgr);
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
@@ -70,7 +75,7 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
     ++f.frames;
     if (i < 24) {
       if (r.ok) {
-        warpToCanonical(v, r.transform, g, canon);
+        warpToCanonical(v, r.transform, g, canon, -1, depth);
         acc.add(canon);
         neutralFrames.push_back(grey.clone());
       }
@@ -91,6 +96,23 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
     const double rollTruth = -truth.fap.get(50) * 1e-5;
     sr += (r.roll - rollTruth) * (r.roll - rollTruth);
     rollDot += r.roll * rollTruth;
+    if (r.registered) {
+      yawTruth.push_back(truth.fap.get(49));
+      yawFound.push_back(headYawFap(r.transform));
+    }
+  }
+  {
+    const double n = static_cast<double>(yawTruth.size());
+    double mt = 0, mf = 0;
+    for (size_t k = 0; k < yawTruth.size(); ++k) mt += yawTruth[k] / n, mf += yawFound[k] / n;
+    double stt = 0, sff = 0, stf = 0;
+    for (size_t k = 0; k < yawTruth.size(); ++k) {
+      stt += (yawTruth[k] - mt) * (yawTruth[k] - mt);
+      sff += (yawFound[k] - mf) * (yawFound[k] - mf);
+      stf += (yawTruth[k] - mt) * (yawFound[k] - mf);
+    }
+    f.yawR = stt > 0 && sff > 0 ? stf / std::sqrt(stt * sff) : 0;
+    f.yawGain = stt > 0 ? stf / stt : 0;
   }
   // Neutral residual: the calibration frames, registered to their own mean, as ERIs.
   NeutralRecord ref = acc.finish(12, mask);
@@ -100,7 +122,7 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
     const GreyView v{m.data, m.cols, m.rows, static_cast<int>(m.step)};
     const AlignResult r = aligner.align(v);
     if (!r.ok) continue;
-    warpToCanonical(v, r.transform, g, canon);
+    warpToCanonical(v, r.transform, g, canon, -1, depth);
     computeEri(canon, ref, mask, smooth, eri);
     for (int16_t e : eri) res += std::abs(e / 4096.0 - 1.0), ++cnt;
   }
@@ -121,14 +143,20 @@ TEST(FaceAligner, EyesNeutralResidualAndRollOnSyntheticPeople) {
     const SequenceFigures f = runSequence(seed, 240);
     std::printf(
         "seed %u: %d/%d frames aligned, eye RMS %.2f px (tracker alone %.2f), roll RMS %.2f deg, "
-        "neutral residual mean |ERI - 1| %.4f\n",
-        seed, f.measured, f.frames - 24, f.eyeRms, f.eyeRmsBeforeRegistration, f.rollRmsDeg, f.neutralResidual);
+        "neutral residual mean |ERI - 1| %.4f, yaw r %.3f gain %.2f\n",
+        seed, f.measured, f.frames - 24, f.eyeRms, f.eyeRmsBeforeRegistration, f.rollRmsDeg, f.neutralResidual, f.yawR,
+        f.yawGain);
     EXPECT_GE(f.measured, 0.9 * (f.frames - 24));
     EXPECT_GT(f.rollSign, 0);
     // The target is 1.5 px; measured 1.3-2.2 px with head yaw up to 15 degrees.
     EXPECT_LE(f.eyeRms, 2.5);
     EXPECT_LE(f.rollRmsDeg, 2.0);
     EXPECT_LE(f.neutralResidual, 0.01);
+    // The head's turn from the registration's depth column, the sign and the amount
+    // (headYawFap): a wrong sign gives r below 0, a depth template far off a gain far from 1.
+    EXPECT_GE(f.yawR, 0.8);
+    EXPECT_GE(f.yawGain, 0.6);
+    EXPECT_LE(f.yawGain, 1.5);
     pooled += f.eyeRms * f.eyeRms * f.measured;
     pooledN += f.measured;
   }

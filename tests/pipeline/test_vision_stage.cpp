@@ -3,6 +3,7 @@
 // the face is lost, the idle avatar, scoring against a known truth, and no allocation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <vector>
@@ -178,6 +179,13 @@ TEST(VisionStage, ScoresEstimatesAgainstAKnownTruth) {
   std::printf("mean r %.3f over %d FAPs on %ld frames\n", r, count, estimated);
   EXPECT_GT(count, 5);
   EXPECT_GT(r, 0.5) << "the default model follows a synthetic person it never saw";
+  // The head's yaw is the registration's (its depth column), not the model's estimate.
+  const std::vector<int> faps = model().faps();
+  const auto yaw = std::find(faps.begin(), faps.end(), 49);
+  ASSERT_NE(yaw, faps.end());
+  const FapAccuracy& ya = s.accuracy()[static_cast<size_t>(yaw - faps.begin())];
+  std::printf("head yaw (FAP 49): r %.3f\n", ya.r());
+  EXPECT_GT(ya.r(), 0.8);
 }
 
 TEST(VisionStage, FillsTheOverlayOnlyWhenAskedAndAllocatesNothing) {

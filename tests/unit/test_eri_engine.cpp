@@ -6,8 +6,12 @@
 #include <functional>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
+#include <vector>
 
 #include "alloc_counter.hpp"
+#include "detect/registration.hpp"
+#include "eri/canonical.hpp"
 #include "eri/dot.hpp"
 #include "eri/engine.hpp"
 #include "eri/eri.hpp"
@@ -102,6 +106,42 @@ TEST(Warp, FixedMatchesFloatWithinOneGreyLevel) {
   const Similarity s = similarityFor(g, {190, 100, 130, 104});
   EXPECT_NEAR(s.a * g.eyeLeftX - s.b * g.eyeY + s.tx, 190, 1e-3);
   EXPECT_NEAR(s.b * g.eyeLeftX + s.a * g.eyeY + s.ty, 100, 1e-3);
+}
+
+TEST(Warp, TheDepthColumnMatchesFloatAndMovesTheNose) {
+  const int W = 320, H = 240;
+  auto img = testImage(W, H, 3);
+  GreyView v{img.data(), W, H, W};
+  CanonicalGeometry g;
+  const std::vector<int16_t> depth = depthGridQ4(g);
+  // The generic face: the nose's tip stands out of the eyes' plane, the cheeks fall back.
+  const float ed = static_cast<float>(g.eyeDistance()), mx = 0.5f * (g.eyeLeftX + g.eyeRightX);
+  const float tip = canonicalDepth(g, mx, g.eyeY + 0.57f * ed), eye = canonicalDepth(g, g.eyeLeftX, g.eyeY);
+  const float cheek = canonicalDepth(g, mx + ed, g.eyeY + 0.8f * ed);
+  EXPECT_GT(tip - eye, 0.25f * ed);
+  EXPECT_LT(cheek, eye);
+  EXPECT_NEAR(canonicalDepth(g, mx - 7, g.eyeY + 5), canonicalDepth(g, mx + 7, g.eyeY + 5), 1e-4f);  // symmetric
+  std::vector<uint8_t> fixed(static_cast<size_t>(g.width * g.height));
+  std::vector<float> ref(fixed.size());
+  for (float yaw : {-0.4f, 0.15f, 0.5f}) {
+    Affine a = similarityFor(g, {190, 100, 130, 104});
+    a.xz = yaw * a.xu;  // a turn along the face's horizontal axis
+    a.yz = yaw * a.yu;
+    warpToCanonical(v, a, g, fixed, -1, depth);
+    warpToCanonicalFloat(v, a, g, ref, depth);
+    double worst = 0;
+    for (size_t i = 0; i < fixed.size(); ++i)
+      worst = std::max(worst, static_cast<double>(std::fabs(fixed[i] - ref[i])));
+    EXPECT_LE(worst, 1.0) << "yaw " << yaw;  // as without the column (Q12 column, Q4 depth)
+    // The column read back as the sine of the turn.
+    EXPECT_NEAR(yawOf(a), yaw, 1e-5f);
+    EXPECT_NEAR(turnOf(a), std::abs(yaw), 1e-5f);
+  }
+  // A map with a depth column and no depth grid is refused, not warped without it.
+  Affine a = similarityFor(g, {190, 100, 130, 104});
+  a.xz = 0.2f;
+  EXPECT_THROW(warpToCanonical(v, a, g, fixed), std::invalid_argument);
+  EXPECT_THROW(warpToCanonicalFloat(v, a, g, ref), std::invalid_argument);
 }
 
 TEST(Eri, FixedMatchesFloatAndNeutralIsOne) {
