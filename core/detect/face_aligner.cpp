@@ -47,7 +47,7 @@ bool FaceAligner::follow(const GreyView& frame, AlignResult& r) {
   const RegistrationResult fromPrev = reg_.refine(frame, prev_);
   const float s0 = scaleOf(prev_), s1 = scaleOf(fromPrev.transform);
   if (fromPrev.residual > ap_.followResidual * meanResidual_ + ap_.followSlack || std::abs(s1 / s0 - 1.f) > 0.1f ||
-      turnOf(fromPrev.transform) > kMaxTurn)
+      std::abs(yawOf(fromPrev.transform)) > kMaxTurn)
     return false;
   // The face is where the registration found it: the eyes are searched in the box it
   // implies, and the registration from their similarity competes as on a tracker frame.
@@ -58,7 +58,7 @@ bool FaceAligner::follow(const GreyView& frame, AlignResult& r) {
   if (o.eyesMeasured) {
     const RegistrationResult fromEyes = reg_.refine(frame, similarityFor(g_, o.eyes));
     if (fromEyes.residual < best.residual && std::abs(scaleOf(fromEyes.transform) / s0 - 1.f) < 0.1f &&
-        turnOf(fromEyes.transform) <= kMaxTurn)
+        std::abs(yawOf(fromEyes.transform)) <= kMaxTurn)
       best = fromEyes;
   }
   ++sinceDetect_;
@@ -111,7 +111,7 @@ AlignResult FaceAligner::align(const GreyView& frame) {
     // A fit that ran away (scale far from the eyes' estimate, a turn past 40 degrees) is
     // not trusted.
     const float s0 = std::hypot(fromEyes.a, fromEyes.b), s1 = scaleOf(best.transform);
-    if (std::abs(s1 / s0 - 1.f) < 0.2f && turnOf(best.transform) <= kMaxTurn) {
+    if (std::abs(s1 / s0 - 1.f) < 0.2f && std::abs(yawOf(best.transform)) <= kMaxTurn) {
       accept(best, o, r);
       return r;
     }

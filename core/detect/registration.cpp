@@ -72,11 +72,6 @@ float headYawFap(const Affine& s) {
   return std::asin(std::clamp(yawOf(s), -1.f, 1.f)) * 1e5f;
 }
 
-float turnOf(const Affine& s) {
-  const float sc = scaleOf(s);
-  return sc > 0 ? std::hypot(s.xz, s.yz) / sc : 0.f;
-}
-
 NeutralRegistration::NeutralRegistration(const CanonicalGeometry& g) : g_(g) {
   const int n = g.width * g.height;
   ref_.assign(static_cast<size_t>(n), 0.f);

@@ -55,10 +55,9 @@ EyePair eyesOf(const Affine& s, const CanonicalGeometry& g);
 float rollOf(const Affine& s);
 // Its scale (camera pixels per canonical pixel).
 float scaleOf(const Affine& s);
-// Its depth column over its scale: about the sine of the head's turn since the neutral face.
-float turnOf(const Affine& s);
-// The same, signed, along the face's own horizontal axis (positive: the canonical face's
-// depth moves toward its left eye, +u): the yaw's sine.
+// Its depth column along the face's own horizontal axis over its scale (positive: the
+// canonical face's depth moves toward its left eye, +u): the sine of the head's turn since
+// the neutral face (the registration fits no other column).
 float yawOf(const Affine& s);
 // The head's yaw as FAP 49 (1e-5 rad) from the map's depth column: the registration takes
 // the turn out of the ERI, so this is where the avatar's turn comes from.

@@ -10,6 +10,7 @@
 #include "detect/eyes.hpp"
 #include "detect/face_aligner.hpp"
 #include "detect/registration.hpp"
+#include "pipeline/accuracy.hpp"
 #include "synth/synth_camera.hpp"
 
 using namespace eriface;
@@ -66,7 +67,7 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
   cv::Mat bgr, grey;
   SequenceFigures f;
   double se = 0, se0 = 0, sr = 0, rollDot = 0;
-  std::vector<double> yawTruth, yawFound;
+  FapAccuracy yaw;
   for (int i = 0; i < frames; ++i) {
     const auto& truth = cam.render(i, bgr);
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
@@ -96,24 +97,10 @@ SequenceFigures runSequence(uint32_t seed, int frames) {
     const double rollTruth = -truth.fap.get(50) * 1e-5;
     sr += (r.roll - rollTruth) * (r.roll - rollTruth);
     rollDot += r.roll * rollTruth;
-    if (r.registered) {
-      yawTruth.push_back(truth.fap.get(49));
-      yawFound.push_back(headYawFap(r.transform));
-    }
+    if (r.registered) yaw.add(truth.fap.get(49), headYawFap(r.transform));
   }
-  {
-    const double n = static_cast<double>(yawTruth.size());
-    double mt = 0, mf = 0;
-    for (size_t k = 0; k < yawTruth.size(); ++k) mt += yawTruth[k] / n, mf += yawFound[k] / n;
-    double stt = 0, sff = 0, stf = 0;
-    for (size_t k = 0; k < yawTruth.size(); ++k) {
-      stt += (yawTruth[k] - mt) * (yawTruth[k] - mt);
-      sff += (yawFound[k] - mf) * (yawFound[k] - mf);
-      stf += (yawTruth[k] - mt) * (yawFound[k] - mf);
-    }
-    f.yawR = stt > 0 && sff > 0 ? stf / std::sqrt(stt * sff) : 0;
-    f.yawGain = stt > 0 ? stf / stt : 0;
-  }
+  f.yawR = yaw.r();
+  f.yawGain = yaw.gain();
   // Neutral residual: the calibration frames, registered to their own mean, as ERIs.
   NeutralRecord ref = acc.finish(12, mask);
   double res = 0;
