@@ -5,8 +5,10 @@
 # fuzzed for 20 s a target ("fuzz": libFuzzer, scripts/fuzz.sh runs them longer), core's tests cross-built
 # for arm64 and armhf under qemu-user ("aarch64", "armhf": the digest test among them);
 # then the amd64 Debian package is built and tested (tests/deb/test-package.sh), and the
-# kiosk VM system test runs (tests/vm/vm-test.sh). The test of that test (the button press
-# left out must fail at that step) is tests/vm/vm-test-break.sh, run after changing tests/vm/.
+# kiosk VM system test runs (tests/vm/vm-test.sh; a run the guest kernel's own fault broke is
+# booted once more). The test of that test (the button press left out must fail at that step;
+# a crashed guest kernel is booted again, then fails) is tests/vm/vm-test-break.sh, run after
+# changing tests/vm/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # Each part's time, printed as it ends and summed up at the end (the 60-minute budget).

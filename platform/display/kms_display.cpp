@@ -5,9 +5,11 @@
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
 #include <GLES2/gl2.h>
+#include <GLES2/gl2ext.h>
 #include <fcntl.h>
 #include <gbm.h>
 #include <poll.h>
+#include <sys/mman.h>
 #include <unistd.h>
 #include <xf86drm.h>
 #include <xf86drmMode.h>
@@ -75,8 +77,10 @@ KmsDisplay::KmsDisplay(const KmsOptions& o) {
     pickCrtc(*resources, *connector);
     createGbmSurface();
     createEglContext();
+    if (softwareRenderer()) createCopyPath();
     showFirstFrame();
-    describe_ = "kms:" + dev_ + " " + connectorName(connector.get()) + " " + modeName(*mode_);
+    describe_ = "kms:" + dev_ + " " + connectorName(connector.get()) + " " + modeName(*mode_) +
+                (copyPath_ ? " (software GL, copied)" : "");
   } catch (...) {
     teardown();
     throw;
@@ -242,6 +246,13 @@ void KmsDisplay::createEglContext() {
 
 // A first frame, and the mode set with it: a failure here is a start-up error.
 void KmsDisplay::showFirstFrame() {
+  if (copyPath_) {  // dumb buffer 0 is cleared already
+    if (drmModeSetCrtc(fd_, crtcId_, dumb_[0].fb, 0, 0, &connectorId_, 1, mode_) != 0)
+      fail(std::string("drmModeSetCrtc: ") + std::strerror(errno) +
+           (errno == EACCES || errno == EPERM ? " (not DRM master: another program holds the display)" : ""));
+    back_ = 1;
+    return;
+  }
   glClearColor(0, 0, 0, 1);
   glClear(GL_COLOR_BUFFER_BIT);
   eglSwapBuffers(display_, eglSurface_);
@@ -270,6 +281,7 @@ void KmsDisplay::teardown() {
     drmModeFreeCrtc(c);
     savedCrtc_ = nullptr;
   }
+  destroyCopyPath();
   if (display_) {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (eglSurface_) eglDestroySurface(display_, eglSurface_);
@@ -290,13 +302,9 @@ void KmsDisplay::teardown() {
 }
 
 // A device that went away (unplugged, its driver unbound) fails every ioctl with ENODEV.
-// Mesa's software path (kms_swrast: llvmpipe on a dumb buffer) maps the buffer for each
-// frame, and its map gives a null pointer when the map ioctl fails, which the rasterizer
-// does not check: the kiosk VM's service died once of a SIGSEGV when its GPU was removed
-// mid-frame (before the backtrace handler; this is the likely path). So
-// the device is asked before each frame is drawn, and before its swap, with an ioctl that
-// allocates nothing: a loss is an error here, and only a removal in the microseconds between
-// the question and Mesa's map can still reach Mesa.
+// The device is asked before each frame is drawn, and before its swap, with an ioctl that
+// allocates nothing: a loss is an error here. (With a software GL driver Mesa no longer
+// draws into the device's buffers at all: the copy path below.)
 void KmsDisplay::checkDevice() const {
   uint64_t cap = 0;
   if (drmGetCap(fd_, DRM_CAP_DUMB_BUFFER, &cap) != 0 && (errno == ENODEV || errno == EIO))
@@ -307,7 +315,7 @@ void KmsDisplay::bind() {
   checkDevice();
   if (eglGetCurrentContext() != context_ && !eglMakeCurrent(display_, eglSurface_, eglSurface_, context_))
     throw RenderError("display: cannot make the KMS context current in this thread (" + eglErr() + ")");
-  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_);  // 0, the window's, unless on the copy path
   glViewport(0, 0, w_, h_);
 }
 
@@ -358,6 +366,7 @@ int64_t KmsDisplay::flipAndWait(uint32_t fb) {
 }
 
 int64_t KmsDisplay::finish(std::span<uint8_t>) {
+  if (copyPath_) return finishCopy();
   gbm_surface* surface = surface_;
   checkDevice();  // again: it may have gone while the frame was drawn
   if (!eglSwapBuffers(display_, eglSurface_)) throw RenderError("display: eglSwapBuffers failed (" + eglErr() + ")");
@@ -368,6 +377,120 @@ int64_t KmsDisplay::finish(std::span<uint8_t>) {
   const int64_t t = flipAndWait(fb);
   if (prevBo_) gbm_surface_release_buffer(surface, prevBo_);
   prevBo_ = bo;
+  ++flips_;
+  return t;
+}
+
+// ---- the copy path ---------------------------------------------------------------------------
+// With a software GL driver (llvmpipe or softpipe: a display without a GPU driver of its
+// own, such as a USB display adapter or a VM's virtual card), Mesa's kms_swrast draws into
+// the device's dumb buffers and maps one by an ioctl at each frame; when the device has gone
+// away that ioctl fails, Mesa's rasterizer threads write through the null pointer it gives,
+// and the process dies of a SIGSEGV in the driver (the kiosk VM's display step: "segfault
+// at 100 ... in zink_dri.so", a removal between the frame's device check and Mesa's map).
+// No check before the frame closes that window. So there the frame is drawn off-screen, in
+// the driver's own memory (a surfaceless context and a framebuffer object), and this class
+// alone touches the device: glReadPixels, a copy into one of two dumb buffers it mapped at
+// start (a removed device's pages stay writable: its mappings fall back to a dummy page),
+// and the page flip, whose ioctl fails cleanly. The copy costs a read-back and a pass over
+// the frame (640x480: 1.2 MB); a GPU driver (vc4/v3d on a Raspberry Pi) keeps the
+// zero-copy GBM path.
+bool KmsDisplay::softwareRenderer() const {
+  const char* r = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+  const std::string name = r ? r : "";
+  return name.find("llvmpipe") != std::string::npos || name.find("softpipe") != std::string::npos;
+}
+
+void KmsDisplay::createCopyPath() {
+  const char* ext = eglQueryString(display_, EGL_EXTENSIONS);
+  if (!ext || !std::strstr(ext, "EGL_KHR_surfaceless_context")) return;  // the GBM path, as before
+  if (!eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_))
+    fail("eglMakeCurrent without a surface failed (" + eglErr() + ")");
+  eglDestroySurface(display_, eglSurface_);
+  eglSurface_ = nullptr;
+  gbm_surface_destroy(surface_);
+  surface_ = nullptr;
+  copyPath_ = true;
+  glGenFramebuffers(1, &fbo_);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
+  glGenRenderbuffers(1, &colorRb_);
+  glBindRenderbuffer(GL_RENDERBUFFER, colorRb_);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8_OES, w_, h_);  // llvmpipe has OES_rgb8_rgba8
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, colorRb_);
+  glGenRenderbuffers(1, &depthRb_);
+  glBindRenderbuffer(GL_RENDERBUFFER, depthRb_);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT16, w_, h_);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depthRb_);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    fail("the off-screen framebuffer for the software renderer is incomplete");
+  readback_.assign(static_cast<size_t>(w_) * static_cast<size_t>(h_) * 4, 0);
+  createDumbBuffer(0);
+  createDumbBuffer(1);
+}
+
+void KmsDisplay::createDumbBuffer(int i) {
+  DumbBuffer& d = dumb_[i];
+  drm_mode_create_dumb c{};
+  c.width = static_cast<uint32_t>(w_);
+  c.height = static_cast<uint32_t>(h_);
+  c.bpp = 32;
+  if (drmIoctl(fd_, DRM_IOCTL_MODE_CREATE_DUMB, &c) != 0)
+    fail(std::string("cannot create a dumb buffer: ") + std::strerror(errno));
+  d.handle = c.handle;
+  d.pitch = c.pitch;
+  d.size = c.size;
+  if (drmModeAddFB(fd_, static_cast<uint32_t>(w_), static_cast<uint32_t>(h_), 24, 32, d.pitch, d.handle, &d.fb) != 0)
+    fail(std::string("drmModeAddFB on a dumb buffer failed: ") + std::strerror(errno));
+  drm_mode_map_dumb m{};
+  m.handle = d.handle;
+  if (drmIoctl(fd_, DRM_IOCTL_MODE_MAP_DUMB, &m) != 0)
+    fail(std::string("cannot map a dumb buffer: ") + std::strerror(errno));
+  void* p = ::mmap(nullptr, d.size, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, static_cast<off_t>(m.offset));
+  if (p == MAP_FAILED) fail(std::string("mmap of a dumb buffer failed: ") + std::strerror(errno));
+  d.map = static_cast<uint8_t*>(p);
+  std::memset(d.map, 0, d.size);  // black: XRGB8888 0
+}
+
+void KmsDisplay::destroyCopyPath() {
+  if (fbo_ && display_ && eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_)) {
+    glDeleteFramebuffers(1, &fbo_);
+    glDeleteRenderbuffers(1, &colorRb_);
+    glDeleteRenderbuffers(1, &depthRb_);
+  }
+  fbo_ = colorRb_ = depthRb_ = 0;
+  for (DumbBuffer& d : dumb_) {
+    if (d.map) ::munmap(d.map, d.size);
+    if (d.fb) drmModeRmFB(fd_, d.fb);
+    if (d.handle) {
+      drm_mode_destroy_dumb x{};
+      x.handle = d.handle;
+      drmIoctl(fd_, DRM_IOCTL_MODE_DESTROY_DUMB, &x);  // fails on a device that went away: nothing to free then
+    }
+    d = DumbBuffer{};
+  }
+  copyPath_ = false;
+}
+
+int64_t KmsDisplay::finishCopy() {
+  checkDevice();
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, w_, h_, GL_RGBA, GL_UNSIGNED_BYTE, readback_.data());
+  // GL's rows are bottom-up and its bytes R, G, B, A; the scan-out's XRGB8888 is top-down,
+  // B, G, R, X in memory.
+  DumbBuffer& d = dumb_[back_];
+  const size_t row = static_cast<size_t>(w_) * 4;
+  for (int y = 0; y < h_; ++y) {
+    const uint8_t* src = readback_.data() + static_cast<size_t>(h_ - 1 - y) * row;
+    uint8_t* dst = d.map + static_cast<size_t>(y) * d.pitch;
+    for (int x = 0; x < w_; ++x) {
+      uint32_t v;
+      std::memcpy(&v, src + 4 * x, 4);
+      v = (v & 0x0000ff00u) | ((v >> 16) & 0xffu) | ((v & 0xffu) << 16);
+      std::memcpy(dst + 4 * x, &v, 4);
+    }
+  }
+  const int64_t t = flipAndWait(d.fb);
+  back_ ^= 1;
   ++flips_;
   return t;
 }

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "render/render_target.hpp"
 
@@ -61,6 +62,12 @@ class KmsDisplay final : public RenderTarget {
   uint32_t framebufferFor(gbm_bo* bo);
   int64_t flipAndWait(uint32_t fb);
   void checkDevice() const;  // throws RenderError when the device went away
+  // The copy path (a software GL driver): see createCopyPath() in the .cpp.
+  bool softwareRenderer() const;
+  void createCopyPath();
+  void createDumbBuffer(int i);
+  void destroyCopyPath();
+  int64_t finishCopy();
 
   std::string dev_;
   int fd_ = -1;
@@ -76,6 +83,18 @@ class KmsDisplay final : public RenderTarget {
   void* display_ = nullptr;
   void* context_ = nullptr;
   void* eglSurface_ = nullptr;
+  // The copy path: GL draws into an off-screen framebuffer in the driver's own memory; each
+  // frame is read back and copied into one of two dumb buffers of ours, which are flipped.
+  bool copyPath_ = false;
+  unsigned fbo_ = 0, colorRb_ = 0, depthRb_ = 0;  // GLuint
+  struct DumbBuffer {
+    uint32_t handle = 0, pitch = 0, fb = 0;
+    uint64_t size = 0;
+    uint8_t* map = nullptr;
+  };
+  DumbBuffer dumb_[2];
+  int back_ = 0;                   // the dumb buffer the next frame goes to
+  std::vector<uint8_t> readback_;  // the frame as glReadPixels gives it (RGBA, bottom-up)
   bool flipPending_ = false;
   int64_t flipNs_ = 0;
   uint64_t flips_ = 0;

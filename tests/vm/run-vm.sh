@@ -16,7 +16,7 @@ start=$(date +%s)
 # snapshot=on keeps the image clean between runs while the guest's writes last the run.
 qemu-system-x86_64 -m 2048 -smp 2 -accel tcg -nographic \
   -kernel "$cache/kernel-$K/root/boot/vmlinuz-$K" -initrd "$cache/initrd-$K.img" \
-  -append "console=ttyS0 panic=-1 loglevel=4 root=/dev/vda" \
+  -append "console=ttyS0 panic=-1 loglevel=4 root=/dev/vda ${ERIFACE_VM_APPEND:-}" \
   -drive "file=$cache/rootfs.ext4,format=raw,if=virtio,snapshot=on" \
   -virtfs "local,path=$out/share,mount_tag=vmtest,security_model=none,id=vmtest" \
   -vga std -monitor "unix:$mon,server,nowait" -serial "file:$log" -display none </dev/null >/dev/null 2>&1 &

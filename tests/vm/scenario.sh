@@ -23,6 +23,8 @@ value() { say "value $1 $2"; }
 ok() { say "step $1 ok ${*:2}"; }
 fail() {
   say "step $1 FAIL ${*:2}"
+  systemctl status eriface --no-pager -n 30 > "$R/status-at-failure.txt" 2>&1
+  journalctl -b -k -o short-monotonic --no-pager > "$R/kernel-boot$phase.log" 2>/dev/null
   finish
 }
 finish() {
@@ -80,6 +82,18 @@ if [ "$phase" = 2 ]; then
   ok reboot "calibration loaded at boot, file unchanged, status '$st'"
   finish
 fi
+
+# ---- boot 1 again: the guest rebooted by itself in the middle of boot 1 ----------------------
+# (a kernel panic: panic=-1 reboots at once). The first boot's steps are in steps.txt; this
+# boot's logs go beside them, and the kernel's lines from the boot that ended are kept.
+if [ -e /var/lib/vmtest/boot1-started ]; then
+  phase=1-again
+  journalctl -b -1 -k -o short-monotonic --no-pager > "$R/kernel-boot1.log" 2>/dev/null
+  say "step script FAIL the guest rebooted by itself during boot 1 (a kernel panic or a reset; see serial.log and results/kernel-boot1.log)"
+  finish
+fi
+touch /var/lib/vmtest/boot1-started
+sync
 
 # ---- boot 1: the service is up and says it is not calibrated ------------------------------
 wait_for 120 active || fail ready "eriface is $(prop ActiveState)/$(prop SubState), not active (READY=1 never came)"
@@ -232,6 +246,8 @@ kill "$upload" "$remote" 2>/dev/null
 ok journal_remote "received: $fields"
 
 # ---- a clean restart: the FAPs it wrote, and the calibration loaded again ------------------------
+# (ERIFACE_VM_BREAK=panic: the guest kernel crashes here, where its slab fault was seen.)
+if [ -e "$S/break-panic" ]; then sync; echo c > /proc/sysrq-trigger; fi
 # The installer also sets an avatar from a file ([avatar] file) before the start.
 c=$(cursor)
 systemctl stop eriface

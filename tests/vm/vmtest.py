@@ -7,6 +7,7 @@
 """
 import json
 import os
+import re
 import statistics
 import sys
 
@@ -80,6 +81,21 @@ def region_diff(a, b, w, x0, y0, x1, y1):
             total += abs(a[i] - b[i]) + abs(a[i + 1] - b[i + 1]) + abs(a[i + 2] - b[i + 2])
             count += 3
     return total / max(count, 1)
+
+
+KERNEL_FAULT = re.compile(r"general protection fault|\bBUG\b|\bOops\b|Kernel panic|kernel BUG at|"
+                          r"Unable to handle kernel|Object corrupt|Redzone overwritten|Poison overwritten")
+
+
+def kernel_faults(serial):
+    """The serial console's lines that report the guest kernel's faults (not the service's own
+    lines forwarded from the journal)."""
+    try:
+        with open(serial, errors="replace") as f:
+            lines = [l.strip() for l in f]
+    except FileNotFoundError:
+        return []
+    return [l for l in lines if KERNEL_FAULT.search(l) and "eriface[" not in l and "VMTEST" not in l]
 
 
 def check(out):
@@ -219,6 +235,19 @@ def check(out):
                    f"display's GPU removed and back without a restart: {'yes' if steps.get('display', ('',))[0] == 'ok' else 'no'}; "
                    f"watchdog restart after a stall: {'yes, ' + v('watchdog_restart_s', ' s') if steps.get('watchdog', ('',))[0] == 'ok' else 'no'}; "
                    f"calibration kept across the reboot: {'yes' if steps.get('reboot', ('',))[0] == 'ok' else 'no'}")
+    # The guest kernel's own faults on the serial console (Debian 12's 6.1 under emulation has
+    # corrupted its slab now and then): named in the summary and kept in OUT/kernel-fault.txt,
+    # which vm-test.sh reads to boot a fresh guest once more.
+    faults = kernel_faults(os.path.join(out, "serial.log"))
+    if "rebooted by itself" in steps.get("script", ("", ""))[1]:  # a panic reboots at once (panic=-1)
+        faults.append("the guest rebooted by itself during boot 1")
+    fault_file = os.path.join(out, "kernel-fault.txt")
+    if faults:
+        summary.append(f"guest kernel fault on the serial console ({len(faults)} lines): {faults[0]}")
+        with open(fault_file, "w") as f:
+            f.write("\n".join(faults) + "\n")
+    elif os.path.exists(fault_file):
+        os.remove(fault_file)
     print("vm summary:")
     for name, what in STEPS:
         st = steps.get(name)
