@@ -117,6 +117,11 @@ void ToolCommands::addTrain(CLI::App& app) {
                    "as 12,13")
       ->capture_default_str();
   train
+      ->add_option("--residual-share", to.residualShare,
+                   "how much of its SVR's estimate a FAP with a linear term keeps, as FAP:SHARE,... (shares in "
+                   "(0, 1]; FAPs not listed keep it all), or none")
+      ->capture_default_str();
+  train
       ->add_option("--align", to.align,
                    "how the training frames are aligned: detector (the device's own face tracker and "
                    "registration, so the model learns the alignment it will get) or oracle (meta.json's eye "

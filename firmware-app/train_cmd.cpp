@@ -213,6 +213,31 @@ std::vector<int> linearFaps(const std::string& spec, const TrainConfig& cfg) {
   return out;
 }
 
+// --residual-share: "none", or FAP:SHARE,... over the trained FAPs, each share in (0, 1].
+std::vector<std::pair<int, double>> residualShares(const std::string& spec, const std::vector<int>& faps) {
+  std::vector<std::pair<int, double>> out;
+  if (spec == "none") return out;
+  std::stringstream ss(spec);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    int f = 0;
+    double share = 0;
+    const size_t colon = item.find(':');
+    const char* end = item.data() + item.size();
+    const bool ok = colon != std::string::npos &&
+                    std::from_chars(item.data(), item.data() + colon, f).ptr == item.data() + colon &&
+                    std::from_chars(item.data() + colon + 1, end, share).ptr == end && share > 0 && share <= 1;
+    if (!ok || std::find(faps.begin(), faps.end(), f) == faps.end())
+      throw UsageError("train: --residual-share: '" + item +
+                       "' is not FAP:SHARE with a trained FAP and a share in (0, 1] (e.g. 31:0.5,33:0.75, or none)");
+    for (const auto& [g, s] : out)
+      if (g == f) throw UsageError("train: --residual-share: FAP " + std::to_string(f) + " is given twice");
+    out.emplace_back(f, share);
+  }
+  if (out.empty()) throw UsageError("train: --residual-share: an empty list (use none for no change)");
+  return out;
+}
+
 }  // namespace
 
 int runTrain(const TrainOptions& o) {
@@ -252,6 +277,7 @@ int runTrain(const TrainOptions& o) {
   if (o.svrSamples.size() > 1)
     for (size_t r = 0; r < withSvrs.size(); ++r) withSvrs[r]->svrSamples = o.svrSamples[r];
   cfg.linearFaps = linearFaps(o.linearFaps, cfg);
+  cfg.residualShare = residualShares(o.residualShare, cfg.faps);
   cfg.theta = *std::max_element(o.theta.begin(), o.theta.end());
   if (o.theta.size() > 1)
     for (size_t r = 0; r < cfg.regions.size(); ++r) cfg.regions[r].theta = o.theta[r];
@@ -328,7 +354,8 @@ int runTrain(const TrainOptions& o) {
                               {"whiten", o.whiten},
                               {"linear", o.linear ? nlohmann::json({{"ridge", o.linearRidge},
                                                                     {"real_share", o.linearRealShare},
-                                                                    {"eyes_eri", o.linearEyes}})
+                                                                    {"eyes_eri", o.linearEyes},
+                                                                    {"residual_share", o.residualShare}})
                                                   : nlohmann::json(false)},
                               {"alignment", o.align == "oracle" ? kOracleAlignment : kDeviceAlignment}})
                   .dump();

@@ -11,6 +11,9 @@
 #   scripts/fuzz.sh [TARGET...]        (default: all; FUZZ_RUNS=N to change the total,
 #                                       FUZZ_SECONDS=S to stop each target after S seconds)
 #   scripts/fuzz.sh --status           (the totals so far)
+# FUZZ_TIMEOUT=S (default 10) is a single input's time limit: beside other work at idle
+# priority (chrt -i 0) give it minutes, or a starved process reports a false timeout-* (an
+# 81 KB model that decodes in 0.1 s did so after 10 s without the CPU).
 # At this machine's rates (executions per second: fap 2,600, model 1,200, calibration
 # 25,000, config 13,000, points 9,500, v4l2 600, cascade_xml 390 on its grown corpus:
 # OpenCV's parse runs in a checking child process kept for the run) 10 million take from
@@ -44,7 +47,7 @@ for t in "${targets[@]}"; do
   echo "== $t: $left executions ($done_so_far so far)"
   rc=0
   tests/fuzz/run-fuzz.sh "build/fuzz/tests/fuzz/$t" "$seconds" "tests/fuzz/corpus/$t" "tests/fuzz/regressions/$t" \
-    "$work" -runs="$left" >"$work/last.txt" 2>&1 || rc=$?
+    "$work" -runs="$left" -timeout="${FUZZ_TIMEOUT:-10}" >"$work/last.txt" 2>&1 || rc=$?
   grep -E "^#[0-9]+ *DONE|stat::number_of_executed_units|ERROR|SUMMARY|artifact" "$work/last.txt" || true
   n=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/last.txt" | tail -1)
   n=${n:-0}

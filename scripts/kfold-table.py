@@ -7,8 +7,10 @@ writes them; this reruns on an existing output folder).
 Per FAP, pooled over the folds' held-out people: r and RMSE against the teacher for the model
 trained on synthetic people only and for the one trained with the other folds' real people;
 for the latter also the gain (the least-squares slope of the estimate on the label: 1 is the
-right amount, below 1 the avatar moves too little) and the direction (of the quarter of
-frames with the largest |label|, the share whose estimate has the label's sign). A second
+right amount, below 1 the avatar moves too little), the direction (of the quarter of
+frames with the largest |label|, the share whose estimate has the label's sign) and the
+amount (on the same frames, how far the estimate goes along the label's sign over how far
+the label goes: 1 is the teacher's amount on the clear movements). A second
 table gives the mean r per kind of recording (the GRID clips, the ORL stills, the other
 clips), as the stills and the clips fail differently, and a third the r per FAP and kind of
 recording for the model with real people, beside the labels' sd there (a FAP the people of a
@@ -36,7 +38,12 @@ def stats(xy):
     big = sorted(xy, key=lambda p: -abs(p[0]))[: max(1, n // 4)]
     big = [p for p in big if p[0] != 0]
     direction = sum(1 for x, y in big if x * y > 0) / len(big) if big else 0.0
-    return r, rmse, n, gain, direction
+    # The amount on those frames: how far the estimate goes along the label's sign, over how
+    # far the label goes (1: the avatar moves as far as the teacher says; unlike the gain, the
+    # frames near neutral, whose noise the least-squares slope sees, do not count).
+    size = sum(abs(x) for x, _ in big)
+    amount = sum(y if x > 0 else -y for x, y in big) / size if size > 0 else 0.0
+    return r, rmse, n, gain, direction, amount
 
 
 def kind(folder):
@@ -111,14 +118,15 @@ def main():
     syn_rows, real_rows = load(out, k, "synthetic"), load(out, k, "real")
     a, b = pooled(syn_rows), pooled(real_rows)
     lines = [
-        "| FAP | r synthetic only | r with real people | RMSE synthetic only | RMSE with real people | gain | direction | frames |",
-        "|---|---|---|---|---|---|---|---|",
+        "| FAP | r synthetic only | r with real people | RMSE synthetic only | RMSE with real people | gain | direction | amount | frames |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for fap in sorted(b):
         lines.append(f"| {fap} | {a[fap][0]:.3f} | {b[fap][0]:.3f} | {a[fap][1]:.1f} | {b[fap][1]:.1f} | "
-                     f"{b[fap][3]:.2f} | {b[fap][4]:.2f} | {b[fap][2]} |")
+                     f"{b[fap][3]:.2f} | {b[fap][4]:.2f} | {b[fap][5]:.2f} | {b[fap][2]} |")
     mean = lambda d, i: sum(v[i] for v in d.values()) / len(d)
-    lines.append(f"| mean | {mean(a, 0):.3f} | {mean(b, 0):.3f} | | | {mean(b, 3):.2f} | {mean(b, 4):.2f} | |")
+    lines.append(f"| mean | {mean(a, 0):.3f} | {mean(b, 0):.3f} | | | {mean(b, 3):.2f} | {mean(b, 4):.2f} | "
+                 f"{mean(b, 5):.2f} | |")
     lines += ["", "| recordings | frames | mean r synthetic only | mean r with real people | mean gain |", "|---|---|---|---|---|"]
     kinds = {}
     for name in sorted({kind(f) for f, *_ in real_rows}):
@@ -146,7 +154,7 @@ def main():
     with open(f"{out}/pooled.json", "w") as fh:
         json.dump({"synthetic": {str(f): v[:3] for f, v in a.items()},
                    "real": {str(f): list(v) for f, v in b.items()},
-                   "fields_real": ["r", "rmse", "frames", "gain", "direction"], "by_recording": kinds}, fh, indent=1)
+                   "fields_real": ["r", "rmse", "frames", "gain", "direction", "amount"], "by_recording": kinds}, fh, indent=1)
     print("\n".join(lines))
 
 

@@ -745,6 +745,8 @@ class ModelTrainer {
     for (size_t f : members) {
       gr.faps.push_back(quantiseFap(trained_[f], slot, n));
       quantiseLinear(f, gr.faps.back());
+      for (const auto& [fap, share] : cfg_.residualShare)
+        if (fap == gr.faps.back().fap && !linear_[f].empty()) gr.faps.back().coefScale *= static_cast<float>(share);
     }
     return gr;
   }

@@ -70,6 +70,13 @@ struct TrainConfig {
   // people's person-disjoint folds (the linear fit alone) the lids' r went 0.71 / 0.70 ->
   // 0.80 / 0.79 (docs/architecture.md, "The lids' ERI").
   bool linearEyes = true;
+  // How much of the SVR's estimate a FAP with a linear term keeps, per FAP (1 when absent):
+  // the SVR learns what the linear term leaves on the training faces, most of them
+  // synthetic, and on a real face adds as much noise as it explains. Its coefficients are
+  // scaled (the model's coefScale), so the engine is unchanged. The share is chosen on the
+  // real people's person-disjoint folds against held-out synthetic people
+  // (docs/architecture.md, "The SVR's share beside the linear term").
+  std::vector<std::pair<int, double>> residualShare;
   std::function<void(const std::string&)> progress;
 };
 

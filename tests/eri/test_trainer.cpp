@@ -345,6 +345,52 @@ TEST(Trainer, ALinearTermOnTheFlowHoldsWhenTheEriIsUnlikeTheTrainings) {
   EXPECT_LT(svrFar, 80.0f);
 }
 
+// TrainConfig::residualShare scales the SVR's part of a FAP with a linear term and nothing
+// else: the same training with FAP 12 at half its SVR (and FAP 3, which has no linear term,
+// listed too) gives FAP 12 the same coefficients at half their scale, its estimate through
+// the engine halfway between the linear term's and the whole model's, and FAP 3 unchanged.
+TEST(Trainer, AResidualShareScalesTheSvrBesideTheLinearTermOnly) {
+  const FlowPatch fp;
+  Problem p = makeFlowProblem(fp);
+  const int E = static_cast<int>(p.mask.size());
+  TrainReport a, b;
+  const EriModel whole = trainModel(p.g, p.mask, p.samples, p.cfg, a, std::span<const FlowPatch>(&fp, 1));
+  p.cfg.residualShare = {{12, 0.5}, {3, 0.5}};
+  const EriModel half = trainModel(p.g, p.mask, p.samples, p.cfg, b, std::span<const FlowPatch>(&fp, 1));
+  ASSERT_EQ(whole.groups.size(), half.groups.size());
+  for (size_t gi = 0; gi < whole.groups.size(); ++gi)
+    for (size_t f = 0; f < whole.groups[gi].faps.size(); ++f) {
+      const SvrFap &w = whole.groups[gi].faps[f], &h = half.groups[gi].faps[f];
+      EXPECT_EQ(w.coefQ, h.coefQ) << w.fap;
+      EXPECT_EQ(w.bias, h.bias) << w.fap;
+      EXPECT_FLOAT_EQ(h.coefScale, w.fap == 12 ? 0.5f * w.coefScale : w.coefScale) << w.fap;
+    }
+  // The linear term alone: the SVR's share taken to nothing (the engine's sum without it).
+  EriModel none = half;
+  for (auto& g : none.groups)
+    for (auto& f : g.faps)
+      if (f.fap == 12) f.coefScale = 0;
+  EriEngine ew(whole), eh(half), en(none);
+  const auto faps = whole.faps();
+  const size_t k12 = static_cast<size_t>(std::find(faps.begin(), faps.end(), 12) - faps.begin()),
+               k3 = static_cast<size_t>(std::find(faps.begin(), faps.end(), 3) - faps.begin());
+  std::vector<float> ow(faps.size()), oh(faps.size()), on(faps.size());
+  double moved = 0;
+  for (size_t i = 0; i < p.samples.size(); i += 7) {
+    std::vector<int16_t> in(whole.inputSize());
+    for (size_t k = 0; k < in.size(); ++k)
+      in[k] = static_cast<int16_t>(
+          std::lround(p.samples[i].eri[k] * (static_cast<int>(k) < E ? 4096.0f : static_cast<float>(kFlowOne))));
+    ew.estimate(in, ow);
+    eh.estimate(in, oh);
+    en.estimate(in, on);
+    EXPECT_NEAR(oh[k12], 0.5f * (ow[k12] + on[k12]), 0.5f) << i;
+    EXPECT_EQ(oh[k3], ow[k3]) << i;
+    moved = std::max(moved, static_cast<double>(std::fabs(ow[k12] - on[k12])));
+  }
+  EXPECT_GT(moved, 5.0);  // the SVR's part is not nothing here, so the halving is seen
+}
+
 // The upper lids' linear terms also read the ERI's pixels over the eyes (TrainConfig::
 // linearEyes): a lid that closes raises its eye's ratios, here the only cue (the flow is
 // noise), each eye on its own (a wink). The weights land on the eye boxes' mask pixels
