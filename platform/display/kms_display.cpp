@@ -302,9 +302,10 @@ void KmsDisplay::teardown() {
 }
 
 // A device that went away (unplugged, its driver unbound) fails every ioctl with ENODEV.
-// The device is asked before each frame is drawn, and before its swap, with an ioctl that
-// allocates nothing: a loss is an error here. (With a software GL driver Mesa no longer
-// draws into the device's buffers at all: the copy path below.)
+// On the GBM path the device is asked before each frame is drawn, and before its swap, with
+// an ioctl that allocates nothing: a loss is an error here. (With a software GL driver Mesa
+// does not draw into the device's buffers at all, and the copy path below, whose flip fails
+// cleanly, asks nothing.)
 void KmsDisplay::checkDevice() const {
   uint64_t cap = 0;
   if (drmGetCap(fd_, DRM_CAP_DUMB_BUFFER, &cap) != 0 && (errno == ENODEV || errno == EIO))
@@ -312,7 +313,7 @@ void KmsDisplay::checkDevice() const {
 }
 
 void KmsDisplay::bind() {
-  checkDevice();
+  if (!copyPath_) checkDevice();  // the copy path's own flip fails cleanly: no question needed
   if (eglGetCurrentContext() != context_ && !eglMakeCurrent(display_, eglSurface_, eglSurface_, context_))
     throw RenderError("display: cannot make the KMS context current in this thread (" + eglErr() + ")");
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_);  // 0, the window's, unless on the copy path
@@ -391,7 +392,8 @@ int64_t KmsDisplay::finish(std::span<uint8_t>) {
 // No check before the frame closes that window. So there the frame is drawn off-screen, in
 // the driver's own memory (a surfaceless context and a framebuffer object), and this class
 // alone touches the device: glReadPixels, a copy into one of two dumb buffers it mapped at
-// start (a removed device's pages stay writable: its mappings fall back to a dummy page),
+// start (a removed device's mapping stays writable: TTM drivers such as bochs-drm map a
+// dummy page in its place, GEM-shmem ones keep their pages while the mapping holds them),
 // and the page flip, whose ioctl fails cleanly. The copy costs a read-back and a pass over
 // the frame (640x480: 1.2 MB); a GPU driver (vc4/v3d on a Raspberry Pi) keeps the
 // zero-copy GBM path.
@@ -472,7 +474,6 @@ void KmsDisplay::destroyCopyPath() {
 }
 
 int64_t KmsDisplay::finishCopy() {
-  checkDevice();
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadPixels(0, 0, w_, h_, GL_RGBA, GL_UNSIGNED_BYTE, readback_.data());
   // GL's rows are bottom-up and its bytes R, G, B, A; the scan-out's XRGB8888 is top-down,
