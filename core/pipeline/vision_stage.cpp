@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
+
+#include "fap/fap_table.hpp"
 
 namespace eriface {
 
@@ -37,7 +40,9 @@ VisionStage::VisionStage(const EriModel& model, const LbpCascade& cascade, int f
   inputOf_.emplace(model, layout_);
   recorder_.emplace(p.enrollment, layout_.inputs(), layout_.featureCount, p.fps, p.enrollmentParams);
   filters_.reserve(faps_.size());
+  least_.reserve(faps_.size());
   for (int f : faps_) {
+    least_.push_back(fapInfo(f).bidirectional ? -std::numeric_limits<float>::infinity() : 0.0f);
     OneEuroParams fp = p.filter;
     if (f >= 19 && f <= 22) fp.beta = p.eyelidBeta;
     filters_.emplace_back(fp);
@@ -199,7 +204,9 @@ void VisionStage::estimateInto(const VisionFrame& f, float dt, FapMessage& m) {
   const float yaw = headYawFap(align_.transform);
   for (size_t k = 0; k < faps_.size(); ++k) {
     const float v = faps_[k] == 49 && align_.registered ? yaw : est_[k];
-    held_.set(faps_[k], std::round(filters_[k].filter(v, dt)));
+    // The filter follows the estimate itself; the avatar gets it within the FAP's range (a
+    // real smile read as the jaw closing, FAP 3 < 0, would push the chin up into the lips).
+    held_.set(faps_[k], std::max(least_[k], std::round(filters_[k].filter(v, dt))));
   }
   held_.set(50, std::round(-align_.roll * 1e5f));  // FAP 50 counter-clockwise positive; image y is down
   m.faps = held_;

@@ -158,6 +158,10 @@ class VisionStage {
   std::vector<int> faps_;
   VisionParams p_;
   std::vector<OneEuroFilter> filters_;
+  // Per model FAP, the least value the avatar is given: 0 for the unidirectional FAPs
+  // (ISO/IEC 14496-2 Annex C: the jaw opens, FAP 3, and the cheeks lift, 41-42, from the
+  // neutral face, never past it the other way), else -infinity.
+  std::vector<float> least_;
   std::vector<FapAccuracy> accuracy_;
   std::vector<int16_t> eri_;
   std::vector<float> est_;

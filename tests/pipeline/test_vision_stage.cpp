@@ -188,6 +188,30 @@ TEST(VisionStage, ScoresEstimatesAgainstAKnownTruth) {
   EXPECT_GT(ya.r(), 0.8);
 }
 
+// MPEG-4's unidirectional FAPs (the jaw's opening, the cheeks' lift) reach the avatar at 0
+// or above, whatever the engine reads; a bidirectional one keeps its sign. A model whose
+// biases push the jaw, the cheeks and a lip corner far below zero shows it.
+TEST(VisionStage, TheJawAndCheeksNeverGoPastTheNeutralTheOtherWay) {
+  EriModel m = model();
+  for (SvrGroup& g : m.groups)
+    for (SvrFap& f : g.faps)
+      if (f.fap == 3 || f.fap == 41 || f.fap == 42 || f.fap == 12) f.bias -= 5000;
+  VisionStage s(m, cascade(), 320, 240);
+  FapMessage msg = message(s);
+  const int next = calibrate(s, msg);
+  int estimated = 0;
+  for (int i = next; i < next + 12; ++i) {
+    s.process(frameAt(i, i * kFrameNs), false, msg);
+    if (!msg.estimated) continue;
+    ++estimated;
+    EXPECT_EQ(msg.faps.get(3), 0.0f) << "frame " << i << ": open_jaw is unidirectional";
+    EXPECT_EQ(msg.faps.get(41), 0.0f) << "frame " << i << ": lift_l_cheek is unidirectional";
+    EXPECT_EQ(msg.faps.get(42), 0.0f) << "frame " << i << ": lift_r_cheek is unidirectional";
+    EXPECT_LT(msg.faps.get(12), -1000.0f) << "frame " << i << ": raise_l_cornerlip goes both ways";
+  }
+  EXPECT_GT(estimated, 8);
+}
+
 TEST(VisionStage, FillsTheOverlayOnlyWhenAskedAndAllocatesNothing) {
   VisionStage s(model(), cascade(), 320, 240);
   FapMessage m = message(s);
