@@ -17,7 +17,12 @@ recording for the model with real people, beside the labels' sd there (a FAP the
 kind hardly move, as the GRID speakers their brows, has an r that says little), and a fourth
 the mean r of the ORL stills by how far the head turned since the neutral still (meta.json's
 head_turn_deg, the teacher's 3-D fit; read from the folders the dumps name, relative to the
-working directory: run it from the project's root). Writes OUT/table.md and OUT/pooled.json.
+working directory: run it from the project's root). A fifth says how noisy the teacher's
+labels are on the clips: from each clip's runs of consecutive frames, the spread of the
+second difference l[t] - (l[t-1] + l[t+1]) / 2, which for independent per-frame noise of sd s
+is 1.5 s^2 (real motion adds to it, so s is at most that), and the r that an estimate of the
+true movement without any error would still get against such labels, sqrt(1 - s^2 / sd^2)
+(at least that). Writes OUT/table.md and OUT/pooled.json.
 """
 import csv
 import json
@@ -112,6 +117,39 @@ def label_sd(rows, keep):
     return sds
 
 
+def noise_table(real_rows):
+    """The teacher's per-frame noise on the clips (the stills have no neighbouring frames)."""
+    series = {}
+    for folder, fap, label, _, frame in real_rows:
+        if kind(folder) != "ORL stills":
+            series.setdefault((kind(folder), fap, folder), {})[frame] = label
+    acc = {}  # (kind, fap) -> [sum of squared second differences, count, labels]
+    for (name, fap, _), by_frame in series.items():
+        a = acc.setdefault((name, fap), [0.0, 0, []])
+        a[2].extend(by_frame.values())
+        for t, v in by_frame.items():
+            if t - 1 in by_frame and t + 1 in by_frame:
+                a[0] += (v - 0.5 * (by_frame[t - 1] + by_frame[t + 1])) ** 2
+                a[1] += 1
+    names = sorted({n for n, _ in acc})
+    lines = ["| FAP | " + " | ".join(f"{n}: labels' sd, noise sd, r ceiling" for n in names) + " |",
+             "|---|" + "---|" * len(names)]
+    for fap in sorted({f for _, f in acc}):
+        cells = []
+        for n in names:
+            sq, count, labels = acc.get((n, fap), (0.0, 0, []))
+            if count < 3:
+                cells.append("")
+                continue
+            m = sum(labels) / len(labels)
+            sd = math.sqrt(sum((x - m) ** 2 for x in labels) / len(labels))
+            noise = math.sqrt(sq / count / 1.5)
+            ceiling = math.sqrt(max(0.0, 1 - noise * noise / (sd * sd))) if sd > 0 else 0.0
+            cells.append(f"{sd:.0f}, {noise:.1f}, {ceiling:.2f}")
+        lines.append(f"| {fap} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def main():
     out = sys.argv[1]
     k = int(sys.argv[2]) if len(sys.argv) > 2 else 4
@@ -149,6 +187,7 @@ def main():
     turn_lines = turn_table(real_rows)
     if turn_lines:
         lines += [""] + turn_lines
+    lines += [""] + noise_table(real_rows)
     with open(f"{out}/table.md", "w") as fh:
         fh.write("\n".join(lines) + "\n")
     with open(f"{out}/pooled.json", "w") as fh:
