@@ -110,6 +110,9 @@ void ToolCommands::addTrain(CLI::App& app) {
   train->add_flag("!--no-linear-eyes", to.linearEyes,
                   "the upper lids' linear terms read the flow only (by default also the ERI's pixels over the eyes, "
                   "whose ratios a closing lid raises)");
+  train->add_flag("!--no-linear-mouth", to.linearMouth,
+                  "the mouth's linear terms read the flow only (by default also the ERI's pixels over the mouth and "
+                  "chin, whose ratios the lips, the teeth and the mouth's opening change)");
   train
       ->add_option("--linear-faps", to.linearFaps,
                    "which FAPs get a linear term: upper-and-mouth (the brows', lids' and mouth's, whose motion "

@@ -96,6 +96,7 @@ struct TrainOptions {
   double linearRidge = 3.0;                    // TrainConfig::linearRidge
   double linearRealShare = 0.9;                // TrainConfig::linearRealShare
   bool linearEyes = true;                      // TrainConfig::linearEyes
+  bool linearMouth = true;                     // TrainConfig::linearMouth
   std::string linearFaps = "upper-and-mouth";  // which FAPs get one: that, "all", or a list
   // TrainConfig::residualShare as FAP:SHARE,... or "none" (docs/architecture.md, "The SVR's
   // share beside the linear term").

@@ -333,6 +333,7 @@ int runTrain(const TrainOptions& o) {
   cfg.linearRidge = o.linearRidge;
   cfg.linearRealShare = o.linearRealShare;
   cfg.linearEyes = o.linearEyes;
+  cfg.linearMouth = o.linearMouth;
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
   EriModel m = trainModel(g, mask, samples, cfg, report, flows);
@@ -355,6 +356,7 @@ int runTrain(const TrainOptions& o) {
                               {"linear", o.linear ? nlohmann::json({{"ridge", o.linearRidge},
                                                                     {"real_share", o.linearRealShare},
                                                                     {"eyes_eri", o.linearEyes},
+                                                                    {"mouth_eri", o.linearMouth},
                                                                     {"residual_share", o.residualShare}})
                                                   : nlohmann::json(false)},
                               {"alignment", o.align == "oracle" ? kOracleAlignment : kDeviceAlignment}})

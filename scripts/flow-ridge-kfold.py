@@ -12,7 +12,11 @@ dumps made with any model of the default geometry, e.g.
     eriface-tools eval --model models/default.erim --data build/realfaces/FOLDER ... \\
         --inputs-out build/inputs/real
     scripts/flow-ridge-kfold.py build/inputs/synthetic build/inputs/real \\
-        build/realfaces/index.tsv [--ridge 3] [--share 0.9] [--folds 4]
+        build/realfaces/index.tsv [--ridge 3] [--share 0.9] [--folds 4] [--mouth-eri]
+
+--mouth-eri adds to the mouth's FAPs' fit the ERI's pixels over the mouth and chin, as the
+trainer's linear terms read them (TrainConfig::linearMouth: the default canonical face's
+columns 14-50 and rows 44-76, the ratio less 1).
 
 The folds are realfaces-kfold.sh's (people sorted by name, dealt in turn). Needs NumPy
 (Debian: python3-numpy); an offline experiment, not part of the build or the tests.
@@ -40,7 +44,16 @@ def read(prefix):
     if x.shape[1] != len(faps) + eri + flow:
         sys.exit(f"{prefix}.f32: rows of {x.shape[1]} values, the .tsv says {len(faps) + eri + flow}")
     folders = [r[0].rstrip("/").split("/")[-1] for r in rows]
-    return faps, x[:, : len(faps)].astype(np.float64), x[:, len(faps) + eri :].astype(np.float64), folders
+    eri_part = x[:, len(faps) : len(faps) + eri].astype(np.float64)
+    return faps, x[:, : len(faps)].astype(np.float64), x[:, len(faps) + eri :].astype(np.float64), folders, eri_part
+
+
+def mouth_pixels(eri):
+    """The mask's pixels (the default 64 x 80 face's ellipse, row-major) in the mouth's box."""
+    mask = [(y, x) for y in range(80) for x in range(64) if ((x + 0.5 - 32) / 26) ** 2 + ((y + 0.5 - 43) / 37) ** 2 <= 1]
+    if len(mask) != eri:
+        sys.exit(f"--mouth-eri: the dump's ERI has {eri} pixels, the default face's mask {len(mask)}")
+    return np.array([i for i, (y, x) in enumerate(mask) if 44 <= y < 76 and 14 <= x < 50])
 
 
 def pearson(a, b):
@@ -67,9 +80,15 @@ def main():
     ap.add_argument("--ridge", type=float, default=3.0)
     ap.add_argument("--share", type=float, default=0.9, help="the real people's share of the fit's weight")
     ap.add_argument("--folds", type=int, default=4)
+    ap.add_argument("--mouth-eri", action="store_true", help="the mouth's FAPs also read the ERI over the mouth")
     o = ap.parse_args()
-    faps, ys, fs, _ = read(o.synthetic)
-    faps_r, yr, fr, folders = read(o.real)
+    faps, ys, fs, _, es = read(o.synthetic)
+    faps_r, yr, fr, folders, er = read(o.real)
+    if o.mouth_eri:  # the mouth's pixels' ratio less 1 after the mouth's flow
+        px = mouth_pixels(es.shape[1])
+        fs = np.hstack([fs[:, :MOUTH_FLOW], np.clip(es[:, px], 0, 4) - 1, fs[:, MOUTH_FLOW:]])
+        fr = np.hstack([fr[:, :MOUTH_FLOW], np.clip(er[:, px], 0, 4) - 1, fr[:, MOUTH_FLOW:]])
+    mouth_end = MOUTH_FLOW + (len(mouth_pixels(es.shape[1])) if o.mouth_eri else 0)
     if faps_r != faps:
         sys.exit("the two dumps come from models with different FAPs")
     index = [line.split("\t") for line in open(o.index).read().splitlines()[1:]]
@@ -79,7 +98,7 @@ def main():
     fold = np.array([people.index(person[f]) % o.folds for f in folders])
     trainable = np.array([use[f] == "train" for f in folders])
     result = {}
-    for group, cols in ((UPPER, slice(MOUTH_FLOW, None)), (MOUTH, slice(0, MOUTH_FLOW))):
+    for group, cols in ((UPPER, slice(mouth_end, None)), (MOUTH, slice(0, mouth_end))):
         k = [faps.index(f) for f in group]
         est = np.zeros((len(folders), len(k)))
         for f in range(o.folds):
@@ -94,7 +113,8 @@ def main():
             result[fap] = pearson(est[labelled, j], yr[labelled, k[j]])
     for fap in MOUTH + UPPER:
         print(f"FAP {fap:2d}  r {result[fap]:.3f}")
-    print(f"mean r {np.mean(list(result.values())):.3f} over {len(folders)} real frames, ridge {o.ridge}, share {o.share}")
+    print(f"mean r {np.mean(list(result.values())):.3f} over {len(folders)} real frames, ridge {o.ridge}, share {o.share}"
+          + (", the mouth's ERI too" if o.mouth_eri else ""))
 
 
 if __name__ == "__main__":

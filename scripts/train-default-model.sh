@@ -19,6 +19,8 @@
 # --light median-halves): docs/architecture.md has the before / after of both. The mid upper
 # lip and the stretch regress with the lip corners on the mouth box and its flow, the jaw on
 # every region's features (train's defaults, --lips-from mouth, --jaw-from whole-face).
+# The mouth's FAPs' linear terms read the ERI over the mouth beside its flow, the upper
+# lids' the ERI over the eyes (train's defaults; docs/architecture.md, "The mouth's ERI").
 # The brows' and lids', and the jaw's, cheeks' and head pose's SVRs train on 4500 synthetic
 # frames each, the mouth's (corners, stretch, mid upper lip) on 10500, and every real frame
 # (about 1,740 with the mirror copies) joins each: about the 6000 / 12000 of the synthetic-only model (on 25 held-out

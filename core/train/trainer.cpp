@@ -118,8 +118,8 @@ class ModelTrainer {
         E(static_cast<int>(mask.size())),
         D(flowDims(flows)),
         P(E + D),
-        eyes_(cfg.linear && cfg.linearEyes && D > 0 ? eyePixels(g, mask) : std::vector<int>{}),
-        L(D + static_cast<int>(eyes_.size())) {}
+        eriPixels_(linearPixels(g, mask, cfg, D, eyeCount_)),
+        L(D + static_cast<int>(eriPixels_.size())) {}
 
   EriModel run() {
     checkInputs();
@@ -379,11 +379,38 @@ class ModelTrainer {
     parallelFapsAll([&](size_t f) { fitLinearTerm(f, kinds, cols[f]); });
   }
 
-  // Column d of the linear fit for sample s: a flow feature (patch pixels), or an eye
-  // pixel's ratio less 1 (its change since the neutral face).
+  // Column d of the linear fit for sample s: a flow feature (patch pixels), or an eye's or
+  // the mouth's pixel's ratio less 1 (its change since the neutral face).
   double linearInput(const TrainSample& s, int d) const {
     if (d < D) return s.eri[static_cast<size_t>(E + d)];
-    return s.eri[static_cast<size_t>(eyes_[static_cast<size_t>(d - D)])] - 1.0;
+    return s.eri[static_cast<size_t>(eriPixels_[static_cast<size_t>(d - D)])] - 1.0;
+  }
+
+  // The ERI pixels the linear terms may read, the eyes' (TrainConfig::linearEyes) then the
+  // mouth's (linearMouth); `eyes` is set to how many are the eyes'.
+  static std::vector<int> linearPixels(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
+                                       const TrainConfig& cfg, int flowDims, int& eyes) {
+    std::vector<int> out;
+    if (!cfg.linear || flowDims == 0) return eyes = 0, out;
+    if (cfg.linearEyes) out = eyePixels(g, mask);
+    eyes = static_cast<int>(out.size());
+    if (cfg.linearMouth)
+      for (int i : mouthPixels(g, mask)) out.push_back(i);
+    return out;
+  }
+
+  // The mask pixels whose centres lie within 0.75 eye distances of the midline and from 0.58
+  // to 1.92 eye distances below the eyes (columns 14-50 and rows 44-76 of the 64 x 80 face:
+  // the lips, the mouth's opening and the chin; the box is its own mirror image).
+  static std::vector<int> mouthPixels(const CanonicalGeometry& g, const std::vector<uint16_t>& mask) {
+    std::vector<int> out;
+    const float d = static_cast<float>(g.eyeDistance()), cx = 0.5f * (g.eyeLeftX + g.eyeRightX);
+    const float x0 = cx - 0.75f * d, x1 = cx + 0.75f * d, y0 = g.eyeY + 7.0f / 12 * d, y1 = g.eyeY + 23.0f / 12 * d;
+    for (size_t i = 0; i < mask.size(); ++i) {
+      const float x = static_cast<float>(mask[i] % g.width) + 0.5f, y = static_cast<float>(mask[i] / g.width) + 0.5f;
+      if (x >= x0 && x < x1 && y >= y0 && y < y1) out.push_back(static_cast<int>(i));
+    }
+    return out;
   }
 
   // The mask pixels (indices into the mask) whose centres lie within 5.5 columns and 3.5
@@ -400,7 +427,8 @@ class ModelTrainer {
   }
 
   // Per FAP, the linear fit's columns: the input's flow features (0-based within the flow)
-  // of the patches whose regions its SVR sees; for the upper lids also the eye pixels.
+  // of the patches whose regions its SVR sees; for the upper lids also the eye pixels, for
+  // a FAP that reads the mouth's flow also the mouth's pixels.
   std::vector<std::vector<int>> linearColumns() const {
     std::vector<int> patchBegin;
     int at = 0;
@@ -412,14 +440,19 @@ class ModelTrainer {
       const auto& only = cfg_.linearFaps;
       if (!only.empty() && std::find(only.begin(), only.end(), cfg_.faps[f]) == only.end()) continue;
       const auto [fb, fc] = featureSlice(region);
+      bool readsMouthFlow = false;  // a patch below the eyes: the mouth's
       for (size_t r = 0; r < cfg_.regions.size(); ++r) {
         const FaceRegion& reg = cfg_.regions[r];
         if (!reg.isFlow() || regionCount_[r] == 0 || regionBegin_[r] < fb || regionBegin_[r] >= fb + fc) continue;
+        const FlowPatch& patch = flows_[static_cast<size_t>(reg.flowPatch)];
         const int b = patchBegin[static_cast<size_t>(reg.flowPatch)];
-        for (int d = 0; d < flows_[static_cast<size_t>(reg.flowPatch)].dims(); ++d) cols[f].push_back(b + d);
+        for (int d = 0; d < patch.dims(); ++d) cols[f].push_back(b + d);
+        readsMouthFlow = readsMouthFlow || patch.v0 + patch.step * static_cast<float>(patch.rowBegin) > g_.eyeY;
       }
       if (!cols[f].empty() && (cfg_.faps[f] == 19 || cfg_.faps[f] == 20))
-        for (int d = D; d < L; ++d) cols[f].push_back(d);
+        for (int d = D; d < D + eyeCount_; ++d) cols[f].push_back(d);
+      if (readsMouthFlow)
+        for (int d = D + eyeCount_; d < L; ++d) cols[f].push_back(d);
     }
     return cols;
   }
@@ -466,9 +499,11 @@ class ModelTrainer {
       for (Eigen::Index i = 0; i < d; ++i) p += v[i] * linearInput(s, cols[static_cast<size_t>(i)]);
       resid_[static_cast<size_t>(k) * F + f] = static_cast<float>(s.target[f] - p);
     }
-    const auto eyeCols = std::count_if(cols.begin(), cols.end(), [&](int c) { return c >= D; });
-    sayLocked("linear term FAP " + std::to_string(cfg_.faps[f]) + ": " + std::to_string(d - eyeCols) +
-              " flow features" + (eyeCols ? ", " + std::to_string(eyeCols) + " eye pixels" : std::string()));
+    const auto eyeCols = std::count_if(cols.begin(), cols.end(), [&](int c) { return c >= D && c < D + eyeCount_; });
+    const auto mouthCols = std::count_if(cols.begin(), cols.end(), [&](int c) { return c >= D + eyeCount_; });
+    sayLocked("linear term FAP " + std::to_string(cfg_.faps[f]) + ": " + std::to_string(d - eyeCols - mouthCols) +
+              " flow features" + (eyeCols ? ", " + std::to_string(eyeCols) + " eye pixels" : std::string()) +
+              (mouthCols ? ", " + std::to_string(mouthCols) + " mouth pixels" : std::string()));
   }
 
   // The cross-validation fold of sample k: by sequence, so identities stay apart; with fewer
@@ -780,7 +815,8 @@ class ModelTrainer {
 
   // The linear term's weights as the engine reads them (|q| <= 2^23), its intercept into the
   // bias.
-  // The eye pixels' weights go to their mask positions (linearEriQ; none when all are 0).
+  // The eye and mouth pixels' weights go to their mask positions (linearEriQ; none when all
+  // are 0).
   void quantiseLinear(size_t f, SvrFap& sf) const {
     if (linear_[f].empty()) return;
     double mx = 1e-12;
@@ -789,10 +825,10 @@ class ModelTrainer {
     const auto q = [&](size_t j) { return static_cast<int32_t>(std::lround(linear_[f][j] / sf.linearScale)); };
     sf.linearQ.resize(static_cast<size_t>(D));
     for (size_t j = 0; j < static_cast<size_t>(D); ++j) sf.linearQ[j] = q(j);
-    for (size_t k = 0; k < eyes_.size(); ++k) {
+    for (size_t k = 0; k < eriPixels_.size(); ++k) {
       if (q(static_cast<size_t>(D) + k) == 0) continue;
       sf.linearEriQ.resize(static_cast<size_t>(E), 0);
-      sf.linearEriQ[static_cast<size_t>(eyes_[k])] = q(static_cast<size_t>(D) + k);
+      sf.linearEriQ[static_cast<size_t>(eriPixels_[k])] = q(static_cast<size_t>(D) + k);
     }
     sf.bias = static_cast<float>(sf.bias + linearBias_[f]);
   }
@@ -808,9 +844,11 @@ class ModelTrainer {
   TrainReport& report_;
   const FlowPatches flows_;
   const int M, E, D, P;  // samples; ERI pixels, flow features after them, both
-  // The mask pixels over the eyes the upper lids' linear terms read (TrainConfig::linearEyes),
-  // and the linear fit's columns: the flow features, then those pixels.
-  const std::vector<int> eyes_;
+  // The mask pixels the linear terms may read: over the eyes (the upper lids',
+  // TrainConfig::linearEyes), the first eyeCount_, then over the mouth (the mouth's FAPs',
+  // linearMouth); and the linear fit's columns: the flow features, then those pixels.
+  int eyeCount_ = 0;
+  const std::vector<int> eriPixels_;
   const int L;
   int J = 0;  // eigen-ERIs of all regions
   Eigen::VectorXd psi_;

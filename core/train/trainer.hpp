@@ -70,6 +70,13 @@ struct TrainConfig {
   // people's person-disjoint folds (the linear fit alone) the lids' r went 0.71 / 0.70 ->
   // 0.80 / 0.79 (docs/architecture.md, "The lids' ERI").
   bool linearEyes = true;
+  // The linear terms that read the mouth's flow (the mouth's FAPs: 4, 6, 7, 12, 13) also
+  // read the ERI's pixels over the mouth and chin (the columns within 0.75 of the eye
+  // distance of the midline, the rows from 0.58 to 1.92 eye distances below the eyes: 1,118
+  // pixels, as the ratio less 1): the lips' edges, the teeth and the dark mouth move their
+  // ratios on any face. On the real people's folds (the linear fit alone) the stretch went
+  // 0.43 / 0.44 -> 0.53 / 0.53 (docs/architecture.md, "The mouth's ERI").
+  bool linearMouth = true;
   // How much of the SVR's estimate a FAP with a linear term keeps, per FAP (1 when absent):
   // the SVR learns what the linear term leaves on the training faces, most of them
   // synthetic, and on a real face adds as much noise as it explains. Its coefficients are

@@ -448,6 +448,71 @@ TEST(Trainer, TheUpperLidsLinearTermsReadTheEyesPixels) {
     for (const auto& f : g.faps) EXPECT_TRUE(f.linearEriQ.empty()) << f.fap;
 }
 
+// The linear terms that read the mouth's flow also read the ERI's pixels over the mouth and
+// chin (TrainConfig::linearMouth): here a lip corner's only cue is a darkening below the
+// nose (the flow is noise). The weights land in the mouth's box alone (columns within 0.75
+// eye distances of the midline, rows 0.58-1.92 eye distances below the eyes), the engine
+// follows the corner, and the upper face's FAP, whose term reads no mouth flow, gets none
+// of them; without linearMouth the corner's term has no pixels either.
+TEST(Trainer, TheMouthsLinearTermsReadTheMouthsPixels) {
+  Problem p;
+  p.mask = makeMask(p.g);
+  const FlowPatches flows = {mouthFlowPatch(), upperFaceFlowPatch()};
+  const int D = flowDims(flows);
+  Rng r(37);
+  const float d = static_cast<float>(p.g.eyeDistance()), cx = 0.5f * (p.g.eyeLeftX + p.g.eyeRightX);
+  const auto inMouthBox = [&](uint16_t px) {
+    const float x = static_cast<float>(px % p.g.width) + 0.5f, y = static_cast<float>(px / p.g.width) + 0.5f;
+    return x >= cx - 0.75f * d && x < cx + 0.75f * d && y >= p.g.eyeY + 7.0f / 12 * d && y < p.g.eyeY + 23.0f / 12 * d;
+  };
+  const auto cue = [&](uint16_t px) {  // the darkening: lips' height, near the midline
+    const float x = static_cast<float>(px % p.g.width) + 0.5f, y = static_cast<float>(px / p.g.width) + 0.5f;
+    return std::fabs(x - cx) < 8 && y > 52 && y < 60;
+  };
+  for (int seq = 0; seq < 6; ++seq)
+    for (int i = 0; i < 40; ++i) {
+      const double corner = r.uniform(0, 1) < 0.5 ? r.uniform(0, 1) : 0;
+      TrainSample s;
+      s.sequence = seq;
+      for (uint16_t px : p.mask)
+        s.eri.push_back(static_cast<float>(1.0 + 0.02 * r.normal() - (cue(px) ? 0.5 * corner : 0)));
+      for (int k = 0; k < D; ++k) s.eri.push_back(0.05f * static_cast<float>(r.normal()));
+      s.target = {static_cast<float>(200 * corner), static_cast<float>(20 * r.normal())};
+      p.samples.push_back(std::move(s));
+    }
+  p.cfg.faps = {12, 31};
+  p.cfg.regions = {{"mouth flow", 0, 0, {12}, false}, {"upper face flow", 0, 0, {31}, false}};
+  p.cfg.regions[0].flowPatch = 0;
+  p.cfg.regions[1].flowPatch = 1;
+  p.cfg.svrSamples = 240;
+  TrainReport report;
+  const EriModel m = trainModel(p.g, p.mask, p.samples, p.cfg, report, flows);
+  int mouthPixels = 0;
+  for (uint16_t px : p.mask) mouthPixels += inMouthBox(px) ? 1 : 0;
+  EXPECT_EQ(mouthPixels, 1118);  // the box within the 64 x 80 face's mask
+  for (const auto& g : m.groups)
+    for (const auto& f : g.faps) {
+      if (f.fap == 31) {
+        EXPECT_TRUE(f.linearEriQ.empty()) << "the brow's term reads no mouth pixel";
+        continue;
+      }
+      ASSERT_EQ(f.linearEriQ.size(), p.mask.size());
+      int weighted = 0;
+      for (size_t k = 0; k < p.mask.size(); ++k)
+        if (f.linearEriQ[k] != 0) {
+          ASSERT_TRUE(inMouthBox(p.mask[k])) << k;
+          ++weighted;
+        }
+      EXPECT_GT(weighted, 1000);
+    }
+  EXPECT_LT(engineErrorShare(m, p.samples, static_cast<int>(p.mask.size()), 12, 0), 0.15);
+  p.cfg.linearMouth = false;
+  report = {};
+  const EriModel flowOnly = trainModel(p.g, p.mask, p.samples, p.cfg, report, flows);
+  for (const auto& g : flowOnly.groups)
+    for (const auto& f : g.faps) EXPECT_TRUE(f.linearEriQ.empty()) << f.fap;
+}
+
 // One person's recording (a single sequence) still cross-validates: by blocks of frames.
 TEST(Trainer, OneSequenceCrossValidatesByBlocksOfFrames) {
   Problem p = makeProblem();
