@@ -100,7 +100,8 @@ struct TrainOptions {
   std::string linearFaps = "upper-and-mouth";  // which FAPs get one: that, "all", or a list
   // TrainConfig::residualShare as FAP:SHARE,... or "none" (docs/architecture.md, "The SVR's
   // share beside the linear term").
-  std::string residualShare = "31:0.5,32:0.5,33:0.75,34:0.75,35:0.75,36:0.75,6:0.75,7:0.75";
+  static constexpr const char* kDefaultResidualShare = "31:0.5,32:0.5,33:0.75,34:0.75,35:0.75,36:0.75,6:0.75,7:0.75";
+  std::string residualShare = kDefaultResidualShare;
   std::string align = "detector";       // the training frames' alignment: the device's ("detector") or meta.json's
   std::string light = "median-halves";  // the ERI's light normalisation: none or median-halves
 };

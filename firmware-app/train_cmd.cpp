@@ -213,10 +213,13 @@ std::vector<int> linearFaps(const std::string& spec, const TrainConfig& cfg) {
   return out;
 }
 
-// --residual-share: "none", or FAP:SHARE,... over the trained FAPs, each share in (0, 1].
+// --residual-share: "none", or FAP:SHARE,... over the trained FAPs, each share in (0, 1]. The
+// default names FAPs a --faps list may leave out: it applies to those trained; a list the
+// user gives must name trained FAPs only.
 std::vector<std::pair<int, double>> residualShares(const std::string& spec, const std::vector<int>& faps) {
   std::vector<std::pair<int, double>> out;
   if (spec == "none") return out;
+  const bool byDefault = spec == TrainOptions::kDefaultResidualShare;
   std::stringstream ss(spec);
   std::string item;
   while (std::getline(ss, item, ',')) {
@@ -227,14 +230,16 @@ std::vector<std::pair<int, double>> residualShares(const std::string& spec, cons
     const bool ok = colon != std::string::npos &&
                     std::from_chars(item.data(), item.data() + colon, f).ptr == item.data() + colon &&
                     std::from_chars(item.data() + colon + 1, end, share).ptr == end && share > 0 && share <= 1;
-    if (!ok || std::find(faps.begin(), faps.end(), f) == faps.end())
+    const bool trained = std::find(faps.begin(), faps.end(), f) != faps.end();
+    if (ok && !trained && byDefault) continue;
+    if (!ok || !trained)
       throw UsageError("train: --residual-share: '" + item +
                        "' is not FAP:SHARE with a trained FAP and a share in (0, 1] (e.g. 31:0.5,33:0.75, or none)");
     for (const auto& [g, s] : out)
       if (g == f) throw UsageError("train: --residual-share: FAP " + std::to_string(f) + " is given twice");
     out.emplace_back(f, share);
   }
-  if (out.empty()) throw UsageError("train: --residual-share: an empty list (use none for no change)");
+  if (out.empty() && !byDefault) throw UsageError("train: --residual-share: an empty list (use none for no change)");
   return out;
 }
 

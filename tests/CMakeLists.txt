@@ -299,6 +299,10 @@ if(NOT ERIFACE_CORE_ONLY)
   tools_test(train_linear_faps_unknown 2 "--linear-faps: '99' is not a trained FAP" train --data ${DATA}/nope --out ${TMP}/x.erim --linear-faps 12,99)
   tools_test(train_residual_share_bad 2 "--residual-share: '12:2' is not FAP:SHARE" train --data ${DATA}/nope --out ${TMP}/x.erim --residual-share 31:0.5,12:2)
   tools_test(train_residual_share_twice 2 "--residual-share: FAP 31 is given twice" train --data ${DATA}/nope --out ${TMP}/x.erim --residual-share 31:0.5,31:0.75)
+  # The default share names brows a --faps list leaves out: it applies to the FAPs trained
+  # (the run gets as far as the missing data), while a share the user gives must name them.
+  tools_test(train_residual_share_default_with_faps 2 "${DATA}/nope" train --data ${DATA}/nope --out ${TMP}/x.erim --faps 12,13)
+  tools_test(train_residual_share_untrained 2 "--residual-share: '31:0.5' is not FAP:SHARE" train --data ${DATA}/nope --out ${TMP}/x.erim --faps 12,13 --residual-share 31:0.5)
   tools_test(train_svr_samples_count 2 "--svr-samples takes one value or 3 .upper face flow, lower face, mouth flow., not 2" train --data ${DATA}/nope --out ${TMP}/x.erim --svr-samples 500,600)
   tools_test(label_teacher_missing 2 "nope.onnx: no such file .the Face Mesh V2 teacher" label --input ${DATA}/good.fap --teacher ${DATA}/nope.onnx --out ${TMP}/label)
   tools_test(label_teacher_not_onnx 2 "good.fap: OpenCV cannot read it as an ONNX network" label --input ${DATA}/good.fap --teacher ${DATA}/good.fap --out ${TMP}/label)
