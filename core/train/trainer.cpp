@@ -391,7 +391,8 @@ class ModelTrainer {
   static std::vector<int> linearPixels(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
                                        const TrainConfig& cfg, int flowDims, int& eyes) {
     std::vector<int> out;
-    if (!cfg.linear || flowDims == 0) return eyes = 0, out;
+    eyes = 0;
+    if (!cfg.linear || flowDims == 0) return out;
     if (cfg.linearEyes) out = eyePixels(g, mask);
     eyes = static_cast<int>(out.size());
     if (cfg.linearMouth)
