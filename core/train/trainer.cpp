@@ -118,8 +118,9 @@ class ModelTrainer {
         E(static_cast<int>(mask.size())),
         D(flowDims(flows)),
         P(E + D),
-        eriPixels_(linearPixels(g, mask, cfg, D, eyeCount_)),
-        L(D + static_cast<int>(eriPixels_.size())) {}
+        eyes_(cfg.linear && cfg.linearEyes && D > 0 ? eyePixels(g, mask) : std::vector<int>{}),
+        mouth_(cfg.linear && cfg.linearMouth && D > 0 ? mouthPixels(g, mask) : std::vector<int>{}),
+        L(D + static_cast<int>(eyes_.size() + mouth_.size())) {}
 
   EriModel run() {
     checkInputs();
@@ -383,22 +384,11 @@ class ModelTrainer {
   // the mouth's pixel's ratio less 1 (its change since the neutral face).
   double linearInput(const TrainSample& s, int d) const {
     if (d < D) return s.eri[static_cast<size_t>(E + d)];
-    return s.eri[static_cast<size_t>(eriPixels_[static_cast<size_t>(d - D)])] - 1.0;
+    return s.eri[static_cast<size_t>(eriPixel(static_cast<size_t>(d - D)))] - 1.0;
   }
 
-  // The ERI pixels the linear terms may read, the eyes' (TrainConfig::linearEyes) then the
-  // mouth's (linearMouth); `eyes` is set to how many are the eyes'.
-  static std::vector<int> linearPixels(const CanonicalGeometry& g, const std::vector<uint16_t>& mask,
-                                       const TrainConfig& cfg, int flowDims, int& eyes) {
-    std::vector<int> out;
-    eyes = 0;
-    if (!cfg.linear || flowDims == 0) return out;
-    if (cfg.linearEyes) out = eyePixels(g, mask);
-    eyes = static_cast<int>(out.size());
-    if (cfg.linearMouth)
-      for (int i : mouthPixels(g, mask)) out.push_back(i);
-    return out;
-  }
+  // The mask index of the linear fit's k-th ERI column: the eyes' pixels, then the mouth's.
+  int eriPixel(size_t k) const { return k < eyes_.size() ? eyes_[k] : mouth_[k - eyes_.size()]; }
 
   // The mask pixels whose centres lie within 0.75 eye distances of the midline and from 0.58
   // to 1.92 eye distances below the eyes (columns 14-50 and rows 44-76 of the 64 x 80 face:
@@ -451,9 +441,9 @@ class ModelTrainer {
         readsMouthFlow = readsMouthFlow || patch.v0 + patch.step * static_cast<float>(patch.rowBegin) > g_.eyeY;
       }
       if (!cols[f].empty() && (cfg_.faps[f] == 19 || cfg_.faps[f] == 20))
-        for (int d = D; d < D + eyeCount_; ++d) cols[f].push_back(d);
+        for (int d = D; d < D + static_cast<int>(eyes_.size()); ++d) cols[f].push_back(d);
       if (readsMouthFlow)
-        for (int d = D + eyeCount_; d < L; ++d) cols[f].push_back(d);
+        for (int d = D + static_cast<int>(eyes_.size()); d < L; ++d) cols[f].push_back(d);
     }
     return cols;
   }
@@ -500,8 +490,9 @@ class ModelTrainer {
       for (Eigen::Index i = 0; i < d; ++i) p += v[i] * linearInput(s, cols[static_cast<size_t>(i)]);
       resid_[static_cast<size_t>(k) * F + f] = static_cast<float>(s.target[f] - p);
     }
-    const auto eyeCols = std::count_if(cols.begin(), cols.end(), [&](int c) { return c >= D && c < D + eyeCount_; });
-    const auto mouthCols = std::count_if(cols.begin(), cols.end(), [&](int c) { return c >= D + eyeCount_; });
+    const int mouthFrom = D + static_cast<int>(eyes_.size());  // the first mouth pixel's column
+    const auto eyeCols = std::count_if(cols.begin(), cols.end(), [&](int c) { return c >= D && c < mouthFrom; });
+    const auto mouthCols = std::count_if(cols.begin(), cols.end(), [&](int c) { return c >= mouthFrom; });
     sayLocked("linear term FAP " + std::to_string(cfg_.faps[f]) + ": " + std::to_string(d - eyeCols - mouthCols) +
               " flow features" + (eyeCols ? ", " + std::to_string(eyeCols) + " eye pixels" : std::string()) +
               (mouthCols ? ", " + std::to_string(mouthCols) + " mouth pixels" : std::string()));
@@ -826,10 +817,10 @@ class ModelTrainer {
     const auto q = [&](size_t j) { return static_cast<int32_t>(std::lround(linear_[f][j] / sf.linearScale)); };
     sf.linearQ.resize(static_cast<size_t>(D));
     for (size_t j = 0; j < static_cast<size_t>(D); ++j) sf.linearQ[j] = q(j);
-    for (size_t k = 0; k < eriPixels_.size(); ++k) {
+    for (size_t k = 0; k < eyes_.size() + mouth_.size(); ++k) {
       if (q(static_cast<size_t>(D) + k) == 0) continue;
       sf.linearEriQ.resize(static_cast<size_t>(E), 0);
-      sf.linearEriQ[static_cast<size_t>(eriPixels_[k])] = q(static_cast<size_t>(D) + k);
+      sf.linearEriQ[static_cast<size_t>(eriPixel(k))] = q(static_cast<size_t>(D) + k);
     }
     sf.bias = static_cast<float>(sf.bias + linearBias_[f]);
   }
@@ -845,11 +836,10 @@ class ModelTrainer {
   TrainReport& report_;
   const FlowPatches flows_;
   const int M, E, D, P;  // samples; ERI pixels, flow features after them, both
-  // The mask pixels the linear terms may read: over the eyes (the upper lids',
-  // TrainConfig::linearEyes), the first eyeCount_, then over the mouth (the mouth's FAPs',
-  // linearMouth); and the linear fit's columns: the flow features, then those pixels.
-  int eyeCount_ = 0;
-  const std::vector<int> eriPixels_;
+  // The mask pixels the linear terms may read, over the eyes (the upper lids',
+  // TrainConfig::linearEyes) and over the mouth (the mouth's FAPs', linearMouth); the linear
+  // fit's columns: the flow features, then the eyes' pixels, then the mouth's.
+  const std::vector<int> eyes_, mouth_;
   const int L;
   int J = 0;  // eigen-ERIs of all regions
   Eigen::VectorXd psi_;
