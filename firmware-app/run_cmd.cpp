@@ -339,6 +339,28 @@ void report(const RunOptions& opt, RunContext& c, double secs) {
   if (!opt.fapOut.empty()) std::printf("eriface run: FAPs %s\n", opt.fapOut.c_str());
 }
 
+// A clip calibrated from its start whose neutral face was never taken (too short, no face,
+// moving): its expression FAPs are measured against no neutral face, or one from before,
+// which is not what was asked. Said after the outputs are written; false: the run fails.
+bool calibratedFromStart(const Config& cfg, const DeviceKinds& kinds, RunContext& c) {
+  if (!cfg.calibrateFromStart || !kinds.file || c.shared.calibrationsAccepted.load() > 0) return true;
+  const Calibrator& cal = c.stage.calibrator();
+  std::string why;
+  if (cal.state() == CalibrationState::Collecting)
+    why = "the clip ended after " + std::to_string(c.stats.visionFrames.get()) +
+          (c.stats.visionFrames.get() == 1 ? " frame" : " frames") + ", with " + std::to_string(cal.collected()) +
+          " of the " + std::to_string(cfg.calibrationFrames) + " neutral frames collected";
+  else
+    why = std::string("it was rejected (") + calibrationRejectName(cal.lastReject()) + ")";
+  std::fprintf(stderr,
+               "eriface run: the calibration from the start did not finish: %s; the expression FAPs written are "
+               "not measured against this person's neutral face (give a clip that opens with at least %d frames "
+               "of a still, neutral face; a still photograph is one frame: label and evaluate stills with "
+               "eriface-tools label and eval)\n",
+               why.c_str(), cfg.calibrationFrames);
+  return false;
+}
+
 }  // namespace
 
 int runRun(const RunOptions& opt, SynthOpener synth) {
@@ -453,7 +475,7 @@ int runRun(const RunOptions& opt, SynthOpener synth) {
     throw std::runtime_error(failure);
   }
   report(opt, c, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  return 0;
+  return calibratedFromStart(cfg, kinds, c) ? 0 : 1;
 }
 
 namespace {

@@ -221,10 +221,14 @@ if(NOT ERIFACE_CORE_ONLY)
   add_test(NAME cli.run_calibration_missing COMMAND ${CLI} 0 "no calibration yet .press the calibration button with a neutral face.; waiting for a calibration" ${TOOLS} run --source synth:seed=2 --display none --frames 30 --state-dir ${TMP}/empty-state)
   add_test(NAME cli.run_file_source COMMAND ${CLI} 0 "30 frames displayed" bash -c
            "rm -rf ${TMP}/fs && ${TOOLS} synth --out ${TMP}/fs --frames 30 --seed 6 >/dev/null && ${BIN} run --source file:${TMP}/fs/video.avi --display none --free-run --calibrate-from-start --state-dir ${TMP}/fs")
+  # A clip shorter than the calibration: the FAPs are written, the run says why they mean
+  # little and fails (a still photograph is such a clip).
+  add_test(NAME cli.run_file_too_short_to_calibrate COMMAND ${CLI} 1 "the calibration from the start did not finish: the clip ended after 10 frames, with 10 of the 24 neutral frames collected" bash -c
+           "rm -rf ${TMP}/short && ${TOOLS} synth --out ${TMP}/short --frames 10 --seed 6 >/dev/null && ${BIN} run --source file:${TMP}/short/video.avi --display none --free-run --calibrate-from-start --state-dir ${TMP}/short --fap-out ${TMP}/short/out.fap; rc=$?; test -s ${TMP}/short/out.fap || { echo 'no FAP file written'; exit 9; }; exit $rc")
   add_test(NAME cli.run_calibration_is_a_folder COMMAND ${CLI} 0 "calibration.eric: not a regular file .a directory.; give the calibration file itself; waiting for a calibration" bash -c
            "rm -rf ${TMP}/folder-state && mkdir -p ${TMP}/folder-state/calibration.eric && ${TOOLS} run --source synth:seed=2 --display none --frames 5 --state-dir ${TMP}/folder-state")
   add_test(NAME cli.run_file_missing COMMAND ${CLI} 2 "file:/nonexistent.avi: no such file" ${BIN} run --source file:/nonexistent.avi --display none)
-  set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_calibration_is_a_folder cli.run_file_source PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+  set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_calibration_is_a_folder cli.run_file_source cli.run_file_too_short_to_calibrate PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
   # Enrollment: requests, a corrupt personal model, config errors; then the whole story
   # through `eriface run` (tests/cli/enrollment.sh: not in the sanitizer builds, as it checks
