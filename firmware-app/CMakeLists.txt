@@ -15,6 +15,6 @@ target_link_libraries(eriface PRIVATE eriface_app)
 install(TARGETS eriface RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT kiosk)
 
 add_executable(eriface-tools tools_main.cpp cli_tools.cpp synth.cpp dataset.cpp train_cmd.cpp eval_cmd.cpp enroll_eval.cpp
-  bench_cmd.cpp detect_cmd.cpp label_cmd.cpp compare_cmd.cpp reduce_cmd.cpp)
+  bench_cmd.cpp detect_cmd.cpp label_cmd.cpp compare_cmd.cpp reduce_cmd.cpp winks_cmd.cpp)
 target_link_libraries(eriface-tools PRIVATE eriface_app eriface_synth eriface_train eriface_teacher)
 install(TARGETS eriface-tools RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT tools)

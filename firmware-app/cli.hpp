@@ -36,7 +36,8 @@ struct ToolCommands {
   LabelOptions lo;
   CompareOptions co;
   ReduceOptions ro;
-  CLI::App *label = nullptr, *compare = nullptr, *reduce = nullptr;
+  WinksOptions wo;
+  CLI::App *label = nullptr, *compare = nullptr, *reduce = nullptr, *winks = nullptr;
   CLI::App *synth = nullptr, *train = nullptr, *eval = nullptr, *detect = nullptr, *bench = nullptr;
   void add(CLI::App& app);
   bool dispatch(int& rc) const;

@@ -110,6 +110,9 @@ void ToolCommands::addTrain(CLI::App& app) {
   train->add_flag("!--no-linear-eyes", to.linearEyes,
                   "the upper lids' linear terms read the flow only (by default also the ERI's pixels over the eyes, "
                   "whose ratios a closing lid raises)");
+  train->add_flag("!--linear-lids-both-eyes", to.linearLidsOwnSide,
+                  "each upper lid's linear term reads both eyes (by default its own side of the face only, so that "
+                  "a wink closes one eye)");
   train->add_flag("!--no-linear-mouth", to.linearMouth,
                   "the mouth's linear terms read the flow only (by default also the ERI's pixels over the mouth and "
                   "chin, whose ratios the lips, the teeth and the mouth's opening change)");
@@ -251,6 +254,11 @@ void ToolCommands::add(CLI::App& app) {
       ->required();
   compare->add_flag("--json", co.json, "print JSON");
 
+  winks = app.add_subcommand(
+      "winks", "Real winks for eval from a labelled clip: its strongest blink's half beside an open frame's half");
+  winks->add_option("--data", wo.data, "a folder label wrote from a clip with a blink")->required();
+  winks->add_option("--out", wo.out, "the dataset folder to write (video.avi, labels.fap, meta.json)")->required();
+
   bench = app.add_subcommand("bench", "Per-frame cost of the ERI engine, fixed point against float references");
   bench->add_option("--model", bo.model, "model file (.erim)");
   bench->add_option("--reps", bo.reps, "repetitions (the median is reported)")->check(CLI::Range(1, 1000));
@@ -277,6 +285,8 @@ bool ToolCommands::dispatch(int& rc) const {
     rc = runCompare(co);
   else if (*reduce)
     rc = runReduce(ro);
+  else if (*winks)
+    rc = runWinks(wo);
   else
     return false;
   return true;

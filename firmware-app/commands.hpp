@@ -96,6 +96,7 @@ struct TrainOptions {
   double linearRidge = 3.0;                    // TrainConfig::linearRidge
   double linearRealShare = 0.9;                // TrainConfig::linearRealShare
   bool linearEyes = true;                      // TrainConfig::linearEyes
+  bool linearLidsOwnSide = true;               // TrainConfig::linearLidsOwnSide
   bool linearMouth = true;                     // TrainConfig::linearMouth
   std::string linearFaps = "upper-and-mouth";  // which FAPs get one: that, "all", or a list
   // TrainConfig::residualShare as FAP:SHARE,... or "none" (docs/architecture.md, "The SVR's
@@ -168,6 +169,12 @@ struct CompareOptions {
   bool json = false;
 };
 int runCompare(const CompareOptions& o);
+
+// `eriface-tools winks`: composite real winks from a labelled clip's blink (winks_cmd.cpp).
+struct WinksOptions {
+  std::string data, out;
+};
+int runWinks(const WinksOptions& o);
 
 struct DetectOptions {
   std::string image, video;

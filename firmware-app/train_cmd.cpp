@@ -338,6 +338,7 @@ int runTrain(const TrainOptions& o) {
   cfg.linearRidge = o.linearRidge;
   cfg.linearRealShare = o.linearRealShare;
   cfg.linearEyes = o.linearEyes;
+  cfg.linearLidsOwnSide = o.linearLidsOwnSide;
   cfg.linearMouth = o.linearMouth;
   cfg.progress = [](const std::string& s) { std::fprintf(stderr, "train: %s\n", s.c_str()); };
   TrainReport report;
@@ -361,6 +362,7 @@ int runTrain(const TrainOptions& o) {
                               {"linear", o.linear ? nlohmann::json({{"ridge", o.linearRidge},
                                                                     {"real_share", o.linearRealShare},
                                                                     {"eyes_eri", o.linearEyes},
+                                                                    {"lids_own_side", o.linearLidsOwnSide},
                                                                     {"mouth_eri", o.linearMouth},
                                                                     {"residual_share", o.residualShare}})
                                                   : nlohmann::json(false)},

@@ -150,6 +150,40 @@ def noise_table(real_rows):
     return lines
 
 
+def wink_line(out, k):
+    """The folds' composite winks (OUT/foldF-winks.csv, eriface-tools winks of the fold's own
+    people): as eval's "winks", frames with one upper lid's label above 600 and the other's
+    below 200; the share whose closed lid's estimate is above the open one's, and the
+    estimates' mean difference over the labels'."""
+    lids = {}
+    for f in range(k):
+        try:
+            with open(f"{out}/fold{f}-winks.csv") as fh:
+                for r in csv.DictReader(fh):
+                    if r["fap"] in ("19", "20"):
+                        lids.setdefault((r["folder"], r["frame"]), {})[r["fap"]] = (float(r["label"]), float(r["estimate"]))
+        except FileNotFoundError:
+            continue
+    n = above = 0
+    dl = de = 0.0
+    for v in lids.values():
+        if "19" not in v or "20" not in v:
+            continue
+        (l19, e19), (l20, e20) = v["19"], v["20"]
+        side = 1 if l19 > 600 and l20 < 200 else -1 if l20 > 600 and l19 < 200 else 0
+        if side == 0:
+            continue
+        n += 1
+        above += side * (e19 - e20) > 0
+        dl += side * (l19 - l20)
+        de += side * (e19 - e20)
+    if n == 0:
+        return ""
+    return (f"Composite real winks of the held-out people (eriface-tools winks): {n} frames, the closed lid's "
+            f"estimate above the open one's in {100 * above / n:.0f} %, the estimates' difference "
+            f"{de / dl:.2f} of the labels'.")
+
+
 def main():
     out = sys.argv[1]
     k = int(sys.argv[2]) if len(sys.argv) > 2 else 4
@@ -188,6 +222,9 @@ def main():
     if turn_lines:
         lines += [""] + turn_lines
     lines += [""] + noise_table(real_rows)
+    wink = wink_line(out, k)
+    if wink:
+        lines += ["", wink]
     with open(f"{out}/table.md", "w") as fh:
         fh.write("\n".join(lines) + "\n")
     with open(f"{out}/pooled.json", "w") as fh:

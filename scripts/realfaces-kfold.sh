@@ -4,7 +4,8 @@
 # trained on the synthetic people and the real people of the other folds whose licence
 # allows training (index.tsv's "train"), and evaluated on the fold's people with the
 # device's own alignment. No person is in both the training and the test of a fold. The
-# pooled per-frame r and RMSE against the teacher per FAP go to build/kfold/table.md, beside
+# pooled per-frame r and RMSE against the teacher per FAP go to build/kfold/table.md (with the
+# fold's people's composite winks, eriface-tools winks, cached in build/realfaces-winks), beside
 # the same protocol without real people (synthetic only) as the baseline; with the gain, the
 # direction and a row per kind of recording (scripts/kfold-table.py, which reruns on OUT).
 #
@@ -23,6 +24,7 @@ K=${1:-4}
 bin=${ERIFACE_TOOLS:-./build/default/firmware-app/eriface-tools}
 [ -x "$bin" ] || [ -n "${ERIFACE_TOOLS:-}" ] || { cmake --preset default && cmake --build --preset default; }
 real=build/realfaces
+real_winks=build/realfaces-winks
 [ -f "$real/index.tsv" ] || ERIFACE_TOOLS="$bin" scripts/label-realfaces.sh
 data=build/data-v2
 winks=build/data-v2-winks
@@ -76,6 +78,18 @@ for ((f = 0; f < K; f++)); do
     "$bin" train "${synth_args[@]}" "${train_real[@]}" "${train_args[@]}" --out "$model" 2> "$out/fold$f-real.train.log"
   fi
   "$bin" eval --model "$model" "${test_args[@]}" --json --dump "$out/fold$f-real.csv" > "$out/fold$f-real.json"
+  # The fold's people's composite winks (eriface-tools winks: a blink's half beside an open
+  # frame's), which no real recording has: does the model tell one closed eye from two?
+  wink_args=()
+  for a in "${test_args[@]}"; do
+    [ "$a" = --data ] && continue
+    w="$real_winks/$(basename "$a")"
+    [ -f "$w/meta.json" ] || "$bin" winks --data "$a" --out "$w" >/dev/null 2>&1 || continue
+    wink_args+=(--data "$w")
+  done
+  if [ ${#wink_args[@]} -gt 0 ]; then
+    "$bin" eval --model "$model" "${wink_args[@]}" --json --dump "$out/fold$f-winks.csv" > "$out/fold$f-winks.json"
+  fi
   # The baseline: the same synthetic people alone (no real person in training: one model
   # serves every fold; with the default seeds and options it is models/default.erim).
   "$bin" eval --model "$synthetic_model" "${test_args[@]}" --json --dump "$out/fold$f-synthetic.csv" \

@@ -96,3 +96,15 @@ while IFS=$'\t' read -r folder person use src; do real_args+=(--data "build/real
 # What the reduction costs: the full model on the same people.
 "$bin" eval --model build/default-full.erim "${eval_args[@]}" --json > build/model-report/eval-full.json
 "$bin" eval --model build/default-full.erim "${real_args[@]}" --json > build/model-report/eval-real-full.json
+# The real people's composite winks (eriface-tools winks: a clip's blink joined to a frame
+# with both eyes open at the face's midline; no real recording here winks): does the model
+# tell one closed eye from two? (The people are in its training, their winks are not.)
+wink_real=()
+while IFS=$'\t' read -r folder person use src; do
+  w=build/realfaces-winks/$folder
+  [ -f "$w/meta.json" ] || "$bin" winks --data "build/realfaces/$folder" --out "$w" >/dev/null 2>&1 || continue
+  wink_real+=(--data "$w")
+done < <(tail -n +2 build/realfaces/index.tsv)
+if [ ${#wink_real[@]} -gt 0 ]; then
+  "$bin" eval --model models/default.erim "${wink_real[@]}" --json > build/model-report/eval-real-winks.json
+fi

@@ -417,6 +417,23 @@ class ModelTrainer {
     return out;
   }
 
+  // Whether flow feature d of `patch` (its cells' x and y flow, row by row) lies on `side` of
+  // the face's midline: +1 the face's left (the canonical image's right), -1 its right, 0
+  // either. A cell on the midline is on both.
+  bool onSide(const FlowPatch& patch, int d, int side) const {
+    if (side == 0) return true;
+    const int i = d % patch.cellsX();
+    const float u = patch.u0 + patch.step * (static_cast<float>(patch.colBegin + i * patch.pool) +
+                                             0.5f * static_cast<float>(patch.pool));
+    const float mid = 0.5f * (g_.eyeLeftX + g_.eyeRightX);
+    return side > 0 ? u >= mid : u <= mid;
+  }
+  // Which eye a pixel of eyes_ (a mask index) belongs to: +1 the face's left, -1 its right.
+  int eyeOfPixel(int maskIndex) const {
+    const float x = static_cast<float>(mask_[static_cast<size_t>(maskIndex)] % g_.width) + 0.5f;
+    return std::fabs(x - g_.eyeLeftX) < std::fabs(x - g_.eyeRightX) ? 1 : -1;
+  }
+
   // Per FAP, the linear fit's columns: the input's flow features (0-based within the flow)
   // of the patches whose regions its SVR sees; for the upper lids also the eye pixels, for
   // a FAP that reads the mouth's flow also the mouth's pixels.
@@ -431,17 +448,24 @@ class ModelTrainer {
       const auto& only = cfg_.linearFaps;
       if (!only.empty() && std::find(only.begin(), only.end(), cfg_.faps[f]) == only.end()) continue;
       const auto [fb, fc] = featureSlice(region);
+      // An upper lid's own side of the face (TrainConfig::linearLidsOwnSide): +1 the face's
+      // left (FAP 19, the canonical image's right), -1 its right, 0 both.
+      const int fap = cfg_.faps[f];
+      const bool lid = fap == 19 || fap == 20;
+      const int side = lid && cfg_.linearLidsOwnSide ? (fap == 19 ? 1 : -1) : 0;
       bool readsMouthFlow = false;  // a patch below the eyes: the mouth's
       for (size_t r = 0; r < cfg_.regions.size(); ++r) {
         const FaceRegion& reg = cfg_.regions[r];
         if (!reg.isFlow() || regionCount_[r] == 0 || regionBegin_[r] < fb || regionBegin_[r] >= fb + fc) continue;
         const FlowPatch& patch = flows_[static_cast<size_t>(reg.flowPatch)];
         const int b = patchBegin[static_cast<size_t>(reg.flowPatch)];
-        for (int d = 0; d < patch.dims(); ++d) cols[f].push_back(b + d);
+        for (int d = 0; d < patch.dims(); ++d)
+          if (onSide(patch, d, side)) cols[f].push_back(b + d);
         readsMouthFlow = readsMouthFlow || patch.v0 + patch.step * static_cast<float>(patch.rowBegin) > g_.eyeY;
       }
-      if (!cols[f].empty() && (cfg_.faps[f] == 19 || cfg_.faps[f] == 20))
-        for (int d = D; d < D + static_cast<int>(eyes_.size()); ++d) cols[f].push_back(d);
+      if (!cols[f].empty() && lid)
+        for (int k = 0; k < static_cast<int>(eyes_.size()); ++k)
+          if (side == 0 || (eyeOfPixel(eyes_[static_cast<size_t>(k)]) == side)) cols[f].push_back(D + k);
       if (readsMouthFlow)
         for (int d = D + static_cast<int>(eyes_.size()); d < L; ++d) cols[f].push_back(d);
     }

@@ -70,6 +70,14 @@ struct TrainConfig {
   // people's person-disjoint folds (the linear fit alone) the lids' r went 0.71 / 0.70 ->
   // 0.80 / 0.79 (docs/architecture.md, "The lids' ERI").
   bool linearEyes = true;
+  // Each upper lid's linear term reads its own side of the face only: the upper face's flow
+  // cells on its side of the midline and its own eye's pixels. The real people (nine tenths
+  // of the fit's weight) close both eyes together, so with both eyes' features the ridge
+  // shares a lid's weight between the two eyes, and a wink closed both (the linear fit alone
+  // on composite real winks, a blink's half beside an open-eyed frame's: the closed eye's
+  // estimate over the open one's 0.08 of the labels' difference with both eyes, 0.49 / 0.34
+  // with its own; the lids' r on the person-disjoint folds 0.828 / 0.797 -> 0.795 / 0.803).
+  bool linearLidsOwnSide = true;
   // The linear terms that read the mouth's flow (the mouth's FAPs: 4, 6, 7, 12, 13) also
   // read the ERI's pixels over the mouth and chin (the columns within 0.75 of the eye
   // distance of the midline, the rows from 0.58 to 1.92 eye distances below the eyes: 1,118

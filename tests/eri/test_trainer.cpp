@@ -448,6 +448,106 @@ TEST(Trainer, TheUpperLidsLinearTermsReadTheEyesPixels) {
     for (const auto& f : g.faps) EXPECT_TRUE(f.linearEriQ.empty()) << f.fap;
 }
 
+// Each upper lid's linear term reads its own side only (TrainConfig::linearLidsOwnSide):
+// trained on faces that, like the real people, close both eyes together (the left eye's
+// darkening and the right's always equal, and the flow's cells on both sides alike), a
+// lid's weights stay off the other eye's pixels and the other side's flow cells, and a
+// wink (one eye's cue alone) then moves its own lid far more than the other. With both
+// eyes' features (the flag off) the ridge shares each lid's weight between the two eyes and
+// the wink closes both.
+TEST(Trainer, AnUpperLidsLinearTermReadsItsOwnSideSoThatAWinkClosesOneEye) {
+  Problem p;
+  p.mask = makeMask(p.g);
+  const FlowPatch fp = upperFaceFlowPatch();
+  const int E = static_cast<int>(p.mask.size());
+  const float mid = 0.5f * (p.g.eyeLeftX + p.g.eyeRightX);
+  const auto inBox = [&](uint16_t px, float cx) {
+    const float x = static_cast<float>(px % p.g.width) + 0.5f, y = static_cast<float>(px / p.g.width) + 0.5f;
+    return std::fabs(x - cx) <= 5.5f && std::fabs(y - p.g.eyeY) <= 3.5f;
+  };
+  const auto cellU = [&](int d) {
+    return fp.u0 + fp.step * (static_cast<float>(fp.colBegin + (d % fp.cellsX()) * fp.pool) + 0.5f * fp.pool);
+  };
+  // One face: each eye's closing darkens (raises) its box and pulls its side's flow cells
+  // in the lids' rows down.
+  Rng r(37);
+  auto face = [&](double left, double right, int seq) {
+    TrainSample s;
+    s.sequence = seq;
+    for (uint16_t px : p.mask) {
+      double v = 1.0 + 0.02 * r.normal();
+      if (inBox(px, p.g.eyeLeftX)) v += 0.6 * left;
+      if (inBox(px, p.g.eyeRightX)) v += 0.6 * right;
+      s.eri.push_back(static_cast<float>(v));
+    }
+    for (int k = 0; k < fp.dims(); ++k) {
+      const bool y = k >= fp.dims() / 2;
+      const double closing = cellU(k) > mid ? left : right;
+      s.eri.push_back(static_cast<float>(0.05 * r.normal() + (y ? 1.5 * closing : 0)));
+    }
+    s.target = {static_cast<float>(1000 * left), static_cast<float>(1000 * right)};
+    return s;
+  };
+  for (int seq = 0; seq < 6; ++seq)
+    for (int i = 0; i < 40; ++i) {
+      const double both = r.uniform(0, 1) < 0.4 ? r.uniform(0, 1) : 0;
+      p.samples.push_back(face(both, both, seq));
+    }
+  p.cfg.faps = {19, 20};
+  p.cfg.regions = {{"upper face", 0, 42, {}, false}, {"upper face flow", 0, 0, {19, 20}, false}};
+  p.cfg.regions[1].flowPatch = 0;
+  p.cfg.regions[1].withPrevious = true;
+  p.cfg.svrSamples = 240;
+  p.cfg.residualShare = {{19, 0.25}, {20, 0.25}};  // the lids' estimate mostly the linear term's
+  const std::vector<TrainSample> wink = {face(1, 0, 99), face(1, 0, 99), face(1, 0, 99)};
+  auto winkGap = [&](const EriModel& m) {  // mean (FAP 19 - FAP 20) on the wink, FAPU
+    EriEngine engine(m);
+    const auto faps = m.faps();
+    const size_t at19 = static_cast<size_t>(std::find(faps.begin(), faps.end(), 19) - faps.begin());
+    const size_t at20 = static_cast<size_t>(std::find(faps.begin(), faps.end(), 20) - faps.begin());
+    std::vector<float> out(faps.size());
+    std::vector<int16_t> in(m.inputSize());
+    double gap = 0;
+    for (const auto& s : wink) {
+      for (size_t k = 0; k < in.size(); ++k)
+        in[k] = static_cast<int16_t>(std::lround(s.eri[k] * (static_cast<int>(k) < E ? 4096 : kFlowOne)));
+      engine.estimate(in, out);
+      gap += out[at19] - out[at20];
+    }
+    return gap / static_cast<double>(wink.size());
+  };
+  TrainReport report;
+  const EriModel own = trainModel(p.g, p.mask, p.samples, p.cfg, report, std::span<const FlowPatch>(&fp, 1));
+  for (const auto& g : own.groups)
+    for (const auto& f : g.faps) {
+      ASSERT_EQ(f.linearEriQ.size(), p.mask.size()) << f.fap;
+      ASSERT_EQ(f.linearQ.size(), static_cast<size_t>(fp.dims())) << f.fap;
+      const float ownEye = f.fap == 19 ? p.g.eyeLeftX : p.g.eyeRightX;
+      const float otherEye = f.fap == 19 ? p.g.eyeRightX : p.g.eyeLeftX;
+      int onOwn = 0;
+      for (size_t k = 0; k < p.mask.size(); ++k) {
+        if (inBox(p.mask[k], otherEye)) {
+          EXPECT_EQ(f.linearEriQ[k], 0) << "FAP " << f.fap << " pixel " << k;
+        }
+        onOwn += inBox(p.mask[k], ownEye) && f.linearEriQ[k] != 0;
+      }
+      EXPECT_GT(onOwn, 0) << f.fap;
+      for (int d = 0; d < fp.dims(); ++d)
+        if (f.fap == 19 ? cellU(d) < mid : cellU(d) > mid) {
+          EXPECT_EQ(f.linearQ[static_cast<size_t>(d)], 0) << f.fap << " " << d;
+        }
+    }
+  EXPECT_LT(engineErrorShare(own, p.samples, E, 19, 0), 0.1);
+  EXPECT_LT(engineErrorShare(own, p.samples, E, 20, 1), 0.1);
+  const double ownGap = winkGap(own);
+  p.cfg.linearLidsOwnSide = false;
+  report = {};
+  const EriModel both = trainModel(p.g, p.mask, p.samples, p.cfg, report, std::span<const FlowPatch>(&fp, 1));
+  const double bothGap = winkGap(both);
+  EXPECT_GT(ownGap, 500) << "a wink's closed lid over its open one, own side";
+  EXPECT_LT(bothGap, 0.5 * ownGap) << "both eyes' features share the weight: the wink closes both";
+}
+
 // The linear terms that read the mouth's flow also read the ERI's pixels over the mouth and
 // chin (TrainConfig::linearMouth): here a lip corner's only cue is a darkening below the
 // nose (the flow is noise). The weights land in the mouth's box alone (columns within 0.75
