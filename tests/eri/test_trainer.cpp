@@ -108,6 +108,23 @@ Problem makeFlowProblem(const FlowPatch& fp) {
   return p;
 }
 
+// Within 5.5 columns and 3.5 rows of an eye's centre `cx`: the trainer's box of the eye's pixels.
+bool inEyeBox(const CanonicalGeometry& g, uint16_t px, float cx) {
+  const float x = static_cast<float>(px % g.width) + 0.5f, y = static_cast<float>(px / g.width) + 0.5f;
+  return std::fabs(x - cx) <= 5.5f && std::fabs(y - g.eyeY) <= 3.5f;
+}
+
+// The ERI of a face whose eyes close by `left` and `right` (0-1): each eye's box raised by
+// 0.6 a unit, over noise of sd 0.02.
+void appendEyesEri(const Problem& p, double left, double right, Rng& r, TrainSample& s) {
+  for (uint16_t px : p.mask) {
+    double v = 1.0 + 0.02 * r.normal();
+    if (inEyeBox(p.g, px, p.g.eyeLeftX)) v += 0.6 * left;
+    if (inEyeBox(p.g, px, p.g.eyeRightX)) v += 0.6 * right;
+    s.eri.push_back(static_cast<float>(v));
+  }
+}
+
 }  // namespace
 
 TEST(Trainer, LearnsThePatternsWithOneGammaPerRegionAndTwinFapsOnce) {
@@ -400,22 +417,14 @@ TEST(Trainer, TheUpperLidsLinearTermsReadTheEyesPixels) {
   p.mask = makeMask(p.g);
   const FlowPatch fp = upperFaceFlowPatch();
   Rng r(31);
-  const auto inBox = [&](uint16_t px, float cx) {
-    const float x = static_cast<float>(px % p.g.width) + 0.5f, y = static_cast<float>(px / p.g.width) + 0.5f;
-    return std::fabs(x - cx) <= 5.5f && std::fabs(y - p.g.eyeY) <= 3.5f;
-  };
+  const auto inBox = [&](uint16_t px, float cx) { return inEyeBox(p.g, px, cx); };
   for (int seq = 0; seq < 6; ++seq)
     for (int i = 0; i < 40; ++i) {
       const double left = r.uniform(0, 1) < 0.4 ? r.uniform(0, 1) : 0,
                    right = r.uniform(0, 1) < 0.4 ? r.uniform(0, 1) : 0;
       TrainSample s;
       s.sequence = seq;
-      for (uint16_t px : p.mask) {
-        double v = 1.0 + 0.02 * r.normal();
-        if (inBox(px, p.g.eyeLeftX)) v += 0.6 * left;
-        if (inBox(px, p.g.eyeRightX)) v += 0.6 * right;
-        s.eri.push_back(static_cast<float>(v));
-      }
+      appendEyesEri(p, left, right, r, s);
       for (int k = 0; k < fp.dims(); ++k) s.eri.push_back(0.05f * static_cast<float>(r.normal()));
       s.target = {static_cast<float>(1000 * left), static_cast<float>(1000 * right)};
       p.samples.push_back(std::move(s));
@@ -461,10 +470,7 @@ TEST(Trainer, AnUpperLidsLinearTermReadsItsOwnSideSoThatAWinkClosesOneEye) {
   const FlowPatch fp = upperFaceFlowPatch();
   const int E = static_cast<int>(p.mask.size());
   const float mid = 0.5f * (p.g.eyeLeftX + p.g.eyeRightX);
-  const auto inBox = [&](uint16_t px, float cx) {
-    const float x = static_cast<float>(px % p.g.width) + 0.5f, y = static_cast<float>(px / p.g.width) + 0.5f;
-    return std::fabs(x - cx) <= 5.5f && std::fabs(y - p.g.eyeY) <= 3.5f;
-  };
+  const auto inBox = [&](uint16_t px, float cx) { return inEyeBox(p.g, px, cx); };
   const auto cellU = [&](int d) {
     return fp.u0 + fp.step * (static_cast<float>(fp.colBegin + (d % fp.cellsX()) * fp.pool) + 0.5f * fp.pool);
   };
@@ -474,12 +480,7 @@ TEST(Trainer, AnUpperLidsLinearTermReadsItsOwnSideSoThatAWinkClosesOneEye) {
   auto face = [&](double left, double right, int seq) {
     TrainSample s;
     s.sequence = seq;
-    for (uint16_t px : p.mask) {
-      double v = 1.0 + 0.02 * r.normal();
-      if (inBox(px, p.g.eyeLeftX)) v += 0.6 * left;
-      if (inBox(px, p.g.eyeRightX)) v += 0.6 * right;
-      s.eri.push_back(static_cast<float>(v));
-    }
+    appendEyesEri(p, left, right, r, s);
     for (int k = 0; k < fp.dims(); ++k) {
       const bool y = k >= fp.dims() / 2;
       const double closing = cellU(k) > mid ? left : right;

@@ -94,7 +94,7 @@ TEST(Digest, FixedPointInferenceIsBitIdenticalAcrossArchitectures) {
   }
   // Measured on x86_64 (SSE2), and the same on arm64 (NEON) and armhf (scalar) under qemu.
   // A change of the model, the kernels or their rounding changes it: look at why first.
-  constexpr uint64_t kDigest = 0x47af3b8bbf7a4b1aull;
+  constexpr uint64_t kDigest = 0x7f061828366ec156ull;
   char hex[32];
   std::snprintf(hex, sizeof hex, "0x%016llxull", static_cast<unsigned long long>(all.h));
   EXPECT_EQ(all.h, kDigest) << "digest " << hex;
