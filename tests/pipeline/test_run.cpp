@@ -122,10 +122,13 @@ TEST(Run, ARefusedCalibrationIsLoggedAndAllocatesNothing) {
   const pid_t pid = spawn({ERIFACE_BINARY, "run", "--source", "file:" + clip, "--display", "none", "--free-run",
                            "--stats-json", dir + "/stats.json", "--state-dir", dir, "--calibrate-from-start"},
                           {}, dir + "/stderr.txt");
-  ASSERT_EQ(waitExit(pid), 0);
+  // The clip ended with no neutral face taken: its outputs are written, and the run fails.
+  ASSERT_EQ(waitExit(pid), 1);
   std::ifstream err(dir + "/stderr.txt");
   const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("calibration rejected: no face"), std::string::npos) << text;
+  EXPECT_NE(text.find("the calibration from the start did not finish: it was rejected (no face)"), std::string::npos)
+      << text;
   const auto s = readJson(dir + "/stats.json");
   EXPECT_EQ(s["allocations_after_warmup"].get<int>(), 0);
   EXPECT_NE(s["calibration"].get<std::string>(), "calibrated");
