@@ -106,9 +106,13 @@ int runWinks(const WinksOptions& o) {
     throw UsageError(o.data + ": no blink with a frame of both eyes open (upper lids within " +
                      std::to_string(int(kOpen)) + " FAPU) within " + std::to_string(kNearest) + " frames of it");
   const nlohmann::json& bm = meta["frames"][static_cast<size_t>(blink)];
-  if (!bm.contains("eye_left") || !bm.contains("eye_right"))
-    throw UsageError(metaPath + ": frame " + std::to_string(blink) + " has no eye centres");
-  const double midX = 0.5 * (bm["eye_left"][0].get<double>() + bm["eye_right"][0].get<double>());
+  auto eyeX = [&](const char* key) {
+    const nlohmann::json& p = bm.is_object() && bm.contains(key) ? bm[key] : nlohmann::json();
+    if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number())
+      throw UsageError(metaPath + ": frame " + std::to_string(blink) + "'s " + key + " is not [x, y] (two numbers)");
+    return p[0].get<double>();
+  };
+  const double midX = 0.5 * (eyeX("eye_left") + eyeX("eye_right"));
 
   const std::string video = (fs::path(o.data) / "video.avi").string();
   cv::VideoCapture cap(video);

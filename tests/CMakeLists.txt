@@ -232,12 +232,14 @@ if(NOT ERIFACE_CORE_ONLY)
            "rm -rf ${TMP}/wk ${TMP}/wk-w && ${TOOLS} synth --out ${TMP}/wk --frames 96 --seed 6 >/dev/null && ${TOOLS} winks --data ${TMP}/wk --out ${TMP}/wk-w && ${TOOLS} eval --model ${PROJECT_SOURCE_DIR}/models/default.erim --data ${TMP}/wk-w")
   add_test(NAME cli.winks_refuses_stills COMMAND ${CLI} 2 "not labelled from a clip .source_kind \"stills\".: two stills' heads differ" bash -c
            "rm -rf ${TMP}/wks && ${TOOLS} synth --out ${TMP}/wks --frames 30 --seed 6 >/dev/null && sed -i 's/^{/{\"source_kind\":\"stills\",/' ${TMP}/wks/meta.json && ${TOOLS} winks --data ${TMP}/wks --out ${TMP}/wks-w")
+  add_test(NAME cli.winks_bad_eye_centres COMMAND ${CLI} 2 "meta.json: frame 80's eye_left is not .x, y. .two numbers." bash -c
+           "rm -rf ${TMP}/wke && ${TOOLS} synth --out ${TMP}/wke --frames 96 --seed 6 >/dev/null && sed -i 's/\"eye_left\": \\[/\"eye_left\": \"x\", \"was\": [/g' ${TMP}/wke/meta.json && ${TOOLS} winks --data ${TMP}/wke --out ${TMP}/wke-w")
   add_test(NAME cli.winks_needs_a_blink COMMAND ${CLI} 2 "no blink .both upper lids labelled above 900 FAPU. to make winks from" bash -c
            "rm -rf ${TMP}/wkn && ${TOOLS} synth --out ${TMP}/wkn --frames 30 --seed 6 >/dev/null && ${TOOLS} winks --data ${TMP}/wkn --out ${TMP}/wkn-w")
   add_test(NAME cli.run_calibration_is_a_folder COMMAND ${CLI} 0 "calibration.eric: not a regular file .a directory.; give the calibration file itself; waiting for a calibration" bash -c
            "rm -rf ${TMP}/folder-state && mkdir -p ${TMP}/folder-state/calibration.eric && ${TOOLS} run --source synth:seed=2 --display none --frames 5 --state-dir ${TMP}/folder-state")
   add_test(NAME cli.run_file_missing COMMAND ${CLI} 2 "file:/nonexistent.avi: no such file" ${BIN} run --source file:/nonexistent.avi --display none)
-  set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_calibration_is_a_folder cli.run_file_source cli.run_file_too_short_to_calibrate cli.winks_from_a_blink cli.winks_refuses_stills cli.winks_needs_a_blink PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
+  set_tests_properties(cli.run_calibration_corrupt cli.run_calibration_missing cli.run_calibration_is_a_folder cli.run_file_source cli.run_file_too_short_to_calibrate cli.winks_from_a_blink cli.winks_refuses_stills cli.winks_needs_a_blink cli.winks_bad_eye_centres PROPERTIES ENVIRONMENT "${EGL_TEST_ENV}")
 
   # Enrollment: requests, a corrupt personal model, config errors; then the whole story
   # through `eriface run` (tests/cli/enrollment.sh: not in the sanitizer builds, as it checks
