@@ -84,7 +84,8 @@ for ((f = 0; f < K; f++)); do
   for a in "${test_args[@]}"; do
     [ "$a" = --data ] && continue
     w="$real_winks/$(basename "$a")"
-    [ -f "$w/meta.json" ] || "$bin" winks --data "$a" --out "$w" >/dev/null 2>&1 || continue
+    # made again when the clip was labelled again since
+    [ "$w/meta.json" -nt "$a/labels.fap" ] || "$bin" winks --data "$a" --out "$w" >/dev/null 2>&1 || continue
     wink_args+=(--data "$w")
   done
   if [ ${#wink_args[@]} -gt 0 ]; then

@@ -102,7 +102,7 @@ while IFS=$'\t' read -r folder person use src; do real_args+=(--data "build/real
 wink_real=()
 while IFS=$'\t' read -r folder person use src; do
   w=build/realfaces-winks/$folder
-  [ -f "$w/meta.json" ] || "$bin" winks --data "build/realfaces/$folder" --out "$w" >/dev/null 2>&1 || continue
+  [ "$w/meta.json" -nt "build/realfaces/$folder/labels.fap" ] || "$bin" winks --data "build/realfaces/$folder" --out "$w" >/dev/null 2>&1 || continue
   wink_real+=(--data "$w")
 done < <(tail -n +2 build/realfaces/index.tsv)
 if [ ${#wink_real[@]} -gt 0 ]; then
